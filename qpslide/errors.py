@@ -116,7 +116,7 @@ class InfeasibleLimitationsError(QPSlideError):
         labels: Sequence[str],
         violation: Sequence[float],
     ) -> None:
-        named = ", ".join(f"{i} ({lab})" for i, lab in zip(rows, labels))
+        named = ", ".join(f"{i} ({lab})" for i, lab in zip(rows, labels, strict=True))
         super().__init__(
             f"the limitations are infeasible: rows {named} cannot hold together; "
             "lower their offsets or call with on_infeasible='least_violation'"

@@ -1,0 +1,211 @@
+r"""Half-spaces of velocities: what every limitation feeds and every solver reads.
+
+A set of ``m`` limitations on a velocity :math:`v \in \mathbb{R}^n` is
+
+.. math::  A v \ge b, \qquad A \in \mathbb{R}^{m \times n},\ b \in \mathbb{R}^m,
+
+one row :math:`a_i^T v \ge b_i` per limitation. Row ``i`` forbids the velocities on
+the negative side of its plane. ``b = 0`` is the paper's case (no velocity toward a
+detected limitation); ``b_i < 0`` lets the robot approach at a bounded rate (velocity
+damper); ``b_i > 0`` asks it to move away (recovering from a penetration).
+
+The value is validated once, here, and the rows are normalised once: every solver
+works on unit normals :math:`\hat a_i = a_i / \|a_i\|`, :math:`\hat b_i = b_i /
+\|a_i\|`, which describe the same set (the answer is invariant to positive row
+scaling) and make every tolerance a distance in velocity units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from qpslide.errors import InvalidInputError
+
+#: Rows whose normal is shorter than this are rejected as "zero normals".
+MIN_NORMAL_NORM = 1e-12
+
+
+def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
+    """Validate a finite real vector and return it as a float64 array.
+
+    Args:
+        value: Anything numpy reads as a 1-D array of reals.
+        argument: Name used in the error message.
+        n: Required length, or ``None`` for any length >= 1.
+
+    Returns:
+        A new float64 array of shape (n,).
+
+    Raises:
+        InvalidInputError: Not 1-D, wrong length, complex, or not finite.
+    """
+    array = _as_real_array(value, argument)
+    if array.ndim != 1 or array.size == 0:
+        raise InvalidInputError(
+            argument, f"expected a 1-D vector, got shape {array.shape}"
+        )
+    if n is not None and array.shape[0] != n:
+        raise InvalidInputError(argument, f"expected length {n}, got {array.shape[0]}")
+    if not np.isfinite(array).all():
+        raise InvalidInputError(argument, "contains NaN or inf")
+    return array
+
+
+def _as_real_array(value: object, argument: str) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError(
+            argument, f"not an array of real numbers ({err})"
+        ) from err
+    return array
+
+
+class HalfSpaces:
+    r"""The limitations :math:`A v \ge b` with a label per row.
+
+    Args:
+        normals: Row normals :math:`A`, shape (m, n); ``m = 0`` is allowed when
+            ``n`` is given by a (0, n) array.
+        offsets: Offsets :math:`b`, shape (m,); ``None`` means zeros. Same unit as
+            ``normals @ v`` (for end-effector rows, [m/s] times the normal's unit).
+        labels: One label per row saying where it came from; ``None`` gives
+            ``"row 0"``, ``"row 1"``, ...
+
+    Raises:
+        InvalidInputError: Wrong shapes, NaN or inf, a normal shorter than
+            :data:`MIN_NORMAL_NORM`, or a label count that does not match.
+
+    Attributes:
+        normals: :math:`A`, read-only, shape (m, n).
+        offsets: :math:`b`, read-only, shape (m,).
+        labels: Tuple of m strings.
+        unit_normals: :math:`\hat a_i`, read-only, shape (m, n).
+        unit_offsets: :math:`\hat b_i`, read-only, shape (m,).
+        norms: :math:`\|a_i\|`, read-only, shape (m,).
+    """
+
+    __slots__ = (
+        "labels",
+        "normals",
+        "norms",
+        "offsets",
+        "unit_normals",
+        "unit_offsets",
+    )
+
+    def __init__(
+        self,
+        normals: object,
+        offsets: object | None = None,
+        labels: Sequence[str] | None = None,
+    ) -> None:
+        A = _as_real_array(normals, "normals")
+        if A.ndim != 2 or A.shape[1] == 0:
+            raise InvalidInputError(
+                "normals", f"expected a 2-D array of shape (m, n), got shape {A.shape}"
+            )
+        m = A.shape[0]
+        if not np.isfinite(A).all():
+            raise InvalidInputError("normals", "contains NaN or inf")
+        b = self._offsets(offsets, m)
+        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        short = np.flatnonzero(norms < MIN_NORMAL_NORM)
+        if short.size:
+            raise InvalidInputError(
+                "normals",
+                f"rows {short.tolist()} have a zero normal (norm < {MIN_NORMAL_NORM}); "
+                "a limitation needs a direction: drop the row",
+            )
+        self.normals = _frozen(A)
+        self.offsets = _frozen(b)
+        self.norms = _frozen(norms)
+        self.unit_normals = _frozen(A / norms[:, None])
+        self.unit_offsets = _frozen(b / norms)
+        self.labels = self._labels(labels, m)
+
+    @staticmethod
+    def _offsets(offsets: object | None, m: int) -> np.ndarray:
+        if offsets is None:
+            return np.zeros(m)
+        b = _as_real_array(offsets, "offsets")
+        if b.shape != (m,):
+            raise InvalidInputError(
+                "offsets", f"expected shape ({m},) to match normals, got {b.shape}"
+            )
+        if not np.isfinite(b).all():
+            raise InvalidInputError("offsets", "contains NaN or inf")
+        return b
+
+    @staticmethod
+    def _labels(labels: Sequence[str] | None, m: int) -> tuple[str, ...]:
+        if labels is None:
+            return tuple(f"row {i}" for i in range(m))
+        if isinstance(labels, str):
+            raise InvalidInputError(
+                "labels", "expected a sequence of strings, got one string"
+            )
+        out = tuple(str(label) for label in labels)
+        if len(out) != m:
+            raise InvalidInputError("labels", f"expected {m} labels, got {len(out)}")
+        return out
+
+    @classmethod
+    def empty(cls, n: int) -> HalfSpaces:
+        """No limitation on velocities of dimension ``n``."""
+        return cls(np.zeros((0, n)))
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[HalfSpaces]) -> HalfSpaces:
+        """Stack several sets of rows of the same dimension, keeping their labels.
+
+        Raises:
+            InvalidInputError: No part, or parts of different dimensions.
+        """
+        if not parts:
+            raise InvalidInputError("parts", "nothing to concatenate")
+        dims = {p.n for p in parts}
+        if len(dims) != 1:
+            raise InvalidInputError(
+                "parts", f"rows of different dimensions {sorted(dims)}"
+            )
+        return cls(
+            np.vstack([p.normals for p in parts]),
+            np.concatenate([p.offsets for p in parts]),
+            [lab for p in parts for lab in p.labels],
+        )
+
+    @property
+    def m(self) -> int:
+        """Number of rows."""
+        return int(self.normals.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Dimension of the velocity."""
+        return int(self.normals.shape[1])
+
+    @property
+    def homogeneous(self) -> bool:
+        """True when every offset is zero: the set is a cone with apex at 0."""
+        return not self.offsets.any()
+
+    def slack(self, v: np.ndarray) -> np.ndarray:
+        r"""Signed distance of ``v`` to each plane, :math:`\hat a_i^T v - \hat b_i`.
+
+        Negative entries are violated rows. Shape (m,), unit of ``v``.
+        """
+        return self.unit_normals @ v - self.unit_offsets
+
+    def __len__(self) -> int:
+        return self.m
+
+    def __repr__(self) -> str:
+        return f"HalfSpaces(m={self.m}, n={self.n}, labels={list(self.labels)!r})"
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array

@@ -1,0 +1,258 @@
+r"""QP backends for the sliding velocity: native fast paths and qpsolvers.
+
+Every backend solves the same problem on unit rows,
+
+.. math::  \min_v \tfrac12 v^T v - v_u^T v \quad \text{s.t.} \quad \hat A v \ge \hat b,
+
+in any dimension ``n``. Native paths (``"daqp"``, ``"osqp"``, ``"proxqp"``,
+``"quadprog"``) call the solver's own Python API with settings that make it
+accurate (measured in NOTES.md: at their defaults OSQP and ProxQP report success
+with answers off by up to 1.8). Any other solver known to qpsolvers is reached
+through ``qpsolvers.solve_problem``; ``"qpsolvers:NAME"`` forces that route for a
+solver that also has a native path (qpsolvers rebuilds OSQP at every call,
+~0.7 ms, hence the native paths).
+
+A backend returns the solver's primal answer or raises :class:`BackendError`.
+It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
+does, for every backend alike.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable
+
+import numpy as np
+
+from qpslide.errors import SolverNotInstalledError, UnknownSolverError
+
+Backend = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+#: Accuracy asked of iterative solvers (absolute and relative).
+ITERATIVE_EPS = 1e-10
+#: Iteration cap of iterative solvers.
+ITERATIVE_MAX_ITER = 100_000
+_INF = 1e30
+
+
+class BackendError(Exception):
+    """A backend raised, reported a failure status, or returned no answer."""
+
+
+def _daqp(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+    import daqp
+
+    n, m = v_u.shape[0], b.shape[0]
+    x, _, exitflag, _ = daqp.solve(
+        np.eye(n), -v_u, np.array(A, order="C"), np.full(m, _INF), b.copy()
+    )
+    if exitflag < 1:
+        raise BackendError(f"daqp exit flag {exitflag}")
+    return np.asarray(x, dtype=np.float64)
+
+
+def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+    import quadprog
+
+    try:
+        x = quadprog.solve_qp(np.eye(v_u.shape[0]), v_u, np.ascontiguousarray(A.T), b)[
+            0
+        ]
+    except ValueError as err:  # "constraints are inconsistent" on degenerate cones
+        raise BackendError(f"quadprog: {err}") from err
+    return np.asarray(x, dtype=np.float64)
+
+
+class _OSQP:
+    """OSQP with one workspace per problem shape, updated in place between calls."""
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[int, int], object] = {}
+
+    def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+        import osqp
+
+        n, m = v_u.shape[0], b.shape[0]
+        solver = self._cache.get((n, m))
+        u = np.full(m, np.inf)
+        if solver is None:
+            from scipy import sparse
+
+            solver = osqp.OSQP()
+            solver.setup(
+                sparse.csc_matrix(np.eye(n)),
+                -v_u,
+                _dense_csc(A),
+                b,
+                u,
+                verbose=False,
+                eps_abs=ITERATIVE_EPS,
+                eps_rel=ITERATIVE_EPS,
+                max_iter=ITERATIVE_MAX_ITER,
+                polishing=False,  # OSQP prints "Polishing not needed" even if quiet
+            )
+            self._cache[(n, m)] = solver
+        else:
+            solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
+        result = solver.solve()
+        status = result.info.status
+        if status != "solved":
+            raise BackendError(f"osqp status {status!r}")
+        return np.array(result.x, dtype=np.float64)
+
+
+def _dense_csc(A: np.ndarray) -> object:
+    """A CSC matrix storing every entry of ``A``, zeros included (fixed pattern)."""
+    from scipy import sparse
+
+    m, n = A.shape
+    indptr = np.arange(0, m * n + 1, m)
+    indices = np.tile(np.arange(m), n)
+    return sparse.csc_matrix(
+        (np.ascontiguousarray(A.T).ravel(), indices, indptr), (m, n)
+    )
+
+
+class _ProxQP:
+    """ProxQP dense, one solver per problem shape, with accurate settings."""
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[int, int], object] = {}
+
+    def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+        import proxsuite
+
+        n, m = v_u.shape[0], b.shape[0]
+        qp = self._cache.get((n, m))
+        u = np.full(m, _INF)
+        if qp is None:
+            qp = proxsuite.proxqp.dense.QP(n, 0, m)
+            qp.settings.eps_abs = ITERATIVE_EPS
+            qp.settings.eps_rel = 0.0
+            qp.settings.check_duality_gap = True
+            qp.settings.eps_duality_gap_abs = ITERATIVE_EPS
+            qp.settings.max_iter = ITERATIVE_MAX_ITER
+            qp.settings.verbose = False
+            qp.init(np.eye(n), -v_u, None, None, A, b, u)
+            self._cache[(n, m)] = qp
+        else:
+            qp.update(g=-v_u, C=A, l=b, u=u)
+        qp.solve()
+        status = qp.results.info.status
+        if status != proxsuite.proxqp.PROXQP_SOLVED:
+            raise BackendError(f"proxqp status {status}")
+        return np.array(qp.results.x, dtype=np.float64)
+
+
+#: Settings passed through qpsolvers to make its backends accurate.
+QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
+    "osqp": {
+        "eps_abs": ITERATIVE_EPS,
+        "eps_rel": ITERATIVE_EPS,
+        "max_iter": ITERATIVE_MAX_ITER,
+        "polishing": False,
+        "verbose": False,
+    },
+    "proxqp": {
+        "eps_abs": ITERATIVE_EPS,
+        "eps_rel": 0.0,
+        "check_duality_gap": True,
+        "eps_duality_gap_abs": ITERATIVE_EPS,
+        "max_iter": ITERATIVE_MAX_ITER,
+    },
+}
+
+
+def _via_qpsolvers(name: str) -> Backend:
+    def backend(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+        import qpsolvers
+
+        P, G = np.eye(v_u.shape[0]), -A
+        if name in qpsolvers.sparse_solvers and name not in qpsolvers.dense_solvers:
+            from scipy import sparse
+
+            P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
+        problem = qpsolvers.Problem(P, -v_u, G, -b)
+        try:
+            solution = qpsolvers.solve_problem(
+                problem, solver=name, **QPSOLVERS_SETTINGS.get(name, {})
+            )
+        except Exception as err:  # any backend error is a failure, never a crash
+            raise BackendError(f"qpsolvers/{name} raised {err!r}") from err
+        if not solution.found or solution.x is None:
+            raise BackendError(f"qpsolvers/{name} found no solution")
+        return np.asarray(solution.x, dtype=np.float64)
+
+    return backend
+
+
+#: Backends with a native fast path, and the module each needs.
+NATIVE: dict[str, tuple[str, Callable[[], Backend]]] = {
+    "daqp": ("daqp", lambda: _daqp),
+    "osqp": ("osqp", _OSQP),
+    "proxqp": ("proxsuite", _ProxQP),
+    "quadprog": ("quadprog", lambda: _quadprog),
+}
+_INSTALL = {"quadprog": "quadprog", "clarabel": "clarabel", "piqp": "piqp"}
+_backends: dict[str, Backend] = {}
+
+
+def known_solvers() -> list[str]:
+    """Every solver name qpslide accepts (installed or not)."""
+    import qpsolvers.solvers as qs
+
+    names = {
+        k[: -len("_solve_problem")] for k in dir(qs) if k.endswith("_solve_problem")
+    }
+    return sorted(names | set(NATIVE))
+
+
+def installed_solvers() -> list[str]:
+    """Names of the solvers usable here: native paths first, then qpsolvers'."""
+    import qpsolvers
+
+    native = [k for k, (mod, _) in NATIVE.items() if importlib.util.find_spec(mod)]
+    return native + sorted(set(qpsolvers.available_solvers) - set(native))
+
+
+def get_backend(solver: str) -> Backend:
+    """The backend callable for ``solver``, built once and cached.
+
+    Args:
+        solver: ``"daqp"``, ``"osqp"``, ``"proxqp"``, ``"quadprog"`` (native), any
+            qpsolvers name, or ``"qpsolvers:NAME"``.
+
+    Raises:
+        UnknownSolverError: Neither qpslide nor qpsolvers knows the name.
+        SolverNotInstalledError: The name is known but its package is missing.
+    """
+    backend = _backends.get(solver)
+    if backend is not None:
+        return backend
+    through_qpsolvers = solver.startswith("qpsolvers:")
+    name = solver.split(":", 1)[1] if through_qpsolvers else solver
+    if name not in known_solvers():
+        raise UnknownSolverError(solver, known_solvers())
+    if name in NATIVE and not through_qpsolvers:
+        module, factory = NATIVE[name]
+        if importlib.util.find_spec(module) is None:
+            _not_installed(name)
+        backend = factory()
+    else:
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            _not_installed(name)
+        backend = _via_qpsolvers(name)
+    _backends[solver] = backend
+    return backend
+
+
+def _not_installed(name: str) -> None:
+    extra = _INSTALL.get(name)
+    install = (
+        f'pip install "qpslide[{extra}]"'
+        if extra
+        else f'pip install "qpsolvers[{name}]"'
+    )
+    raise SolverNotInstalledError(name, install, installed_solvers())

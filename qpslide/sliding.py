@@ -1,0 +1,270 @@
+r"""The public sliding call: the allowed velocity closest to the user's.
+
+.. math::  v_m = \arg\min_v \|v - v_u\|^2 \quad \text{s.t.} \quad A v \ge b
+
+Methods:
+* ``"enumeration"`` (default): exact closed form in R^2 and R^3
+  (:mod:`qpslide.methods.enumeration`, proof in its docstring).
+* ``"qp"``: a QP backend, any dimension (:mod:`qpslide.methods.qp`); every answer
+  is certified (:mod:`qpslide.methods.certificate`). A failed or rejected solve is
+  replaced by the exact enumeration when ``fallback=True`` and ``n`` is 2 or 3
+  (``result.fallback`` says so); otherwise :class:`~qpslide.errors.SolverFailedError`.
+* ``"paper"``: the paper's literal rule (:mod:`qpslide.methods.paper`), ``b = 0``
+  only; feasible, but not the projection (can be faster than the user asked).
+
+Tolerances are relative to the problem's scale
+:math:`s = \max(\|v_u\|, \max_i |\hat b_i|)` on unit rows: an answer may violate a
+row by at most ``FEAS_RTOL * s``; this gate is applied to every answer of every
+method before it is returned.
+
+Infeasible sets (possible only when some :math:`b_i > 0`) raise
+:class:`~qpslide.errors.InfeasibleLimitationsError` naming the conflicting rows, or,
+with ``on_infeasible="least_violation"``, relax each row's offset by the least
+amount that makes the rows consistent (:mod:`qpslide.methods.least_violation`) and
+answer the relaxed problem; ``result.relaxation`` reports the amounts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from qpslide.errors import (
+    InfeasibleLimitationsError,
+    InvalidInputError,
+    QPSlideError,
+    SolverFailedError,
+    UnknownMethodError,
+)
+from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.methods import certificate, enumeration, least_violation, paper, qp
+from qpslide.result import SlidingResult
+
+METHODS = ("enumeration", "qp", "paper")
+ON_INFEASIBLE = ("raise", "least_violation")
+#: Default backend of ``method="qp"``.
+DEFAULT_SOLVER = "daqp"
+#: Largest violation of a unit row an answer may have, relative to the scale.
+FEAS_RTOL = 1e-9
+#: Slack under which a row counts as tight (active), relative to the scale.
+ACTIVE_RTOL = 1e-7
+#: Largest distance of a certified QP answer to the optimum, relative to the scale.
+ACCURACY_RTOL = 1e-7
+
+
+def slide(
+    v_user: object,
+    normals: object,
+    offsets: object | None = None,
+    *,
+    method: str = "enumeration",
+    solver: str | None = None,
+) -> np.ndarray:
+    """The sliding velocity: ``v_user`` projected onto ``{v : normals v >= offsets}``.
+
+    Args:
+        v_user: The velocity the user commands, shape (n,) (for the end-effector,
+            [m/s] in the base frame).
+        normals: Row normals :math:`A`, shape (m, n).
+        offsets: Offsets :math:`b`, shape (m,); ``None`` for zeros.
+        method: ``"enumeration"``, ``"qp"`` or ``"paper"``.
+        solver: The QP backend for ``method="qp"`` (default ``"daqp"``).
+
+    Returns:
+        The sliding velocity, shape (n,).
+
+    Raises:
+        InvalidInputError: Bad shapes, NaN/inf, zero normals, a method that does
+            not fit the problem.
+        UnknownMethodError, UnknownSolverError, SolverNotInstalledError,
+        SolverFailedError, InfeasibleLimitationsError: see :func:`solve`.
+    """
+    return solve(
+        HalfSpaces(normals, offsets), v_user, method=method, solver=solver
+    ).velocity
+
+
+def solve(
+    problem: HalfSpaces,
+    v_user: object,
+    *,
+    method: str = "enumeration",
+    solver: str | None = None,
+    fallback: bool = True,
+    on_infeasible: str = "raise",
+) -> SlidingResult:
+    """Solve a built problem and say which limitations shaped the answer.
+
+    Args:
+        problem: The limitations.
+        v_user: The user's velocity, shape (problem.n,).
+        method: ``"enumeration"``, ``"qp"`` or ``"paper"``.
+        solver: QP backend (``method="qp"`` only); see
+            :func:`qpslide.methods.qp.get_backend`.
+        fallback: With ``method="qp"``, answer by the exact enumeration when the
+            backend fails or its answer is rejected (n = 2 or 3 only).
+        on_infeasible: ``"raise"`` or ``"least_violation"``.
+
+    Returns:
+        A :class:`~qpslide.result.SlidingResult`.
+
+    Raises:
+        InvalidInputError: ``v_user`` of the wrong shape or not finite; a
+            ``solver`` without ``method="qp"``; the enumeration or the paper's
+            rule outside R^2/R^3; the paper's rule with non-zero offsets.
+        UnknownMethodError: ``method`` is not one of :data:`METHODS`.
+        UnknownSolverError: No such QP solver.
+        SolverNotInstalledError: The solver's package is missing.
+        SolverFailedError: The backend's answer was rejected and no fallback
+            applies.
+        InfeasibleLimitationsError: The rows contradict each other and
+            ``on_infeasible="raise"``.
+    """
+    if not isinstance(problem, HalfSpaces):
+        raise InvalidInputError("problem", "expected a qpslide.HalfSpaces")
+    v_u = as_vector(v_user, "v_user", problem.n)
+    solver = _check_options(problem, method, solver, on_infeasible)
+    A, b = problem.unit_normals, problem.unit_offsets
+    scale = max(float(np.sqrt(v_u @ v_u)), float(np.abs(b).max()) if b.size else 0.0)
+    if problem.m == 0 or scale == 0.0:
+        return _result(problem, v_u, v_u.copy(), method, solver, scale)
+    feas_tol = FEAS_RTOL * scale
+    answer = _answer(problem, b, v_u, method, solver, fallback, scale)
+    relaxation = None
+    if answer is None:  # infeasible
+        relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
+        conflict = np.flatnonzero(b - relaxed > feas_tol)
+        if on_infeasible == "raise" or conflict.size == 0:
+            _raise_infeasible(problem, conflict, (b - relaxed) * problem.norms)
+        answer = _answer(problem, relaxed, v_u, method, solver, fallback, scale)
+        if answer is None:
+            raise QPSlideError("the relaxed limitations are still infeasible (a bug)")
+        b = relaxed
+        relaxation = (problem.unit_offsets - relaxed) * problem.norms
+    velocity, cert, why = answer
+    slack = A @ velocity - b
+    if slack.min() < -feas_tol:  # the gate: nothing that violates a row leaves
+        raise SolverFailedError(
+            str(solver or method), f"answer violates a row by {-slack.min():.3g}"
+        )
+    return _result(
+        problem, v_u, velocity, method, solver, scale, slack, cert, why, relaxation
+    )
+
+
+def _check_options(
+    problem: HalfSpaces, method: str, solver: str | None, on_infeasible: str
+) -> str | None:
+    if method not in METHODS:
+        raise UnknownMethodError(str(method), METHODS)
+    if on_infeasible not in ON_INFEASIBLE:
+        raise InvalidInputError("on_infeasible", f"expected one of {ON_INFEASIBLE}")
+    if method != "qp":
+        if solver is not None:
+            raise InvalidInputError(
+                "solver", f"only used with method='qp', not {method!r}"
+            )
+        if problem.n not in (2, 3):
+            raise InvalidInputError(
+                "normals",
+                f"method {method!r} works in R^2 and R^3, got n = "
+                f"{problem.n}; use method='qp'",
+            )
+        if method == "paper" and not problem.homogeneous:
+            raise InvalidInputError(
+                "offsets", "the paper's rule is defined for b = 0 only"
+            )
+        return None
+    solver = DEFAULT_SOLVER if solver is None else solver
+    if not isinstance(solver, str):
+        raise InvalidInputError("solver", f"expected a solver name, got {solver!r}")
+    qp.get_backend(solver)  # raises now for unknown or missing solvers
+    return solver
+
+
+def _answer(problem, b, v_u, method, solver, fallback, scale):  # type: ignore[no-untyped-def]
+    """``(velocity, certificate, fallback_reason)``, or ``None`` when infeasible."""
+    tol = FEAS_RTOL * scale
+    if method == "paper":
+        return paper.paper_rule(problem.unit_normals, v_u, tol), None, ""
+    if method == "enumeration":
+        v = _enumerate(problem, b, v_u, tol)
+        return None if v is None else (v, None, "")
+    return _qp_answer(problem, b, v_u, solver, fallback, scale)
+
+
+def _enumerate(problem: HalfSpaces, b: np.ndarray, v_u: np.ndarray, tol: float):  # type: ignore[no-untyped-def]
+    project = enumeration.project3 if problem.n == 3 else enumeration.project2
+    offsets = b.tolist()
+    v = project(
+        problem.unit_normals.tolist(), offsets, v_u.tolist(), tol, not any(offsets)
+    )
+    return None if v is None else np.array(v)
+
+
+def _qp_answer(problem, b, v_u, solver, fallback, scale):  # type: ignore[no-untyped-def]
+    A = problem.unit_normals
+    backend = qp.get_backend(solver)
+    try:
+        raw = backend(A, b / scale, v_u / scale) * scale
+    except qp.BackendError as err:
+        reason, cert = str(err), None
+    else:
+        cert = certificate.certify(
+            A,
+            b,
+            v_u,
+            raw,
+            feas_tol=FEAS_RTOL * scale,
+            active_tol=ACTIVE_RTOL * scale,
+            accuracy=ACCURACY_RTOL * scale,
+        )
+        if cert.accepted:
+            return raw, cert, ""
+        reason = f"answer {cert.reason}"
+    if fallback and problem.n in (2, 3):
+        v = _enumerate(problem, b, v_u, FEAS_RTOL * scale)
+        return None if v is None else (v, cert, reason)
+    if (b > 0).any():  # only then can the rows be inconsistent
+        relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
+        if (b - relaxed > FEAS_RTOL * scale).any():
+            return None
+    raise SolverFailedError(solver, reason)
+
+
+def _raise_infeasible(
+    problem: HalfSpaces, rows: np.ndarray, violation: np.ndarray
+) -> None:
+    rows = rows if rows.size else np.flatnonzero(problem.offsets > 0)
+    raise InfeasibleLimitationsError(
+        rows.tolist(), [problem.labels[i] for i in rows], violation[rows].tolist()
+    )
+
+
+def _result(  # type: ignore[no-untyped-def]
+    problem,
+    v_u,
+    velocity,
+    method,
+    solver,
+    scale,
+    slack=None,
+    cert=None,
+    why="",
+    relaxation=None,
+):
+    if slack is None:
+        slack = problem.slack(velocity)
+    active = tuple(np.flatnonzero(slack <= ACTIVE_RTOL * scale).tolist())
+    return SlidingResult(
+        velocity=velocity,
+        v_user=v_u,
+        active=active,
+        active_labels=tuple(problem.labels[i] for i in active),
+        method=method,
+        solver=solver,
+        modified=bool(np.any(velocity != v_u)),
+        certificate=cert,
+        fallback=bool(why),
+        fallback_reason=why,
+        relaxation=relaxation,
+    )
