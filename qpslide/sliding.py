@@ -49,6 +49,9 @@ FEAS_RTOL = 1e-9
 ACTIVE_RTOL = 1e-7
 #: Largest distance of a certified QP answer to the optimum, relative to the scale.
 ACCURACY_RTOL = 1e-7
+#: Rows relaxed by more than this (relative) in phase 1 are the conflicting ones;
+#: phase 1's regularisation relaxes consistent rows by ~1e-10 relative at most.
+CONFLICT_RTOL = 1e-7
 
 
 def slide(
@@ -132,7 +135,7 @@ def solve(
     relaxation = None
     if answer is None:  # infeasible
         relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
-        conflict = np.flatnonzero(b - relaxed > feas_tol)
+        conflict = np.flatnonzero(b - relaxed > CONFLICT_RTOL * scale)
         if on_infeasible == "raise" or conflict.size == 0:
             _raise_infeasible(problem, conflict, (b - relaxed) * problem.norms)
         answer = _answer(problem, relaxed, v_u, method, solver, fallback, scale)
@@ -204,8 +207,9 @@ def _enumerate(problem: HalfSpaces, b: np.ndarray, v_u: np.ndarray, tol: float):
 def _qp_answer(problem, b, v_u, solver, fallback, scale):  # type: ignore[no-untyped-def]
     A = problem.unit_normals
     backend = qp.get_backend(solver)
+    writable = np.array(A)  # some backends refuse read-only buffers
     try:
-        raw = backend(A, b / scale, v_u / scale) * scale
+        raw = backend(writable, b / scale, v_u / scale) * scale
     except qp.BackendError as err:
         reason, cert = str(err), None
     else:
@@ -226,7 +230,7 @@ def _qp_answer(problem, b, v_u, solver, fallback, scale):  # type: ignore[no-unt
         return None if v is None else (v, cert, reason)
     if (b > 0).any():  # only then can the rows be inconsistent
         relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
-        if (b - relaxed > FEAS_RTOL * scale).any():
+        if (b - relaxed > CONFLICT_RTOL * scale).any():
             return None
     raise SolverFailedError(solver, reason)
 

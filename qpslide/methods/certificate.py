@@ -105,14 +105,13 @@ def _certified_optimum(
     if P.size == 0:
         candidate = v_u
     else:
-        AP = A[P]
-        try:
-            mu = np.linalg.solve(AP @ AP.T, b[P] - AP @ v_u)
-        except np.linalg.LinAlgError:
-            return None
+        AP = A[P]  # rounding can leave duplicated rows in P: least squares, not solve
+        mu = np.linalg.lstsq(AP @ AP.T, b[P] - AP @ v_u, rcond=None)[0]
         if (mu < -feas_tol).any():
             return None
         candidate = v_u + AP.T @ mu
+        if np.abs(AP @ candidate - b[P]).max() > feas_tol:  # complementarity
+            return None
     if b.size and (A @ candidate - b).min() < -feas_tol:
         return None
     return candidate

@@ -22,7 +22,7 @@ import numpy as np
 from qpslide.errors import SolverFailedError
 
 #: Weight of the velocity term in phase 1 (dimensionless, rows and v_u unit-scaled).
-REGULARISATION = 1e-8
+REGULARISATION = 1e-10
 
 
 def relaxed_offsets(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:

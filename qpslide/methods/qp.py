@@ -30,8 +30,13 @@ Backend = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 #: Accuracy asked of iterative solvers (absolute and relative).
 ITERATIVE_EPS = 1e-10
-#: Iteration cap of iterative solvers.
-ITERATIVE_MAX_ITER = 100_000
+#: Iteration caps of the iterative solvers. On an infeasible set ProxQP does not
+#: stop by itself (1.7 million inner iterations, 30 s, measured), so both its
+#: outer and inner loops are capped; feasible problems here take <= 60 iterations.
+OSQP_MAX_ITER = 10_000
+PROXQP_MAX_ITER = 300
+#: DAQP's default primal tolerance (1e-6) lets answers violate rows by 1e-6.
+DAQP_PRIMAL_TOL = 1e-10
 _INF = 1e30
 
 
@@ -44,7 +49,7 @@ def _daqp(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
 
     n, m = v_u.shape[0], b.shape[0]
     x, _, exitflag, _ = daqp.solve(
-        np.eye(n), -v_u, np.array(A, order="C"), np.full(m, _INF), b.copy()
+        np.eye(n), -v_u, A, np.full(m, _INF), b, primal_tol=DAQP_PRIMAL_TOL
     )
     if exitflag < 1:
         raise BackendError(f"daqp exit flag {exitflag}")
@@ -88,7 +93,7 @@ class _OSQP:
                 verbose=False,
                 eps_abs=ITERATIVE_EPS,
                 eps_rel=ITERATIVE_EPS,
-                max_iter=ITERATIVE_MAX_ITER,
+                max_iter=OSQP_MAX_ITER,
                 polishing=False,  # OSQP prints "Polishing not needed" even if quiet
             )
             self._cache[(n, m)] = solver
@@ -131,7 +136,8 @@ class _ProxQP:
             qp.settings.eps_rel = 0.0
             qp.settings.check_duality_gap = True
             qp.settings.eps_duality_gap_abs = ITERATIVE_EPS
-            qp.settings.max_iter = ITERATIVE_MAX_ITER
+            qp.settings.max_iter = PROXQP_MAX_ITER
+            qp.settings.max_iter_in = PROXQP_MAX_ITER
             qp.settings.verbose = False
             qp.init(np.eye(n), -v_u, None, None, A, b, u)
             self._cache[(n, m)] = qp
@@ -149,7 +155,7 @@ QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
     "osqp": {
         "eps_abs": ITERATIVE_EPS,
         "eps_rel": ITERATIVE_EPS,
-        "max_iter": ITERATIVE_MAX_ITER,
+        "max_iter": OSQP_MAX_ITER,
         "polishing": False,
         "verbose": False,
     },
@@ -158,7 +164,7 @@ QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
         "eps_rel": 0.0,
         "check_duality_gap": True,
         "eps_duality_gap_abs": ITERATIVE_EPS,
-        "max_iter": ITERATIVE_MAX_ITER,
+        "max_iter": PROXQP_MAX_ITER,
     },
 }
 

@@ -1,0 +1,324 @@
+"""The sliding call: the paper's figures, the counterexamples, properties, errors."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from reference import kkt_residual, reference_projection
+
+import qpslide
+from qpslide.methods import qp as qp_backends
+from qpslide.methods.sequential import sequential_rule
+
+BACKENDS = qpslide.installed_solvers()
+SQ2 = np.sqrt(2.0)
+
+# Fig. 3 / Fig. 4: two planes meeting along the z axis at 45 degrees, the user's
+# velocity going toward both.
+FIG_A = np.array([[1.0, 0.0, 0.0], [-1.0, 1.0, 0.0]])
+FIG_V = np.array([-1.0, -2.0, 0.5])
+
+
+def test_fig3_sequential_processing_trespasses_the_first_limitation():
+    A, b = qpslide.HalfSpaces(FIG_A).unit_normals, np.zeros(2)
+    after_first = FIG_V - (A[0] @ FIG_V) * A[0]
+    assert A[1] @ after_first < 0  # still going toward the second limitation
+    v = sequential_rule(A, b, FIG_V)
+    assert A[0] @ v < -0.5  # the second projection goes back into the first
+
+
+@pytest.mark.parametrize("method", ["enumeration", "qp", "paper"])
+def test_fig4_simultaneous_processing_slides_along_the_intersection_line(method):
+    v = qpslide.slide(FIG_V, FIG_A, method=method)
+    np.testing.assert_allclose(v, [0.0, 0.0, 0.5], atol=1e-9)
+    direction = np.cross(FIG_A[0], FIG_A[1])
+    assert np.linalg.norm(np.cross(v, direction)) < 1e-9
+    result = qpslide.solve(qpslide.HalfSpaces(FIG_A), FIG_V, method=method)
+    assert result.active == (0, 1) and result.modified
+
+
+def test_paper_rule_sums_to_more_than_the_user_asked():
+    A, v_u = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]], [-1.0, 0.5, 1.0]
+    np.testing.assert_allclose(qpslide.slide(v_u, A, method="paper"), [0, 0.5, 2.0])
+    for backend in BACKENDS:
+        np.testing.assert_allclose(
+            qpslide.slide(v_u, A, method="qp", solver=backend), [0, 0.5, 1.0], atol=1e-7
+        )
+    np.testing.assert_allclose(qpslide.slide(v_u, A), [0, 0.5, 1.0], atol=1e-15)
+
+
+def test_line_candidates_need_only_one_violated_row():
+    A, v_u = [[0.0, 0.0, 1.0], [1.0, 0.0, -1.0]], [-0.5, 1.0, -1.0]
+    np.testing.assert_allclose(qpslide.slide(v_u, A), [0.0, 1.0, 0.0], atol=1e-15)
+    # the paper's rule (active rows only) stops the robot instead
+    np.testing.assert_allclose(qpslide.slide(v_u, A, method="paper"), 0.0)
+
+
+def test_a_cone_holding_only_the_origin_stops():
+    A = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    for method in ("enumeration", "qp"):
+        np.testing.assert_array_equal(
+            np.abs(qpslide.slide([0.3, -0.2, 0.9], A, method=method)) < 1e-9, True
+        )
+
+
+def test_empty_set_of_rows_returns_the_user_velocity():
+    r = qpslide.solve(qpslide.HalfSpaces.empty(3), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(r.velocity, [1.0, 2.0, 3.0])
+    assert not r.modified and r.active == ()
+
+
+def test_planar_case():
+    np.testing.assert_allclose(qpslide.slide([-1.0, 1.0], [[1.0, 0.0]]), [0.0, 1.0])
+    np.testing.assert_allclose(qpslide.slide([-1.0, -1.0], [[1, 0], [0, 1]]), [0, 0])
+    v = qpslide.slide([-1.0, 0.0], [[1, 0], [0, 1]], [0.5, -1.0])
+    np.testing.assert_allclose(v, [0.5, 0.0])
+
+
+def test_qp_route_works_in_joint_space_dimensions():
+    rng = np.random.default_rng(7)
+    A, v_u = rng.standard_normal((8, 6)), rng.standard_normal(6)
+    expected = reference_projection(A, np.zeros(8), v_u)
+    for backend in BACKENDS:
+        v = qpslide.slide(v_u, A, method="qp", solver=backend)
+        np.testing.assert_allclose(v, expected, atol=1e-7)
+
+
+# --- properties --------------------------------------------------------------
+
+small_ints = st.integers(-3, 3)
+
+
+@st.composite
+def problems(draw, n=None, offsets="zero"):
+    n = draw(st.sampled_from([2, 3])) if n is None else n
+    m = draw(st.integers(1, 8))
+    rows = []
+    for _ in range(m):
+        if rows and draw(st.booleans()):  # duplicate, parallel or opposite
+            rows.append(
+                rows[draw(st.integers(0, len(rows) - 1))]
+                * draw(st.sampled_from([1.0, 2.0, -1.0, -0.5]))
+            )
+        else:
+            row = np.array(draw(st.lists(small_ints, min_size=n, max_size=n)), float)
+            if not row.any():
+                row[0] = 1.0
+            rows.append(row)
+    scale = 10.0 ** draw(st.integers(-3, 3))
+    A = np.array(rows) * scale
+    v_u = np.array(draw(st.lists(st.integers(-5, 5), min_size=n, max_size=n)), float)
+    v_u *= 10.0 ** draw(st.integers(-3, 3))
+    if offsets == "any":
+        offsets = draw(st.sampled_from(["zero", "nonpositive"]))
+    if offsets == "zero":
+        b = np.zeros(m)
+    else:
+        b = -np.array(draw(st.lists(st.integers(0, 4), min_size=m, max_size=m)), float)
+        b *= np.linalg.norm(A, axis=1) * 10.0 ** draw(st.integers(-3, 3))
+    return A, b, v_u
+
+
+@settings(max_examples=300, deadline=None)
+@given(problems(offsets="any"))
+def test_enumeration_equals_the_independent_reference(p):
+    A, b, v_u = p
+    v = qpslide.slide(v_u, A, b)
+    expected = reference_projection(A, b, v_u)
+    s = max(np.linalg.norm(v_u), np.abs(b / np.linalg.norm(A, axis=1)).max(), 1e-300)
+    assert np.linalg.norm(v - expected) <= 1e-9 * s
+    assert kkt_residual(A, b, v_u, v) <= 1e-9
+
+
+@settings(max_examples=150, deadline=None)
+@given(problems(), st.sampled_from(BACKENDS))
+def test_every_backend_agrees_with_the_enumeration(p, backend):
+    A, b, v_u = p
+    exact = qpslide.slide(v_u, A, b)
+    result = qpslide.solve(
+        qpslide.HalfSpaces(A, b), v_u, method="qp", solver=backend, fallback=False
+    )
+    assert np.linalg.norm(result.velocity - exact) <= 1e-6 * max(
+        np.linalg.norm(v_u), 1e-300
+    )
+    if result.certificate is not None:  # None: nothing to solve (m = 0 or v_u = 0)
+        assert result.certificate.accepted
+
+
+@settings(max_examples=200, deadline=None)
+@given(problems())
+def test_properties_of_the_answer(p):
+    A, _b, v_u = p
+    v = qpslide.slide(v_u, A)
+    s = max(np.linalg.norm(v_u), 1e-300)
+    unit = A / np.linalg.norm(A, axis=1)[:, None]
+    assert (unit @ v).min() >= -1e-9 * s  # feasible
+    assert np.linalg.norm(v) <= np.linalg.norm(v_u) * (1 + 1e-12)  # never faster
+    np.testing.assert_allclose(qpslide.slide(v, A), v, atol=1e-12 * s)  # idempotent
+    perm = np.random.default_rng(0).permutation(len(A))
+    np.testing.assert_allclose(qpslide.slide(v_u, A[perm]), v, atol=1e-9 * s)
+    weights = 10.0 ** np.random.default_rng(1).uniform(-3, 3, len(A))
+    np.testing.assert_allclose(
+        qpslide.slide(v_u, A * weights[:, None]), v, atol=1e-9 * s
+    )
+
+
+@settings(max_examples=100, deadline=None)
+@given(problems())
+def test_a_feasible_velocity_is_returned_unchanged(p):
+    A, _, v_u = p
+    v = qpslide.slide(v_u, A)  # feasible by construction (to rounding)
+    r = qpslide.solve(qpslide.HalfSpaces(A), v)
+    assert np.linalg.norm(r.velocity - v) <= 1e-12 * np.linalg.norm(v_u)
+    inside = v_u if (A @ v_u).min() > 0 else v + 0.0 * v_u
+    if (A @ inside).min() > 0:  # strictly inside: returned bit for bit
+        r = qpslide.solve(qpslide.HalfSpaces(A), inside)
+        assert not r.modified
+        np.testing.assert_array_equal(r.velocity, inside)
+
+
+# --- infeasible sets -------------------------------------------------------------
+
+
+def test_infeasible_rows_are_named():
+    problem = qpslide.HalfSpaces(
+        [[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0]],
+        [1.0, 1.0, 0.0],
+        ["push+x", "push-x", "floor"],
+    )
+    for method in ("enumeration", "qp"):
+        with pytest.raises(qpslide.InfeasibleLimitationsError) as info:
+            qpslide.solve(problem, [0.0, 0.0, -1.0], method=method)
+        assert set(info.value.labels) == {"push+x", "push-x"}
+        np.testing.assert_allclose(sum(info.value.violation), 2.0, atol=1e-6)
+
+
+def test_least_violation_relaxes_only_the_conflicting_rows():
+    problem = qpslide.HalfSpaces(
+        [[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0]], [1.0, 1.0, 0.0]
+    )
+    r = qpslide.solve(problem, [0.0, 0.5, -1.0], on_infeasible="least_violation")
+    np.testing.assert_allclose(r.velocity, [0.0, 0.5, 0.0], atol=1e-6)
+    np.testing.assert_allclose(r.relaxation, [1.0, 1.0, 0.0], atol=1e-6)
+
+
+def test_qp_route_reports_infeasible_in_joint_space():
+    A = np.zeros((2, 5))
+    A[0, 0], A[1, 0] = 1.0, -1.0
+    with pytest.raises(qpslide.InfeasibleLimitationsError):
+        qpslide.solve(qpslide.HalfSpaces(A, [1.0, 1.0]), np.zeros(5), method="qp")
+
+
+# --- a wrong backend answer never leaves ------------------------------------------
+
+
+@pytest.fixture
+def lying_backend(monkeypatch):
+    """daqp replaced by a backend that says 'solved' with a wrong answer."""
+    monkeypatch.setitem(
+        qp_backends._backends, "daqp", lambda A, b, v_u: v_u * 0.5 + 1.0
+    )
+
+
+def test_rejected_answer_falls_back_to_the_exact_route(lying_backend):
+    r = qpslide.solve(qpslide.HalfSpaces(FIG_A), FIG_V, method="qp", solver="daqp")
+    assert r.fallback and "answer" in r.fallback_reason
+    np.testing.assert_allclose(r.velocity, [0.0, 0.0, 0.5], atol=1e-12)
+
+
+def test_rejected_answer_raises_without_fallback(lying_backend):
+    with pytest.raises(qpslide.SolverFailedError):
+        qpslide.solve(
+            qpslide.HalfSpaces(FIG_A), FIG_V, method="qp", solver="daqp", fallback=False
+        )
+    with pytest.raises(qpslide.SolverFailedError):  # n = 4: no exact route
+        qpslide.solve(
+            qpslide.HalfSpaces(np.eye(4)), -np.ones(4), method="qp", solver="daqp"
+        )
+
+
+def test_osqp_at_its_defaults_would_be_rejected():
+    """NOTES.md: OSQP's defaults say 'solved' with wrong answers; the check catches it."""
+    import osqp
+    from scipy import sparse
+
+    from qpslide.methods.certificate import certify
+
+    rng = np.random.default_rng(3)
+    rejected = 0
+    for _ in range(200):
+        A = rng.standard_normal((6, 3))
+        A /= np.linalg.norm(A, axis=1)[:, None]
+        v_u = rng.standard_normal(3)
+        solver = osqp.OSQP()
+        solver.setup(
+            sparse.csc_matrix(np.eye(3)),
+            -v_u,
+            sparse.csc_matrix(A),
+            np.zeros(6),
+            np.full(6, np.inf),
+            verbose=False,
+        )
+        x = solver.solve().x
+        cert = certify(
+            A, np.zeros(6), v_u, x, feas_tol=1e-9, active_tol=1e-7, accuracy=1e-7
+        )
+        exact = qpslide.slide(v_u, A)
+        if np.linalg.norm(x - exact) > 1e-6:
+            assert not cert.accepted
+            rejected += 1
+    assert rejected > 0
+
+
+# --- errors ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("v_user", "normals", "offsets", "argument"),
+    [
+        ([np.nan, 0, 0], [[1, 0, 0]], None, "v_user"),
+        ([np.inf, 0, 0], [[1, 0, 0]], None, "v_user"),
+        ([0, 0, 0], [[np.nan, 0, 0]], None, "normals"),
+        ([0, 0, 0], [[1, 0, 0]], [np.inf], "offsets"),
+        ([0, 0], [[1, 0, 0]], None, "v_user"),
+        ([0, 0, 0], [1, 0, 0], None, "normals"),
+        ([0, 0, 0], [[1, 0, 0]], [0, 0], "offsets"),
+        ([0, 0, 0], [[0, 0, 0]], None, "normals"),
+        ([0, 0, 0], [["a", 0, 0]], None, "normals"),
+        ([[0, 0, 0]], [[1, 0, 0]], None, "v_user"),
+    ],
+)
+def test_bad_input_is_a_clear_error(v_user, normals, offsets, argument):
+    with pytest.raises(qpslide.InvalidInputError) as info:
+        qpslide.slide(v_user, normals, offsets)
+    assert info.value.argument == argument
+
+
+def test_unknown_method_and_solver():
+    with pytest.raises(qpslide.UnknownMethodError):
+        qpslide.slide([1, 0, 0], [[1, 0, 0]], method="magic")
+    with pytest.raises(qpslide.UnknownSolverError):
+        qpslide.slide([1, 0, 0], [[1, 0, 0]], method="qp", solver="no-such-solver")
+    with pytest.raises(qpslide.InvalidInputError):
+        qpslide.slide([1, 0, 0], [[1, 0, 0]], solver="daqp")  # solver needs method="qp"
+    with pytest.raises(qpslide.InvalidInputError):
+        qpslide.slide(np.ones(4), np.eye(4))  # enumeration is for R^2 and R^3
+    with pytest.raises(qpslide.InvalidInputError):
+        qpslide.slide([1, 0, 0], [[1, 0, 0]], [-1.0], method="paper")
+
+
+def test_missing_solver_names_its_install_command(monkeypatch):
+    monkeypatch.setattr(qp_backends, "_backends", {})
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "quadprog" else real(name, *a),
+    )
+    with pytest.raises(qpslide.SolverNotInstalledError) as info:
+        qpslide.slide([1, 0, 0], [[1, 0, 0]], method="qp", solver="quadprog")
+    assert 'pip install "qpslide[quadprog]"' in str(info.value)
