@@ -1,0 +1,320 @@
+"""The kinematics step of a control tick: one forward pass, everything cached.
+
+A :class:`KinematicState` is built once per tick from one configuration ``q``. It
+runs ``pin.computeJointJacobians`` (which also does the forward kinematics) and
+``pin.updateFramePlacements`` once, copies what it needs out of the shared
+``pin.Data`` and is afterwards an immutable snapshot: a later tick that reuses the
+same ``pin.Data`` does not change it.
+
+Frames and units: the world frame is the robot's base (root) frame, z up; every
+position is in metres, every Jacobian maps joint velocities [rad/s or m/s] to
+linear velocities [m/s] expressed in the world frame.
+
+Point Jacobians are formed from the cached world joint Jacobians. After
+``computeJointJacobians``, column k of ``data.J`` is the spatial velocity
+``(v_O, ω)`` of joint k's motion expressed in the world frame at the world origin
+O. A point ``p`` (world coordinates) rigidly attached to joint j moves with::
+
+    v_p = v_O + ω × p = (J_v − [p]× J_ω) q̇,
+
+restricted to the columns of the joints that support joint j (a precomputed
+0/1 support mask zeroes the others). Capsule ends and the end-effector point are
+placed in the world in a single product of the stacked joint placements
+``[H_j1 | ... | H_jG]`` (4 × 4G) with a block matrix of their homogeneous local
+coordinates, built once by :func:`build_layout`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from qpslide.capsule import Capsule
+from qpslide.errors import InvalidInputError, ModelError
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicLayout:
+    """What a :class:`KinematicState` needs to know about a robot, built once.
+
+    Attributes:
+        model: The (reduced) Pinocchio model.
+        data: The single ``pin.Data`` reused by every tick.
+        ee_frame_id: Id of the frame whose origin is the end-effector point.
+        link_joints: Name of a link, frame, joint or capsule → id of the joint
+            that carries it.
+        support_masks: ``support_masks[j, k] = 1.0`` iff velocity dof k moves
+            joint j, else 0.0. Shape (njoints, nv).
+        capsule_names: Name of every link capsule, length K.
+        capsule_joints: Joint carrying each capsule. Shape (K,), int.
+        capsule_radii: Radius of each capsule [m]. Shape (K,), read-only.
+        moving_joints: Joints other than the base carrying a capsule or the
+            end-effector point, G of them.
+        local_points: Block matrix of homogeneous local points: column 2k and
+            2k + 1 hold capsule k's ``[p0; 1]`` and ``[p1; 1]`` in the frame of
+            its joint, the last column the end-effector point; rows ``4g:4g+4``
+            belong to the g-th placement of ``[base,] moving_joints`` [m].
+            Shape (4 (G + has_base), 2K + 1).
+        has_base: Whether some capsule is attached to the base (joint 0).
+    """
+
+    model: pin.Model
+    data: pin.Data
+    ee_frame_id: int
+    link_joints: Mapping[str, int]
+    support_masks: np.ndarray
+    capsule_names: tuple[str, ...]
+    capsule_joints: np.ndarray
+    capsule_radii: np.ndarray
+    moving_joints: tuple[int, ...]
+    local_points: np.ndarray
+    has_base: bool
+
+    def joint_of(self, link: str) -> int:
+        """Id of the joint that carries ``link`` (link, frame, joint or capsule name).
+
+        Raises:
+            InvalidInputError: ``link`` names nothing in the model.
+        """
+        try:
+            return self.link_joints[link]
+        except (KeyError, TypeError):
+            raise InvalidInputError(
+                "link",
+                f"unknown link {link!r}; use a capsule name "
+                f"({', '.join(dict.fromkeys(self.capsule_names)) or 'none'}) "
+                "or any frame or joint name of robot.model",
+            ) from None
+
+
+def build_layout(
+    model: pin.Model, data: pin.Data, ee_frame_id: int, capsules: Sequence[Capsule]
+) -> KinematicLayout:
+    """Precompute the support masks, the name → joint map and the capsule arrays.
+
+    Args:
+        model: The robot's Pinocchio model.
+        data: Its single data.
+        ee_frame_id: Frame whose origin is the end-effector point.
+        capsules: Link capsules, each named after a frame or joint of ``model``
+            and expressed in the frame of that frame's parent joint.
+
+    Raises:
+        ModelError: A capsule names no frame or joint, or two share a name.
+        InvalidInputError: A capsule has non-finite ends or a radius <= 0.
+    """
+    link_joints = {f.name: int(f.parentJoint) for f in model.frames}
+    link_joints.update({n: j for j, n in enumerate(model.names)})
+    masks = np.zeros((model.njoints, model.nv))
+    for j in range(1, model.njoints):
+        for s in model.supports[j][1:]:
+            jm = model.joints[s]
+            masks[j, jm.idx_v : jm.idx_v + jm.nv] = 1.0
+    joints = [_capsule_joint(c, link_joints) for c in capsules]
+    names = tuple(c.name for c in capsules)
+    if len(set(names)) != len(names):
+        raise ModelError(f"capsule names must be unique (one per link), got {names}")
+    link_joints.update(zip(names, joints, strict=True))
+    ee = model.frames[ee_frame_id]
+    carriers = [j for j in joints for _ in "01"] + [int(ee.parentJoint)]
+    ends = [e for c in capsules for e in (c.p0, c.p1)] + [ee.placement.translation]
+    has_base = 0 in carriers
+    blocks = ([0] if has_base else []) + [j for j in dict.fromkeys(carriers) if j]
+    local = np.zeros((4 * len(blocks), len(ends)))
+    for col, (j, p) in enumerate(zip(carriers, ends, strict=True)):
+        g = blocks.index(j)
+        local[4 * g : 4 * g + 3, col] = p
+        local[4 * g + 3, col] = 1.0
+    radii = np.array([c.radius for c in capsules], dtype=float)
+    radii.flags.writeable = False
+    return KinematicLayout(
+        model=model,
+        data=data,
+        ee_frame_id=ee_frame_id,
+        link_joints=link_joints,
+        support_masks=masks,
+        capsule_names=names,
+        capsule_joints=np.array(joints, dtype=np.intp),
+        capsule_radii=radii,
+        moving_joints=tuple(blocks[1:] if has_base else blocks),
+        local_points=local,
+        has_base=has_base,
+    )
+
+
+def _capsule_joint(c: Capsule, link_joints: Mapping[str, int]) -> int:
+    """The joint carrying capsule ``c`` (checked)."""
+    if c.name not in link_joints:
+        raise ModelError(
+            f"capsule {c.name!r} does not name a link (frame) or joint of the "
+            "model: name each capsule after the link it covers"
+        )
+    ends = np.array([c.p0, c.p1], dtype=float)
+    if ends.shape != (2, 3) or not np.all(np.isfinite(ends)) or not c.radius > 0:
+        raise InvalidInputError(
+            "capsules", f"capsule {c.name!r} needs finite p0, p1 (3,), radius > 0"
+        )
+    return link_joints[c.name]
+
+
+_IDENTITY = np.eye(4)
+_LEVI_CIVITA = np.zeros((3, 3, 3))  # entry [c, a, b] = ε_abc; then shape (3, 9)
+for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_c, _a, _b], _LEVI_CIVITA[_b, _a, _c] = 1.0, -1.0
+_LEVI_CIVITA = _LEVI_CIVITA.reshape(3, 9)
+
+
+class KinematicState:
+    """Kinematics of one configuration, computed once per control tick.
+
+    Attributes:
+        q: The configuration (a private copy). Shape (nq,).
+        ee_position: End-effector reference point in the world frame [m].
+            Shape (3,).
+        ee_jacobian: Translational end-effector Jacobian, world-aligned
+            (``LOCAL_WORLD_ALIGNED``): ``v_ee = ee_jacobian @ q̇`` [m/s].
+            Shape (3, nv).
+        capsule_segments_world: Capsule axis end points in the world frame,
+            ``[k, 0] = p0``, ``[k, 1] = p1`` [m]. Shape (K, 2, 3).
+        capsule_radii: Capsule radii [m]. Shape (K,).
+    """
+
+    __slots__ = (
+        "_capsules",
+        "_layout",
+        "_world_jacobian",
+        "capsule_radii",
+        "capsule_segments_world",
+        "ee_jacobian",
+        "ee_position",
+        "q",
+    )
+
+    def __init__(self, layout: KinematicLayout, q: np.ndarray) -> None:
+        """Run the kinematics once for ``q``.
+
+        Args:
+            layout: The robot's layout (from ``Robot``).
+            q: Configuration, already checked to have shape (nq,).
+        """
+        model, data = layout.model, layout.data
+        self.q = np.array(q, dtype=float)
+        pin.computeJointJacobians(model, data, self.q)
+        pin.updateFramePlacements(model, data)
+        self.ee_jacobian = pin.getFrameJacobian(
+            model, data, layout.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )[:3]
+        self._world_jacobian = data.J.copy()  # (6, nv); data.J is a view
+        # Every capsule end and the end-effector point in one product:
+        # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
+        oMi = data.oMi
+        blocks = [oMi[j].homogeneous for j in layout.moving_joints]
+        if layout.has_base:
+            blocks.insert(0, _IDENTITY)
+        world = np.concatenate(blocks, axis=1) @ layout.local_points
+        k = len(layout.capsule_names)
+        self.ee_position = world[:3, -1]
+        self.capsule_segments_world = world[:3, :-1].T.reshape(k, 2, 3)
+        self.capsule_radii = layout.capsule_radii
+        self._layout = layout
+        self._capsules: tuple[Capsule, ...] | None = None
+
+    @property
+    def capsules_world(self) -> tuple[Capsule, ...]:
+        """The link capsules placed in the world (base) frame, built on first use.
+
+        Vectorised consumers should prefer ``capsule_segments_world`` and
+        ``capsule_radii``, which hold the same numbers without Python objects.
+        """
+        if self._capsules is None:
+            seg = self.capsule_segments_world
+            self._capsules = tuple(
+                Capsule(name, seg[k, 0], seg[k, 1], float(r))
+                for k, (name, r) in enumerate(
+                    zip(
+                        self._layout.capsule_names,
+                        self.capsule_radii.tolist(),
+                        strict=True,
+                    )
+                )
+            )
+        return self._capsules
+
+    def point_jacobian(self, link: str, point_world: np.ndarray) -> np.ndarray:
+        """Translational Jacobian of a point rigidly attached to ``link``.
+
+        ``v_p = J_p q̇`` with ``J_p = (J_v − [p]× J_ω) M_j``, from the cached world
+        joint Jacobian of the joint j carrying ``link`` (``M_j`` zeroes the
+        columns of the joints that do not move j). No new forward kinematics.
+
+        Args:
+            link: Capsule, link (frame) or joint name.
+            point_world: The point in world coordinates [m]. Shape (3,).
+
+        Returns:
+            Shape (3, nv) [m/rad or m/m], world-aligned.
+
+        Raises:
+            InvalidInputError: Unknown ``link`` or ``point_world`` not 3 numbers.
+        """
+        mask = self._layout.support_masks[self._layout.joint_of(link)]
+        x, y, z = _three_floats(point_world)
+        shift = np.array(
+            (
+                (1.0, 0.0, 0.0, 0.0, z, -y),
+                (0.0, 1.0, 0.0, -z, 0.0, x),
+                (0.0, 0.0, 1.0, y, -x, 0.0),
+            )
+        )
+        return (shift @ self._world_jacobian) * mask
+
+    def capsule_point_jacobians(
+        self, capsules: Sequence[int] | np.ndarray, points_world: np.ndarray
+    ) -> np.ndarray:
+        """Batched :meth:`point_jacobian` for points on capsules given by index.
+
+        Args:
+            capsules: Index (into ``capsules_world``) of the capsule each point is
+                attached to. Shape (m,), int.
+            points_world: The points in world coordinates [m]. Shape (m, 3).
+
+        Returns:
+            ``out[i] = J_{p_i}``. Shape (m, 3, nv).
+
+        Raises:
+            InvalidInputError: Shapes do not match or an index is out of range.
+        """
+        idx = np.asarray(capsules, dtype=np.intp).reshape(-1)
+        pts = np.asarray(points_world, dtype=float)
+        if pts.shape != (idx.size, 3):
+            raise InvalidInputError(
+                "points_world",
+                f"expected shape ({idx.size}, 3) (one point per capsule index), "
+                f"got {pts.shape}",
+            )
+        k = len(self._layout.capsule_names)
+        if idx.size and (idx.min() < -k or idx.max() >= k):
+            raise InvalidInputError(
+                "capsules", f"capsule indices must lie in [0, {k}), got {idx}"
+            )
+        # (ω × p)_a = ε_abc ω_b p_c: all m matrices (ε_abc p_c)_ab in one product.
+        cross = (pts @ _LEVI_CIVITA).reshape(3 * idx.size, 3)
+        jac = self._world_jacobian
+        out = (cross @ jac[3:]).reshape(idx.size, 3, jac.shape[1]) + jac[:3]
+        out *= self._layout.support_masks[self._layout.capsule_joints[idx]][:, None, :]
+        return out
+
+
+def _three_floats(point: np.ndarray) -> tuple[float, float, float]:
+    """Return ``point`` as three Python floats, or raise InvalidInputError."""
+    try:
+        x, y, z = np.asarray(point, dtype=float).reshape(3).tolist()
+    except (ValueError, TypeError):
+        raise InvalidInputError(
+            "point_world",
+            f"expected 3 coordinates [m] (shape (3,)), got {point!r}",
+        ) from None
+    return x, y, z

@@ -1,0 +1,376 @@
+"""A robot arm for qpslide: reduced Pinocchio model, end-effector point, capsules.
+
+Conventions:
+    * World frame = the model's root (base) frame, z up. SI units: m, s, rad.
+    * ``q`` is a Pinocchio configuration, shape (nq,). A continuous (unbounded)
+      revolute joint takes two entries ``(cos θ, sin θ)`` and one velocity dof,
+      so ``q = zeros(nq)`` is in general *not* a configuration.
+    * "Angles" are one number per velocity dof, shape (nv,): the joint value for
+      revolute/prismatic joints, ``atan2(sin θ, cos θ) ∈ (−π, π]`` for
+      continuous ones (whose limits are ``±inf``).
+    * Capsules are expressed in the frame of the joint that carries them.
+
+``check_configuration`` accepts a joint ``JOINT_LIMIT_TOLERANCE`` beyond its limits
+and ``|cos² + sin² − 1| <= NORM_TOLERANCE`` for continuous joints, so that a
+configuration read back from a controller or clamped in floating point passes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from qpslide.capsule import Capsule
+from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
+from qpslide.kinematics import KinematicState, build_layout
+
+JOINT_LIMIT_TOLERANCE = 1e-6
+"""Slack [rad or m] beyond a joint limit still accepted by ``check_configuration``."""
+NORM_TOLERANCE = 1e-6
+"""Accepted ``|cos^2 + sin^2 - 1|`` of a continuous joint's pair."""
+EE_FRAME = "qpslide_end_effector"
+"""Name of the operational frame qpslide adds at the end-effector point."""
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+class Robot:
+    """A serial arm with revolute, prismatic or continuous joints.
+
+    One ``pin.Data`` serves every kinematics call: a Robot is not thread-safe,
+    use one per thread.
+
+    Attributes:
+        name: Robot name.
+        model: The Pinocchio model (reduced, plus the ``EE_FRAME`` frame).
+        data: The single ``pin.Data`` every kinematics call reuses.
+        nq: Configuration size.
+        nv: Number of velocity dofs (actuated joints).
+        joint_names: Name of the joint of each velocity dof, length nv.
+        lower: Lower angle limits [rad or m]; ``-inf`` if continuous. Shape (nv,).
+        upper: Upper angle limits [rad or m]; ``+inf`` if continuous. Shape (nv,).
+        home: A valid configuration. Shape (nq,), read-only.
+        capsules: Link capsules, each in the frame of the joint carrying it.
+        end_effector_frame: Frame the end-effector point is attached to.
+        end_effector_offset: The point in that frame [m]. Shape (3,).
+        urdf_path: The URDF the model came from, or None.
+        package_dirs: Directories resolving its ``package://`` mesh URIs (a list,
+            as ``pin.buildGeomFromUrdf(..., package_dirs=)`` wants), or None.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        end_effector_frame: str,
+        end_effector_offset: Sequence[float] = (0.0, 0.0, 0.0),
+        capsules: Sequence[Capsule] = (),
+        home_angles: Sequence[float] | None = None,
+        name: str = "robot",
+        urdf_path: Path | None = None,
+        package_dirs: Sequence[str] | None = None,
+    ) -> None:
+        """Wrap a (reduced) model. Prefer :func:`load_robot`.
+
+        Raises:
+            ModelError: Unsupported joint, unknown frame or capsule link, or an
+                invalid home posture.
+        """
+        self.model = pin.Model(model)
+        self.name, self.urdf_path = name, urdf_path
+        self.package_dirs = [str(p) for p in package_dirs] if package_dirs else None
+        self.nq, self.nv = self.model.nq, self.model.nv
+        self._index_joints()
+        self.end_effector_frame = end_effector_frame
+        self.end_effector_offset = _frozen(end_effector_offset)
+        ee_id = self._add_ee_frame(end_effector_frame, self.end_effector_offset)
+        self.data = self.model.createData()
+        self.capsules = tuple(capsules)
+        self._layout = build_layout(self.model, self.data, ee_id, self.capsules)
+        self.home = self._make_home(home_angles)
+
+    def _index_joints(self) -> None:
+        m = self.model
+        plain_v, plain_q, cont_v, cont_q = [], [], [], []
+        names, lower, upper = [], [], []
+        for j in range(1, m.njoints):
+            jm = m.joints[j]
+            if jm.nv != 1 or jm.nq not in (1, 2):
+                raise ModelError(
+                    f"joint {m.names[j]!r} ({jm.shortname()}) is not supported: "
+                    "qpslide handles revolute, prismatic and continuous joints; "
+                    "lock it with locked_joints"
+                )
+            names.append(m.names[j])
+            if jm.nq == 1:
+                plain_v.append(jm.idx_v)
+                plain_q.append(jm.idx_q)
+                lower.append(m.lowerPositionLimit[jm.idx_q])
+                upper.append(m.upperPositionLimit[jm.idx_q])
+            else:
+                cont_v.append(jm.idx_v)
+                cont_q.append(jm.idx_q)
+                lower.append(-np.inf)
+                upper.append(np.inf)
+        self.joint_names = tuple(names)
+        self.lower, self.upper = _frozen(lower), _frozen(upper)
+        self._plain_v, self._plain_q = np.array(plain_v, int), np.array(plain_q, int)
+        self._cont_v, self._cont_c = np.array(cont_v, int), np.array(cont_q, int)
+        self._cont_s = self._cont_c + 1
+        self._names_v = np.array(names)
+        self._plain_lo = self.lower[self._plain_v]
+        self._plain_hi = self.upper[self._plain_v]
+
+    def _add_ee_frame(self, frame: str, offset: np.ndarray) -> int:
+        m = self.model
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise InvalidInputError("end_effector_offset", "expected 3 finite numbers")
+        if not m.existFrame(frame):
+            raise ModelError(
+                f"end-effector frame {frame!r} not in the model; choose one of "
+                f"{', '.join(f.name for f in m.frames)}"
+            )
+        parent = m.getFrameId(frame)
+        f = m.frames[parent]
+        place = f.placement * pin.SE3(np.eye(3), offset)
+        op = pin.Frame(EE_FRAME, f.parentJoint, parent, place, pin.FrameType.OP_FRAME)
+        return m.addFrame(op)
+
+    def _make_home(self, home_angles: Sequence[float] | None) -> np.ndarray:
+        if home_angles is None:
+            a = self.angles(pin.neutral(self.model))
+            lo, hi, i = self.lower, self.upper, self._plain_v
+            out = i[(a[i] < lo[i]) | (a[i] > hi[i])]
+            a[out] = 0.5 * (lo[out] + hi[out])
+        else:
+            a = np.asarray(home_angles, dtype=float)
+        try:
+            return _frozen(self.check_configuration(self.configuration(a)))
+        except (ConfigurationError, InvalidInputError) as e:
+            raise ModelError(f"invalid home posture: {e}") from e
+
+    def angles(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles of a configuration: ``θ_k = q_k`` or ``atan2(s_k, c_k)``.
+
+        Args:
+            q: Configuration. Shape (nq,).
+
+        Returns:
+            Shape (nv,) [rad or m]; continuous joints in (−π, π].
+        """
+        q = self._as_q(q)
+        out = np.empty(self.nv)
+        out[self._plain_v] = q[self._plain_q]
+        out[self._cont_v] = np.arctan2(q[self._cont_s], q[self._cont_c])
+        return out
+
+    def configuration(self, angles: np.ndarray) -> np.ndarray:
+        """Configuration from joint angles (inverse of :meth:`angles`).
+
+        Args:
+            angles: Shape (nv,) [rad or m].
+
+        Returns:
+            Shape (nq,): continuous joints as ``(cos θ, sin θ)``. Limits unchecked.
+
+        Raises:
+            InvalidInputError: Wrong shape or non-finite entries.
+        """
+        a = np.asarray(angles, dtype=float)
+        if a.shape != (self.nv,) or not np.all(np.isfinite(a)):
+            raise InvalidInputError(
+                "angles", f"expected {self.nv} finite numbers, got {angles!r}"
+            )
+        q = np.empty(self.nq)
+        q[self._plain_q] = a[self._plain_v]
+        q[self._cont_c] = np.cos(a[self._cont_v])
+        q[self._cont_s] = np.sin(a[self._cont_v])
+        return q
+
+    def check_configuration(self, q: np.ndarray) -> np.ndarray:
+        """Check ``q`` (size, finiteness, cos/sin norm, limits) and return it.
+
+        Args:
+            q: Configuration. Shape (nq,).
+
+        Returns:
+            ``q`` as a float array. Shape (nq,).
+
+        Raises:
+            ConfigurationError: Wrong size, NaN/inf, a continuous joint's pair off
+                the unit circle by more than ``NORM_TOLERANCE``, or a joint beyond
+                its limits by more than ``JOINT_LIMIT_TOLERANCE``.
+        """
+        q = self._as_q(q)
+        if not np.all(np.isfinite(q)):
+            raise ConfigurationError("q", f"non-finite entries in {q}")
+        norm = np.hypot(q[self._cont_c], q[self._cont_s])
+        bad = np.flatnonzero(np.abs(norm**2 - 1.0) > NORM_TOLERANCE)
+        if bad.size:
+            k = self._cont_v[bad[0]]
+            raise ConfigurationError(
+                "q",
+                f"joint {self._names_v[k]}: (cos, sin) has norm {norm[bad[0]]:.9g}, "
+                "not 1; build q with robot.configuration(angles)",
+            )
+        a, lo, hi = q[self._plain_q], self._plain_lo, self._plain_hi
+        out = np.flatnonzero(
+            (a < lo - JOINT_LIMIT_TOLERANCE) | (a > hi + JOINT_LIMIT_TOLERANCE)
+        )
+        if out.size:
+            i = out[0]
+            raise ConfigurationError(
+                "q",
+                f"joint {self._names_v[self._plain_v[i]]} at {a[i]:.6g} is outside "
+                f"its limits [{lo[i]:.6g}, {hi[i]:.6g}]",
+            )
+        return q
+
+    def integrate(self, q: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarray:
+        """Configuration after moving at ``qdot`` for ``dt``: ``q ⊕ (q̇ dt)``.
+
+        Args:
+            q: Configuration. Shape (nq,).
+            qdot: Joint velocities [rad/s or m/s]. Shape (nv,).
+            dt: Duration [s].
+
+        Returns:
+            ``pin.integrate(model, q, qdot * dt)``. Shape (nq,).
+        """
+        q = self._as_q(q)
+        v = np.asarray(qdot, dtype=float)
+        if v.shape != (self.nv,) or not np.all(np.isfinite(v)):
+            raise InvalidInputError("qdot", f"expected {self.nv} finite numbers")
+        if not np.isfinite(dt):
+            raise InvalidInputError("dt", f"expected a finite duration, got {dt!r}")
+        return pin.integrate(self.model, q, v * float(dt))
+
+    def kinematics(self, q: np.ndarray) -> KinematicState:
+        """The kinematics of one control tick (one forward pass, all cached).
+
+        Args:
+            q: Configuration. Shape (nq,). Only its size is checked here (hot
+                path): call :meth:`check_configuration` for NaN and limits.
+
+        Returns:
+            End-effector position (3,) and Jacobian (3, nv), link capsules in the
+            world frame, cheap point Jacobians. Overwrites ``self.data``.
+        """
+        return KinematicState(self._layout, self._as_q(q))
+
+    def end_effector_position(self, q: np.ndarray) -> np.ndarray:
+        """End-effector point in the world frame [m]. Shape (3,)."""
+        return self.kinematics(q).ee_position
+
+    def end_effector_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Translational, world-aligned end-effector Jacobian. Shape (3, nv)."""
+        return self.kinematics(q).ee_jacobian
+
+    def point_jacobian(
+        self, q: np.ndarray, link: str, point_world: np.ndarray
+    ) -> np.ndarray:
+        """Jacobian of a world point rigidly attached to ``link``. Shape (3, nv).
+
+        See :meth:`qpslide.kinematics.KinematicState.point_jacobian`.
+        """
+        return self.kinematics(q).point_jacobian(link, point_world)
+
+    def _as_q(self, q: np.ndarray) -> np.ndarray:
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigurationError("q", f"not an array of numbers: {q!r}") from None
+        if q.shape != (self.nq,):
+            raise ConfigurationError(
+                "q",
+                f"expected shape ({self.nq},) for robot {self.name!r}, got {q.shape}; "
+                "continuous joints take (cos, sin): use robot.configuration(angles)",
+            )
+        return q
+
+
+def load_robot(
+    urdf_path: str | Path,
+    *,
+    locked_joints: Mapping[str, float],
+    end_effector_frame: str,
+    end_effector_offset: Sequence[float] = (0.0, 0.0, 0.0),
+    package_dirs: Sequence[str | Path] | None = None,
+    capsules: Sequence[Capsule] | None = None,
+    home_angles: Sequence[float] | None = None,
+    name: str | None = None,
+) -> Robot:
+    """Load a URDF and lock some joints: the kinematic model qpslide works with.
+
+    Args:
+        urdf_path: The URDF file.
+        locked_joints: Joint name → value [rad or m] it is locked at.
+        end_effector_frame: Frame (link) carrying the end-effector point.
+        end_effector_offset: The point in that frame [m]. Shape (3,).
+        package_dirs: Directories resolving ``package://`` mesh URIs (kept for
+            loading the collision meshes later; kinematics needs no mesh).
+        capsules: Link capsules, each named after a link (or joint) and expressed
+            in the frame of the joint carrying that link. None: no capsules.
+        home_angles: Home posture, shape (nv,). None: ``pin.neutral`` with every
+            joint outside its limits moved to mid-range.
+        name: Robot name; default: the URDF's.
+
+    Raises:
+        ModelError: Missing/invalid file, unknown joint or frame, a lock value
+            outside its joint's limits, or an unsupported joint left unlocked.
+    """
+    path = Path(urdf_path)
+    if not path.is_file():
+        raise ModelError(f"URDF file {str(path)!r} does not exist; check the path")
+    try:
+        full = pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as e:
+        raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
+    q_ref = pin.neutral(full)
+    ids = [_lock(full, q_ref, joint, value) for joint, value in locked_joints.items()]
+    reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
+    return Robot(
+        reduced,
+        end_effector_frame=end_effector_frame,
+        end_effector_offset=end_effector_offset,
+        capsules=capsules or (),
+        home_angles=home_angles,
+        name=name or full.name or path.stem,
+        urdf_path=path,
+        package_dirs=[str(p) for p in package_dirs] if package_dirs else None,
+    )
+
+
+def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
+    """Write the locked value of ``joint`` into ``q_ref``; return the joint id."""
+    if not model.existJointName(joint):
+        raise ModelError(
+            f"cannot lock unknown joint {joint!r}; joints: {', '.join(model.names[1:])}"
+        )
+    j = model.getJointId(joint)
+    jm, v = model.joints[j], float(value)
+    if not np.isfinite(v):
+        raise ModelError(f"lock value of {joint!r} must be finite, got {value!r}")
+    if jm.nq == 2 and jm.nv == 1:
+        q_ref[jm.idx_q : jm.idx_q + 2] = np.cos(v), np.sin(v)
+    elif jm.nq == 1:
+        lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+        if not lo - JOINT_LIMIT_TOLERANCE <= v <= hi + JOINT_LIMIT_TOLERANCE:
+            raise ModelError(
+                f"lock value {v} of {joint!r} is outside its limits [{lo}, {hi}]; "
+                "lock it at a value inside them"
+            )
+        q_ref[jm.idx_q] = v
+    else:
+        raise ModelError(
+            f"cannot lock joint {joint!r} of type {jm.shortname()}: only revolute, "
+            "prismatic and continuous joints can be locked at a value"
+        )
+    return j
