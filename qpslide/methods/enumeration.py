@@ -85,11 +85,11 @@ def project3(
         r = res[i]
         ax, ay, az = rows[i]
         cands.append((r * r, vx - r * ax, vy - r * ay, vz - r * az))
-    cands.extend(_lines3(rows, offsets, v, violated, homogeneous))
+    cands.extend(_lines3(rows, offsets, v, res, violated, homogeneous, tol))
     if homogeneous:
         cands.append((vx * vx + vy * vy + vz * vz, 0.0, 0.0, 0.0))
     else:
-        cands.extend(_vertices3(rows, offsets, v, violated))
+        cands.extend(_vertices3(rows, offsets, v, violated, tol))
     cands.sort()
     for _, x, y, z in cands:
         for a, b in zip(rows, offsets, strict=False):
@@ -108,13 +108,23 @@ def _pairs(m: int, violated: list[int]) -> list[tuple[int, int]]:
     return [(i, j) for i, j in combinations(range(m), 2) if flag[i] or flag[j]]
 
 
-def _lines3(rows, offsets, v, violated, homogeneous):  # type: ignore[no-untyped-def]
-    """Projections of ``v`` onto the intersection lines of pairs of planes."""
+def _lines3(rows, offsets, v, res, violated, homogeneous, tol):  # type: ignore[no-untyped-def]
+    r"""Projections of ``v`` onto the intersection lines of pairs of planes.
+
+    A pair is skipped when its KKT multipliers are not both >= 0: with
+    :math:`c = \hat a_i^T \hat a_j` and residuals :math:`r = \hat A v - \hat b`,
+    :math:`\lambda_i = -(r_i - c r_j) / (1 - c^2)`; the projection's support has
+    positive multipliers, so a pair failing the sign test is never the answer.
+    """
     vx, vy, vz = v
     out = []
     for i, j in _pairs(len(rows), violated):
         ax, ay, az = rows[i]
         bx, by, bz = rows[j]
+        c = ax * bx + ay * by + az * bz
+        ri, rj = res[i], res[j]
+        if ri - c * rj > tol or rj - c * ri > tol:
+            continue
         dx = ay * bz - az * by
         dy = az * bx - ax * bz
         dz = ax * by - ay * bx
@@ -136,8 +146,12 @@ def _lines3(rows, offsets, v, violated, homogeneous):  # type: ignore[no-untyped
     return out
 
 
-def _vertices3(rows, offsets, v, violated):  # type: ignore[no-untyped-def]
-    """Vertices of triples of planes with independent normals, one row violated."""
+def _vertices3(rows, offsets, v, violated, tol):  # type: ignore[no-untyped-def]
+    r"""Vertices of triples of planes with independent normals, one row violated.
+
+    Skipped unless the multipliers :math:`\lambda = \hat A_S^{-T} (x - v)` are all
+    >= 0 (same reason as for lines).
+    """
     vx, vy, vz = v
     flag = set(violated)
     out = []
@@ -154,7 +168,13 @@ def _vertices3(rows, offsets, v, violated):  # type: ignore[no-untyped-def]
         x = (oi * bc[0] + oj * ca[0] + ok * ab[0]) / det
         y = (oi * bc[1] + oj * ca[1] + ok * ab[1]) / det
         z = (oi * bc[2] + oj * ca[2] + ok * ab[2]) / det
-        ex, ey, ez = vx - x, vy - y, vz - z
+        ex, ey, ez = x - vx, y - vy, z - vz
+        if (
+            (ex * bc[0] + ey * bc[1] + ez * bc[2]) * det < -tol * det * det
+            or (ex * ca[0] + ey * ca[1] + ez * ca[2]) * det < -tol * det * det
+            or (ex * ab[0] + ey * ab[1] + ez * ab[2]) * det < -tol * det * det
+        ):
+            continue
         out.append((ex * ex + ey * ey + ez * ez, x, y, z))
     return out
 

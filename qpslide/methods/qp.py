@@ -68,6 +68,11 @@ def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
+#: OSQP statuses whose iterate is handed to the certificate, which decides: the
+#: solver's word is trusted neither when it says "solved" nor when it doubts.
+_OSQP_ANSWERS = ("solved", "solved inaccurate", "maximum iterations reached")
+
+
 class _OSQP:
     """OSQP with one workspace per problem shape, updated in place between calls."""
 
@@ -101,7 +106,7 @@ class _OSQP:
             solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
         result = solver.solve()
         status = result.info.status
-        if status != "solved":
+        if status not in _OSQP_ANSWERS:
             raise BackendError(f"osqp status {status!r}")
         return np.array(result.x, dtype=np.float64)
 
@@ -145,7 +150,10 @@ class _ProxQP:
             qp.update(g=-v_u, C=A, l=b, u=u)
         qp.solve()
         status = qp.results.info.status
-        if status != proxsuite.proxqp.PROXQP_SOLVED:
+        if status not in (
+            proxsuite.proxqp.PROXQP_SOLVED,
+            proxsuite.proxqp.PROXQP_MAX_ITER_REACHED,
+        ):
             raise BackendError(f"proxqp status {status}")
         return np.array(qp.results.x, dtype=np.float64)
 
