@@ -1,0 +1,394 @@
+r"""The control tick: configuration and user velocity in, joint velocities out.
+
+One :meth:`SlidingController.step` runs the data's way once::
+
+    q ──kinematics──> KinematicState ──proximity──> Proximity records
+      ──limitations──> rows a_i^T v >= b_i ──> HalfSpaces ──solve──> v_m
+      ──J^{-1}──> joint velocities  q̇ = J^{-1} v_m
+
+* Velocities :math:`v` are end-effector (reference point) velocities [m/s] in the
+  robot's base frame, z up; :math:`J` is its 3×3 translational Jacobian
+  [m/rad], the only matrix inverted.
+* Limitations (see :mod:`qpslide.limitations`): obstacles, zones and
+  self-collision pairs (eq. 8), joint limits (eq. 9), the elbow singularity
+  (articular, joint 3 must not cross π) and the shoulder singularity (the point
+  stays outside a cylinder around joint 1's axis), the last two built in for
+  ``jaco3`` (whose singular set is known); other robots can pass their own in
+  ``extra``.
+* :math:`v_m` is the exact projection of the user's :math:`v_u` on the rows
+  (``qpslide.solve``). Positive offsets (a violated limitation asking to be
+  left) can contradict each other: the controller calls ``solve`` with
+  ``on_infeasible="least_violation"``, i.e. it relaxes the offsets by the least
+  amount that makes them consistent and projects on the relaxed rows
+  (``step.result.relaxation`` tells by how much).
+
+Guarantees (first order in dt; see :mod:`qpslide.limitations.activation`): with
+``activation="damper"`` a clearance at or above its safety distance (obstacle,
+zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
+``elbow_margin`` [rad]; shoulder: ``shoulder_radius + safety_distance``) stays
+above it up to :math:`O(dt^2)` per tick (exactly for the angular ones). With
+``activation="paper"`` a detected limitation is not approached any further
+(b = 0): the robot stops approaching once within the detection distance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpslide.errors import ConfigurationError, InvalidInputError
+from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.limitations import Limitation, Rows, TickInput
+from qpslide.limitations.activation import MODES, Activation
+from qpslide.limitations.contact import ContactLimitation
+from qpslide.limitations.joint_limits import JointLimits
+from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
+from qpslide.proximity import Proximity, proximities
+from qpslide.result import SlidingResult
+from qpslide.robot import Robot
+from qpslide.robots import (
+    JACO3_ELBOW_SINGULAR_ANGLES,
+    JACO3_SELF_COLLISION_PAIRS,
+    JACO3_SHOULDER_AXIS_DIRECTION,
+    JACO3_SHOULDER_AXIS_POINT,
+)
+from qpslide.scene import Scene
+from qpslide.sliding import solve
+
+#: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
+#: end-effector Jacobian (>= its 2-norm condition number).
+MAX_CONDITION = 1e6
+
+
+class SingularJacobianError(ConfigurationError):
+    """The end-effector Jacobian is singular or ill-conditioned at this ``q``.
+
+    The singularity limitations keep a controlled arm away from this; it can
+    still happen when the controller is started at (or moved by other means
+    into) a singular configuration.
+
+    Attributes:
+        argument: ``"q"``.
+        condition: The Frobenius condition number (``inf`` if det J = 0).
+    """
+
+    def __init__(self, condition: float) -> None:
+        super().__init__(
+            "q",
+            f"the end-effector Jacobian is singular (Frobenius condition number "
+            f"{condition:.3g} > {MAX_CONDITION:.0g}): move the arm away from the "
+            "singularity (stretched elbow, point above the shoulder) in joint space "
+            "before using the controller",
+        )
+        self.condition = condition
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerStep:
+    r"""What one tick decided.
+
+    Attributes:
+        qdot: Joint velocities :math:`J^{-1} v_m`, shape (nv,) [rad/s].
+        velocity: Commanded end-effector velocity :math:`v_m`, shape (3,) [m/s],
+            base frame.
+        v_user: The user's velocity :math:`v_u`, shape (3,) [m/s].
+        active: Labels of the rows tight at :math:`v_m`.
+        min_clearance: Smallest signed distance among the tick's proximity
+            records [m] (``inf`` if none was within the detection distance).
+        result: The :class:`~qpslide.result.SlidingResult`.
+        problem: The rows, a :class:`~qpslide.halfspaces.HalfSpaces`.
+        proximities: The proximity records of the tick.
+        unavoidable: Labels of violated limitations no end-effector velocity can
+            reduce (zero-normal rows with b > 0, dropped).
+        det_jacobian: :math:`\det J` at ``q`` [m³].
+    """
+
+    qdot: np.ndarray
+    velocity: np.ndarray
+    v_user: np.ndarray
+    active: tuple[str, ...]
+    min_clearance: float
+    result: SlidingResult
+    problem: HalfSpaces
+    proximities: tuple[Proximity, ...] = ()
+    unavoidable: tuple[str, ...] = ()
+    det_jacobian: float = math.nan
+
+
+def _positive(name: str, value: object, unit: str) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, f"expected a number [{unit}]") from None
+    if not (math.isfinite(x) and x > 0.0):
+        raise InvalidInputError(name, f"expected a finite number > 0 [{unit}], got {x}")
+    return x
+
+
+def inverse3(J: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Inverse of a 3×3 matrix by its adjugate, its determinant and condition.
+
+    Args:
+        J: Shape (3, 3).
+
+    Returns:
+        ``(J^-1, det J, ||J||_F ||J^-1||_F)``; the condition is ``inf`` and the
+        inverse NaN when ``det J = 0``.
+    """
+    (a, b, c), (d, e, f), (g, h, i) = J.tolist()
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b * c1 + c * c2
+    if det == 0.0:
+        return np.full((3, 3), np.nan), 0.0, math.inf
+    k = 1.0 / det
+    inv = (
+        (c0 * k, (c * h - b * i) * k, (b * f - c * e) * k),
+        (c1 * k, (a * i - c * g) * k, (c * d - a * f) * k),
+        (c2 * k, (b * g - a * h) * k, (a * e - b * d) * k),
+    )
+    fro = math.sqrt(sum(x * x for x in (a, b, c, d, e, f, g, h, i)))
+    fro_inv = math.sqrt(sum(x * x for row in inv for x in row))
+    return np.array(inv), det, fro * fro_inv
+
+
+class SlidingController:
+    r"""Shared control of a 3-dof arm: the user's velocity slides on every limitation.
+
+    Args:
+        robot: The arm; it must have 3 joints (``nv = 3``).
+        scene: Obstacles and zones (may be empty: ``Scene()``).
+        method: ``qpslide.solve`` method (``"enumeration"``, ``"qp"``, ``"paper"``;
+            ``"paper"`` only works while every offset is 0, i.e. with
+            ``activation="paper"`` and nothing violated).
+        solver: QP backend for ``method="qp"``.
+        detection_distance: :math:`d_i` [m] > 0 for obstacles, zones, self pairs
+            and the shoulder cylinder.
+        safety_distance: :math:`d_s` [m], ``0 <= d_s < d_i``.
+        activation: ``"paper"`` (b = 0 once detected) or ``"damper"``.
+        damper_gain: :math:`\xi` [m/s] > 0, approach speed allowed at :math:`d_i`
+            (``"damper"``).
+        recovery_speed: Largest speed [m/s] (>= 0) asked to leave a violated
+            limitation (:math:`d < d_s`); the angular ones use
+            ``joint_recovery_speed``.
+        joint_margin: Detection band [rad] > 0 of joint limits and of the elbow
+            singularity (rows start this far from the limit).
+        joint_damper_gain: Angular :math:`\xi` [rad/s] > 0 (``"damper"``).
+        joint_recovery_speed: [rad/s] >= 0.
+        elbow_margin: Closest allowed :math:`|\theta_3 - \pi|` [rad] > 0;
+            ``None`` disables the elbow limitation. Used for ``jaco3`` only
+            (the robot whose singular set is known); for another robot, pass an
+            :class:`~qpslide.limitations.singularity.ElbowSingularity` in
+            ``extra``.
+        shoulder_radius: Radius :math:`r_s` [m] >= 0 of the cylinder around joint
+            1's axis the end-effector point must stay out of (at
+            ``shoulder_radius + safety_distance``); ``None`` disables it.
+            ``jaco3`` only, like ``elbow_margin`` (else use a
+            :class:`~qpslide.limitations.singularity.ShoulderSingularity` in
+            ``extra``).
+        self_pairs: Capsule pairs checked for self-collision; ``None``:
+            ``JACO3_SELF_COLLISION_PAIRS`` for ``jaco3``, else none.
+        ignore: ``(link, other)`` proximity pairs to skip (``other`` may be
+            ``"*"``), see :class:`~qpslide.limitations.contact.ContactLimitation`.
+        extra: More limitations (anything with ``rows(tick) -> Rows``).
+
+    Raises:
+        InvalidInputError: A parameter is out of range.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene: Scene,
+        *,
+        method: str = "enumeration",
+        solver: str | None = None,
+        detection_distance: float = 0.05,
+        safety_distance: float = 0.01,
+        activation: str = "paper",
+        damper_gain: float = 0.1,
+        recovery_speed: float = 0.02,
+        joint_margin: float = 0.1,
+        joint_damper_gain: float = 0.5,
+        joint_recovery_speed: float = 0.2,
+        elbow_margin: float | None = 0.15,
+        shoulder_radius: float | None = 0.1,
+        self_pairs: Sequence[tuple[str, str]] | None = None,
+        ignore: Iterable[tuple[str, str]] = (),
+        extra: Sequence[Limitation] = (),
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidInputError("robot", "expected a qpslide Robot")
+        if robot.nv != 3:
+            raise InvalidInputError(
+                "robot",
+                f"the controller inverts the 3x3 end-effector Jacobian: it needs "
+                f"nv = 3 joints, {robot.name!r} has {robot.nv}",
+            )
+        if not isinstance(scene, Scene):
+            raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
+        if activation not in MODES:
+            raise InvalidInputError(
+                "activation", f"unknown activation {activation!r}; choose {MODES}"
+            )
+        is_jaco = robot.name == "jaco3"
+        self.robot, self.scene = robot, scene
+        self.method, self.solver = method, solver
+        metric = Activation(
+            activation,
+            detection_distance,
+            safety_distance,
+            damper_gain,
+            recovery_speed,
+        )
+        margin = _positive("joint_margin", joint_margin, "rad")
+        limits = Activation(
+            activation, margin, 0.0, joint_damper_gain, joint_recovery_speed
+        )
+        self.activation = metric
+        self.self_pairs = tuple(
+            (JACO3_SELF_COLLISION_PAIRS if is_jaco else ())
+            if self_pairs is None
+            else self_pairs
+        )
+        names = {c.name for c in robot.capsules}
+        for pair in self.self_pairs:
+            if len(pair) != 2 or not set(pair) <= names:
+                raise InvalidInputError(
+                    "self_pairs", f"{pair!r} is not a pair of capsule names {names}"
+                )
+        self.limitations: list[Limitation] = [
+            ContactLimitation(robot, metric, ignore),
+            JointLimits(robot, limits),
+        ]
+        if is_jaco and elbow_margin is not None:
+            em = _positive("elbow_margin", elbow_margin, "rad")
+            elbow = Activation(
+                activation, em + margin, em, joint_damper_gain, joint_recovery_speed
+            )
+            self.limitations.append(
+                ElbowSingularity(elbow, 2, JACO3_ELBOW_SINGULAR_ANGLES)
+            )
+        if is_jaco and shoulder_radius is not None:
+            shoulder = Activation(
+                activation,
+                detection_distance,
+                safety_distance,
+                damper_gain,
+                recovery_speed,
+            )
+            self.limitations.append(
+                ShoulderSingularity(
+                    shoulder,
+                    shoulder_radius,
+                    JACO3_SHOULDER_AXIS_POINT,
+                    JACO3_SHOULDER_AXIS_DIRECTION,
+                )
+            )
+        self.limitations.extend(extra)
+        self._d_i = metric.detection_distance
+
+    def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
+        """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
+
+        Args:
+            q: A configuration already checked by ``robot.check_configuration``,
+                shape (nq,).
+            dt: Tick duration [s], > 0 (checked by the caller).
+
+        Raises:
+            SingularJacobianError: :math:`J` singular or ill-conditioned.
+        """
+        state = self.robot.kinematics(q)
+        J = state.ee_jacobian
+        J_inv, det, cond = inverse3(J)
+        if not cond <= MAX_CONDITION:
+            raise SingularJacobianError(cond)
+        records = proximities(
+            state.capsules_world, self.scene, self._d_i, self.self_pairs
+        )
+        return TickInput(state, self.robot.angles(q), J, J_inv, det, records, dt)
+
+    def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:
+        """One control tick.
+
+        Args:
+            q: Configuration, shape (nq,) (``robot.configuration(angles)``).
+            v_user: User's end-effector velocity :math:`v_u`, shape (3,) [m/s],
+                base frame.
+            dt: Tick duration [s] > 0 (bounds the damper's approach per tick).
+
+        Returns:
+            The :class:`ControllerStep`.
+
+        Raises:
+            ConfigurationError: ``q`` of the wrong size, NaN, outside the limits.
+            SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``.
+            InvalidInputError: ``v_user`` not 3 finite numbers; ``dt`` not finite
+                and > 0.
+            SolverFailedError: The QP backend failed and no fallback applied.
+        """
+        q = self.robot.check_configuration(q)
+        v_u = as_vector(v_user, "v_user", 3)
+        dt = _positive("dt", dt, "s")
+        tick = self.tick_input(q, dt)
+        parts = [lim.rows(tick) for lim in self.limitations]
+        rows = Rows.concatenate(parts)
+        problem = rows.halfspaces()
+        result = solve(
+            problem,
+            v_u,
+            method=self.method,
+            solver=self.solver,
+            on_infeasible="least_violation",
+        )
+        velocity = result.velocity
+        qdot = tick.jacobian_inverse @ velocity
+        clearance = min((p.distance for p in tick.proximities), default=math.inf)
+        return ControllerStep(
+            qdot=qdot,
+            velocity=velocity,
+            v_user=v_u,
+            active=result.active_labels,
+            min_clearance=float(clearance),
+            result=result,
+            problem=problem,
+            proximities=tick.proximities,
+            unavoidable=rows.unavoidable,
+            det_jacobian=tick.det_jacobian,
+        )
+
+    def rollout(
+        self, q0: np.ndarray, v_user: object, dt: float, steps: int
+    ) -> tuple[np.ndarray, list[ControllerStep]]:
+        """Closed loop with a constant user velocity: ``q ← q ⊕ q̇ dt``.
+
+        Args:
+            q0: Start configuration, shape (nq,).
+            v_user: Constant :math:`v_u` [m/s], shape (3,).
+            dt: Tick [s].
+            steps: Number of ticks.
+
+        Returns:
+            ``(qs, ticks)``: configurations, shape (steps + 1, nq), and the
+            ``steps`` :class:`ControllerStep` records.
+        """
+        q = self.robot.check_configuration(q0)
+        qs, ticks = [q], []
+        for _ in range(int(steps)):
+            out = self.step(q, v_user, dt)
+            q = self.robot.integrate(q, out.qdot, dt)
+            qs.append(q)
+            ticks.append(out)
+        return np.array(qs), ticks
+
+
+__all__ = [
+    "MAX_CONDITION",
+    "ControllerStep",
+    "SingularJacobianError",
+    "SlidingController",
+    "inverse3",
+]

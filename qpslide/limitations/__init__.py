@@ -1,0 +1,175 @@
+r"""Limitations: everything the robot must respect, as end-effector half-spaces.
+
+The contract every limitation shares
+------------------------------------
+A limitation reads what the kinematics and proximity steps produced for one
+control tick (a :class:`TickInput`) and turns it into rows of end-effector
+velocities
+
+.. math::  a_i^T v \ge b_i, \qquad v \in \mathbb{R}^3 \ [\mathrm{m/s}],
+
+``v`` being the velocity of the end-effector reference point expressed in the
+robot's base frame (z up). It returns them as :class:`Rows`: the normals
+:math:`a_i` (shape (m, 3)), the offsets :math:`b_i` (shape (m,)) and **one label
+per row** naming the limitation, e.g. ``"obstacle box0 @ link_3"``,
+``"zone floor @ link_6"``, ``"self link_1/link_3"``, ``"joint 2 lower limit"``,
+``"elbow singularity"``, ``"shoulder singularity"``.
+
+* Every row is a *first-order* statement about the next tick: the rate of change
+  of some scalar clearance (a distance [m], an angle [rad]) is a linear function
+  of ``v`` through :math:`J^{-1}`, the inverse of the 3×3 end-effector Jacobian.
+  Only that Jacobian is ever inverted; the caller passes :math:`J^{-1}` in the
+  :class:`TickInput` and guarantees it is well conditioned (the singularity
+  limitations exist to keep it so).
+* The scale of a row is free (the solver normalises rows); its sign is not:
+  :math:`a^T v > b` is the allowed side.
+* ``b = 0``: no velocity toward the limitation; ``b < 0``: approach at a bounded
+  rate; ``b > 0``: move away (recovering from a violation). Positive offsets can
+  make rows inconsistent; the controller then answers the least-violating
+  velocity.
+* A row whose normal vanishes (``|a| <= ZERO_NORMAL``, e.g. a point of the
+  fixed base, which no velocity can move) is not returned. If its offset was
+  positive the violation cannot be corrected by any velocity: its label is put in
+  :attr:`Rows.unavoidable` so that the caller can report it.
+* A limitation never mutates its input, keeps no state between ticks, and does
+  not call the kinematics or the proximity step itself.
+
+Limitations provided: :class:`~qpslide.limitations.contact.ContactLimitation`
+(obstacles, zones, self-collision), :class:`~qpslide.limitations.joint_limits.
+JointLimits`, :class:`~qpslide.limitations.singularity.ElbowSingularity`,
+:class:`~qpslide.limitations.singularity.ShoulderSingularity`; the offsets come
+from :class:`~qpslide.limitations.activation.Activation`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from qpslide.halfspaces import HalfSpaces
+from qpslide.kinematics import KinematicState
+from qpslide.proximity import Proximity
+
+#: Rows whose normal is at most this long are dropped (dimensionless for contact
+#: rows, whose normals are ~1 for a point at the end-effector).
+ZERO_NORMAL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class TickInput:
+    r"""What a limitation may read during one tick (produced by earlier steps).
+
+    Attributes:
+        state: The kinematics of the tick's configuration.
+        angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``).
+        jacobian: End-effector Jacobian :math:`J`, shape (3, 3) [m/rad],
+            base frame.
+        jacobian_inverse: :math:`J^{-1}`, shape (3, 3) [rad/m].
+        det_jacobian: :math:`\det J` [m^3].
+        proximities: The proximity records of the tick (distance < d_i).
+        dt: The tick's duration [s], > 0.
+    """
+
+    state: KinematicState
+    angles: np.ndarray
+    jacobian: np.ndarray
+    jacobian_inverse: np.ndarray
+    det_jacobian: float
+    proximities: tuple[Proximity, ...] = ()
+    dt: float = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class Rows:
+    r"""End-effector rows :math:`a_i^T v \ge b_i` with their labels.
+
+    Attributes:
+        normals: :math:`a_i`, shape (m, 3).
+        offsets: :math:`b_i`, shape (m,) [m/s times the unit of the normal].
+        labels: One label per row.
+        unavoidable: Labels of dropped rows (zero normal) whose offset was > 0:
+            violations no end-effector velocity can reduce.
+    """
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    labels: tuple[str, ...]
+    unavoidable: tuple[str, ...] = field(default=())
+
+    @classmethod
+    def empty(cls) -> Rows:
+        """No row (a shared instance with read-only arrays)."""
+        return _EMPTY
+
+    @classmethod
+    def build(
+        cls,
+        normals: np.ndarray,
+        offsets: np.ndarray,
+        labels: Sequence[str],
+    ) -> Rows:
+        """Rows from arrays, dropping the rows with a zero normal (see module doc).
+
+        Args:
+            normals: Shape (m, 3).
+            offsets: Shape (m,).
+            labels: Length m.
+        """
+        normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+        offsets = np.asarray(offsets, dtype=float).reshape(-1)
+        labels = tuple(labels)
+        keep = np.einsum("ij,ij->i", normals, normals) > ZERO_NORMAL**2
+        if keep.all():
+            return cls(normals, offsets, labels)
+        unavoidable = tuple(
+            labels[i] for i in np.flatnonzero(~keep & (offsets > 0.0)).tolist()
+        )
+        kept = np.flatnonzero(keep).tolist()
+        return cls(
+            normals[keep], offsets[keep], tuple(labels[i] for i in kept), unavoidable
+        )
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[Rows]) -> Rows:
+        """Stack rows of several limitations, keeping labels and order."""
+        parts = [p for p in parts if len(p.labels) or p.unavoidable]
+        if not parts:
+            return cls.empty()
+        if len(parts) == 1:
+            return parts[0]
+        return cls(
+            np.concatenate([p.normals for p in parts]),
+            np.concatenate([p.offsets for p in parts]),
+            tuple(lab for p in parts for lab in p.labels),
+            tuple(lab for p in parts for lab in p.unavoidable),
+        )
+
+    def halfspaces(self) -> HalfSpaces:
+        """The rows as a validated :class:`~qpslide.halfspaces.HalfSpaces`."""
+        return HalfSpaces(self.normals, self.offsets, self.labels)
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+_EMPTY = Rows(_readonly(np.zeros((0, 3))), _readonly(np.zeros(0)), ())
+
+
+@runtime_checkable
+class Limitation(Protocol):
+    """Anything that turns a tick's input into end-effector rows."""
+
+    def rows(self, tick: TickInput) -> Rows:
+        """The rows of this limitation for this tick (see the module docstring)."""
+        ...
+
+
+__all__ = ["ZERO_NORMAL", "Limitation", "Rows", "TickInput"]

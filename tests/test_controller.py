@@ -1,0 +1,394 @@
+"""Closed-loop tests of qpslide.controller with the 3-dof JACO (dt = 0.01 s).
+
+What is asserted, per activation mode:
+
+* ``"damper"``: every clearance that starts above its safety distance stays above
+  it up to a small tolerance (second-order terms of one tick), angular ones
+  (joint limits, elbow) exactly;
+* ``"paper"``: a detected limitation is not approached any further: the
+  clearance stays within one tick of motion (0.1 m/s * 0.01 s) below the
+  detection distance;
+* both: the user's velocity slides (progress along the free directions), stops
+  in a corner, the elbow is stopped without stopping the task.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import qpslide
+from qpslide.controller import (
+    ControllerStep,
+    SingularJacobianError,
+    SlidingController,
+)
+from qpslide.errors import ConfigurationError, InvalidInputError
+from qpslide.geometry import Box, HalfSpaceZone, Sphere
+from qpslide.limitations.joint_limits import locked_joint_normal
+from qpslide.robots import jaco3
+from qpslide.scene import Scene
+
+DT = 0.01
+SPEED = 0.1
+D_I, D_S = 0.05, 0.01
+STEP = SPEED * DT  # largest end-effector motion per tick [m]
+P = "j2s6s200_"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return jaco3()
+
+
+def user(direction):
+    d = np.asarray(direction, dtype=float)
+    return SPEED * d / np.linalg.norm(d)
+
+
+def run(robot, scene, v, steps, q0=None, **kwargs):
+    ctrl = SlidingController(
+        robot, scene, detection_distance=D_I, safety_distance=D_S, **kwargs
+    )
+    qs, ticks = ctrl.rollout(robot.home if q0 is None else q0, v, DT, steps)
+    ee = np.array([robot.end_effector_position(q) for q in qs])
+    return qs, ticks, ee
+
+
+def clearances(robot, scene, qs, d=1.0):
+    """Smallest proximity distance of each configuration (own computation)."""
+    out = []
+    for q in qs:
+        caps = robot.kinematics(q).capsules_world
+        recs = qpslide.proximity.proximities(caps, scene, d)
+        out.append(min((r.distance for r in recs), default=math.inf))
+    return np.array(out)
+
+
+def check_clearance(mode, c):
+    if mode == "damper":
+        assert c.min() >= D_S - 1e-3
+    else:
+        assert c.min() >= D_I - STEP - 1e-3
+
+
+# A wall in front of the hand (y < -0.65), a table under it (z < 0.55), a side
+# wall (x > 0.2); the hand starts at (0.0098, -0.5748, 0.6855), 4-8 cm away.
+WALL = Box(center=(0, -0.9, 0.7), size=(2, 0.5, 2), name="wall")
+TABLE = Box(center=(0, -0.6, 0.3), size=(2, 0.6, 0.5), name="table")
+SIDE = Box(center=(0.45, -0.6, 0.7), size=(0.5, 0.6, 1.0), name="side")
+
+
+# --------------------------------------------------------------------------- #
+# Errors and one tick
+# --------------------------------------------------------------------------- #
+
+
+def test_one_tick_in_an_empty_scene(robot):
+    ctrl = SlidingController(robot, Scene())
+    v = np.array([0.03, -0.02, 0.01])
+    out = ctrl.step(robot.home, v, DT)
+    assert isinstance(out, ControllerStep)
+    np.testing.assert_array_equal(out.velocity, v)
+    J = robot.end_effector_jacobian(robot.home)
+    np.testing.assert_allclose(J @ out.qdot, v, atol=1e-14)
+    assert out.active == () and out.min_clearance == math.inf
+    assert out.problem.m == 0
+
+
+@pytest.mark.parametrize(
+    "q",
+    [
+        np.zeros(3),
+        np.array([1.0, 0.0, math.nan, 1.5]),
+        np.array([1.0, 0.0, 0.5, 1.5]),  # joint 2 below its limit 0.82
+    ],
+)
+def test_bad_configuration_raises(robot, q):
+    with pytest.raises(ConfigurationError, match="q"):
+        SlidingController(robot, Scene()).step(q, [0, 0, 0.1], DT)
+
+
+@pytest.mark.parametrize("v", [[0.1, 0.0], [0.0, math.nan, 0.0], [0, 0, math.inf]])
+def test_bad_user_velocity_raises(robot, v):
+    with pytest.raises(InvalidInputError, match="v_user"):
+        SlidingController(robot, Scene()).step(robot.home, v, DT)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.01, math.inf, math.nan])
+def test_bad_dt_raises(robot, dt):
+    with pytest.raises(InvalidInputError, match="dt"):
+        SlidingController(robot, Scene()).step(robot.home, [0, 0, 0.1], dt)
+
+
+def test_singular_jacobian_raises(robot):
+    q = robot.configuration([0.0, 2.0, math.pi])  # arm stretched
+    with pytest.raises(SingularJacobianError, match="singular"):
+        SlidingController(robot, Scene()).step(q, [0, 0, 0.1], DT)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"activation": "spring"},
+        {"safety_distance": 0.06},
+        {"damper_gain": -1.0},
+        {"joint_margin": 0.0},
+        {"elbow_margin": 0.0},
+        {"shoulder_radius": -0.1},
+        {"self_pairs": [(P + "link_1", "nolink")]},
+    ],
+)
+def test_bad_parameters_raise(robot, kwargs):
+    with pytest.raises(InvalidInputError):
+        SlidingController(robot, Scene(), **kwargs)
+
+
+def test_unknown_method_raises(robot):
+    with pytest.raises(qpslide.UnknownMethodError):
+        SlidingController(robot, Scene(), method="magic").step(
+            robot.home, [0, 0, 0.1], DT
+        )
+
+
+def test_penetration_recovers_with_least_violation(robot):
+    """Two violated walls facing each other: infeasible rows, least violation."""
+    ee = robot.end_effector_position(robot.home)
+    scene = Scene(
+        [
+            HalfSpaceZone(
+                point=ee + np.array([0, 0.01, 0]), normal=(0, 1, 0), name="front"
+            ),
+            HalfSpaceZone(
+                point=ee + np.array([0, -0.01, 0]), normal=(0, -1, 0), name="back"
+            ),
+        ]
+    )
+    out = SlidingController(robot, scene, shoulder_radius=None).step(
+        robot.home, [0, 0, 0.1], DT
+    )
+    assert out.min_clearance < 0
+    assert out.result.relaxation is not None
+    assert np.isfinite(out.qdot).all()
+
+
+# --------------------------------------------------------------------------- #
+# Closed loop: obstacles
+# --------------------------------------------------------------------------- #
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+@pytest.mark.parametrize("kind", ["box", "zone"])
+def test_pushing_into_a_wall_at_an_angle_slides_along_it(robot, mode, kind):
+    wall = (
+        WALL
+        if kind == "box"
+        else HalfSpaceZone(point=(0, -0.65, 0), normal=(0, 1, 0), name="wall")
+    )
+    scene = Scene([wall])
+    v = user([1, -1, 0])  # 45 degrees into the wall
+    steps = 300
+    qs, ticks, ee = run(robot, scene, v, steps, activation=mode)
+    c = clearances(robot, scene, qs)
+    assert c[0] > D_I  # starts undetected
+    check_clearance(mode, c)
+    seen = np.array([t.min_clearance for t in ticks])
+    near = c[:-1] < D_I
+    assert near.sum() > 100
+    np.testing.assert_allclose(seen[near], c[:-1][near], atol=1e-9)
+    assert np.all(np.isinf(seen[~near]))
+    assert any(any("wall" in lab for lab in t.active) for t in ticks)
+    tangential = v[0] * DT * steps
+    assert ee[-1, 0] - ee[0, 0] > 0.6 * tangential  # slides along x
+    # the hand does not get through the wall plane
+    assert ee[:, 1].min() > -0.65
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+def test_pushing_into_an_edge_slides_along_the_edge(robot, mode):
+    scene = Scene([WALL, TABLE])
+    v = user([1, -1, -1])
+    steps = 300
+    qs, ticks, ee = run(robot, scene, v, steps, activation=mode)
+    check_clearance(mode, clearances(robot, scene, qs))
+    last = ticks[-1]
+    assert any("wall" in lab for lab in last.active)
+    assert any("table" in lab for lab in last.active)
+    # at the end the motion is along the edge (x), not into either obstacle
+    assert last.velocity[0] > 0.3 * v[0]
+    assert abs(last.velocity[1]) < 0.2 * last.velocity[0]
+    assert abs(last.velocity[2]) < 0.2 * last.velocity[0]
+    assert ee[-1, 0] - ee[0, 0] > 0.5 * v[0] * DT * steps
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+def test_pushing_into_a_corner_stops(robot, mode):
+    scene = Scene([WALL, TABLE, SIDE])
+    v = user([1, -1, -1])
+    qs, ticks, ee = run(robot, scene, v, 300, activation=mode)
+    check_clearance(mode, clearances(robot, scene, qs))
+    assert {
+        o
+        for t in ticks[-1:]
+        for o in ("wall", "table", "side")
+        if any(o in lab for lab in t.active)
+    } == {"wall", "table", "side"}
+    # stopped: the last second moved less than 5 % of what was commanded
+    assert np.linalg.norm(ee[-1] - ee[-101]) < 0.05 * SPEED * 1.0
+    assert np.linalg.norm(ticks[-1].velocity) < 0.05 * SPEED
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+def test_obstacle_met_by_the_elbow_stops_the_elbow_not_the_task(robot, mode):
+    # A ball 15 cm behind the elbow (elbow at y = 0, z = 0.686); the user pulls
+    # the hand back and up: the upper arm tilts back toward the ball.
+    ball = Sphere(center=(0.0, 0.15, 0.70), radius=0.03, name="ball")
+    scene = Scene([ball])
+    v = user([0, 1, 1])
+    steps = 200
+    qs, ticks, ee = run(robot, scene, v, steps, activation=mode)
+    free_qs, _, free_ee = run(robot, Scene(), v, steps, activation=mode)
+    c = clearances(robot, scene, qs)
+    c_free = clearances(robot, scene, free_qs)
+    assert c_free.min() < 0  # without the limitation the arm would hit the ball
+    check_clearance(mode, c)
+    arm = {P + "link_2", P + "link_3"}
+    assert any(lab.split(" @ ")[-1] in arm for t in ticks for lab in t.active)
+    # the end-effector is far from the ball: only the arm meets it
+    assert all(np.linalg.norm(e - ball.center) > 0.3 for e in ee)
+    # the task goes on: the hand keeps rising at a good fraction of the command
+    assert ee[-1, 2] - ee[0, 2] > 0.5 * v[2] * DT * steps
+    assert free_ee[-1, 1] - free_ee[0, 1] > ee[-1, 1] - ee[0, 1]
+
+
+# --------------------------------------------------------------------------- #
+# Closed loop: joint limits and singularities
+# --------------------------------------------------------------------------- #
+
+
+def _toward_limit(robot, q0, k, side, tangential=0.5):
+    """Fixed user velocity driving joint k to the limit, plus a sliding part."""
+    J = robot.end_effector_jacobian(q0)
+    r = locked_joint_normal(J, k)  # + direction of qdot_k
+    r /= np.linalg.norm(r)
+    t = np.cross(r, [0.0, 0.0, 1.0])
+    t /= np.linalg.norm(t)
+    return user((-r if side == "lower" else r) + tangential * t)
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+@pytest.mark.parametrize(
+    ("k", "side", "angles"),
+    [
+        (1, "lower", (0.0, 1.07, math.pi / 2)),
+        (1, "upper", (0.0, 5.21, math.pi / 2)),
+        (2, "lower", (0.0, math.pi - 0.5, 0.58)),
+        (2, "upper", (0.0, math.pi + 0.5, 5.70)),
+    ],
+)
+def test_joint_driven_into_its_limit_stops_there_and_slides(
+    robot, mode, k, side, angles
+):
+    q0 = robot.configuration(np.array(angles))
+    v = _toward_limit(robot, q0, k, side)
+    margin = 0.1
+    qs, ticks, ee = run(
+        robot, Scene(), v, 300, q0=q0, activation=mode, joint_margin=margin
+    )
+    th = np.array([robot.angles(q) for q in qs])[:, k]
+    limit = robot.lower[k] if side == "lower" else robot.upper[k]
+    gap = (th - limit) if side == "lower" else (limit - th)
+    assert gap[0] > margin  # starts outside the band
+    assert gap.min() >= -1e-9  # never beyond the limit
+    if mode == "damper":  # reaches the limit
+        assert gap[-1] < 0.01
+    else:  # stops as soon as the limit is detected, one tick late at most
+        assert margin - 0.05 < gap[-1] <= margin
+    assert f"joint {k + 1} {side} limit" in ticks[-1].active
+    # slides: still moving at a good fraction of the commanded speed
+    assert np.linalg.norm(ee[-1] - ee[-51]) > 0.2 * SPEED * 0.5
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+def test_stretching_toward_the_elbow_singularity_stays_away_and_slides(robot, mode):
+    ee0 = robot.end_effector_position(robot.home)
+    shoulder = np.array([0.0, 0.0, 0.2755])  # joint 2 axis height
+    out = (ee0 - shoulder) / np.linalg.norm(ee0 - shoulder)
+    v = user(out + np.array([0.5, 0.0, 0.0]))
+    margin = 0.15
+    qs, ticks, ee = run(robot, Scene(), v, 400, activation=mode, elbow_margin=margin)
+    th3 = np.array([robot.angles(q) for q in qs])[:, 2]
+    assert np.abs(th3 - math.pi).min() >= margin - 1e-9
+    assert "elbow singularity" in ticks[-1].active
+    dets = [abs(np.linalg.det(robot.end_effector_jacobian(q))) for q in qs]
+    # |det J| = a2 L3 |sin θ3| |ρ|; with |θ3 - π| >= 0.15 it stays bounded below
+    assert min(dets) > 0.41 * 0.5748 * math.sin(margin) * 0.05
+    assert np.linalg.norm(ee[-1] - ee[-51]) > 0.2 * SPEED * 0.5
+
+
+@pytest.mark.parametrize("mode", ["paper", "damper"])
+def test_pushing_toward_the_shoulder_axis_stays_outside_and_slides(robot, mode):
+    radius = 0.1
+    v = user([0.1, 1.0, 0.0])  # toward joint 1's axis (the z axis)
+    qs, ticks, ee = run(robot, Scene(), v, 700, activation=mode, shoulder_radius=radius)
+    rho = np.hypot(ee[:, 0], ee[:, 1])
+    if mode == "damper":
+        assert rho.min() >= radius + D_S - 1e-3
+    else:
+        assert rho.min() >= radius + D_I - STEP - 1e-3
+    assert any("shoulder singularity" in t.active for t in ticks)
+    dets = [abs(np.linalg.det(robot.end_effector_jacobian(q))) for q in qs]
+    lateral = 0.0098
+    rho_min = math.sqrt((radius + D_S - 1e-3) ** 2 - lateral**2)
+    assert min(dets) > 0.41 * 0.5748 * 0.5 * rho_min  # sin θ3 > 0.5 on this path
+    assert np.linalg.norm(ee[-1] - ee[-51]) > 0.2 * SPEED * 0.5
+
+
+# --------------------------------------------------------------------------- #
+# Same trajectory with every solver
+# --------------------------------------------------------------------------- #
+
+
+@pytest.mark.parametrize("solver", qpslide.installed_solvers())
+def test_qp_backends_give_the_enumeration_trajectory(robot, solver):
+    scene = Scene([WALL, TABLE, SIDE])
+    v = user([1, -1, -1])
+    ref, ref_ticks, _ = run(robot, scene, v, 250, activation="damper")
+    qs, ticks, _ = run(
+        robot, scene, v, 250, activation="damper", method="qp", solver=solver
+    )
+    assert max(len(t.active) for t in ref_ticks) >= 3  # rows actually shape it
+    assert all(t.result.method == "qp" and t.result.solver == solver for t in ticks)
+    np.testing.assert_allclose(qs, ref, atol=1e-6, rtol=0)
+
+
+# --------------------------------------------------------------------------- #
+# Extensions: extra limitations, ignored pairs
+# --------------------------------------------------------------------------- #
+
+
+class NoDescent:
+    """A user limitation: the end-effector must not move down (v_z >= 0)."""
+
+    def rows(self, tick):
+        from qpslide.limitations import Rows
+
+        return Rows.build(np.array([[0.0, 0.0, 1.0]]), np.zeros(1), ["no descent"])
+
+
+def test_extra_limitations_are_applied(robot):
+    ctrl = SlidingController(robot, Scene(), extra=[NoDescent()])
+    out = ctrl.step(robot.home, [0.05, 0.0, -0.05], DT)
+    np.testing.assert_allclose(out.velocity, [0.05, 0.0, 0.0], atol=1e-12)
+    assert out.active == ("no descent",)
+
+
+def test_base_below_a_floor_zone_is_reported_unless_ignored(robot):
+    floor = Scene([HalfSpaceZone(point=(0, 0, 0), normal=(0, 0, 1), name="floor")])
+    out = SlidingController(robot, floor).step(robot.home, [0, 0, -0.1], DT)
+    assert out.unavoidable == (f"zone floor @ {P}link_base",)
+    np.testing.assert_array_equal(out.velocity, [0, 0, -0.1])  # nothing else near
+    quiet = SlidingController(robot, floor, ignore=[(P + "link_base", "floor")])
+    assert quiet.step(robot.home, [0, 0, -0.1], DT).unavoidable == ()
