@@ -15,6 +15,7 @@ Quick use::
     result.velocity, result.active_labels, result.certificate
 """
 
+from qpslide.controller import ControllerStep, SingularJacobianError, SlidingController
 from qpslide.errors import (
     ConfigurationError,
     InfeasibleLimitationsError,
@@ -26,29 +27,51 @@ from qpslide.errors import (
     UnknownMethodError,
     UnknownSolverError,
 )
+from qpslide.geometry import (
+    Box,
+    BoxZone,
+    ConvexPolyhedron,
+    Cylinder,
+    HalfSpaceZone,
+    Sphere,
+)
 from qpslide.halfspaces import HalfSpaces
 from qpslide.methods.qp import installed_solvers, known_solvers
 from qpslide.result import SlidingResult
+from qpslide.robot import Robot, load_robot
+from qpslide.scene import Scene
 from qpslide.sliding import METHODS, slide, solve
 
 __version__ = "0.1.0"
 
 __all__ = [
     "METHODS",
+    "Box",
+    "BoxZone",
     "ConfigurationError",
+    "ControllerStep",
+    "ConvexPolyhedron",
+    "Cylinder",
+    "HalfSpaceZone",
     "HalfSpaces",
     "InfeasibleLimitationsError",
     "InvalidInputError",
     "ModelError",
     "QPSlideError",
+    "Robot",
+    "Scene",
+    "SingularJacobianError",
+    "SlidingController",
     "SlidingResult",
     "SolverFailedError",
     "SolverNotInstalledError",
+    "Sphere",
     "UnknownMethodError",
     "UnknownSolverError",
     "__version__",
     "installed_solvers",
     "known_solvers",
+    "load_robot",
     "slide",
     "solve",
 ]
