@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from qpslide.experiment.conditions import CONDITIONS
 from qpslide.halfspaces import HalfSpaces
 from qpslide.methods.qp import installed_solvers
 from qpslide.methods.sequential import sequential_rule
@@ -31,24 +32,31 @@ def demo(out: object = sys.stdout) -> int:
     w(f"  user's velocity v_u = {_fmt(FIG_V_USER)}, going toward both\n\n")
     seq = sequential_rule(problem.unit_normals, problem.unit_offsets, FIG_V_USER)
     w("Fig. 3, limitations processed one after the other:\n")
-    w(f"  v = {_fmt(seq)}; slack on plane 1 = {problem.slack(seq)[0]:+.4f}"
-      " (negative: it trespasses plane 1)\n\n")
+    w(
+        f"  v = {_fmt(seq)}; slack on plane 1 = {problem.slack(seq)[0]:+.4f}"
+        " (negative: it trespasses plane 1)\n\n"
+    )
     w("Fig. 4, all limitations at once (slides along the intersection line):\n")
     for method, solver in [("enumeration", None), ("paper", None)] + [
         ("qp", s) for s in installed_solvers()
     ]:
         r = solve(problem, FIG_V_USER, method=method, solver=solver)
         name = method if solver is None else f"qp/{solver}"
-        w(f"  {name:<14} v = {_fmt(r.velocity)}  active: {', '.join(r.active_labels)}\n")
+        w(
+            f"  {name:<14} v = {_fmt(r.velocity)}  "
+            f"active: {', '.join(r.active_labels)}\n"
+        )
     a2 = np.array([[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
     v_u = np.array([-1.0, 0.5, 1.0])
     exact = solve(HalfSpaces(a2), v_u).velocity
     paper = solve(HalfSpaces(a2), v_u, method="paper").velocity
     w("\nWhere the paper's literal rule is not the projection (NOTES.md):\n")
     w(f"  a1 = (1,0,0), a2 = (1,1,0)/sqrt2, v_u = {_fmt(v_u)}\n")
-    w(f"  exact {_fmt(exact)} |v| = {np.linalg.norm(exact):.4f}; paper's sum "
-      f"{_fmt(paper)} |v| = {np.linalg.norm(paper):.4f} > |v_u| = "
-      f"{np.linalg.norm(v_u):.4f}\n")
+    w(
+        f"  exact {_fmt(exact)} |v| = {np.linalg.norm(exact):.4f}; paper's sum "
+        f"{_fmt(paper)} |v| = {np.linalg.norm(paper):.4f} > |v_u| = "
+        f"{np.linalg.norm(v_u):.4f}\n"
+    )
     return 0
 
 
@@ -58,14 +66,80 @@ def solvers(out: object = sys.stdout) -> int:
     return 0
 
 
+def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
+    """Run the simulated experiment, print the table, write figures and JSON."""
+    from pathlib import Path
+
+    from qpslide.experiment import figures
+    from qpslide.experiment.runner import run_experiment, summarise, table, write_json
+    from qpslide.experiment.task import default_task
+
+    operators = ("full", "divided") if args.operator == "all" else (args.operator,)
+    conditions = tuple(args.condition) if args.condition else CONDITIONS
+    results, paths = run_experiment(
+        trials=args.trials,
+        seed=args.seed,
+        operators=operators,
+        conditions=conditions,
+        progress=not args.quiet,
+    )
+    summary = summarise(results)
+    w = out.write  # type: ignore[attr-defined]
+    w(
+        "Simulated experiment (operator models, not people): jaco3, task of "
+        "qpslide.experiment.task\n\n" + table(summary) + "\n"
+    )
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [
+        figures.time_vs_errors(results, op, out_dir / f"time_vs_errors_{op}.png")
+        for op in operators
+    ]
+    written.append(figures.top_view(default_task(), paths, out_dir / "top_view.png"))
+    if args.json:
+        write_json(Path(args.json), results, summary)
+        written.append(Path(args.json))
+    w("\nwrote " + ", ".join(str(p) for p in written) + "\n")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``qpslide`` command."""
     parser = argparse.ArgumentParser(prog="qpslide", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("demo", help="the paper's Fig. 3 and Fig. 4 cases, solved")
     sub.add_parser("solvers", help="list the installed QP backends")
+    exp = sub.add_parser(
+        "experiment", help="the paper's experiment, simulated (main job)"
+    )
+    exp.add_argument(
+        "--trials",
+        type=_positive_int,
+        default=6,
+        help="trials per condition and operator",
+    )
+    exp.add_argument("--seed", type=int, default=0, help="seed of the first trial")
+    exp.add_argument("--operator", choices=("full", "divided", "all"), default="all")
+    exp.add_argument(
+        "--condition",
+        action="append",
+        choices=CONDITIONS,
+        help="a condition to run (repeatable; default: all)",
+    )
+    exp.add_argument("--out", default="qpslide-out", help="folder for the figures")
+    exp.add_argument("--json", default=None, help="write the trials and summary here")
+    exp.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.command == "experiment":
+        return experiment(args)
     return {"demo": demo, "solvers": solvers}[args.command]()
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be >= 1")
+    return value
 
 
 if __name__ == "__main__":

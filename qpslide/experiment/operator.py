@@ -1,0 +1,232 @@
+r"""Simulated operators: the person at the joystick, as a documented, seeded model.
+
+These are models, not people. A trial's operator steers the end-effector toward
+the next way point at joystick speed, around the *unprotected* cylinders (which
+the controller does not know), and reacts as a person would when the robot does
+not move as commanded.
+
+The model, per decision (all parameters in :class:`OperatorModel`):
+
+* **Decisions** happen every ``reaction_time`` seconds (jittered by +-20 %); the
+  command is held in between, so the robot's response is seen one reaction time
+  late.
+* **Aim**: the unit vector toward the way point, slowed to
+  ``speed * min(1, distance / slow_radius)`` near it, plus a sideways push
+  around each unprotected cylinder whose horizontal clearance to the
+  end-effector is below ``avoid_radius`` and which lies ahead; plus direction
+  noise, an Ornstein-Uhlenbeck process of standard deviation ``direction_noise``
+  and time constant ``noise_time``.
+* **Stuck**: if the end-effector moved less than ``stuck_ratio`` of what was
+  commanded since the last decision, the operator tries another direction: a
+  random unit vector perpendicular to the aim, backing off by
+  :data:`DETOUR_BACKOFF` of the aim, held for ``detour_time``; then aims again.
+* **Lapses** (divided attention): at each decision, with probability
+  ``lapse_rate * interval``, attention goes to the secondary task for a duration
+  drawn uniformly from ``lapse_duration``; the last command is held meanwhile
+  (the robot keeps going where it was going).
+* **Secondary task** (the paper's colour naming): a colour every
+  ``colour_period`` s, omitted with probability ``omit_busy`` while the operator
+  is stuck or on a detour, ``omit_free`` otherwise, and named wrongly with
+  probability ``wrong``. Error score (the paper's): 2 per omission, 1 per wrong
+  name, 3 per collision with an unprotected cylinder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Share of the aim an operator backs off by while on a detour.
+DETOUR_BACKOFF = 0.3
+
+
+@dataclass(frozen=True)
+class OperatorModel:
+    """Parameters of a simulated operator (SI units).
+
+    Attributes:
+        name: ``"full"`` or ``"divided"`` (or any label).
+        speed: Joystick speed [m/s].
+        reaction_time: Time between decisions [s].
+        direction_noise: Standard deviation of the direction noise (per unit aim).
+        noise_time: Time constant of the noise [s].
+        slow_radius: Distance to the way point under which the operator slows [m].
+        avoid_radius: Horizontal clearance to a cylinder under which it steers
+            around it [m].
+        stuck_ratio: Fraction of the commanded motion under which the robot is
+            "not moving as commanded".
+        detour_time: How long a detour is held [s].
+        lapse_rate: Attention lapses per second (0: full attention).
+        lapse_duration: Range of a lapse's duration [s].
+        colour_period: Period of the secondary task [s] (0: no secondary task).
+        omit_busy: Probability of omitting a colour while stuck or detouring.
+        omit_free: Probability of omitting a colour otherwise.
+        wrong: Probability of naming a colour wrongly.
+    """
+
+    name: str
+    speed: float = 0.1
+    reaction_time: float = 0.25
+    direction_noise: float = 0.15
+    noise_time: float = 0.5
+    slow_radius: float = 0.06
+    avoid_radius: float = 0.10
+    stuck_ratio: float = 0.3
+    detour_time: float = 1.0
+    lapse_rate: float = 0.0
+    lapse_duration: tuple[float, float] = (0.4, 1.2)
+    colour_period: float = 0.0
+    omit_busy: float = 0.0
+    omit_free: float = 0.0
+    wrong: float = 0.0
+
+
+FULL_ATTENTION = OperatorModel("full")
+DIVIDED_ATTENTION = OperatorModel(
+    "divided",
+    reaction_time=0.4,
+    direction_noise=0.25,
+    lapse_rate=0.25,
+    colour_period=2.0,
+    omit_busy=0.35,
+    omit_free=0.05,
+    wrong=0.05,
+)
+OPERATORS = {"full": FULL_ATTENTION, "divided": DIVIDED_ATTENTION}
+
+
+@dataclass(frozen=True)
+class CylinderView:
+    """What the operator sees of an unprotected cylinder (vertical axis).
+
+    Attributes:
+        center: A point of the axis, shape (3,) [m].
+        radius: Radius [m].
+    """
+
+    center: np.ndarray
+    radius: float
+
+
+class Operator:
+    """One operator during one trial (stateful, seeded by ``rng``).
+
+    Args:
+        model: The operator's parameters.
+        rng: The trial's random generator.
+    """
+
+    def __init__(self, model: OperatorModel, rng: np.random.Generator) -> None:
+        self.model = model
+        self.rng = rng
+        self.command = np.zeros(3)
+        self._noise = np.zeros(3)
+        self._next_decision = 0.0
+        self._last_position: np.ndarray | None = None
+        self._detour_until = -1.0
+        self._detour = np.zeros(3)
+        self._lapse_until = -1.0
+        self._next_colour = model.colour_period if model.colour_period > 0 else np.inf
+        self.omissions = 0
+        self.wrong_names = 0
+        self._now = 0.0
+
+    @property
+    def busy(self) -> bool:
+        """True while the operator is on a detour (the robot did not follow)."""
+        return self._now < self._detour_until
+
+    def act(
+        self,
+        t: float,
+        position: np.ndarray,
+        target: np.ndarray,
+        cylinders: list[CylinderView],
+    ) -> np.ndarray:
+        """The command at time ``t`` [s]: end-effector velocity, shape (3,) [m/s].
+
+        Args:
+            t: Trial time [s].
+            position: End-effector position now, shape (3,) [m].
+            target: The next way point, shape (3,) [m].
+            cylinders: The unprotected cylinders the operator avoids.
+        """
+        self._now = t
+        self._secondary_task(t)
+        if t < self._next_decision or t < self._lapse_until:
+            return self.command
+        m = self.model
+        interval = m.reaction_time * self.rng.uniform(0.8, 1.2)
+        if m.lapse_rate > 0 and self.rng.random() < m.lapse_rate * interval:
+            self._lapse_until = t + self.rng.uniform(*m.lapse_duration)
+            return self.command
+        aim = self._aim(position, target, cylinders)
+        self._update_noise(interval)
+        if self._stuck(position, interval) and t >= self._detour_until:
+            self._detour_until = t + m.detour_time
+            self._detour = _perpendicular_unit(aim, self.rng)
+        direction = aim + self._noise * np.linalg.norm(aim)
+        if t < self._detour_until:  # sideways, backing off a little
+            direction = (
+                self._detour
+                - DETOUR_BACKOFF * aim / max(np.linalg.norm(aim), 1e-12)
+                + self._noise
+            ) * np.linalg.norm(aim)
+        norm = np.linalg.norm(direction)
+        speed = m.speed * min(1.0, np.linalg.norm(target - position) / m.slow_radius)
+        self.command = direction / norm * speed if norm > 0 else np.zeros(3)
+        self._last_position = position.copy()
+        self._next_decision = t + interval
+        return self.command
+
+    def _aim(self, position, target, cylinders) -> np.ndarray:  # type: ignore[no-untyped-def]
+        to_goal = target - position
+        distance = np.linalg.norm(to_goal)
+        aim = to_goal / distance if distance > 0 else np.zeros(3)
+        for cyl in cylinders:
+            radial = position[:2] - cyl.center[:2]
+            clearance = np.linalg.norm(radial) - cyl.radius
+            if clearance > self.model.avoid_radius or np.linalg.norm(radial) == 0:
+                continue
+            outward = np.append(radial / np.linalg.norm(radial), 0.0)
+            if aim @ outward < 0:  # heading toward it: steer around, keep climbing
+                tangent = np.array([-outward[1], outward[0], 0.0])
+                tangent *= np.sign(tangent @ aim) or 1.0
+                weight = 1.0 - max(clearance, 0.0) / self.model.avoid_radius
+                aim = aim - (aim @ outward) * outward * weight + tangent * weight
+        return aim
+
+    def _update_noise(self, interval: float) -> None:
+        m = self.model
+        decay = np.exp(-interval / m.noise_time)
+        self._noise = decay * self._noise + np.sqrt(
+            1 - decay**2
+        ) * m.direction_noise * (self.rng.standard_normal(3))
+
+    def _stuck(self, position: np.ndarray, interval: float) -> bool:
+        if self._last_position is None:
+            return False
+        moved = np.linalg.norm(position - self._last_position)
+        asked = np.linalg.norm(self.command) * interval
+        return asked > 1e-4 and moved < self.model.stuck_ratio * asked
+
+    def _secondary_task(self, t: float) -> None:
+        m = self.model
+        while t >= self._next_colour:
+            p_omit = m.omit_busy if self.busy else m.omit_free
+            u = self.rng.random()
+            if u < p_omit:
+                self.omissions += 1
+            elif u < p_omit + m.wrong:
+                self.wrong_names += 1
+            self._next_colour += m.colour_period
+
+
+def _perpendicular_unit(aim: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    r = rng.standard_normal(3)
+    n = np.linalg.norm(aim)
+    if n > 0:
+        u = aim / n
+        r -= (r @ u) * u
+    return r / np.linalg.norm(r)

@@ -1,0 +1,100 @@
+"""The task scene of the simulated experiment (in the spirit of the paper's Fig. 6).
+
+All in ``jaco3``'s base frame (z up, the robot faces -y at home), metres.
+
+* **Protected limitations** (known to the controller): a table top
+  (:class:`~qpslide.geometry.HalfSpaceZone` at z = 0.05 m), a block and a
+  triangular prism standing on it, a back wall in front of the robot, and a post
+  behind the robot's elbow; plus, inside the controller, the joint limits and the
+  elbow and shoulder singularities.
+* **Unprotected obstacles**: four thin vertical cylinders the operator must
+  avoid; the controller does not know them.
+* **Way points** to cross in order. They are placed so that a straight path
+  needs: sliding along the block's top face (W1), along the edge between the
+  block and the table (W2), the elbow meeting the post while the hand is free and
+  the forearm folding to joint 3's limit (W3, close to the base), and the arm
+  stretching toward the elbow singularity along the wall (W4). Which limitations
+  really shaped each run is measured, not assumed (``qpslide experiment``
+  reports the share of ticks each kind was active).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, HalfSpaceZone
+from qpslide.scene import Scene
+
+#: A way point counts as crossed within this distance of the end-effector [m].
+WAYPOINT_RADIUS = 0.04
+
+
+@dataclass(frozen=True)
+class Task:
+    """The scene, the unprotected cylinders and the way points.
+
+    Attributes:
+        protected: The limitations the controller knows.
+        unprotected: The cylinders only the operator knows.
+        waypoints: Shape (W, 3) [m], in order.
+        start_angles: Joint angles at the start, shape (3,) [rad].
+        ignore: Proximity pairs the controller skips (the fixed base on the table).
+    """
+
+    protected: Scene
+    unprotected: Scene
+    waypoints: np.ndarray
+    start_angles: np.ndarray
+    ignore: tuple[tuple[str, str], ...]
+
+
+def default_task() -> Task:
+    """The built-in task used by ``qpslide experiment``."""
+    prism = ConvexPolyhedron(
+        vertices=[
+            [-0.45, -0.55, 0.05],
+            [-0.25, -0.55, 0.05],
+            [-0.35, -0.55, 0.25],
+            [-0.45, -0.35, 0.05],
+            [-0.25, -0.35, 0.05],
+            [-0.35, -0.35, 0.25],
+        ],
+        name="prism",
+    )
+    protected = Scene(
+        [
+            HalfSpaceZone(point=(0.0, 0.0, 0.05), normal=(0.0, 0.0, 1.0), name="table"),
+            Box(center=(0.20, -0.60, 0.25), size=(0.20, 0.30, 0.40), name="block"),
+            prism,
+            Box(center=(0.0, -0.86, 0.50), size=(1.2, 0.06, 0.9), name="wall"),
+            Box(center=(0.0, 0.17, 0.66), size=(0.5, 0.05, 0.3), name="post"),
+        ],
+        detection_distance=0.05,
+    )
+    unprotected = Scene(
+        [
+            Cylinder(center=(0.05, -0.45, 0.20), radius=0.015, height=0.30, name="c1"),
+            Cylinder(center=(0.45, -0.25, 0.20), radius=0.015, height=0.30, name="c2"),
+            Cylinder(center=(-0.10, -0.30, 0.20), radius=0.015, height=0.30, name="c3"),
+            Cylinder(center=(-0.25, -0.70, 0.30), radius=0.015, height=0.50, name="c4"),
+        ],
+        detection_distance=0.05,
+    )
+    waypoints = np.array(
+        [
+            [0.20, -0.62, 0.62],  # W1: above the block, reached sliding on its top
+            [0.44, -0.42, 0.17],  # W2: at the foot of the block, along block/table edge
+            [
+                0.01,
+                -0.33,
+                0.30,
+            ],  # W3: close to the base: elbow back to the post, joint 3
+            [-0.30, -0.74, 0.68],  # W4: far along the wall, arm stretched
+        ]
+    )
+    ignore = (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table"))
+    return Task(
+        protected, unprotected, waypoints, np.array([0.0, np.pi, np.pi / 2]), ignore
+    )

@@ -1,0 +1,225 @@
+"""One trial: a simulated operator, one condition, the task, until done or time-out.
+
+The loop, every tick of ``dt`` seconds:
+
+1. the operator looks at the end-effector and sets the command ``v_u``;
+2. the controller builds the tick's rows (kinematics, proximity, limitations);
+3. the condition turns ``v_u`` into the velocity ``v_m`` sent to the robot
+   (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``;
+4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
+   (a clamp counts as a protected violation: a baseline may drive a joint
+   there); a configuration where ``J`` is singular faults the robot and ends the
+   trial as not completed;
+5. metrics: clearance and penetration of protected limitations, collisions
+   with the unprotected cylinders (entries into them), path length, speed ratio.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from qpslide.controller import SingularJacobianError, SlidingController
+from qpslide.experiment.conditions import CONDITIONS, DAMPER_ROWS, command
+from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
+from qpslide.experiment.task import WAYPOINT_RADIUS, Task
+from qpslide.limitations import Rows
+from qpslide.proximity import proximities
+from qpslide.robot import Robot
+
+#: Tick of the simulated control loop [s].
+DT = 0.02
+#: A trial not completed by then is a time-out [s].
+TIME_OUT = 150.0
+#: Penetrations shallower than this count as numerical contact, not violation [m].
+PENETRATION_TOL = 1e-3
+
+
+@dataclass
+class TrialResult:
+    """The metrics of one trial (the JSON's ``trials`` entries)."""
+
+    condition: str
+    operator: str
+    seed: int
+    completed: bool
+    completion_time_s: float | None
+    collisions: int
+    protected_violations: int
+    max_penetration_m: float
+    min_clearance_m: float
+    path_length_m: float
+    max_speed_ratio: float
+    error_score: int
+    time_in_violation_s: float
+    waypoints_crossed: int
+    faulted: bool
+    active_share: dict[str, float]
+
+    def as_json(self) -> dict:
+        """The dict written to ``--json``."""
+        return asdict(self)
+
+
+def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
+    """One controller per activation mode, shared by the trials."""
+    common = {"ignore": task.ignore}
+    return {
+        "paper": SlidingController(robot, task.protected, activation="paper", **common),
+        "damper": SlidingController(
+            robot, task.protected, activation="damper", **common
+        ),
+    }
+
+
+def run_trial(
+    robot: Robot,
+    task: Task,
+    controllers: dict[str, SlidingController],
+    condition: str,
+    model: OperatorModel,
+    seed: int,
+    *,
+    dt: float = DT,
+    time_out: float = TIME_OUT,
+    record: bool = False,
+) -> tuple[TrialResult, np.ndarray | None]:
+    """Run one trial; returns its metrics and (if ``record``) the EE path (T, 3)."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"unknown condition {condition!r}")
+    controller = controllers["damper" if condition in DAMPER_ROWS else "paper"]
+    gain = controller.activation.gain
+    operator = Operator(model, np.random.default_rng(seed))
+    views = [
+        CylinderView(np.asarray(c.center), c.radius) for c in task.unprotected.obstacles
+    ]
+    q = robot.configuration(task.start_angles)
+    m = _Metrics()
+    wp, path = 0, []
+    steps = round(time_out / dt)
+    for k in range(steps):
+        t = k * dt
+        try:
+            tick = controller.tick_input(q, dt)
+        except SingularJacobianError:
+            m.faulted = True
+            break
+        state = tick.state
+        ee = state.ee_position
+        if record:
+            path.append(ee.copy())
+        while (
+            wp < len(task.waypoints)
+            and np.linalg.norm(ee - task.waypoints[wp]) < WAYPOINT_RADIUS
+        ):
+            wp += 1
+        if wp == len(task.waypoints):
+            m.completion = t
+            break
+        v_u = operator.act(t, ee, task.waypoints[wp], views)
+        rows = Rows.concatenate([lim.rows(tick) for lim in controller.limitations])
+        problem = rows.halfspaces()
+        v_m = command(condition, problem, v_u, gain)
+        m.observe(tick, state, task, v_u, v_m, problem, dt)
+        q, clamped = _integrate_clamped(robot, q, tick.jacobian_inverse @ v_m, dt)
+        m.clamps += clamped
+    result = m.result(condition, model, seed, operator, wp, steps * dt)
+    return result, (np.array(path) if record else None)
+
+
+def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
+    angles = robot.angles(robot.integrate(q, qdot, dt))
+    clipped = np.clip(angles, robot.lower, robot.upper)
+    return robot.configuration(clipped), int(np.any(clipped != angles))
+
+
+class _Metrics:
+    """Accumulates a trial's metrics tick by tick."""
+
+    def __init__(self) -> None:
+        self.completion: float | None = None
+        self.faulted = False
+        self.collisions = 0
+        self.inside: set[str] = set()
+        self.violations = 0
+        self.violating = False
+        self.clamps = 0
+        self.max_penetration = 0.0
+        self.min_clearance = math.inf
+        self.time_in_violation = 0.0
+        self.path = 0.0
+        self.last_ee: np.ndarray | None = None
+        self.max_ratio = 0.0
+        self.ticks = 0
+        self.active: dict[str, int] = {}
+
+    def observe(self, tick, state, task, v_u, v_m, problem, dt) -> None:  # type: ignore[no-untyped-def]
+        self.ticks += 1
+        protected = [
+            p.distance for p in tick.proximities if not _ignored(p, task.ignore)
+        ]
+        d_min = min(protected, default=math.inf)
+        self.min_clearance = min(self.min_clearance, d_min)
+        violating = d_min < -PENETRATION_TOL
+        if violating:
+            self.time_in_violation += dt
+            self.max_penetration = max(self.max_penetration, -d_min)
+            if not self.violating:
+                self.violations += 1
+        self.violating = violating
+        hits = {
+            p.other
+            for p in proximities(state.capsules_world, task.unprotected, 0.01)
+            if p.distance < 0
+        }
+        self.collisions += len(hits - self.inside)
+        self.inside = hits
+        ee = state.ee_position
+        if self.last_ee is not None:
+            self.path += float(np.linalg.norm(ee - self.last_ee))
+        self.last_ee = ee.copy()
+        speed = float(np.linalg.norm(v_u))
+        if speed > 1e-9:
+            self.max_ratio = max(self.max_ratio, float(np.linalg.norm(v_m)) / speed)
+        shaped = problem.slack(v_u) < -1e-12
+        for label in {_kind(problem.labels[i]) for i in np.flatnonzero(shaped)}:
+            self.active[label] = self.active.get(label, 0) + 1
+
+    def result(self, condition, model, seed, operator, wp, time_out) -> TrialResult:  # type: ignore[no-untyped-def]
+        completed = self.completion is not None and not self.faulted
+        errors = 3 * self.collisions
+        if model.colour_period > 0:
+            errors += 2 * operator.omissions + operator.wrong_names
+        return TrialResult(
+            condition=condition,
+            operator=model.name,
+            seed=seed,
+            completed=completed,
+            completion_time_s=self.completion if completed else None,
+            collisions=self.collisions,
+            protected_violations=self.violations + self.clamps,
+            max_penetration_m=self.max_penetration,
+            min_clearance_m=self.min_clearance,
+            path_length_m=self.path,
+            max_speed_ratio=self.max_ratio,
+            error_score=errors,
+            time_in_violation_s=self.time_in_violation,
+            waypoints_crossed=wp,
+            faulted=self.faulted,
+            active_share={
+                k: v / max(self.ticks, 1) for k, v in sorted(self.active.items())
+            },
+        )
+
+
+def _ignored(p, ignore) -> bool:  # type: ignore[no-untyped-def]
+    return (p.link, p.other) in ignore or (p.link, "*") in ignore
+
+
+def _kind(label: str) -> str:
+    """The kind of limitation a row label names (obstacle name, joint limit ...)."""
+    if label.startswith(("obstacle ", "zone ")):
+        return label.split(" @ ")[0]
+    return label
