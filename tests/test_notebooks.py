@@ -29,6 +29,7 @@ EXPECTED = (
     "02_link_limitations",
     "03_joint_limits_and_singularities",
     "04_solver_comparison",
+    "05_experiment",
 )
 #: Longest a single cell may run [s].
 CELL_TIMEOUT = 60
