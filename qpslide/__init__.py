@@ -15,6 +15,7 @@ Quick use::
     result.velocity, result.active_labels, result.certificate
 """
 
+from qpslide.batch import slide_batch
 from qpslide.controller import ControllerStep, SingularJacobianError, SlidingController
 from qpslide.errors import (
     ConfigurationError,
@@ -73,5 +74,6 @@ __all__ = [
     "known_solvers",
     "load_robot",
     "slide",
+    "slide_batch",
     "solve",
 ]
