@@ -12,10 +12,14 @@ All in ``jaco3``'s base frame (z up, the robot faces -y at home), metres.
 * **Way points** to cross in order. They are placed so that a straight path
   needs: sliding along the block's top face (W1), along the edge between the
   block and the table (W2), the elbow meeting the post while the hand is free and
-  the forearm folding to joint 3's limit (W3, close to the base), and the arm
-  stretching toward the elbow singularity along the wall (W4). Which limitations
-  really shaped each run is measured, not assumed (``qpslide experiment``
-  reports the share of ticks each kind was active).
+  the forearm folding to joint 3's lower limit (W3, close to the base), then a
+  long reach along the wall (W4). Which limitations really shaped each run is
+  measured, not assumed: each trial's ``active_share`` (in the JSON) is the share
+  of ticks in which the operator's command pushed into each kind of limitation.
+  Measured: the block, the post, the table and joint 3's limit shape the runs;
+  the singularities almost never do (a way point counts as crossed within 4 cm,
+  and the stretched-arm band is only millimetres thick in reach), so the task
+  does not exercise them: the controller tests do.
 """
 
 from __future__ import annotations
@@ -86,12 +90,8 @@ def default_task() -> Task:
         [
             [0.20, -0.62, 0.62],  # W1: above the block, reached sliding on its top
             [0.44, -0.42, 0.17],  # W2: at the foot of the block, along block/table edge
-            [
-                0.01,
-                -0.33,
-                0.30,
-            ],  # W3: close to the base: elbow back to the post, joint 3
-            [-0.30, -0.74, 0.68],  # W4: far along the wall, arm stretched
+            [0.01, -0.22, 0.20],  # W3: near the base: elbow to the post, joint 3
+            [-0.30, -0.74, 0.68],  # W4: a long reach along the wall
         ]
     )
     ignore = (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table"))
