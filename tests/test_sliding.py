@@ -263,7 +263,7 @@ def test_osqp_at_its_defaults_would_be_rejected():
             np.full(6, np.inf),
             verbose=False,
         )
-        x = solver.solve().x
+        x = solver.solve(raise_error=False).x
         cert = certify(
             A, np.zeros(6), v_u, x, feas_tol=1e-9, active_tol=1e-7, accuracy=1e-7
         )

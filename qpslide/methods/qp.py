@@ -20,6 +20,7 @@ does, for every backend alike.
 from __future__ import annotations
 
 import importlib.util
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -104,7 +105,7 @@ class _OSQP:
             self._cache[(n, m)] = solver
         else:
             solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
-        result = solver.solve()
+        result = solver.solve(raise_error=False)  # the status is read below
         status = result.info.status
         if status not in _OSQP_ANSWERS:
             raise BackendError(f"osqp status {status!r}")
@@ -188,9 +189,11 @@ def _via_qpsolvers(name: str) -> Backend:
             P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
         problem = qpsolvers.Problem(P, -v_u, G, -b)
         try:
-            solution = qpsolvers.solve_problem(
-                problem, solver=name, **QPSOLVERS_SETTINGS.get(name, {})
-            )
+            with warnings.catch_warnings():  # a failure is reported as BackendError
+                warnings.simplefilter("ignore")
+                solution = qpsolvers.solve_problem(
+                    problem, solver=name, **QPSOLVERS_SETTINGS.get(name, {})
+                )
         except Exception as err:  # any backend error is a failure, never a crash
             raise BackendError(f"qpsolvers/{name} raised {err!r}") from err
         if not solution.found or solution.x is None:
