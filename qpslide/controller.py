@@ -41,12 +41,13 @@ import numpy as np
 
 from qpslide.errors import ConfigurationError, InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.kinematics import KinematicState
 from qpslide.limitations import Limitation, Rows, TickInput
 from qpslide.limitations.activation import MODES, Activation
 from qpslide.limitations.contact import ContactLimitation
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
-from qpslide.proximity import Proximity, proximities
+from qpslide.proximity import Proximity, segment_proximities, self_pair_indices
 from qpslide.result import SlidingResult
 from qpslide.robot import Robot
 from qpslide.robots import (
@@ -289,6 +290,9 @@ class SlidingController:
             )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
+        self._self_indices = self_pair_indices(
+            [c.name for c in robot.capsules], self.self_pairs
+        )
 
     def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
         """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
@@ -301,15 +305,87 @@ class SlidingController:
         Raises:
             SingularJacobianError: :math:`J` singular or ill-conditioned.
         """
+        state, J_inv, det = self._kinematics(q)
+        records = self._proximities(state)
+        return TickInput(
+            state, self.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
+        )
+
+    # The stages of a tick, one method each, so that a benchmark can time them
+    # separately on the very code ``step`` runs.
+
+    def _check(
+        self, q: np.ndarray, v_user: object, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """Validated ``(q, v_u, dt)`` (stage 0)."""
+        return (
+            self.robot.check_configuration(q),
+            as_vector(v_user, "v_user", 3),
+            _positive("dt", dt, "s"),
+        )
+
+    def _kinematics(self, q: np.ndarray) -> tuple[KinematicState, np.ndarray, float]:
+        """``(state, J^-1, det J)`` of a checked ``q`` (stage 1).
+
+        Raises:
+            SingularJacobianError: :math:`J` singular or ill-conditioned.
+        """
         state = self.robot.kinematics(q)
-        J = state.ee_jacobian
-        J_inv, det, cond = inverse3(J)
+        J_inv, det, cond = inverse3(state.ee_jacobian)
         if not cond <= MAX_CONDITION:
             raise SingularJacobianError(cond)
-        records = proximities(
-            state.capsules_world, self.scene, self._d_i, self.self_pairs
+        return state, J_inv, det
+
+    def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
+        """Proximity records of the state's capsules (stage 2)."""
+        return segment_proximities(
+            state.capsule_names,
+            state.capsule_segments_world,
+            state.capsule_radii,
+            self.scene,
+            self._d_i,
+            self._self_indices,
         )
-        return TickInput(state, self.robot.angles(q), J, J_inv, det, records, dt)
+
+    def _rows(self, tick: TickInput) -> tuple[Rows, HalfSpaces]:
+        """Every limitation's rows, stacked, and the validated problem (stage 3)."""
+        rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
+        return rows, rows.halfspaces()
+
+    def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
+        """The exact projection, least violation if infeasible (stage 4)."""
+        return solve(
+            problem,
+            v_u,
+            method=self.method,
+            solver=self.solver,
+            on_infeasible="least_violation",
+        )
+
+    @staticmethod
+    def _output(
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        result: SlidingResult,
+        v_u: np.ndarray,
+    ) -> ControllerStep:
+        """The step record: joint velocities and what decided them (stage 5)."""
+        velocity = result.velocity
+        qdot = tick.jacobian_inverse @ velocity
+        clearance = min((p.distance for p in tick.proximities), default=math.inf)
+        return ControllerStep(
+            qdot=qdot,
+            velocity=velocity,
+            v_user=v_u,
+            active=result.active_labels,
+            min_clearance=float(clearance),
+            result=result,
+            problem=problem,
+            proximities=tick.proximities,
+            unavoidable=rows.unavoidable,
+            det_jacobian=tick.det_jacobian,
+        )
 
     def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:
         """One control tick.
@@ -330,35 +406,11 @@ class SlidingController:
                 and > 0.
             SolverFailedError: The QP backend failed and no fallback applied.
         """
-        q = self.robot.check_configuration(q)
-        v_u = as_vector(v_user, "v_user", 3)
-        dt = _positive("dt", dt, "s")
+        q, v_u, dt = self._check(q, v_user, dt)
         tick = self.tick_input(q, dt)
-        parts = [lim.rows(tick) for lim in self.limitations]
-        rows = Rows.concatenate(parts)
-        problem = rows.halfspaces()
-        result = solve(
-            problem,
-            v_u,
-            method=self.method,
-            solver=self.solver,
-            on_infeasible="least_violation",
-        )
-        velocity = result.velocity
-        qdot = tick.jacobian_inverse @ velocity
-        clearance = min((p.distance for p in tick.proximities), default=math.inf)
-        return ControllerStep(
-            qdot=qdot,
-            velocity=velocity,
-            v_user=v_u,
-            active=result.active_labels,
-            min_clearance=float(clearance),
-            result=result,
-            problem=problem,
-            proximities=tick.proximities,
-            unavoidable=rows.unavoidable,
-            det_jacobian=tick.det_jacobian,
-        )
+        rows, problem = self._rows(tick)
+        result = self._solve(problem, v_u)
+        return self._output(tick, rows, problem, result, v_u)
 
     def rollout(
         self, q0: np.ndarray, v_user: object, dt: float, steps: int

@@ -17,6 +17,7 @@ scaling) and make every tolerance a distance in velocity units.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -125,6 +126,59 @@ class HalfSpaces:
         self.unit_normals = _frozen(A / norms[:, None])
         self.unit_offsets = _frozen(b / norms)
         self.labels = self._labels(labels, m)
+
+    @classmethod
+    def from_rows(
+        cls, normals: np.ndarray, offsets: np.ndarray, labels: Sequence[str]
+    ) -> HalfSpaces:
+        """Cheaper constructor for rows the library built itself (control tick).
+
+        The same value as ``HalfSpaces(normals, offsets, labels)``, with the same
+        checks: it tests finiteness and the shortest normal on the row norms'
+        and offsets' sums and minimum (a NaN or inf entry makes a sum non-finite)
+        instead of element by element, and hands anything unusual (a shape, a
+        non-finite sum, a short normal, a label count) to the full constructor,
+        which then raises exactly as it would have.
+
+        Args:
+            normals: Float array, shape (m, n).
+            offsets: Float array, shape (m,).
+            labels: m labels.
+
+        Returns:
+            The half-spaces (own, read-only copies of the arrays).
+
+        Raises:
+            InvalidInputError: As :class:`HalfSpaces`.
+        """
+        if offsets is None or labels is None or isinstance(labels, str):
+            return cls(normals, offsets, labels)
+        labels = list(labels)  # read once, even if an iterator
+        A = np.array(normals, dtype=np.float64)
+        b = np.array(offsets, dtype=np.float64)
+        out = tuple(str(label) for label in labels)
+        if (
+            A.ndim != 2
+            or A.shape[1] == 0
+            or b.shape != (A.shape[0],)
+            or len(out) != A.shape[0]
+        ):
+            return cls(normals, offsets, labels)
+        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        values = norms.tolist()
+        if values and not (
+            math.isfinite(sum(values) + sum(b.tolist()))
+            and min(values) >= MIN_NORMAL_NORM
+        ):
+            return cls(normals, offsets, labels)
+        self = cls.__new__(cls)
+        self.normals = _frozen(A)
+        self.offsets = _frozen(b)
+        self.norms = _frozen(norms)
+        self.unit_normals = _frozen(A / norms[:, None])
+        self.unit_offsets = _frozen(b / norms)
+        self.labels = out
+        return self
 
     @staticmethod
     def _offsets(offsets: object | None, m: int) -> np.ndarray:

@@ -1,8 +1,9 @@
 """The kinematics step of a control tick: one forward pass, everything cached.
 
 A :class:`KinematicState` is built once per tick from one configuration ``q``. It
-runs ``pin.computeJointJacobians`` (which also does the forward kinematics) and
-``pin.updateFramePlacements`` once, copies what it needs out of the shared
+runs ``pin.computeJointJacobians`` (which also does the forward kinematics) once
+(``pin.getFrameJacobian`` places the end-effector frame itself; the other frames
+of ``data.oMf`` are not updated), copies what it needs out of the shared
 ``pin.Data`` and is afterwards an immutable snapshot: a later tick that reuses the
 same ``pin.Data`` does not change it.
 
@@ -51,6 +52,8 @@ class KinematicLayout:
         capsule_names: Name of every link capsule, length K.
         capsule_joints: Joint carrying each capsule. Shape (K,), int.
         capsule_radii: Radius of each capsule [m]. Shape (K,), read-only.
+        capsule_masks: ``support_masks`` row of each capsule's joint. Shape
+            (K, nv).
         moving_joints: Joints other than the base carrying a capsule or the
             end-effector point, G of them.
         local_points: Block matrix of homogeneous local points: column 2k and
@@ -69,6 +72,7 @@ class KinematicLayout:
     capsule_names: tuple[str, ...]
     capsule_joints: np.ndarray
     capsule_radii: np.ndarray
+    capsule_masks: np.ndarray
     moving_joints: tuple[int, ...]
     local_points: np.ndarray
     has_base: bool
@@ -139,6 +143,7 @@ def build_layout(
         capsule_names=names,
         capsule_joints=np.array(joints, dtype=np.intp),
         capsule_radii=radii,
+        capsule_masks=masks[np.array(joints, dtype=np.intp)].reshape(-1, model.nv),
         moving_joints=tuple(blocks[1:] if has_base else blocks),
         local_points=local,
         has_base=has_base,
@@ -203,7 +208,8 @@ class KinematicState:
         model, data = layout.model, layout.data
         self.q = np.array(q, dtype=float)
         pin.computeJointJacobians(model, data, self.q)
-        pin.updateFramePlacements(model, data)
+        # getFrameJacobian places its own frame (data.oMf[ee] = oMi[parent] *
+        # placement): no updateFramePlacements of every frame is needed.
         self.ee_jacobian = pin.getFrameJacobian(
             model, data, layout.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
         )[:3]
@@ -221,6 +227,11 @@ class KinematicState:
         self.capsule_radii = layout.capsule_radii
         self._layout = layout
         self._capsules: tuple[Capsule, ...] | None = None
+
+    @property
+    def capsule_names(self) -> tuple[str, ...]:
+        """Name of each capsule, aligned with ``capsule_segments_world``."""
+        return self._layout.capsule_names
 
     @property
     def capsules_world(self) -> tuple[Capsule, ...]:
@@ -271,6 +282,31 @@ class KinematicState:
         )
         return (shift @ self._world_jacobian) * mask
 
+    def normal_jacobians(
+        self,
+        capsules: Sequence[int],
+        points_world: Sequence[Sequence[float]],
+        normals: Sequence[Sequence[float]],
+    ) -> np.ndarray:
+        r"""Rows :math:`n_i^T J_{p_i}` for points on capsules (hot path, unchecked).
+
+        With :math:`v_p = v_O + ω × p`, :math:`n^T v_p = n^T v_O + (p × n)^T ω`,
+        so :math:`n^T J_p = [n^T, (p × n)^T]\, J\, M_j` (``J`` the cached world
+        joint Jacobian, ``M_j`` the support mask): one (m, 6) by (6, nv) product
+        for all points, the same numbers as ``n^T`` times
+        :meth:`capsule_point_jacobians` up to rounding.
+
+        Args:
+            capsules: Capsule index of each point, in ``[0, K)``, length m.
+            points_world: The points, world [m], m triples of floats.
+            normals: One direction per point (unit normals), m triples of floats.
+
+        Returns:
+            Shape (m, nv).
+        """
+        rows = np.array(_normal_rows(points_world, normals)).reshape(-1, 6)
+        return (rows @ self._world_jacobian) * self._layout.capsule_masks[capsules]
+
     def capsule_point_jacobians(
         self, capsules: Sequence[int] | np.ndarray, points_world: np.ndarray
     ) -> np.ndarray:
@@ -300,12 +336,36 @@ class KinematicState:
             raise InvalidInputError(
                 "capsules", f"capsule indices must lie in [0, {k}), got {idx}"
             )
+        return self.capsule_point_jacobians_unchecked(idx, pts)
+
+    def capsule_point_jacobians_unchecked(
+        self, idx: np.ndarray, pts: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`capsule_point_jacobians` without its checks (hot path).
+
+        Args:
+            idx: Capsule indices in ``[0, K)``, shape (m,), int.
+            pts: Float points, world [m], shape (m, 3).
+
+        Returns:
+            Shape (m, 3, nv), as :meth:`capsule_point_jacobians`.
+        """
         # (ω × p)_a = ε_abc ω_b p_c: all m matrices (ε_abc p_c)_ab in one product.
         cross = (pts @ _LEVI_CIVITA).reshape(3 * idx.size, 3)
         jac = self._world_jacobian
         out = (cross @ jac[3:]).reshape(idx.size, 3, jac.shape[1]) + jac[:3]
         out *= self._layout.support_masks[self._layout.capsule_joints[idx]][:, None, :]
         return out
+
+
+def _normal_rows(
+    points: Sequence[Sequence[float]], normals: Sequence[Sequence[float]]
+) -> list[tuple[float, ...]]:
+    """``[n, p × n]`` per point: the row that maps ``(v_O, ω)`` to ``n . v_p``."""
+    return [
+        (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
+        for (px, py, pz), (nx, ny, nz) in zip(points, normals, strict=True)
+    ]
 
 
 def _three_floats(point: np.ndarray) -> tuple[float, float, float]:

@@ -38,7 +38,7 @@ import numpy as np
 
 from qpslide.capsule import Capsule
 from qpslide.errors import InvalidInputError, QPSlideError
-from qpslide.geometry import Obstacle, frame_from_z
+from qpslide.geometry import Box, Obstacle, frame_from_z
 from qpslide.scene import Scene, _positive_float
 
 Kind = Literal["obstacle", "zone", "self"]
@@ -114,11 +114,44 @@ class _Capsules:
             for x0, y0, z0, x1, y1, z1, r in rows
         ]
 
-    def cull_rows(self, reach: float) -> np.ndarray:
-        """Culling rows, shape (2M, 7), against the columns of ``_SceneCache.cull``.
+    @classmethod
+    def from_arrays(
+        cls, names: tuple[str, ...], segments: np.ndarray, radii: np.ndarray
+    ) -> _Capsules:
+        """Capsules straight from a kinematic state's arrays (no Capsule objects).
+
+        Args:
+            names: Unique capsule names, length K (a robot's layout guarantees it).
+            segments: Axis ends, world, shape (K, 2, 3) [m].
+            radii: Radii, shape (K,) [m].
+
+        Raises:
+            InvalidInputError: A coordinate or radius is not finite, or a radius
+                is not > 0 (the checks of the ``Capsule`` path).
+        """
+        caps = cls.__new__(cls)
+        caps.names = names
+        ends = segments.reshape(-1, 6).tolist()
+        rs = radii.tolist()
+        if len(ends) != len(names) or len(rs) != len(names):
+            raise InvalidInputError("capsules", "one segment and radius per name")
+        if not math.isfinite(sum(map(sum, ends)) + sum(rs)) or (rs and min(rs) <= 0):
+            raise InvalidInputError(
+                "capsules", "p0 and p1 must be finite; radius finite > 0 [m]"
+            )
+        caps.data = [
+            (x0, y0, z0, x1 - x0, y1 - y0, z1 - z0, r)
+            for (x0, y0, z0, x1, y1, z1), r in zip(ends, rs, strict=True)
+        ]
+        return caps
+
+    def cull_rows(self, reach: float, ends: bool = False) -> np.ndarray:
+        """Culling rows, shape (2M, 7) (4M with ``ends``), for ``_SceneCache.cull``.
 
         First M rows ``[u_hat, -u_hat . p0, 0, 0, L]``, then M rows
-        ``[-2 p0, |p0|^2 - s^2, -2 s, 1, 0]`` with ``s = r + reach`` [m].
+        ``[-2 p0, |p0|^2 - s^2, -2 s, 1, 0]`` with ``s = r + reach`` [m]; with
+        ``ends``, then M rows ``[p0, 1, -r, 0, 0]`` and M rows ``[p1, 1, -r, 0, 0]``
+        (for the box columns of ``_SceneCache.cull_all``).
         """
         first, second = [], []
         for x, y, z, ux, uy, uz, r in self.data:
@@ -143,7 +176,15 @@ class _Capsules:
                 1.0,
                 0.0,
             )
-        return np.array(first + second).reshape(-1, 7)
+        if ends:
+            starts, stops = [], []
+            for x, y, z, ux, uy, uz, r in self.data:
+                starts += (x, y, z, 1.0, -r, 0.0, 0.0)
+                stops += (x + ux, y + uy, z + uz, 1.0, -r, 0.0, 0.0)
+            values = first + second + starts + stops
+        else:
+            values = first + second
+        return np.fromiter(values, np.float64, len(values)).reshape(-1, 7)
 
     def zone_rows(self) -> np.ndarray:
         """Rows ``[p0, 1, -r]`` (M of them), then ``[p1, 1, -r]``: shape (2M, 5)."""
@@ -214,6 +255,30 @@ class _SceneCache:
         self.cull = np.vstack(
             [c.T, ones, rho, (c * c).sum(axis=1) - rho * rho, 0 * rho]
         )
+        # Boxes, per axis w (a column of the rotation), half size h: columns
+        # A = [w, -w.c - h, 1, 0, 0] and B = [-w, w.c - h, 1, 0, 0]; against the
+        # end rows [p, 1, -r, 0, 0] they give w.(p - c) - h - r and
+        # -w.(p - c) - h - r. Six per obstacle, column j * K + k for obstacle k
+        # (A_x, A_y, A_z, B_x, B_y, B_z); an obstacle that is not a box gets
+        # columns that always say "near" (-1e30). Shape (7, K + 6K).
+        boxes = [k for k, o in enumerate(scene.obstacles) if isinstance(o, Box)]
+        self.box_index = np.array(boxes, dtype=np.intp)
+        count = len(scene.obstacles)
+        slabs = np.zeros((7, 6 * count))
+        slabs[3] = -1e30
+        for k in boxes:
+            box = scene.obstacles[k]
+            axes = box.rotation.T  # type: ignore[attr-defined]
+            center = box.center  # type: ignore[attr-defined]
+            half = 0.5 * box.size  # type: ignore[attr-defined]
+            for j, (sign, w, h) in enumerate(
+                (sign, w, h)
+                for sign in (1.0, -1.0)
+                for w, h in zip(axes, half.tolist(), strict=True)
+            ):
+                wc = float(w @ center)
+                slabs[:5, j * count + k] = (*(sign * w), -sign * wc - h, 1.0)
+        self.cull_all = np.hstack([self.cull, slabs])
         # Columns [n, -o, 1]: with zone_rows, n.p - o - r, shape (5, F).
         self.zone = np.vstack(
             [
@@ -274,15 +339,30 @@ def cull(caps: _Capsules, cache: _SceneCache, d: float) -> list[tuple[int, int]]
     ``G = |c - p0|^2 - (s + rho)^2 - T (2 tau - T)``; pair (m, k) is kept iff
     ``G < 0``. One matrix product gives ``tau`` and the first two terms.
 
+    Boxes are also tested on separating axes: the distance of a segment to a box
+    is at least the gap between their projections on any unit axis, here each
+    box axis ``w``. With the ends' projections ``P0, P1`` relative to the center
+    and the half size ``h``, that gap is ``max(min(P0, P1) - h, -max(P0, P1) -
+    h)``, the largest over the six "A/B" columns of ``_SceneCache.cull_all`` of
+    their minimum over the two ends; the capsule's distance is at least that
+    minus ``r``. A pair whose bound is ``>= d + 1e-6`` cannot give a record
+    (distance < ``d``), so dropping it before coal changes no result. The same
+    product gives these columns.
+
     Returns:
         The kept pairs, sorted by capsule then obstacle.
     """
-    rows = caps.cull_rows(d + _SLACK)
-    count = len(caps.data)
-    both = rows @ cache.cull  # (2M, K)
-    tau = both[:count]
+    boxes = cache.box_index.size > 0
+    rows = caps.cull_rows(d + _SLACK, ends=boxes)
+    count, spheres = len(caps.data), cache.cull.shape[1]
+    both = rows @ (cache.cull_all if boxes else cache.cull)  # (2M or 4M, K [+ 6B])
+    tau = both[:count, :spheres]
     clipped = np.minimum(np.maximum(tau, 0.0), rows[:count, 6:7])
-    ms, ks = np.nonzero(both[count:] < clipped * (tau + tau - clipped))
+    keep = both[count : 2 * count, :spheres] < clipped * (tau + tau - clipped)
+    if boxes:  # separating axes (docstring)
+        ends = both[2 * count :, spheres:].reshape(2, count, -1).min(axis=0)
+        keep &= ends.reshape(count, 6, -1).max(axis=1) < d + _SLACK
+    ms, ks = np.nonzero(keep)
     return list(zip(ms.tolist(), ks.tolist(), strict=True))
 
 
@@ -475,6 +555,16 @@ def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
     """Closed form: ``|a - b| - r_i - r_j``, a and b the closest axis points."""
     *p, ux, uy, uz, ri = caps.data[i]
     *q, vx, vy, vz, rj = caps.data[j]
+    # |a - b| >= |mid_i - mid_j| - L_i / 2 - L_j / 2: a pair that far apart
+    # cannot be nearer than d (the slack covers rounding), skip the closed form.
+    mx = p[0] - q[0] + 0.5 * (ux - vx)
+    my = p[1] - q[1] + 0.5 * (uy - vy)
+    mz = p[2] - q[2] + 0.5 * (uz - vz)
+    half_i = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz)
+    half_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
+    reach = half_i + half_j + ri + rj + d + _SLACK
+    if reach > 0.0 and mx * mx + my * my + mz * mz >= reach * reach:
+        return None
     s, t = segment_parameters(p, (ux, uy, uz), q, (vx, vy, vz))
     a = (p[0] + s * ux, p[1] + s * uy, p[2] + s * uz)
     b = (q[0] + t * vx, q[1] + t * vy, q[2] + t * vz)
@@ -502,8 +592,30 @@ def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
 def _self(
     caps: _Capsules, pairs: Iterable[tuple[str, str]], d: float
 ) -> list[Proximity]:
-    index = {name: i for i, name in enumerate(caps.names)}
+    return _self_indexed(caps, self_pair_indices(caps.names, pairs), d)
+
+
+def _self_indexed(
+    caps: _Capsules, pairs: Sequence[tuple[int, int]], d: float
+) -> list[Proximity]:
     records = []
+    for i, j in pairs:
+        record = _self_record(caps, i, j, d)
+        if record is not None:
+            records.append(record)
+    return records
+
+
+def self_pair_indices(
+    names: Sequence[str], pairs: Iterable[tuple[str, str]]
+) -> tuple[tuple[int, int], ...]:
+    """Capsule name pairs as index pairs into ``names`` (checked).
+
+    Raises:
+        InvalidInputError: A pair naming an unknown capsule or the same one twice.
+    """
+    index = {name: i for i, name in enumerate(names)}
+    out = []
     for pair in pairs:
         try:
             first, second = pair
@@ -512,14 +624,12 @@ def _self(
             raise InvalidInputError(
                 "pairs",
                 f"{pair!r} is not a pair of names of the given capsules "
-                f"({', '.join(caps.names)})",
+                f"({', '.join(names)})",
             ) from None
         if i == j:
             raise InvalidInputError("pairs", f"{pair!r} pairs a capsule with itself")
-        record = _self_record(caps, i, j, d)
-        if record is not None:
-            records.append(record)
-    return records
+        out.append((i, j))
+    return tuple(out)
 
 
 def obstacle_proximities(
@@ -623,4 +733,41 @@ def proximities(
         *_obstacles(caps, scene, d),
         *_zones(caps, scene, d),
         *_self(caps, self_pairs, d),
+    )
+
+
+def segment_proximities(
+    names: tuple[str, ...],
+    segments: np.ndarray,
+    radii: np.ndarray,
+    scene: Scene,
+    detection_distance: float | None = None,
+    self_pairs: Sequence[tuple[int, int]] = (),
+) -> tuple[Proximity, ...]:
+    """:func:`proximities` of capsules given as arrays (the control tick's path).
+
+    The same records, in the same order, as :func:`proximities` on the
+    ``Capsule`` objects of these arrays, without building them.
+
+    Args:
+        names: Unique capsule names, length K.
+        segments: Axis ends in the world frame, ``[k, 0] = p0``, ``[k, 1] = p1``,
+            shape (K, 2, 3) [m] (``KinematicState.capsule_segments_world``).
+        radii: Radii, shape (K,) [m].
+        scene: The scene.
+        detection_distance: ``d_i`` [m], > 0; ``None`` = the scene's.
+        self_pairs: Index pairs into ``names`` (:func:`self_pair_indices`).
+
+    Returns:
+        The records.
+
+    Raises:
+        InvalidInputError: Bad capsule arrays, scene or detection distance.
+    """
+    d = _distance(scene, detection_distance)
+    caps = _Capsules.from_arrays(names, segments, radii)
+    return (
+        *_obstacles(caps, scene, d),
+        *_zones(caps, scene, d),
+        *_self_indexed(caps, self_pairs, d),
     )

@@ -17,6 +17,7 @@ configuration read back from a controller or clamped in floating point passes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -127,6 +128,20 @@ class Robot:
         self._names_v = np.array(names)
         self._plain_lo = self.lower[self._plain_v]
         self._plain_hi = self.upper[self._plain_v]
+        # Python-float copies for the hot path of check_configuration: the
+        # bounds are the same float64 sums the numpy check compares against.
+        self._fast_plain = [
+            (i, lo - JOINT_LIMIT_TOLERANCE, hi + JOINT_LIMIT_TOLERANCE)
+            for i, lo, hi in zip(
+                self._plain_q.tolist(),
+                self._plain_lo.tolist(),
+                self._plain_hi.tolist(),
+                strict=True,
+            )
+        ]
+        self._fast_cont = list(
+            zip(self._cont_c.tolist(), self._cont_s.tolist(), strict=True)
+        )
 
     def _add_ee_frame(self, frame: str, offset: np.ndarray) -> int:
         m = self.model
@@ -209,6 +224,9 @@ class Robot:
                 its limits by more than ``JOINT_LIMIT_TOLERANCE``.
         """
         q = self._as_q(q)
+        if self._valid_fast(q.tolist()):
+            return q
+        # Slow path (also the one that words the errors): numpy, every check.
         if not np.all(np.isfinite(q)):
             raise ConfigurationError("q", f"non-finite entries in {q}")
         norm = np.hypot(q[self._cont_c], q[self._cont_s])
@@ -232,6 +250,25 @@ class Robot:
                 f"its limits [{lo[i]:.6g}, {hi[i]:.6g}]",
             )
         return q
+
+    def _valid_fast(self, values: list[float]) -> bool:
+        """True if ``values`` (q as floats) clearly passes every check.
+
+        False means "not sure": the numpy checks then decide (and raise). The
+        limit comparisons are the numpy ones on the same floats; the norm test
+        only passes well inside its tolerance, so no rounding difference between
+        this and the numpy test can change a verdict.
+        """
+        if not math.isfinite(sum(values)):  # NaN, inf (or an overflowing sum)
+            return False
+        for c, s in self._fast_cont:
+            x, y = values[c], values[s]
+            if not abs(x * x + y * y - 1.0) <= 0.5 * NORM_TOLERANCE:
+                return False
+        for i, lo, hi in self._fast_plain:
+            if not lo <= values[i] <= hi:
+                return False
+        return True
 
     def integrate(self, q: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarray:
         """Configuration after moving at ``qdot`` for ``dt``: ``q ⊕ (q̇ dt)``.

@@ -56,6 +56,7 @@ from qpslide.proximity import Proximity
 #: Rows whose normal is at most this long are dropped (dimensionless for contact
 #: rows, whose normals are ~1 for a point at the end-effector).
 ZERO_NORMAL = 1e-9
+_ZERO_SQUARE = ZERO_NORMAL**2
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,9 +122,10 @@ class Rows:
         normals = np.asarray(normals, dtype=float).reshape(-1, 3)
         offsets = np.asarray(offsets, dtype=float).reshape(-1)
         labels = tuple(labels)
-        keep = np.einsum("ij,ij->i", normals, normals) > ZERO_NORMAL**2
-        if keep.all():
+        squares = np.einsum("ij,ij->i", normals, normals)
+        if all(x > _ZERO_SQUARE for x in squares.tolist()):  # (False for NaN)
             return cls(normals, offsets, labels)
+        keep = squares > _ZERO_SQUARE
         unavoidable = tuple(
             labels[i] for i in np.flatnonzero(~keep & (offsets > 0.0)).tolist()
         )
@@ -149,7 +151,7 @@ class Rows:
 
     def halfspaces(self) -> HalfSpaces:
         """The rows as a validated :class:`~qpslide.halfspaces.HalfSpaces`."""
-        return HalfSpaces(self.normals, self.offsets, self.labels)
+        return HalfSpaces.from_rows(self.normals, self.offsets, self.labels)
 
     def __len__(self) -> int:
         return len(self.labels)

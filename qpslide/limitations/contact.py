@@ -35,6 +35,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from qpslide.errors import InvalidInputError
+from qpslide.kinematics import KinematicState
 from qpslide.limitations import Rows, TickInput
 from qpslide.limitations.activation import Activation
 from qpslide.robot import Robot
@@ -124,12 +125,29 @@ class ContactLimitation:
             raise InvalidInputError(
                 "proximities", f"record names {err} which is not a robot capsule"
             ) from None
-        stack = np.array([(p.point, p.normal) for p in records])  # (m, 2, 3)
-        jac = tick.state.capsule_point_jacobians(idx, stack[:, 0])  # (m, 3, nv)
-        if selves:
-            others = np.array([records[k].other_point for k in selves])
-            jac[selves] -= tick.state.capsule_point_jacobians(other_idx, others)
-        w = np.matmul(stack[:, 1:2], jac)[:, 0]  # n^T J_P, (m, nv)
+        state = tick.state
+        if isinstance(state, KinematicState) and all(
+            isinstance(p.point, np.ndarray) for p in records
+        ):
+            # [n, p x n] J M_j: one product for every record (the proximity
+            # step's records hold read-only float arrays).
+            normals = [p.normal.tolist() for p in records]
+            w = state.normal_jacobians(
+                idx, [p.point.tolist() for p in records], normals
+            )
+            if selves:
+                w[selves] -= state.normal_jacobians(
+                    other_idx,
+                    [records[k].other_point.tolist() for k in selves],
+                    [normals[k] for k in selves],
+                )
+        else:
+            stack = np.array([(p.point, p.normal) for p in records])  # (m, 2, 3)
+            jac = state.capsule_point_jacobians(idx, stack[:, 0])  # (m, 3, nv)
+            if selves:
+                others = np.array([records[k].other_point for k in selves])
+                jac[selves] -= state.capsule_point_jacobians(other_idx, others)
+            w = np.matmul(stack[:, 1:2], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
         act, dt = self.activation, tick.dt
         b = np.array([act.offset(p.distance, dt) for p in records])

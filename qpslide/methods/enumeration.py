@@ -91,9 +91,38 @@ def project3(
     else:
         cands.extend(_vertices3(rows, offsets, v, violated, tol))
     cands.sort()
+    return _first_feasible3(cands, rows, offsets, tol, homogeneous)
+
+
+def _first_feasible3(cands, rows, offsets, tol, homogeneous):  # type: ignore[no-untyped-def]
+    """The first candidate (in the given order) whose every slack is ``>= -tol``.
+
+    Each slack is computed as ``a . x - b`` (``a . x`` when every offset is 0,
+    the same number); a row that rejected a candidate is tried first on the
+    next ones, which changes the order of the tests, not their outcome.
+    """
+    order = list(range(len(rows)))
+    if homogeneous and not any(offsets):
+        planes = [tuple(a) for a in rows]
+        for _, x, y, z in cands:
+            for k in order:
+                ax, ay, az = planes[k]
+                if ax * x + ay * y + az * z < -tol:
+                    if k != order[0]:
+                        order.remove(k)
+                        order.insert(0, k)
+                    break
+            else:
+                return (x, y, z)
+        return None
+    planes = [(a[0], a[1], a[2], b) for a, b in zip(rows, offsets, strict=False)]
     for _, x, y, z in cands:
-        for a, b in zip(rows, offsets, strict=False):
-            if a[0] * x + a[1] * y + a[2] * z - b < -tol:
+        for k in order:
+            ax, ay, az, b = planes[k]
+            if ax * x + ay * y + az * z - b < -tol:
+                if k != order[0]:
+                    order.remove(k)
+                    order.insert(0, k)
                 break
         else:
             return (x, y, z)
@@ -111,38 +140,48 @@ def _pairs(m: int, violated: list[int]) -> list[tuple[int, int]]:
 def _lines3(rows, offsets, v, res, violated, homogeneous, tol):  # type: ignore[no-untyped-def]
     r"""Projections of ``v`` onto the intersection lines of pairs of planes.
 
-    A pair is skipped when its KKT multipliers are not both >= 0: with
-    :math:`c = \hat a_i^T \hat a_j` and residuals :math:`r = \hat A v - \hat b`,
-    :math:`\lambda_i = -(r_i - c r_j) / (1 - c^2)`; the projection's support has
-    positive multipliers, so a pair failing the sign test is never the answer.
+    The pairs are those of :func:`_pairs` (``i < j``, one row at least violated),
+    in its order. A pair is skipped when its KKT multipliers are not both >= 0:
+    with :math:`c = \hat a_i^T \hat a_j` and residuals :math:`r = \hat A v -
+    \hat b`, :math:`\lambda_i = -(r_i - c r_j) / (1 - c^2)`; the projection's
+    support has positive multipliers, so a pair failing the sign test is never
+    the answer.
     """
     vx, vy, vz = v
     out = []
-    for i, j in _pairs(len(rows), violated):
+    m = len(rows)
+    flag = [False] * m
+    for i in violated:
+        flag[i] = True
+    for i in range(m - 1):
         ax, ay, az = rows[i]
-        bx, by, bz = rows[j]
-        c = ax * bx + ay * by + az * bz
-        ri, rj = res[i], res[j]
-        if ri - c * rj > tol or rj - c * ri > tol:
-            continue
-        dx = ay * bz - az * by
-        dy = az * bx - ax * bz
-        dz = ax * by - ay * bx
-        dd = dx * dx + dy * dy + dz * dz
-        if dd < PARALLEL * PARALLEL:
-            continue
-        if homogeneous:
-            px = py = pz = 0.0
-        else:
-            # p0 = (b_i (a_j x d) + b_j (d x a_i)) / |d|^2: on both planes, p0 . d = 0
-            bi, bj = offsets[i], offsets[j]
-            px = (bi * (by * dz - bz * dy) + bj * (dy * az - dz * ay)) / dd
-            py = (bi * (bz * dx - bx * dz) + bj * (dz * ax - dx * az)) / dd
-            pz = (bi * (bx * dy - by * dx) + bj * (dx * ay - dy * ax)) / dd
-        t = ((vx - px) * dx + (vy - py) * dy + (vz - pz) * dz) / dd
-        x, y, z = px + t * dx, py + t * dy, pz + t * dz
-        ex, ey, ez = vx - x, vy - y, vz - z
-        out.append((ex * ex + ey * ey + ez * ez, x, y, z))
+        ri, fi = res[i], flag[i]
+        for j in range(i + 1, m):
+            if not (fi or flag[j]):
+                continue
+            bx, by, bz = rows[j]
+            c = ax * bx + ay * by + az * bz
+            rj = res[j]
+            if ri - c * rj > tol or rj - c * ri > tol:
+                continue
+            dx = ay * bz - az * by
+            dy = az * bx - ax * bz
+            dz = ax * by - ay * bx
+            dd = dx * dx + dy * dy + dz * dz
+            if dd < PARALLEL * PARALLEL:
+                continue
+            if homogeneous:
+                px = py = pz = 0.0
+            else:
+                # p0 = (b_i (a_j x d) + b_j (d x a_i)) / |d|^2: on both planes
+                bi, bj = offsets[i], offsets[j]
+                px = (bi * (by * dz - bz * dy) + bj * (dy * az - dz * ay)) / dd
+                py = (bi * (bz * dx - bx * dz) + bj * (dz * ax - dx * az)) / dd
+                pz = (bi * (bx * dy - by * dx) + bj * (dx * ay - dy * ax)) / dd
+            t = ((vx - px) * dx + (vy - py) * dy + (vz - pz) * dz) / dd
+            x, y, z = px + t * dx, py + t * dy, pz + t * dz
+            ex, ey, ez = vx - x, vy - y, vz - z
+            out.append((ex * ex + ey * ey + ez * ez, x, y, z))
     return out
 
 

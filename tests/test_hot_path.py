@@ -1,0 +1,211 @@
+"""The control tick's cheaper paths give what the general paths give."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from qpslide import Box, HalfSpaces, InvalidInputError, Scene, Sphere
+from qpslide.capsule import Capsule
+from qpslide.errors import ConfigurationError
+from qpslide.geometry import HalfSpaceZone
+from qpslide.proximity import (
+    _cache,
+    _Capsules,
+    cull,
+    obstacle_proximities,
+    proximities,
+    segment_proximities,
+    self_pair_indices,
+)
+from qpslide.robot import JOINT_LIMIT_TOLERANCE
+from qpslide.robots import JACO3_SELF_COLLISION_PAIRS, jaco3
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return jaco3()
+
+
+def random_rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def test_box_culling_drops_only_boxes_beyond_reach():
+    rng = np.random.default_rng(11)
+    boxes = [
+        Box(
+            center=rng.uniform(-1, 1, 3),
+            size=rng.uniform(0.05, 1.5, 3),
+            rotation=random_rotation(rng),
+        )
+        for _ in range(40)
+    ]
+    scene = Scene(boxes)
+    d = 0.05
+    capsules = [
+        Capsule(f"l{i}", *rng.uniform(-1, 1, (2, 3)), rng.uniform(0.02, 0.08))
+        for i in range(6)
+    ]
+    kept = set(cull(_Capsules(capsules), _cache(scene), d))
+    dropped_by_boxes = 0
+    for m, c in enumerate(capsules):
+        for k, box in enumerate(boxes):
+            if (m, k) in kept:
+                continue
+            # the true distance, through coal, of a dropped pair
+            (record,) = obstacle_proximities([c], Scene([box]), 10.0)
+            assert record.distance >= d
+            u = c.p1 - c.p0
+            t = np.clip((box.center - c.p0) @ u / (u @ u), 0.0, 1.0)
+            gap = np.linalg.norm(box.center - c.p0 - t * u)
+            if gap < box.bounding_radius + c.radius + d - 1e-3:
+                dropped_by_boxes += 1  # the bounding sphere alone would keep it
+    assert dropped_by_boxes > 0
+
+
+def mixed_scene():
+    return Scene(
+        [
+            Box(center=(0, -0.9, 0.7), size=(2, 0.5, 2), name="wall"),
+            Sphere(center=(0.0, 0.15, 0.70), radius=0.03, name="ball"),
+            HalfSpaceZone(point=(0, 0, 0.1), normal=(0, 0, 1), name="floor"),
+        ]
+    )
+
+
+def test_segment_proximities_equal_the_capsule_path(robot):
+    scene = mixed_scene()
+    rng = np.random.default_rng(2)
+    pairs = self_pair_indices(
+        [c.name for c in robot.capsules], JACO3_SELF_COLLISION_PAIRS
+    )
+    seen = 0
+    for _ in range(30):
+        angles = np.array(
+            [rng.uniform(-math.pi, math.pi)]
+            + [rng.uniform(robot.lower[k], robot.upper[k]) for k in (1, 2)]
+        )
+        state = robot.kinematics(robot.configuration(angles))
+        fast = segment_proximities(
+            state.capsule_names,
+            state.capsule_segments_world,
+            state.capsule_radii,
+            scene,
+            0.3,
+            pairs,
+        )
+        slow = proximities(state.capsules_world, scene, 0.3, JACO3_SELF_COLLISION_PAIRS)
+        assert len(fast) == len(slow)
+        for a, b in zip(fast, slow, strict=True):
+            assert (a.link, a.other, a.kind) == (b.link, b.other, b.kind)
+            assert a.distance == pytest.approx(b.distance, abs=1e-9)
+            np.testing.assert_allclose(a.normal, b.normal, atol=1e-6)
+        seen += len(fast)
+    assert seen > 30
+
+
+def test_segment_proximities_reject_non_finite_segments(robot):
+    state = robot.kinematics(robot.home)
+    segments = state.capsule_segments_world.copy()
+    segments[2, 1, 0] = np.nan
+    with pytest.raises(InvalidInputError, match="capsules"):
+        segment_proximities(
+            state.capsule_names, segments, state.capsule_radii, mixed_scene(), 0.05
+        )
+
+
+def test_normal_jacobians_are_n_transpose_point_jacobians(robot):
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        state = robot.kinematics(robot.configuration(rng.uniform(0.9, 5.3, 3)))
+        idx = rng.integers(0, len(robot.capsules), 6)
+        points, normals = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
+        expected = np.einsum(
+            "mi,mij->mj", normals, state.capsule_point_jacobians(idx, points)
+        )
+        got = state.normal_jacobians(idx.tolist(), points.tolist(), normals.tolist())
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
+
+
+def test_from_rows_is_the_constructor():
+    rng = np.random.default_rng(5)
+    A, b = rng.normal(size=(4, 3)), rng.normal(size=4)
+    labels = ("a", "b", "c", "d")
+    fast, slow = HalfSpaces.from_rows(A, b, labels), HalfSpaces(A, b, labels)
+    for name in ("normals", "offsets", "norms", "unit_normals", "unit_offsets"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+        assert not getattr(fast, name).flags.writeable
+    assert fast.labels == slow.labels
+    assert fast.normals is not A  # its own copy
+    empty = HalfSpaces.from_rows(np.zeros((0, 3)), np.zeros(0), ())
+    assert empty.m == 0 and empty.n == 3
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda A, b: (np.where(A == A[1, 1], np.nan, A), b), "normals"),
+        (lambda A, b: (A, np.where(b == b[2], np.inf, b)), "offsets"),
+        (lambda A, b: (np.vstack([A[:3], np.zeros((1, 3))]), b), "zero normal"),
+        (lambda A, b: (A, b[:3]), "offsets"),
+        (lambda A, b: (np.full((4, 3), 1e200), b), None),  # norms overflow: accepted
+    ],
+)
+def test_from_rows_checks_as_the_constructor(change, match):
+    rng = np.random.default_rng(6)
+    A, b = change(rng.normal(size=(4, 3)), rng.normal(size=4))
+    labels = ["a", "b", "c", "d"]
+    if match is None:
+        fast, slow = HalfSpaces.from_rows(A, b, labels), HalfSpaces(A, b, labels)
+        np.testing.assert_array_equal(fast.unit_normals, slow.unit_normals)
+        return
+    with pytest.raises(InvalidInputError, match=match) as slow:
+        HalfSpaces(A, b, labels)
+    with pytest.raises(InvalidInputError, match=match) as fast:
+        HalfSpaces.from_rows(A, b, labels)
+    assert str(fast.value) == str(slow.value)
+
+
+def test_from_rows_label_count_is_checked():
+    with pytest.raises(InvalidInputError, match="labels"):
+        HalfSpaces.from_rows(np.eye(3), np.zeros(3), ["a", "b"])
+
+
+def test_configuration_check_at_the_tolerances(robot):
+    q = robot.configuration([0.3, 2.0, 3.0])
+    lo2, hi3 = robot.lower[1], robot.upper[2]
+    for value, ok in (
+        (lo2 - 0.5 * JOINT_LIMIT_TOLERANCE, True),
+        (lo2 - 2.0 * JOINT_LIMIT_TOLERANCE, False),
+    ):
+        p = q.copy()
+        p[2] = value  # joint 2 (q[0:2] is joint 1's cos, sin)
+        if ok:
+            assert robot.check_configuration(p) is not None
+        else:
+            with pytest.raises(ConfigurationError, match="outside its limits"):
+                robot.check_configuration(p)
+    p = q.copy()
+    p[3] = hi3 + 2.0 * JOINT_LIMIT_TOLERANCE
+    with pytest.raises(ConfigurationError, match="outside its limits"):
+        robot.check_configuration(p)
+    for scale, ok in ((1 + 0.4e-6, True), (1 + 0.8e-6, True), (1 + 1.5e-6, False)):
+        # |c^2 + s^2 - 1| = scale - 1: the fast check passes 0.4e-6 only, the
+        # numpy check decides 0.8e-6 (accepted) and 1.5e-6 (rejected)
+        p = q.copy()
+        p[:2] *= math.sqrt(scale)
+        if ok:
+            robot.check_configuration(p)
+        else:
+            with pytest.raises(ConfigurationError, match="norm"):
+                robot.check_configuration(p)
+    for bad in (math.nan, math.inf):
+        p = q.copy()
+        p[3] = bad
+        with pytest.raises(ConfigurationError, match="non-finite"):
+            robot.check_configuration(p)
