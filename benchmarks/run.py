@@ -1,30 +1,63 @@
-"""Solver comparison benchmark: the exact enumeration against every QP backend.
+"""qpslide benchmarks: solvers, the control tick stage by stage, the batch call.
 
-Run:  python3 benchmarks/run.py [--quick] [--out DIR]
+Run (from the repository root)::
 
-Writes DIR/report.md and DIR/results.json (CPU, package versions, medians and
-spreads in microseconds, ratios to daqp's native call, largest deviation from
-the exact answer, failures). Only the solve is timed: problems are built and
-converted before the timer starts. Each timed call solves one problem; the
-median over problems and repeats is reported. Ratios are measured in one run,
-side by side, because this 2-core machine drifts by ~30 % between runs.
+    PYTHONPATH=. python benchmarks/run.py [--quick] [--out DIR]
+
+``--quick`` (for CI) uses few problems and ticks. Writes ``DIR/report.md``,
+``DIR/results.json`` and ``DIR/benchmark.png`` (default ``DIR`` =
+``benchmark-results``). The JSON holds the CPU and package versions, every
+median with its p10-p90 spread (microseconds), the largest deviation from the
+exact answer, every failure (a failed call is counted, never dropped; a
+section that cannot run is listed in ``failures`` and ``skipped``) and which
+targets hold.
+
+Sections:
+
+1. Solvers: the exact enumeration against every installed QP backend, native
+   and through qpsolvers, (a) on random cones with m = 1, 3, 6, 12, 30 rows and
+   (b) on the row sets recorded, tick by tick, from closed-loop runs of the
+   jaco3 controller sliding on a wall, along an edge and into a corner. Only
+   the solve is timed: problems are built and converted before the timer.
+2. Control tick: jaco3 with 0, 10 and 100 obstacles (two near, the rest far),
+   joint limits and both singularities, over the configurations of one
+   closed-loop run; each stage of :meth:`SlidingController.step` (the same
+   methods ``step`` calls) is timed separately within the same ticks, and the
+   whole ``step`` in a separate pass.
+3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
+
+Ratios are measured in one run, side by side: this 2-core machine drifts by
+~30 % between runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
+import math
+import os
 import platform
+import sys
 import time
+import traceback
+from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 import qpslide
+from qpslide.geometry import Box, Sphere
+from qpslide.limitations import TickInput
 from qpslide.methods import enumeration, qp
+from qpslide.robots import jaco3
+from qpslide.sliding import FEAS_RTOL
 
 SIZES = (1, 3, 6, 12, 30)
+OBSTACLE_COUNTS = (0, 10, 100)
+STAGES = ("check", "kinematics", "proximity", "rows", "solve", "output")
 PACKAGES = (
     "numpy",
     "qpsolvers",
@@ -34,98 +67,489 @@ PACKAGES = (
     "quadprog",
     "pin",
     "coal",
+    "example-robot-data",
+    "matplotlib",
+)
+DT = 0.01
+SPEED = 0.1
+#: Near obstacles of the tick and recorded-rows scenes (as in the controller
+#: tests): the hand starts 4-8 cm from the wall and the table.
+WALL = Box(center=(0, -0.9, 0.7), size=(2, 0.5, 2), name="wall")
+TABLE = Box(center=(0, -0.6, 0.3), size=(2, 0.6, 0.5), name="table")
+SIDE = Box(center=(0.45, -0.6, 0.7), size=(0.5, 0.6, 1.0), name="side")
+#: Closed-loop runs whose row sets are recorded: (name, obstacles, direction).
+RECORDED = (
+    ("wall", (WALL,), (1.0, -1.0, 0.0)),
+    ("edge", (WALL, TABLE), (1.0, -1.0, -1.0)),
+    ("corner", (WALL, TABLE, SIDE), (1.0, -1.0, -1.0)),
 )
 
-
-def problems(rng: np.random.Generator, m: int, count: int) -> list[qpslide.HalfSpaces]:
-    """Random cones in R^3 (b = 0) with the user's velocity violating some rows."""
-    return [qpslide.HalfSpaces(rng.standard_normal((m, 3))) for _ in range(count)]
+Route = Callable[..., Any]
 
 
-def time_calls(fn, args_list, repeats: int) -> tuple[np.ndarray, list]:
-    """Per-call times [us] of fn(*args) over all args, and the answers (or errors)."""
+# --------------------------------------------------------------------------- #
+# Statistics, failures
+# --------------------------------------------------------------------------- #
+
+
+def stats(times_us: Sequence[float] | np.ndarray) -> dict[str, float | int | None]:
+    """Median and spread of a sample of times [us].
+
+    Args:
+        times_us: The sample.
+
+    Returns:
+        ``median_us``, ``p10_us``, ``p90_us``, ``iqr_us`` and ``n`` (None when
+        the sample is empty).
+    """
+    t = np.asarray(times_us, dtype=float)
+    if t.size == 0:
+        return {
+            "median_us": None,
+            "p10_us": None,
+            "p90_us": None,
+            "iqr_us": None,
+            "n": 0,
+        }
+    q10, q25, q50, q75, q90 = np.percentile(t, [10, 25, 50, 75, 90]).tolist()
+    return {
+        "median_us": q50,
+        "p10_us": q10,
+        "p90_us": q90,
+        "iqr_us": q75 - q25,
+        "n": int(t.size),
+    }
+
+
+class Failures:
+    """Every failure of the run, by section and route (reported, never dropped)."""
+
+    def __init__(self) -> None:
+        self.items: list[dict[str, Any]] = []
+
+    def add(self, section: str, route: str, count: int, error: str) -> None:
+        """Record ``count`` failures of ``route`` in ``section``."""
+        self.items.append(
+            {"section": section, "route": route, "count": count, "error": error}
+        )
+
+
+def time_calls(
+    fn: Route, args_list: Sequence[tuple], repeats: int
+) -> tuple[np.ndarray, list[Any]]:
+    """Per-call times [us] of ``fn(*args)`` over all args, and the last answers.
+
+    A call that raises is timed too and its exception is the answer.
+    """
     times, answers = [], []
+    clock = time.perf_counter
     for _ in range(repeats):
         answers = []
         for args in args_list:
-            t = time.perf_counter()
+            t = clock()
             try:
                 out = fn(*args)
             except Exception as err:  # a failure is recorded, not dropped
                 out = err
-            times.append((time.perf_counter() - t) * 1e6)
+            times.append((clock() - t) * 1e6)
             answers.append(out)
     return np.array(times), answers
 
 
-def kernels(names: list[str]) -> dict:
-    """The timed callables: one per route, each taking pre-converted inputs."""
-    routes = {"enumeration": None}
-    for name in names:
-        routes[f"{name} (native)"] = qp.get_backend(name)
-        routes[f"{name} (qpsolvers)"] = qp.get_backend(f"qpsolvers:{name}")
-    return routes
+# --------------------------------------------------------------------------- #
+# 1. Solvers
+# --------------------------------------------------------------------------- #
 
 
-def bench_size(rng, m: int, count: int, repeats: int, routes: dict) -> dict:
-    probs = problems(rng, m, count)
-    v_us = [rng.standard_normal(3) for _ in probs]
-    exact = [qpslide.solve(p, v).velocity for p, v in zip(probs, v_us, strict=True)]
+def routes() -> dict[str, Route | None]:
+    """The timed callables: enumeration (None) and every installed backend."""
+    out: dict[str, Route | None] = {"enumeration": None}
+    for name in qp.installed_solvers():
+        if name in qp.NATIVE:
+            out[f"{name} (native)"] = qp.get_backend(name)
+        out[f"{name} (qpsolvers)"] = qp.get_backend(f"qpsolvers:{name}")
+    return out
+
+
+def random_problems(
+    rng: np.random.Generator, m: int, count: int
+) -> list[tuple[qpslide.HalfSpaces, np.ndarray]]:
+    """Random cones in R^3 (b = 0) and users' velocities, most violating rows."""
+    return [
+        (qpslide.HalfSpaces(rng.standard_normal((m, 3))), rng.standard_normal(3))
+        for _ in range(count)
+    ]
+
+
+def _scale(problem: qpslide.HalfSpaces, v: np.ndarray) -> float:
+    b = problem.unit_offsets
+    return max(float(np.sqrt(v @ v)), float(np.abs(b).max()) if b.size else 0.0)
+
+
+def compare_routes(
+    section: str,
+    problems: Sequence[tuple[qpslide.HalfSpaces, np.ndarray]],
+    table: dict[str, Route | None],
+    repeats: int,
+    failures: Failures,
+) -> dict[str, dict[str, Any]]:
+    """Time every route on the same problems; deviation from the exact answer.
+
+    The exact answer is ``qpslide.solve`` (enumeration, least violation when the
+    rows are inconsistent). A route's failures are its exceptions and its
+    answers that are not 3 finite numbers.
+    """
+    exact = [
+        qpslide.solve(p, v, on_infeasible="least_violation").velocity
+        for p, v in problems
+    ]
     out = {}
-    for route, backend in routes.items():
+    for route, backend in table.items():
         if backend is None:
+            fn: Route = enumeration.project3
             args = [
                 (
                     p.unit_normals.tolist(),
                     p.unit_offsets.tolist(),
                     v.tolist(),
-                    1e-9,
-                    True,
+                    FEAS_RTOL * _scale(p, v),
+                    p.homogeneous,
                 )
-                for p, v in zip(probs, v_us, strict=True)
+                for p, v in problems
             ]
-            t, answers = time_calls(enumeration.project3, args, repeats)
         else:
+            fn = backend
             args = [
                 (np.array(p.unit_normals), p.unit_offsets.copy(), v.copy())
-                for p, v in zip(probs, v_us, strict=True)
+                for p, v in problems
             ]
-            t, answers = time_calls(backend, args, repeats)
-        failures = sum(isinstance(a, Exception) for a in answers)
-        errors = [
-            np.linalg.norm(np.asarray(a) - e)
-            for a, e in zip(answers, exact, strict=True)
-            if not isinstance(a, Exception)
-        ]
+        t, answers = time_calls(fn, args, repeats)
+        errors, bad, first = [], 0, ""
+        for a, e in zip(answers, exact, strict=True):
+            x = None if isinstance(a, Exception) or a is None else np.asarray(a, float)
+            if x is None or x.shape != (3,) or not np.isfinite(x).all():
+                bad += 1
+                first = first or (repr(a) if isinstance(a, Exception) else f"got {a!r}")
+                continue
+            errors.append(float(np.linalg.norm(x - e)))
+        if bad:
+            failures.add(section, route, bad, first[:200])
         out[route] = {
-            "median_us": float(np.median(t)),
-            "p10_us": float(np.percentile(t, 10)),
-            "p90_us": float(np.percentile(t, 90)),
-            "max_error": float(max(errors)) if errors else None,
-            "failures": failures,
+            **stats(t),
+            "max_error": max(errors) if errors else None,
+            "failures": bad,
         }
-    # the full public call, certificate included, for the record
+    # the full public call (certificate and gate included), for the record
     for solver in (
         "enumeration",
-        *[n for n in ("daqp", "osqp") if n in qp.installed_solvers()],
+        *[n for n in ("daqp",) if n in qp.installed_solvers()],
     ):
         kw = {} if solver == "enumeration" else {"method": "qp", "solver": solver}
-        t, _ = time_calls(
-            lambda p, v, kw=kw: qpslide.solve(p, v, **kw),
-            list(zip(probs, v_us, strict=True)),
-            1,
-        )
-        out[f"solve() {solver}"] = {
-            "median_us": float(np.median(t)),
-            "p10_us": float(np.percentile(t, 10)),
-            "p90_us": float(np.percentile(t, 90)),
-            "max_error": None,
-            "failures": 0,
+
+        def call(p: qpslide.HalfSpaces, v: np.ndarray, kw: dict = kw) -> Any:
+            return qpslide.solve(p, v, on_infeasible="least_violation", **kw)
+
+        t, answers = time_calls(call, list(problems), 1)
+        bad = sum(isinstance(a, Exception) for a in answers)
+        if bad:
+            failures.add(section, f"solve() {solver}", bad, repr(answers[0])[:200])
+        out[f"solve() {solver}"] = {**stats(t), "max_error": None, "failures": bad}
+    return out
+
+
+def record_rows(
+    robot: qpslide.Robot, ticks: int, failures: Failures
+) -> dict[str, list[tuple[qpslide.HalfSpaces, np.ndarray]]]:
+    """Every tick's rows and v_u of closed-loop runs (both activation modes)."""
+    out = {}
+    for name, obstacles, direction in RECORDED:
+        for mode in ("paper", "damper"):
+            key = f"{name}/{mode}"
+            d = np.asarray(direction)
+            v = SPEED * d / np.linalg.norm(d)
+            ctrl = qpslide.SlidingController(
+                robot,
+                qpslide.Scene(obstacles),
+                activation=mode,
+                detection_distance=0.05,
+                safety_distance=0.01,
+            )
+            try:
+                _, steps = ctrl.rollout(robot.home, v, DT, ticks)
+            except Exception as err:
+                failures.add("recorded rows", key, 1, repr(err)[:200])
+                continue
+            out[key] = [(s.problem, s.v_user) for s in steps if s.problem.m > 0]
+    return out
+
+
+# --------------------------------------------------------------------------- #
+# 2. Control tick
+# --------------------------------------------------------------------------- #
+
+
+def far_obstacles(rng: np.random.Generator, count: int) -> list[Box | Sphere]:
+    """Obstacles 1.5 - 3 m from the base (beyond the JACO's reach), half boxes."""
+    out: list[Box | Sphere] = []
+    for k in range(count):
+        u = rng.standard_normal(3)
+        c = rng.uniform(1.5, 3.0) * u / np.linalg.norm(u) + (0.0, 0.0, 0.5)
+        if k % 2:
+            out.append(Sphere(center=c, radius=rng.uniform(0.05, 0.2)))
+        else:
+            out.append(Box(center=c, size=rng.uniform(0.1, 0.4, 3)))
+    return out
+
+
+def tick_scenes(seed: int) -> dict[int, qpslide.Scene]:
+    """Scenes with 0, 10 and 100 obstacles: wall and table near, the rest far."""
+    rng = np.random.default_rng(seed)
+    far = far_obstacles(rng, max(OBSTACLE_COUNTS) - 2)
+    return {
+        k: qpslide.Scene([] if k == 0 else [WALL, TABLE, *far[: k - 2]])
+        for k in OBSTACLE_COUNTS
+    }
+
+
+def timed_tick(
+    ctrl: qpslide.SlidingController, q: np.ndarray, v: np.ndarray
+) -> tuple[list[float], qpslide.ControllerStep]:
+    """One tick through the stage methods ``step`` calls, each stage timed [us]."""
+    clock = time.perf_counter
+    t0 = clock()
+    q, v_u, dt = ctrl._check(q, v, DT)
+    t1 = clock()
+    state, J_inv, det = ctrl._kinematics(q)
+    t2 = clock()
+    records = ctrl._proximities(state)
+    tick = TickInput(
+        state, ctrl.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
+    )
+    t3 = clock()
+    rows, problem = ctrl._rows(tick)
+    t4 = clock()
+    result = ctrl._solve(problem, v_u)
+    t5 = clock()
+    out = ctrl._output(tick, rows, problem, result, v_u)
+    t6 = clock()
+    marks = (t0, t1, t2, t3, t4, t5, t6)
+    return [(b - a) * 1e6 for a, b in itertools.pairwise(marks)], out
+
+
+def bench_ticks(
+    robot: qpslide.Robot, ticks: int, repeats: int, seed: int, failures: Failures
+) -> dict[str, Any]:
+    """Stage and step times of the jaco3 tick with 0, 10 and 100 obstacles."""
+    scenes = tick_scenes(seed)
+    d = np.array((1.0, -1.0, -1.0))
+    v = SPEED * d / np.linalg.norm(d)
+    # the configurations: one closed-loop run into the wall/table edge
+    qs, _ = qpslide.SlidingController(robot, scenes[10]).rollout(
+        robot.home, v, DT, ticks
+    )
+    configurations = list(qs[:-1])
+    out: dict[str, Any] = {"ticks": len(configurations), "repeats": repeats}
+    ctrls = {k: qpslide.SlidingController(robot, scene) for k, scene in scenes.items()}
+    samples: dict[int, list[list[float]]] = {k: [] for k in scenes}
+    step_times: dict[int, list[float]] = {k: [] for k in scenes}
+    rows_per_tick: dict[int, list[int]] = {k: [] for k in scenes}
+    records_per_tick: dict[int, list[int]] = {k: [] for k in scenes}
+    errors = dict.fromkeys(scenes, 0)
+    first = dict.fromkeys(scenes, "")
+    for _ in range(repeats):  # scenes interleaved: the machine's drift hits all
+        for k, ctrl in ctrls.items():
+            for q in configurations:  # stage by stage
+                try:
+                    parts, result = timed_tick(ctrl, q, v)
+                except Exception as err:
+                    errors[k] += 1
+                    first[k] = first[k] or repr(err)
+                    continue
+                samples[k].append(parts)
+                rows_per_tick[k].append(result.problem.m)
+                records_per_tick[k].append(len(result.proximities))
+            for q in configurations:  # the whole step, separately
+                t = time.perf_counter()
+                try:
+                    ctrl.step(q, v, DT)
+                except Exception as err:
+                    errors[k] += 1
+                    first[k] = first[k] or repr(err)
+                    continue
+                step_times[k].append((time.perf_counter() - t) * 1e6)
+    for k in scenes:
+        if errors[k]:
+            failures.add("tick", f"{k} obstacles", errors[k], first[k][:200])
+        table = np.array(samples[k]).reshape(-1, len(STAGES))
+        out[f"{k} obstacles"] = {
+            "obstacles": k,
+            "stages": {s: stats(table[:, i]) for i, s in enumerate(STAGES)},
+            "sum_of_stages": stats(table.sum(axis=1)),
+            "step": stats(step_times[k]),
+            "rows_per_tick": np.bincount(rows_per_tick[k]).tolist()
+            if rows_per_tick[k]
+            else [],
+            "records_per_tick_mean": float(np.mean(records_per_tick[k]))
+            if records_per_tick[k]
+            else None,
+            "failures": errors[k],
         }
     return out
 
 
-def environment() -> dict:
+# --------------------------------------------------------------------------- #
+# 3. Batch
+# --------------------------------------------------------------------------- #
+
+
+def bench_batch(n: int, repeats: int, seed: int, failures: Failures) -> dict[str, Any]:
+    """``slide_batch`` on n problems at m = 6 (rows per problem and shared)."""
+    try:
+        from qpslide.batch import slide_batch
+    except Exception as err:  # missing or unfinished: a clearly marked skip
+        failures.add("batch", "import", 1, repr(err)[:200])
+        return {"status": "skipped", "reason": f"qpslide.batch unavailable: {err!r}"}
+    rng = np.random.default_rng(seed)
+    m = 6
+    V = rng.standard_normal((n, 3))
+    cases = {
+        "rows per problem, b = 0": (rng.standard_normal((n, m, 3)), None),
+        "rows per problem, b != 0": (
+            rng.standard_normal((n, m, 3)),
+            -np.abs(rng.standard_normal((n, m))),
+        ),
+        "shared rows, b = 0": (rng.standard_normal((m, 3)), None),
+    }
+    out: dict[str, Any] = {"status": "ok", "m": m, "n": n, "cases": {}}
+    check = min(n, 300)
+    for name, (A, b) in cases.items():
+        times, answer, error = [], None, ""
+        for _ in range(repeats):
+            t = time.perf_counter()
+            try:
+                answer = slide_batch(V, A, b)
+            except Exception as err:
+                error = repr(err)
+                break
+            times.append(time.perf_counter() - t)
+        if error:
+            failures.add("batch", name, 1, error[:200])
+            out["cases"][name] = {"status": "failed", "error": error[:500]}
+            continue
+        dev = 0.0
+        for p in range(check):  # against the one-problem exact answer
+            A_p = A if A.ndim == 2 else A[p]
+            b_p = None if b is None else b[p]
+            exact = qpslide.solve(qpslide.HalfSpaces(A_p, b_p), V[p]).velocity
+            dev = max(dev, float(np.linalg.norm(answer[p] - exact)))
+        best = float(np.median(times))
+        out["cases"][name] = {
+            "status": "ok",
+            "median_s": best,
+            "spread_s": [float(min(times)), float(max(times))],
+            "problems_per_s": n / best,
+            "us_per_problem": best / n * 1e6,
+            "max_error_first": check,
+            "max_error": dev,
+        }
+    return out
+
+
+# --------------------------------------------------------------------------- #
+# Targets, environment, report, plot
+# --------------------------------------------------------------------------- #
+
+
+def _median(d: dict[str, Any] | None, *keys: str) -> float | None:
+    for k in keys:
+        if d is None:
+            return None
+        d = d.get(k)
+    return d.get("median_us") if isinstance(d, dict) else None
+
+
+def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target: its statement, the measured value and whether it holds."""
+    out: list[dict[str, Any]] = []
+
+    def add(target: str, value: str, holds: bool | None) -> None:
+        out.append({"target": target, "value": value, "holds": holds})
+
+    sizes = results["solvers"]["random"]
+    for m, bound, word in (
+        (1, 1.0, "faster than"),
+        (3, 1.0, "faster than"),
+        (6, 1.0, "faster than"),
+        (12, 2.0, "within 2x of"),
+    ):
+        e = _median(sizes.get(str(m)), "enumeration")
+        dq = _median(sizes.get(str(m)), "daqp (native)")
+        if e is None or dq is None:
+            add(f"enumeration {word} daqp native at m = {m}", "not measured", None)
+            continue
+        ratio = e / dq
+        holds = ratio < 1.0 if bound == 1.0 else ratio <= bound
+        add(
+            f"enumeration {word} daqp native at m = {m}",
+            f"{e:.1f} us vs {dq:.1f} us (ratio {ratio:.2f})",
+            holds,
+        )
+    tick = results["tick"]
+    t10 = _median(tick.get("10 obstacles"), "step")
+    t100 = _median(tick.get("100 obstacles"), "step")
+    if t10 is None:
+        add(
+            "jaco3 tick, 10 obstacles + limits + singularities, median <= 50 us",
+            "not measured",
+            None,
+        )
+    else:
+        add(
+            "jaco3 tick, 10 obstacles + limits + singularities, median <= 50 us",
+            f"{t10:.1f} us",
+            t10 <= 50.0,
+        )
+    if t10 is None or t100 is None:
+        add(
+            "jaco3 tick, 100 obstacles <= 2x the 10-obstacle tick", "not measured", None
+        )
+    else:
+        add(
+            "jaco3 tick, 100 obstacles <= 2x the 10-obstacle tick",
+            f"{t100:.1f} us vs {t10:.1f} us (ratio {t100 / t10:.2f})",
+            t100 <= 2.0 * t10,
+        )
+    batch = results["batch"]
+    case = batch.get("cases", {}).get("rows per problem, b = 0", {})
+    if batch.get("status") != "ok" or case.get("status") != "ok":
+        add(
+            "batch >= 1e6 problems/s at m = 6",
+            f"skipped: {batch.get('reason', case.get('error', 'failed'))}",
+            None,
+        )
+    else:
+        rate = case["problems_per_s"]
+        add(
+            "batch >= 1e6 problems/s at m = 6 (rows per problem)",
+            f"{rate:.3g} problems/s (n = {batch['n']})",
+            rate >= 1e6,
+        )
+    return out
+
+
+def cpu_name() -> str:
+    """The CPU model (``/proc/cpuinfo``), else what ``platform`` knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def environment() -> dict[str, Any]:
+    """CPU, Python, platform and the versions of the packages that matter."""
     versions = {}
     for name in PACKAGES:
         try:
@@ -133,88 +557,334 @@ def environment() -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {
-        "cpu": platform.processor() or platform.machine(),
+        "cpu": cpu_name(),
+        "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
         "platform": platform.platform(),
         "packages": versions,
+        "qpslide": qpslide.__version__,
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
 
 
-def report(results: dict) -> str:
+def _fmt(x: float | None, digits: int = 1) -> str:
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _route_table(rows: dict[str, dict[str, Any]]) -> list[str]:
+    ref = rows.get("daqp (native)", {}).get("median_us")
     lines = [
-        "# qpslide solver benchmark",
+        "| route | median us | p10-p90 | / daqp native | max error | failures |",
+        "|---|---|---|---|---|---|",
+    ]
+    for route, r in rows.items():
+        ratio = f"{r['median_us'] / ref:.2f}" if ref and r["median_us"] else "-"
+        err = "-" if r["max_error"] is None else f"{r['max_error']:.1e}"
+        lines.append(
+            f"| {route} | {_fmt(r['median_us'])} | {_fmt(r['p10_us'])}-"
+            f"{_fmt(r['p90_us'])} | {ratio} | {err} | {r['failures']} |"
+        )
+    return lines
+
+
+def report(results: dict[str, Any]) -> str:
+    """The Markdown report."""
+    env = results["env"]
+    cfg = results["config"]
+    lines = [
+        "# qpslide benchmarks",
         "",
-        f"Python {results['env']['python']}, {results['env']['platform']}",
+        f"Command: `{cfg['command']}`",
         "",
-        "Median time per solve [us] (p10-p90), ratio to daqp's native call, "
-        "largest deviation from the exact answer, failures.",
+        f"CPU {env['cpu']} ({env['cpu_count']} cores), Python {env['python']}, "
+        f"{env['platform']}, {env['date_utc']}.",
+        "Packages: "
+        + ", ".join(f"{k} {v}" for k, v in env["packages"].items() if v)
+        + ".",
+        "",
+        "Times are medians [us] with the p10-p90 spread; ratios are measured in "
+        "this run, side by side. Failures are counted, never dropped.",
+        "",
+        "## Targets",
         "",
     ]
-    for m, rows in results["sizes"].items():
-        ref = rows.get("daqp (native)", {}).get("median_us")
-        lines += [
-            f"## m = {m}",
-            "",
-            "| route | median us | p10-p90 | / daqp | max error | failures |",
-            "|---|---|---|---|---|---|",
+    for t in results["targets"]:
+        verdict = {True: "holds", False: "does not hold", None: "not measured"}[
+            t["holds"]
         ]
-        for route, r in rows.items():
-            ratio = f"{r['median_us'] / ref:.2f}" if ref else "-"
-            err = "-" if r["max_error"] is None else f"{r['max_error']:.1e}"
+        lines.append(f"- {t['target']}: **{verdict}** ({t['value']})")
+    lines += ["", "## 1a. Solvers on random cones (b = 0)", ""]
+    for m, rows in results["solvers"]["random"].items():
+        lines += [f"### m = {m}", "", *_route_table(rows), ""]
+    lines += [
+        "## 1b. Solvers on row sets recorded from closed-loop runs",
+        "",
+        "jaco3 sliding on a wall, along the wall/table edge and into a corner, "
+        f"{cfg['recorded_ticks']} ticks each, paper and damper activation; every "
+        "tick with at least one row.",
+        "",
+    ]
+    for key, block in results["solvers"]["recorded"].items():
+        hist = ", ".join(f"m={m}: {c}" for m, c in enumerate(block["m_hist"]) if c)
+        lines += [
+            f"### {key} ({block['problems']} problems; {hist})",
+            "",
+            *_route_table(block["routes"]),
+            "",
+        ]
+    tick = results["tick"]
+    lines += [
+        "## 2. Control tick, stage by stage",
+        "",
+        f"jaco3, the configurations of a {tick.get('ticks', 0)}-tick closed loop "
+        "into the wall/table edge, joint limits, elbow and shoulder singularities "
+        "on; each stage timed within the same ticks, `step()` in a separate pass. "
+        "Median us (p10-p90).",
+        "",
+        "| stage | " + " | ".join(f"{k} obstacles" for k in OBSTACLE_COUNTS) + " |",
+        "|---|" + "---|" * len(OBSTACLE_COUNTS),
+    ]
+    blocks = [tick.get(f"{k} obstacles") for k in OBSTACLE_COUNTS]
+
+    def cell(s: dict[str, Any] | None) -> str:
+        if not s or s["median_us"] is None:
+            return "-"
+        return f"{s['median_us']:.1f} ({s['p10_us']:.0f}-{s['p90_us']:.0f})"
+
+    for stage in STAGES:
+        lines.append(
+            f"| {stage} | "
+            + " | ".join(cell(b["stages"][stage] if b else None) for b in blocks)
+            + " |"
+        )
+    lines.append(
+        "| sum of stages | "
+        + " | ".join(cell(b["sum_of_stages"] if b else None) for b in blocks)
+        + " |"
+    )
+    lines.append(
+        "| **step()** | "
+        + " | ".join(cell(b["step"] if b else None) for b in blocks)
+        + " |"
+    )
+    lines.append(
+        "| rows per tick (count by m) | "
+        + " | ".join(str(b["rows_per_tick"]) if b else "-" for b in blocks)
+        + " |"
+    )
+    lines += ["", "## 3. Batch (`qpslide.batch.slide_batch`)", ""]
+    batch = results["batch"]
+    if batch.get("status") != "ok":
+        lines.append(f"**SKIPPED**: {batch.get('reason')}")
+    else:
+        lines += [
+            f"n = {batch['n']} problems, m = {batch['m']}.",
+            "",
+            "| case | median s | problems/s | us/problem | max error (first n) |",
+            "|---|---|---|---|---|",
+        ]
+        for name, c in batch["cases"].items():
+            if c["status"] != "ok":
+                lines.append(f"| {name} | FAILED: {c['error'][:120]} | | | |")
+                continue
             lines.append(
-                f"| {route} | {r['median_us']:.1f} | {r['p10_us']:.1f}-{r['p90_us']:.1f}"
-                f" | {ratio} | {err} | {r['failures']} |"
+                f"| {name} | {c['median_s']:.3f} | {c['problems_per_s']:.3g} | "
+                f"{c['us_per_problem']:.2f} | {c['max_error']:.1e} "
+                f"({c['max_error_first']}) |"
             )
-        lines.append("")
-    lines += ["## Targets", ""]
-    for target, held in results["targets"].items():
-        lines.append(f"- {target}: **{'holds' if held else 'does not hold'}**")
+    lines += ["", "## Failures", ""]
+    if not results["failures"]:
+        lines.append("None.")
+    for f in results["failures"]:
+        lines.append(f"- {f['section']} / {f['route']}: {f['count']} ({f['error']})")
+    if results.get("plot"):
+        lines += ["", f"![benchmark]({results['plot']})"]
     return "\n".join(lines) + "\n"
 
 
-def targets(sizes: dict) -> dict:
-    def ratio(m):
-        rows = sizes[m]
-        return rows["enumeration"]["median_us"] / rows["daqp (native)"]["median_us"]
+def plot(results: dict[str, Any], path: Path) -> None:
+    """Solver medians against m, and the tick's stages (one PNG)."""
+    import matplotlib
 
-    out = {}
-    for m in (1, 3, 6):
-        if m in sizes:
-            out[
-                f"enumeration faster than daqp native at m = {m} (ratio {ratio(m):.2f})"
-            ] = ratio(m) < 1
-    if 12 in sizes:
-        out[
-            f"enumeration within 2x of daqp native at m = 12 (ratio {ratio(12):.2f})"
-        ] = ratio(12) <= 2
-    return out
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    sizes = results["solvers"]["random"]
+    ms = [int(m) for m in sizes]
+    names = list(next(iter(sizes.values()))) if sizes else []
+    colours: dict[str, Any] = {}
+    for route in names:  # one colour per backend, one line style per route kind
+        y = [sizes[str(m)][route]["median_us"] for m in ms]
+        backend = route.removeprefix("solve() ").split(" ")[0]
+        colour = colours.setdefault(backend, f"C{len(colours) % 10}")
+        style = (
+            ":"
+            if route.startswith("solve()")
+            else "--"
+            if "qpsolvers" in route
+            else "-"
+        )
+        width = 2.5 if route == "enumeration" else 1.2
+        ax1.plot(ms, y, style, marker="o", color=colour, lw=width, label=route)
+    ax1.set_xscale("log")
+    ax1.set_yscale("log")
+    ax1.set_xlabel("rows m")
+    ax1.set_ylabel("median time per solve [us]")
+    ax1.set_title("solvers, random cones")
+    ax1.legend(fontsize=6)
+    tick = results["tick"]
+    labels = [k for k in tick if k.endswith("obstacles")]
+    bottom = np.zeros(len(labels))
+    for stage in STAGES:
+        y = np.array([tick[k]["stages"][stage]["median_us"] or 0.0 for k in labels])
+        ax2.bar(labels, y, bottom=bottom, label=stage)
+        bottom += y
+    steps = [tick[k]["step"]["median_us"] or 0.0 for k in labels]
+    ax2.plot(labels, steps, "kD", label="step() median (own pass)")
+    ax2.axhline(50.0, color="r", linestyle=":", label="50 us target")
+    ax2.set_ylabel("median [us]")
+    ax2.set_title("jaco3 control tick, by stage")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
-def main(argv=None) -> int:
+# --------------------------------------------------------------------------- #
+# Main
+# --------------------------------------------------------------------------- #
+
+
+def _section(
+    name: str, failures: Failures, skipped: list[str], fn: Callable[[], Any]
+) -> Any:
+    """Run a section; a crash is recorded as a failure and the section skipped."""
+    try:
+        return fn()
+    except Exception as err:
+        failures.add(name, "section", 1, f"{err!r}: {traceback.format_exc()[-300:]}")
+        skipped.append(name)
+        return None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmarks and write the report, the JSON and the plot."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="few problems (for CI)")
     parser.add_argument("--out", type=Path, default=Path("benchmark-results"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--count", type=int, help="random problems per size")
+    parser.add_argument("--ticks", type=int, help="ticks per closed-loop run")
+    parser.add_argument("--batch", type=int, help="problems of the batch")
+    parser.add_argument("--sizes", type=int, nargs="+", help="row counts m")
     args = parser.parse_args(argv)
-    count, repeats = (50, 2) if args.quick else (400, 5)
+    quick = args.quick
+    count = args.count or (50 if quick else 400)
+    repeats = 2 if quick else 5
+    ticks = args.ticks or (40 if quick else 300)
+    batch_n = args.batch or (10_000 if quick else 100_000)
+    sizes = tuple(args.sizes) if args.sizes else SIZES
+    failures = Failures()
+    skipped: list[str] = []
     rng = np.random.default_rng(args.seed)
-    names = [
-        n for n in ("daqp", "osqp", "proxqp", "quadprog") if n in qp.installed_solvers()
-    ]
-    routes = kernels(names)
-    sizes = {m: bench_size(rng, m, count, repeats, routes) for m in SIZES}
-    results = {
-        "env": environment(),
-        "count": count,
-        "repeats": repeats,
-        "sizes": sizes,
-        "targets": targets(sizes),
+    table = routes()
+    random_section = {
+        str(m): compare_routes(
+            f"solvers m = {m}", random_problems(rng, m, count), table, repeats, failures
+        )
+        for m in sizes
     }
+    robot = _section("robot", failures, skipped, jaco3)
+    recorded: dict[str, Any] = {}
+    tick: dict[str, Any] = {}
+    if robot is not None:
+        rows = (
+            _section(
+                "recorded rows",
+                failures,
+                skipped,
+                lambda: record_rows(robot, ticks, failures),
+            )
+            or {}
+        )
+        for key, problems in rows.items():
+            if not problems:
+                continue
+            block = _section(
+                f"recorded {key}",
+                failures,
+                skipped,
+                lambda p=problems, k=key: compare_routes(
+                    f"recorded {k}", p, table, 1 if quick else 3, failures
+                ),
+            )
+            if block is not None:
+                recorded[key] = {
+                    "problems": len(problems),
+                    "m_hist": np.bincount([p.m for p, _ in problems]).tolist(),
+                    "routes": block,
+                }
+        tick = (
+            _section(
+                "tick",
+                failures,
+                skipped,
+                lambda: bench_ticks(
+                    robot, ticks, 2 if quick else 5, args.seed, failures
+                ),
+            )
+            or {}
+        )
+    batch = _section(
+        "batch",
+        failures,
+        skipped,
+        lambda: bench_batch(batch_n, 2 if quick else 5, args.seed, failures),
+    ) or {"status": "skipped", "reason": "the section crashed (see failures)"}
+    given = list(argv) if argv is not None else sys.argv[1:]
+    command = " ".join(["PYTHONPATH=. python benchmarks/run.py", *given])
+    results: dict[str, Any] = {
+        "env": environment(),
+        "config": {
+            "command": command,
+            "quick": quick,
+            "seed": args.seed,
+            "count": count,
+            "repeats": repeats,
+            "recorded_ticks": ticks,
+            "batch_n": batch_n,
+            "sizes": list(sizes),
+        },
+        "solvers": {"random": random_section, "recorded": recorded},
+        "tick": tick,
+        "batch": batch,
+        "failures": failures.items,
+        "skipped": skipped,
+        "plot": None,
+    }
+    results["targets"] = targets(results)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(results, indent=2))
-    (args.out / "report.md").write_text(report(results))
-    print(report(results))
+    try:
+        plot(results, args.out / "benchmark.png")
+        results["plot"] = "benchmark.png"
+    except Exception as err:  # no matplotlib: recorded, the rest is kept
+        failures.add("plot", "matplotlib", 1, repr(err)[:200])
+    text = report(results)
+    (args.out / "results.json").write_text(
+        json.dumps(results, indent=2, default=_json_default)
+    )
+    (args.out / "report.md").write_text(text)
+    print(text)
     return 0
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 if __name__ == "__main__":

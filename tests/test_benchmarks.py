@@ -1,0 +1,98 @@
+"""The benchmark's --quick mode on tiny sizes: JSON shape, failures recorded."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--quick", "--count", "3", "--ticks", "3", "--batch", "50", "--sizes", "1", "3"]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location(
+        "qpslide_benchmarks_run", ROOT / "benchmarks" / "run.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    yield module
+    sys.modules.pop(spec.name, None)
+
+
+def broken(A, b, v_u):
+    raise RuntimeError("this backend always fails")
+
+
+def wrong_shape(A, b, v_u):
+    return np.zeros(2)
+
+
+@pytest.fixture(scope="module")
+def results(bench, tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    real = bench.routes
+
+    def with_broken_routes():
+        table = real()
+        table["broken (test)"] = broken
+        table["wrong shape (test)"] = wrong_shape
+        return table
+
+    bench.routes = with_broken_routes
+    try:
+        assert bench.main([*TINY, "--out", str(out)]) == 0
+    finally:
+        bench.routes = real
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_files_are_written(results):
+    out, _ = results
+    assert (out / "report.md").read_text().startswith("# qpslide benchmarks")
+    assert (out / "benchmark.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_json_shape(results):
+    _, r = results
+    assert set(r) >= {"env", "config", "solvers", "tick", "batch", "targets"}
+    assert r["env"]["cpu"] and r["env"]["packages"]["numpy"]
+    assert set(r["solvers"]["random"]) == {"1", "3"}
+    for rows in r["solvers"]["random"].values():
+        for route in ("enumeration", "daqp (native)", "daqp (qpsolvers)"):
+            entry = rows[route]
+            assert entry["median_us"] > 0 and entry["p10_us"] <= entry["p90_us"]
+            assert entry["max_error"] < 1e-6 and entry["failures"] == 0
+    for k in (0, 10, 100):
+        block = r["tick"][f"{k} obstacles"]
+        assert set(block["stages"]) == {
+            "check",
+            "kinematics",
+            "proximity",
+            "rows",
+            "solve",
+            "output",
+        }
+        assert block["step"]["median_us"] > 0
+    assert r["batch"]["status"] in ("ok", "skipped")
+    assert all(set(t) == {"target", "value", "holds"} for t in r["targets"])
+    assert len(r["targets"]) == 7
+
+
+def test_failures_are_recorded_not_dropped(results):
+    _, r = results
+    for rows in r["solvers"]["random"].values():
+        assert rows["broken (test)"]["failures"] == 3
+        assert rows["broken (test)"]["max_error"] is None
+        assert rows["broken (test)"]["median_us"] is not None  # still timed
+        assert rows["wrong shape (test)"]["failures"] == 3
+    routes = {(f["section"], f["route"]) for f in r["failures"]}
+    assert ("solvers m = 1", "broken (test)") in routes
+    assert ("solvers m = 3", "wrong shape (test)") in routes
+    assert any("always fails" in f["error"] for f in r["failures"])
