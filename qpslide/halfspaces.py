@@ -89,6 +89,7 @@ class HalfSpaces:
     """
 
     __slots__ = (
+        "_python",
         "labels",
         "normals",
         "norms",
@@ -230,6 +231,27 @@ class HalfSpaces:
             np.concatenate([p.offsets for p in parts]),
             [lab for p in parts for lab in p.labels],
         )
+
+    def python_rows(self) -> tuple[list, list, float, bool]:
+        """The unit rows as Python floats, for the pure-Python enumeration.
+
+        Returns:
+            ``(rows, offsets, max_abs_offset, homogeneous)``: the unit normals as
+            m lists of n floats, the unit offsets as m floats, their largest
+            absolute value, and whether every offset is zero. Computed once and
+            kept (the value is immutable).
+        """
+        cached = getattr(self, "_python", None)
+        if cached is None:
+            offsets = self.unit_offsets.tolist()
+            cached = (
+                self.unit_normals.tolist(),
+                offsets,
+                max(map(abs, offsets), default=0.0),
+                not any(offsets),
+            )
+            self._python = cached
+        return cached
 
     @property
     def m(self) -> int:

@@ -26,6 +26,8 @@ answer the relaxed problem; ``result.relaxation`` reports the amounts.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from qpslide.errors import (
@@ -41,6 +43,8 @@ from qpslide.result import SlidingResult
 
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
+#: Largest m solved on Python floats end to end (beyond, numpy is cheaper).
+FAST_MAX_ROWS = 16
 #: Default backend of ``method="qp"``.
 DEFAULT_SOLVER = "daqp"
 #: Largest violation of a unit row an answer may have, relative to the scale.
@@ -122,6 +126,10 @@ def solve(
         InfeasibleLimitationsError: The rows contradict each other and
             ``on_infeasible="raise"``.
     """
+    if method == "enumeration" and solver is None and isinstance(problem, HalfSpaces):
+        fast = _enumerate_fast(problem, v_user)
+        if fast is not None:
+            return fast
     if not isinstance(problem, HalfSpaces):
         raise InvalidInputError("problem", "expected a qpslide.HalfSpaces")
     v_u = as_vector(v_user, "v_user", problem.n)
@@ -152,6 +160,63 @@ def solve(
     return _result(
         problem, v_u, velocity, method, solver, scale, slack, cert, why, relaxation
     )
+
+
+def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None:
+    """The enumeration on Python floats end to end, for small feasible problems.
+
+    The same answer, gate and active set as the general path, without numpy calls
+    on the way (their overhead dominates at the paper's sizes). Returns ``None``
+    whenever the general path has something to say: bad input, an empty or
+    zero-scale problem, an infeasible set, a large m.
+    """
+    n, rows_np = problem.n, problem.unit_normals
+    if n not in (2, 3) or not 0 < rows_np.shape[0] <= FAST_MAX_ROWS:
+        return None
+    vl = _python_vector(v_user, n)
+    if vl is None:
+        return None
+    rows, offsets, bmax, homogeneous = problem.python_rows()
+    scale = max(math.sqrt(sum(x * x for x in vl)), bmax)
+    if scale == 0.0:
+        return None
+    tol = FEAS_RTOL * scale
+    project = enumeration.project3 if n == 3 else enumeration.project2
+    v = project(rows, offsets, vl, tol, homogeneous)
+    if v is None:
+        return None
+    active_tol, active = ACTIVE_RTOL * scale, []
+    for i, (a, b) in enumerate(zip(rows, offsets, strict=True)):
+        slack = sum(x * y for x, y in zip(a, v, strict=True)) - b
+        if slack < -tol:
+            return None  # the general path's gate reports it
+        if slack <= active_tol:
+            active.append(i)
+    labels = problem.labels
+    return SlidingResult(
+        velocity=np.array(v),
+        v_user=np.array(vl),
+        active=tuple(active),
+        active_labels=tuple(labels[i] for i in active),
+        method="enumeration",
+        solver=None,
+        modified=any(x != y for x, y in zip(v, vl, strict=True)),
+    )
+
+
+def _python_vector(value: object, n: int) -> list[float] | None:
+    """``value`` as n finite Python floats, or ``None`` (let the general path judge)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype != np.float64 or value.shape != (n,):
+            return None
+        out = value.tolist()
+    elif isinstance(value, (list, tuple)) and len(value) == n:
+        if not all(type(x) in (float, int) for x in value):
+            return None
+        out = [float(x) for x in value]
+    else:
+        return None
+    return out if all(map(math.isfinite, out)) else None
 
 
 def _check_options(

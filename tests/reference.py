@@ -28,7 +28,7 @@ def scale_of(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> float:
 def reference_projection(
     A: np.ndarray, b: np.ndarray, v_u: np.ndarray
 ) -> np.ndarray | None:
-    """The projection of v_u onto {A v >= b} by KKT over active sets, or None if empty."""
+    """The projection of v_u onto {A v >= b} by KKT over active sets; None if empty."""
     Ah, bh = unit_rows(np.asarray(A, float), np.asarray(b, float))
     v_u = np.asarray(v_u, float)
     m, n = Ah.shape

@@ -242,7 +242,7 @@ def test_rejected_answer_raises_without_fallback(lying_backend):
 
 
 def test_osqp_at_its_defaults_would_be_rejected():
-    """NOTES.md: OSQP's defaults say 'solved' with wrong answers; the check catches it."""
+    """NOTES.md: OSQP at its defaults says solved with wrong answers; caught."""
     import osqp
     from scipy import sparse
 
@@ -322,3 +322,33 @@ def test_missing_solver_names_its_install_command(monkeypatch):
     with pytest.raises(qpslide.SolverNotInstalledError) as info:
         qpslide.slide([1, 0, 0], [[1, 0, 0]], method="qp", solver="quadprog")
     assert 'pip install "qpslide[quadprog]"' in str(info.value)
+
+
+def test_the_float_fast_path_equals_the_general_path(monkeypatch):
+    from instances import random_instance
+
+    from qpslide import sliding
+
+    rng = np.random.default_rng(11)
+    cases = [random_instance(rng, m_max=16) for _ in range(400)]
+
+    def run():
+        out = []
+        for A, b, v_u in cases:
+            try:
+                r = qpslide.solve(qpslide.HalfSpaces(A, b), v_u)
+            except qpslide.InfeasibleLimitationsError:
+                out.append(None)
+                continue
+            out.append((r.velocity, r.active, r.modified))
+        return out
+
+    fast = run()
+    monkeypatch.setattr(sliding, "FAST_MAX_ROWS", 0)
+    general = run()
+    assert sum(f is None for f in fast) > 0
+    for f, g in zip(fast, general, strict=True):
+        assert (f is None) == (g is None)
+        if f is not None:
+            np.testing.assert_array_equal(f[0], g[0])
+            assert f[1:] == g[1:]
