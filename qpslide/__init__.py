@@ -2,7 +2,7 @@ r"""qpslide: the user's velocity slides along every limitation of a collaborativ
 
 Every limitation (an obstacle, a protection zone, a joint limit, a singularity,
 another link) becomes a half-space of end-effector velocities
-:math:`a_i^T v \\ge b_i`; qpslide returns the velocity closest to the one the user
+:math:`a_i^T v \ge b_i`; qpslide returns the velocity closest to the one the user
 commands that respects all of them at once.
 
 Quick use::

@@ -98,7 +98,8 @@ class ControllerStep:
         v_user: The user's velocity :math:`v_u`, shape (3,) [m/s].
         active: Labels of the rows tight at :math:`v_m`.
         min_clearance: Smallest signed distance among the tick's proximity
-            records [m] (``inf`` if none was within the detection distance).
+            records [m], the ``ignore``-d pairs left out (``inf`` if none was
+            within the detection distance).
         result: The :class:`~qpslide.result.SlidingResult`.
         problem: The rows, a :class:`~qpslide.halfspaces.HalfSpaces`.
         proximities: The proximity records of the tick.
@@ -260,8 +261,9 @@ class SlidingController:
                 raise InvalidInputError(
                     "self_pairs", f"{pair!r} is not a pair of capsule names {names}"
                 )
+        self._contact = ContactLimitation(robot, metric, ignore)
         self.limitations: list[Limitation] = [
-            ContactLimitation(robot, metric, ignore),
+            self._contact,
             JointLimits(robot, limits),
         ]
         if is_jaco and elbow_margin is not None:
@@ -362,8 +364,8 @@ class SlidingController:
             on_infeasible="least_violation",
         )
 
-    @staticmethod
     def _output(
+        self,
         tick: TickInput,
         rows: Rows,
         problem: HalfSpaces,
@@ -373,7 +375,11 @@ class SlidingController:
         """The step record: joint velocities and what decided them (stage 5)."""
         velocity = result.velocity
         qdot = tick.jacobian_inverse @ velocity
-        clearance = min((p.distance for p in tick.proximities), default=math.inf)
+        skipped = self._contact.skips
+        clearance = min(
+            (p.distance for p in tick.proximities if not skipped(p.link, p.other)),
+            default=math.inf,
+        )
         return ControllerStep(
             qdot=qdot,
             velocity=velocity,

@@ -392,3 +392,14 @@ def test_base_below_a_floor_zone_is_reported_unless_ignored(robot):
     np.testing.assert_array_equal(out.velocity, [0, 0, -0.1])  # nothing else near
     quiet = SlidingController(robot, floor, ignore=[(P + "link_base", "floor")])
     assert quiet.step(robot.home, [0, 0, -0.1], DT).unavoidable == ()
+
+
+def test_ignored_pairs_do_not_count_in_the_clearance():
+    robot = jaco3()
+    table = qpslide.HalfSpaceZone(point=(0, 0, 0.05), normal=(0, 0, 1), name="table")
+    seen = qpslide.SlidingController(robot, qpslide.Scene([table]))
+    quiet = qpslide.SlidingController(
+        robot, qpslide.Scene([table]), ignore=[("j2s6s200_link_base", "*")]
+    )
+    assert seen.step(robot.home, [0, 0, 0.0], 0.01).min_clearance < 0  # base below z
+    assert quiet.step(robot.home, [0, 0, 0.0], 0.01).min_clearance == float("inf")

@@ -88,7 +88,8 @@ class ContactLimitation:
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
         self._labels: dict[tuple[str, str, str], str] = {}
 
-    def _skipped(self, link: str, other: str) -> bool:
+    def skips(self, link: str, other: str) -> bool:
+        """True when records of ``link`` against ``other`` are ignored."""
         return link in self._ignored_links or (link, other) in self.ignore
 
     def _label(self, kind: str, link: str, other: str) -> str:
@@ -113,7 +114,7 @@ class ContactLimitation:
         d_i = self.activation.detection_distance
         records = [p for p in tick.proximities if p.distance < d_i]
         if self.ignore:
-            records = [p for p in records if not self._skipped(p.link, p.other)]
+            records = [p for p in records if not self.skips(p.link, p.other)]
         if not records:
             return Rows.empty()
         index = self._index
