@@ -296,6 +296,11 @@ class SlidingController:
             [c.name for c in robot.capsules], self.self_pairs
         )
 
+    @property
+    def contact(self) -> ContactLimitation:
+        """The obstacle, zone and self-collision limitation (and its ``ignore``)."""
+        return self._contact
+
     def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
         """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
 

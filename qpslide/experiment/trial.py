@@ -96,7 +96,7 @@ def run_trial(
         CylinderView(np.asarray(c.center), c.radius) for c in task.unprotected.obstacles
     ]
     q = robot.configuration(task.start_angles)
-    m = _Metrics()
+    m = _Metrics(controller.contact.skips)
     wp, path = 0, []
     steps = round(time_out / dt)
     for k in range(steps):
@@ -138,7 +138,8 @@ def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-de
 class _Metrics:
     """Accumulates a trial's metrics tick by tick."""
 
-    def __init__(self) -> None:
+    def __init__(self, skips) -> None:  # type: ignore[no-untyped-def]
+        self.skips = skips  # the controller's ignored (link, other) pairs
         self.completion: float | None = None
         self.faulted = False
         self.collisions = 0
@@ -158,7 +159,7 @@ class _Metrics:
     def observe(self, tick, state, task, v_u, v_m, problem, dt) -> None:  # type: ignore[no-untyped-def]
         self.ticks += 1
         protected = [
-            p.distance for p in tick.proximities if not _ignored(p, task.ignore)
+            p.distance for p in tick.proximities if not self.skips(p.link, p.other)
         ]
         d_min = min(protected, default=math.inf)
         self.min_clearance = min(self.min_clearance, d_min)
@@ -212,10 +213,6 @@ class _Metrics:
                 k: v / max(self.ticks, 1) for k, v in sorted(self.active.items())
             },
         )
-
-
-def _ignored(p, ignore) -> bool:  # type: ignore[no-untyped-def]
-    return (p.link, p.other) in ignore or (p.link, "*") in ignore
 
 
 def _kind(label: str) -> str:
