@@ -121,6 +121,22 @@ def _check_volume(points: np.ndarray) -> None:
         )
 
 
+def _box_fields(box: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate and store ``center``, ``size`` and ``rotation`` of a box-shaped item.
+
+    Shared by :class:`Box` and :class:`BoxZone`: the same fields, the same checks.
+    """
+    center = _vector("center", box.center, (3,))  # type: ignore[attr-defined]
+    size = _vector("size", box.size, (3,))  # type: ignore[attr-defined]
+    if (size <= 0.0).any():
+        raise InvalidInputError("size", f"side lengths must be > 0 [m], got {size}")
+    rotation = _rotation("rotation", box.rotation)  # type: ignore[attr-defined]
+    for key, value in (("center", center), ("size", size), ("rotation", rotation)):
+        object.__setattr__(box, key, value)
+    _name(box.name)  # type: ignore[attr-defined]
+    return center, size, rotation
+
+
 def frame_from_z(axis: np.ndarray) -> np.ndarray:
     """Rotation whose third column is the unit vector ``axis`` (shape (3,)).
 
@@ -195,14 +211,7 @@ class Box(Obstacle):
     name: str | None = None
 
     def __post_init__(self) -> None:
-        center = _vector("center", self.center, (3,))
-        size = _vector("size", self.size, (3,))
-        if (size <= 0.0).any():
-            raise InvalidInputError("size", f"side lengths must be > 0 [m], got {size}")
-        rotation = _rotation("rotation", self.rotation)
-        for key, value in (("center", center), ("size", size), ("rotation", rotation)):
-            object.__setattr__(self, key, value)
-        _name(self.name)
+        center, size, rotation = _box_fields(self)
         radius = 0.5 * float(np.linalg.norm(size))
         self._build(coal.Box(*size.tolist()), rotation, center, radius)
 
@@ -385,14 +394,7 @@ class BoxZone(Zone):
     name: str | None = None
 
     def __post_init__(self) -> None:
-        center = _vector("center", self.center, (3,))
-        size = _vector("size", self.size, (3,))
-        if (size <= 0.0).any():
-            raise InvalidInputError("size", f"side lengths must be > 0 [m], got {size}")
-        rotation = _rotation("rotation", self.rotation)
-        for key, value in (("center", center), ("size", size), ("rotation", rotation)):
-            object.__setattr__(self, key, value)
-        _name(self.name)
+        center, size, rotation = _box_fields(self)
         axes = rotation.T  # row k = R e_k
         normals = np.repeat(axes, 2, axis=0) * np.tile([-1.0, 1.0], 3)[:, None]
         offsets = normals @ center - np.repeat(0.5 * size, 2)
