@@ -167,15 +167,18 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
 
     The same answer, gate and active set as the general path, without numpy calls
     on the way (their overhead dominates at the paper's sizes). Returns ``None``
-    whenever the general path has something to say: bad input, an empty or
-    zero-scale problem, an infeasible set, a large m.
+    whenever the general path has something to say: bad input, a zero-scale
+    problem, an infeasible set, a large m.
     """
-    n, rows_np = problem.n, problem.unit_normals
-    if n not in (2, 3) or not 0 < rows_np.shape[0] <= FAST_MAX_ROWS:
+    n, m = problem.n, problem.unit_normals.shape[0]
+    if n not in (2, 3) or m > FAST_MAX_ROWS:
         return None
     vl = _python_vector(v_user, n)
     if vl is None:
         return None
+    if m == 0:  # nothing limits the user
+        v = np.array(vl)
+        return SlidingResult(v, v.copy(), (), (), "enumeration", None, False)
     rows, offsets, bmax, homogeneous = problem.python_rows()
     scale = max(math.sqrt(sum(x * x for x in vl)), bmax)
     if scale == 0.0:
