@@ -976,13 +976,6 @@ def _cross_arrays(At: np.ndarray, i: int, j: int) -> tuple[np.ndarray, ...]:
     return (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
 
 
-def _norm2(d: tuple[np.ndarray, ...], out: np.ndarray) -> np.ndarray:
-    np.multiply(d[0], d[0], out=out)
-    for comp in d[1:]:
-        out += comp * comp
-    return out
-
-
 def _rebuild_each(
     ids: np.ndarray,
     table: _Table,
