@@ -1,0 +1,36 @@
+"""The README's Python examples run, and say what they print."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def test_the_readme_has_its_examples():
+    assert len(_blocks()) >= 2
+
+
+def test_the_core_example_gives_what_it_says():
+    env: dict = {}
+    exec(_blocks()[0], env)
+    np.testing.assert_allclose(env["v"], [0.0, 0.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(env["result"].velocity, [0.0, 0.0, -0.02], atol=1e-7)
+    assert env["result"].active_labels == ("wall", "table", "joint 2")
+    assert env["result"].certificate.accepted
+
+
+def test_the_robot_example_gives_what_it_says():
+    env: dict = {}
+    exec(_blocks()[1], env)
+    step = env["step"]
+    np.testing.assert_allclose(step.velocity, [0.05, 0.002, -0.003], atol=2e-3)
+    assert step.active == ("obstacle block @ j2s6s200_link_6",)
+    assert 0.01 - 1e-3 <= step.min_clearance <= 0.012
