@@ -326,7 +326,7 @@ def timed_tick(
         state, ctrl.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
     )
     t3 = clock()
-    rows, problem = ctrl._rows(tick)
+    rows, problem = ctrl.build(tick)
     t4 = clock()
     result = ctrl._solve(problem, v_u)
     t5 = clock()

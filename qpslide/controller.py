@@ -354,8 +354,12 @@ class SlidingController:
             self._self_indices,
         )
 
-    def _rows(self, tick: TickInput) -> tuple[Rows, HalfSpaces]:
-        """Every limitation's rows, stacked, and the validated problem (stage 3)."""
+    def build(self, tick: TickInput) -> tuple[Rows, HalfSpaces]:
+        """Every limitation's rows, stacked, and the validated problem (stage 3).
+
+        The problem is built separately from solving it, so that a caller (a
+        baseline, a notebook) can process the same rows another way.
+        """
         rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
         return rows, rows.halfspaces()
 
@@ -419,7 +423,7 @@ class SlidingController:
         """
         q, v_u, dt = self._check(q, v_user, dt)
         tick = self.tick_input(q, dt)
-        rows, problem = self._rows(tick)
+        rows, problem = self.build(tick)
         result = self._solve(problem, v_u)
         return self._output(tick, rows, problem, result, v_u)
 

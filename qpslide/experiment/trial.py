@@ -25,7 +25,6 @@ from qpslide.controller import SingularJacobianError, SlidingController
 from qpslide.experiment.conditions import CONDITIONS, DAMPER_ROWS, command
 from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
-from qpslide.limitations import Rows
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
 
@@ -119,8 +118,7 @@ def run_trial(
             m.completion = t
             break
         v_u = operator.act(t, ee, task.waypoints[wp], views)
-        rows = Rows.concatenate([lim.rows(tick) for lim in controller.limitations])
-        problem = rows.halfspaces()
+        _, problem = controller.build(tick)
         v_m = command(condition, problem, v_u, gain)
         m.observe(tick, state, task, v_u, v_m, problem, dt)
         q, clamped = _integrate_clamped(robot, q, tick.jacobian_inverse @ v_m, dt)
