@@ -23,6 +23,23 @@ pair (capsule, obstacle) is dropped when ``dist(c, [p0, p1]) >= rho + r + d_i +
 1e-6`` (bounding sphere ``c``, ``rho``), which implies a true distance >= ``d_i``.
 Zones and capsule pairs are computed in closed form. The coal objects cached per
 scene make these functions not thread-safe for one scene.
+
+Temporal culling (the control tick's path, :func:`segment_proximities`). Between
+two ticks a capsule moves little, so the lower bounds above are not recomputed
+every tick. For each capsule the scene's cache keeps a *reference* segment and,
+for every obstacle whose bound at the reference is below ``d_i + 1e-6 +``
+:data:`BAND`, that bound. At a later call the capsule's displacement is bounded
+by ``delta = max(|p0 - p0_ref|, |p1 - p1_ref|)``: every point ``p0 + s u`` of
+the axis moves by ``(1 - s) dp0 + s dp1``, no longer than ``delta``, and the
+radius is the same, so no point of the capsule moved farther than ``delta`` and
+its distance to anything fixed fell by at most ``delta``. A pair is then sent to
+coal only if ``bound - delta < d_i + 1e-6``; a capsule whose ``delta`` exceeds
+``BAND`` (or whose radius or ``d_i`` changed) gets new bounds and a new
+reference. Self pairs keep one bound each, ``dist - delta_i - delta_j`` at the
+time it was computed, and are skipped while ``bound - delta_i - delta_j >= d_i +
+1e-6`` (the triangle inequality of the displacement ``delta``). Both tests only
+drop pairs that cannot be nearer than ``d_i``: the records are those of a fresh
+computation (``tests/test_proximity.py`` checks it along moving capsules).
 """
 
 from __future__ import annotations
@@ -30,7 +47,6 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from typing import Literal
 
 import coal
@@ -45,6 +61,9 @@ Kind = Literal["obstacle", "zone", "self"]
 _SLACK = 1e-6  # [m] added to the culling reach: covers rounding of the expansion
 _PYTHON_ZONES = 24  # up to this many (capsule, face) pairs, zones in Python floats
 _ABSURD = 1e6  # [m] a coal distance at least this large (or NaN) is a failure
+#: [m] How far a capsule may move before its obstacle bounds are recomputed.
+BAND = 0.05
+_BAND2 = BAND * BAND
 
 
 class ProximityError(QPSlideError, RuntimeError):
@@ -54,11 +73,10 @@ class ProximityError(QPSlideError, RuntimeError):
     """
 
 
-@dataclass(frozen=True, slots=True, eq=False)
 class Proximity:
     """A limitation near a link (see the module docstring for the conventions).
 
-    Attributes:
+    Args:
         link: Name of the link capsule.
         other: Name of the obstacle, zone face (``"room[+x]"`` ...) or other capsule.
         kind: ``"obstacle"``, ``"zone"`` or ``"self"``.
@@ -67,16 +85,97 @@ class Proximity:
         other_point: Witness point on the other object, world, shape (3,) [m].
         normal: Unit vector from the other object toward the link, world, shape (3,).
 
-    The arrays are read-only.
+    Attributes:
+        link, other, kind, distance, point, other_point, normal: As above; the
+            arrays are read-only and the record is immutable.
+        coordinates: ``point``, ``other_point`` and ``normal`` as 9 Python floats
+            (what the control tick reads; the arrays are built on first use).
     """
+
+    __slots__ = ("_arrays", "coordinates", "distance", "kind", "link", "other")
 
     link: str
     other: str
     kind: Kind
     distance: float
-    point: np.ndarray
-    other_point: np.ndarray
-    normal: np.ndarray
+    coordinates: tuple[float, ...]
+
+    def __init__(
+        self,
+        link: str,
+        other: str,
+        kind: Kind,
+        distance: float,
+        point: object,
+        other_point: object,
+        normal: object,
+    ) -> None:
+        values = np.array((point, other_point, normal), dtype=float).reshape(9)
+        _set(self, link, other, kind, float(distance), tuple(values.tolist()))
+
+    @classmethod
+    def _of(
+        cls,
+        link: str,
+        other: str,
+        kind: Kind,
+        distance: float,
+        coordinates: tuple[float, ...],
+    ) -> Proximity:
+        """A record from 9 floats (hot path, unchecked)."""
+        record = cls.__new__(cls)
+        _set(record, link, other, kind, distance, coordinates)
+        return record
+
+    def _array(self, i: int) -> np.ndarray:
+        arrays = self._arrays
+        if arrays is None:
+            arrays = np.array(self.coordinates).reshape(3, 3)
+            arrays.setflags(write=False)
+            object.__setattr__(self, "_arrays", arrays)
+        return arrays[i]
+
+    @property
+    def point(self) -> np.ndarray:
+        """Witness point on the link capsule, world, shape (3,) [m]."""
+        return self._array(0)
+
+    @property
+    def other_point(self) -> np.ndarray:
+        """Witness point on the other object, world, shape (3,) [m]."""
+        return self._array(1)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit vector from the other object toward the link, world, shape (3,)."""
+        return self._array(2)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Proximity records are immutable (cannot set {name!r})")
+
+    def __repr__(self) -> str:
+        return (
+            f"Proximity(link={self.link!r}, other={self.other!r}, kind={self.kind!r}, "
+            f"distance={self.distance!r}, point={self.point!r}, "
+            f"other_point={self.other_point!r}, normal={self.normal!r})"
+        )
+
+
+_SETTERS = tuple(
+    Proximity.__dict__[name].__set__  # type: ignore[attr-defined]
+    for name in ("link", "other", "kind", "distance", "coordinates", "_arrays")
+)
+
+
+def _set(record, link, other, kind, distance, coordinates):  # type: ignore[no-untyped-def]
+    """Fill a record's slots (bypassing the immutability guard)."""
+    s_link, s_other, s_kind, s_distance, s_coords, s_arrays = _SETTERS
+    s_link(record, link)
+    s_other(record, other)
+    s_kind(record, kind)
+    s_distance(record, distance)
+    s_coords(record, coordinates)
+    s_arrays(record, None)
 
 
 def _coordinates(capsule: Capsule) -> list[float]:
@@ -122,8 +221,9 @@ class _Capsules:
 
         Args:
             names: Unique capsule names, length K (a robot's layout guarantees it).
-            segments: Axis ends, world, shape (K, 2, 3) [m].
-            radii: Radii, shape (K,) [m].
+            segments: Axis ends, world, shape (K, 2, 3) [m], or K tuples
+                ``(x0, y0, z0, x1, y1, z1)`` (``KinematicState.segments``).
+            radii: Radii, shape (K,) [m] (array or floats).
 
         Raises:
             InvalidInputError: A coordinate or radius is not finite, or a radius
@@ -131,8 +231,11 @@ class _Capsules:
         """
         caps = cls.__new__(cls)
         caps.names = names
-        ends = segments.reshape(-1, 6).tolist()
-        rs = radii.tolist()
+        if isinstance(segments, np.ndarray):
+            ends = segments.reshape(-1, 6).tolist()
+        else:
+            ends = segments
+        rs = radii.tolist() if isinstance(radii, np.ndarray) else list(radii)
         if len(ends) != len(names) or len(rs) != len(names):
             raise InvalidInputError("capsules", "one segment and radius per name")
         if not math.isfinite(sum(map(sum, ends)) + sum(rs)) or (rs and min(rs) <= 0):
@@ -144,47 +247,6 @@ class _Capsules:
             for (x0, y0, z0, x1, y1, z1), r in zip(ends, rs, strict=True)
         ]
         return caps
-
-    def cull_rows(self, reach: float, ends: bool = False) -> np.ndarray:
-        """Culling rows, shape (2M, 7) (4M with ``ends``), for ``_SceneCache.cull``.
-
-        First M rows ``[u_hat, -u_hat . p0, 0, 0, L]``, then M rows
-        ``[-2 p0, |p0|^2 - s^2, -2 s, 1, 0]`` with ``s = r + reach`` [m]; with
-        ``ends``, then M rows ``[p0, 1, -r, 0, 0]`` and M rows ``[p1, 1, -r, 0, 0]``
-        (for the box columns of ``_SceneCache.cull_all``).
-        """
-        first, second = [], []
-        for x, y, z, ux, uy, uz, r in self.data:
-            length = math.sqrt(ux * ux + uy * uy + uz * uz)
-            k = 1.0 / length if length > 1e-12 else 0.0
-            first += (
-                k * ux,
-                k * uy,
-                k * uz,
-                -k * (ux * x + uy * y + uz * z),
-                0.0,
-                0.0,
-                length,
-            )
-            s = r + reach
-            second += (
-                -2 * x,
-                -2 * y,
-                -2 * z,
-                x * x + y * y + z * z - s * s,
-                -2 * s,
-                1.0,
-                0.0,
-            )
-        if ends:
-            starts, stops = [], []
-            for x, y, z, ux, uy, uz, r in self.data:
-                starts += (x, y, z, 1.0, -r, 0.0, 0.0)
-                stops += (x + ux, y + uy, z + uz, 1.0, -r, 0.0, 0.0)
-            values = first + second + starts + stops
-        else:
-            values = first + second
-        return np.fromiter(values, np.float64, len(values)).reshape(-1, 7)
 
     def zone_rows(self) -> np.ndarray:
         """Rows ``[p0, 1, -r]`` (M of them), then ``[p1, 1, -r]``: shape (2M, 5)."""
@@ -198,45 +260,61 @@ class _Capsules:
 class _Link:
     """coal capsule and world placement of one link, updated in place."""
 
-    __slots__ = ("functors", "geometry", "half", "radius", "transform")
+    __slots__ = ("_pose", "functors", "geometry", "half", "radius", "transform")
 
     def __init__(self, obstacles: int) -> None:
         self.geometry = coal.Capsule(1.0, 0.0)
         self.radius, self.half = 1.0, 0.0
         self.transform = coal.Transform3s()
         self.functors: list[coal.ComputeDistance | None] = [None] * obstacles
+        self._pose = np.zeros((4, 3))  # rows: R (3 x 3), then the translation
 
     def place(
         self, x: float, y: float, z: float, ux: float, uy: float, uz: float, r: float
     ) -> None:
         """Center the capsule on ``p0 + u / 2``, local z along ``u = p1 - p0``.
 
-        The rotation is the quaternion ``(cos(a/2), sin(a/2) w)`` turning ``e_z`` by
-        ``a = atan2(|e_z x u|, u_z)`` about ``w = e_z x u / |e_z x u|``.
+        The rotation is the smallest one turning ``e_z`` onto ``a = u / |u|``
+        (about ``e_z x a``): ``R = I + [w]x + [w]x^2 / (1 + a_z)`` with ``w = e_z x
+        a``, i.e. columns ``(1 - a_x^2 h, -a_x a_y h, -a_x)``, ``(-a_x a_y h, 1 -
+        a_y^2 h, -a_y)``, ``a`` with ``h = 1 / (1 + a_z)``, computed as ``(1 -
+        a_z) / (a_x^2 + a_y^2)`` when ``a_z < 0`` (no cancellation); along ``-e_z``
+        a half turn about x. No trigonometry, no quaternion object.
         """
         length = math.sqrt(ux * ux + uy * uy + uz * uz)
         if r != self.radius:
             self.geometry.radius = self.radius = r
         if 0.5 * length != self.half:
             self.geometry.halfLength = self.half = 0.5 * length
-        ax, ay, az = (
-            (ux / length, uy / length, uz / length)
-            if length > 1e-12
-            else (0.0, 0.0, 1.0)
-        )
-        across = math.hypot(ax, ay)
-        if across > 1e-150:
-            half_angle = 0.5 * math.atan2(across, az)
-            k = math.sin(half_angle) / across
-            quaternion = coal.Quaternion(math.cos(half_angle), -k * ay, k * ax, 0.0)
-        else:  # along +z (or a point): identity; along -z: half turn about x
-            quaternion = coal.Quaternion(
-                *((0.0, 1.0) if az < 0.0 else (1.0, 0.0)), 0, 0
+        if length > 1e-12:
+            ax, ay, az = ux / length, uy / length, uz / length
+        else:
+            ax, ay, az = 0.0, 0.0, 1.0
+        across = ax * ax + ay * ay
+        pose = self._pose
+        if az >= 0.0 or across > 0.0:
+            h = 1.0 / (1.0 + az) if az >= 0.0 else (1.0 - az) / across
+            c = -ax * ay * h
+            rotation = (
+                1.0 - ax * ax * h,
+                c,
+                ax,
+                c,
+                1.0 - ay * ay * h,
+                ay,
+                -ax,
+                -ay,
+                az,
             )
-        self.transform.setQuatRotation(quaternion)
-        self.transform.setTranslation(
-            np.array((x + 0.5 * ux, y + 0.5 * uy, z + 0.5 * uz))
+        else:  # along -z: half turn about x
+            rotation = (1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)
+        pose.ravel()[:] = (
+            *rotation,
+            x + 0.5 * ux,
+            y + 0.5 * uy,
+            z + 0.5 * uz,
         )
+        self.transform.setTransform(pose[:3], pose[3])
 
 
 class _SceneCache:
@@ -250,35 +328,21 @@ class _SceneCache:
         self.links: dict[str, _Link] = {}
         self.placements = [o.placement for o in scene.obstacles]
         c, rho = scene.bounding_centers, scene.bounding_radii
-        ones = np.ones_like(rho)
-        # Columns [c, 1, rho, |c|^2 - rho^2, 0]: with cull_rows, shape (7, K).
-        self.cull = np.vstack(
-            [c.T, ones, rho, (c * c).sum(axis=1) - rho * rho, 0 * rho]
-        )
-        # Boxes, per axis w (a column of the rotation), half size h: columns
-        # A = [w, -w.c - h, 1, 0, 0] and B = [-w, w.c - h, 1, 0, 0]; against the
-        # end rows [p, 1, -r, 0, 0] they give w.(p - c) - h - r and
-        # -w.(p - c) - h - r. Six per obstacle, column j * K + k for obstacle k
-        # (A_x, A_y, A_z, B_x, B_y, B_z); an obstacle that is not a box gets
-        # columns that always say "near" (-1e30). Shape (7, K + 6K).
         boxes = [k for k, o in enumerate(scene.obstacles) if isinstance(o, Box)]
         self.box_index = np.array(boxes, dtype=np.intp)
-        count = len(scene.obstacles)
-        slabs = np.zeros((7, 6 * count))
-        slabs[3] = -1e30
-        for k in boxes:
-            box = scene.obstacles[k]
-            axes = box.rotation.T  # type: ignore[attr-defined]
-            center = box.center  # type: ignore[attr-defined]
-            half = 0.5 * box.size  # type: ignore[attr-defined]
-            for j, (sign, w, h) in enumerate(
-                (sign, w, h)
-                for sign in (1.0, -1.0)
-                for w, h in zip(axes, half.tolist(), strict=True)
-            ):
-                wc = float(w @ center)
-                slabs[:5, j * count + k] = (*(sign * w), -sign * wc - h, 1.0)
-        self.cull_all = np.hstack([self.cull, slabs])
+        # For lower_bounds: centers, radii, and per box its axes (rows), center
+        # and half sizes.
+        self.centers, self.rho = c, rho
+        self.box_axes = np.array(
+            [scene.obstacles[k].rotation.T for k in boxes]  # type: ignore[attr-defined]
+        ).reshape(-1, 3, 3)
+        self.box_centers = np.array(
+            [scene.obstacles[k].center for k in boxes]  # type: ignore[attr-defined]
+        ).reshape(-1, 3)
+        self.box_half = 0.5 * np.array(
+            [scene.obstacles[k].size for k in boxes]  # type: ignore[attr-defined]
+        ).reshape(-1, 3)
+        self.tracker = _Tracker()
         # Columns [n, -o, 1]: with zone_rows, n.p - o - r, shape (5, F).
         self.zone = np.vstack(
             [
@@ -293,6 +357,178 @@ class _SceneCache:
                 scene.zone_normals.tolist(), scene.zone_offsets.tolist(), strict=True
             )
         ]
+
+
+class _Tracker:
+    """Reference segments and bounds of the temporal culling (module docstring).
+
+    Attributes:
+        reach: ``d_i + 1e-6`` the bounds were kept for [m]; another one resets.
+        refs: Capsule name -> ``(x0, y0, z0, x1, y1, z1, r, epoch)`` at its
+            reference; ``epoch`` counts the references taken.
+        near: Capsule name -> ``[[k, bound, anchor], ...]``: the obstacles
+            whose lower bound at the reference is below ``reach + BAND`` [m]
+            (``anchor = None``); a coal query replaces ``bound`` by its distance
+            and ``anchor`` by the segment it was measured at.
+        pairs: ``(name_i, name_j)`` -> ``(dist - delta_i - delta_j, epoch_i,
+            epoch_j)`` when computed; valid while both epochs are current.
+    """
+
+    __slots__ = ("epoch", "near", "pairs", "reach", "refs")
+
+    def __init__(self) -> None:
+        self.reach = math.nan
+        self.epoch = 0
+        self.refs: dict[str, tuple[float, ...]] = {}
+        self.near: dict[str, list[list]] = {}
+        self.pairs: dict[tuple[str, str], tuple[float, float, float]] = {}
+
+    def update(
+        self, caps: _Capsules, cache: _SceneCache, reach: float
+    ) -> tuple[list[float], list[float]]:
+        """``delta`` and reference epoch of every capsule (new references taken).
+
+        A new reference (``delta = 0``, new obstacle bounds) is taken for a
+        capsule seen for the first time, with another radius, or that moved
+        farther than :data:`BAND`.
+        """
+        if reach != self.reach:
+            self.__init__()  # type: ignore[misc]
+            self.reach = reach
+        refs, deltas, epochs, stale = self.refs, [], [], []
+        get, sqrt, names = refs.get, math.sqrt, caps.names
+        for m, (x, y, z, ux, uy, uz, r) in enumerate(caps.data):
+            name = names[m]
+            ref = get(name)
+            if ref is not None and ref[6] == r:
+                x0, y0, z0, x1, y1, z1, _, epoch = ref
+                a, b, c = x - x0, y - y0, z - z0
+                e0 = a * a + b * b + c * c
+                a, b, c = a + ux + x0 - x1, b + uy + y0 - y1, c + uz + z0 - z1
+                e1 = a * a + b * b + c * c
+                e = e0 if e0 > e1 else e1
+                if e <= _BAND2:
+                    deltas.append(sqrt(e))
+                    epochs.append(epoch)
+                    continue
+            self.epoch += 1
+            refs[name] = (x, y, z, x + ux, y + uy, z + uz, r, self.epoch)
+            deltas.append(0.0)
+            epochs.append(self.epoch)
+            stale.append(m)
+        if stale:
+            keep = reach + BAND
+            rows = lower_bounds(caps, cache, stale).tolist() if cache.placements else []
+            for i, m in enumerate(stale):
+                row = rows[i] if rows else ()
+                self.near[caps.names[m]] = [
+                    [k, b, None] for k, b in enumerate(row) if b < keep
+                ]
+        return deltas, epochs
+
+
+def lower_bounds(
+    caps: _Capsules, cache: _SceneCache, which: Sequence[int]
+) -> np.ndarray:
+    r"""Lower bounds of the distances of capsules ``which`` to every obstacle [m].
+
+    ``bound[i, k] = max(|c_k - s_i| - rho_k, g_ik) - r_i``: the distance from the
+    obstacle's bounding sphere (center ``c_k``, radius ``rho_k``) to the nearest
+    axis point ``s_i``, and for a box the separating-axis gap ``g_ik``: with the
+    ends' projections ``P0, P1`` on a box axis ``w`` relative to the center and
+    the half size ``h``, the axis and the box are at least ``max(min(P0, P1) -
+    h, -max(P0, P1) - h)`` apart; ``g`` is the largest over the three axes.
+
+    Returns:
+        Shape (len(which), K).
+    """
+    data = np.array([caps.data[m] for m in which], dtype=float).reshape(-1, 7)
+    p0, u, r = data[:, :3], data[:, 3:6], data[:, 6]
+    uu = np.einsum("ij,ij->i", u, u)
+    w = cache.centers[None, :, :] - p0[:, None, :]  # (M, K, 3)
+    inv = np.where(uu > 1e-24, 1.0 / np.maximum(uu, 1e-300), 0.0)
+    t = np.clip(np.einsum("mkj,mj->mk", w, u) * inv[:, None], 0.0, 1.0)
+    gap = w - t[:, :, None] * u[:, None, :]
+    bound = np.sqrt(np.einsum("mkj,mkj->mk", gap, gap)) - cache.rho[None, :]
+    if cache.box_index.size:
+        ends = np.stack([p0, p0 + u])  # (2, M, 3)
+        rel = ends[:, :, None, :] - cache.box_centers[None, None, :, :]
+        proj = np.einsum("emkj,kaj->emka", rel, cache.box_axes)  # (2, M, B, 3)
+        half = cache.box_half[None, :, :]
+        slab = np.maximum(proj.min(axis=0) - half, -proj.max(axis=0) - half)
+        bound[:, cache.box_index] = np.maximum(
+            bound[:, cache.box_index], slab.max(axis=2)
+        )
+    return bound - r[:, None]
+
+
+def _near_obstacles(
+    caps: _Capsules, tracker: _Tracker, deltas: Sequence[float], reach: float
+) -> list[tuple[int, int, list]]:
+    """Pairs ``(m, k, entry)`` the temporal culling sends to coal, by capsule.
+
+    ``entry`` is the pair's ``[k, bound, anchor]`` in ``tracker.near``:
+    ``anchor = None`` for a bound taken at the reference (the capsule has moved
+    by at most ``delta`` since), else the segment at which coal measured
+    ``bound`` (the displacement is then measured from it: tighter).
+    :func:`_obstacles` updates the entries it queries.
+    """
+    near, pairs = tracker.near, []
+    for m, (name, delta) in enumerate(zip(caps.names, deltas, strict=True)):
+        entries = near[name]
+        if not entries:
+            continue
+        seen, moved = None, 0.0
+        for entry in entries:
+            anchor = entry[2]
+            if anchor is None:
+                if entry[1] - delta < reach:
+                    pairs.append((m, entry[0], entry))
+                continue
+            if anchor is not seen:
+                seen, moved = anchor, _displacement(caps.data[m], anchor)
+            if entry[1] - moved < reach:
+                pairs.append((m, entry[0], entry))
+    return pairs
+
+
+def _displacement(data: Sequence[float], anchor: Sequence[float]) -> float:
+    """``max(|p0 - a0|, |p1 - a1|)`` of capsule ``data`` from segment ``anchor``."""
+    x, y, z, ux, uy, uz, _ = data
+    x0, y0, z0, x1, y1, z1 = anchor
+    a, b, c = x - x0, y - y0, z - z0
+    e0 = a * a + b * b + c * c
+    a, b, c = x + ux - x1, y + uy - y1, z + uz - z1
+    e1 = a * a + b * b + c * c
+    return math.sqrt(e0 if e0 > e1 else e1)
+
+
+def _self_tracked(
+    caps: _Capsules,
+    pairs: Sequence[tuple[int, int]],
+    d: float,
+    tracker: _Tracker,
+    deltas: Sequence[float],
+    epochs: Sequence[float],
+) -> list[Proximity]:
+    """:func:`_self_indexed` with the temporal culling of self pairs."""
+    reach, names, bounds, records = d + _SLACK, caps.names, tracker.pairs, []
+    for i, j in pairs:
+        key = (names[i], names[j])
+        di, dj = deltas[i], deltas[j]
+        kept = bounds.get(key)
+        if (
+            kept is not None
+            and kept[1] == epochs[i]
+            and kept[2] == epochs[j]
+            and kept[0] - di - dj >= reach
+        ):
+            continue
+        distance, record = _self_pair(caps, i, j, d)
+        bounds[key] = (distance - di - dj, epochs[i], epochs[j])
+        if record is not None:
+            records.append(record)
+    return records
 
 
 def _request(gjk_tolerance: float, epa_tolerance: float) -> coal.DistanceRequest:
@@ -313,13 +549,6 @@ def _cache(scene: Scene) -> _SceneCache:
     return cache
 
 
-def _readonly_rows(values: Sequence[float]) -> np.ndarray:
-    """9 floats as a read-only (3, 3) array (rows: point, other_point, normal)."""
-    array = np.array(values).reshape(3, 3)
-    array.setflags(write=False)
-    return array
-
-
 def _distance(scene: Scene, value: float | None) -> float:
     if not isinstance(scene, Scene):
         raise InvalidInputError(
@@ -331,54 +560,50 @@ def _distance(scene: Scene, value: float | None) -> float:
 
 
 def cull(caps: _Capsules, cache: _SceneCache, d: float) -> list[tuple[int, int]]:
-    """Capsule-obstacle pairs ``(m, k)`` whose bounding sphere is within reach.
+    """Capsule-obstacle pairs ``(m, k)`` whose :func:`lower_bounds` is below reach.
 
-    With ``u_hat`` the unit axis, ``L`` the length, ``tau = u_hat . (c - p0)``,
-    ``T = clip(tau, 0, L)`` and ``s = r + d + 1e-6``, the squared distance from
-    ``c`` to the segment minus the squared reach is
-    ``G = |c - p0|^2 - (s + rho)^2 - T (2 tau - T)``; pair (m, k) is kept iff
-    ``G < 0``. One matrix product gives ``tau`` and the first two terms.
-
-    Boxes are also tested on separating axes: the distance of a segment to a box
-    is at least the gap between their projections on any unit axis, here each
-    box axis ``w``. With the ends' projections ``P0, P1`` relative to the center
-    and the half size ``h``, that gap is ``max(min(P0, P1) - h, -max(P0, P1) -
-    h)``, the largest over the six "A/B" columns of ``_SceneCache.cull_all`` of
-    their minimum over the two ends; the capsule's distance is at least that
-    minus ``r``. A pair whose bound is ``>= d + 1e-6`` cannot give a record
-    (distance < ``d``), so dropping it before coal changes no result. The same
-    product gives these columns.
+    A pair whose bound is ``>= d + 1e-6`` cannot give a record (distance < ``d``),
+    so dropping it before coal changes no result.
 
     Returns:
         The kept pairs, sorted by capsule then obstacle.
     """
-    boxes = cache.box_index.size > 0
-    rows = caps.cull_rows(d + _SLACK, ends=boxes)
-    count, spheres = len(caps.data), cache.cull.shape[1]
-    both = rows @ (cache.cull_all if boxes else cache.cull)  # (2M or 4M, K [+ 6B])
-    tau = both[:count, :spheres]
-    clipped = np.minimum(np.maximum(tau, 0.0), rows[:count, 6:7])
-    keep = both[count : 2 * count, :spheres] < clipped * (tau + tau - clipped)
-    if boxes:  # separating axes (docstring)
-        ends = both[2 * count :, spheres:].reshape(2, count, -1).min(axis=0)
-        keep &= ends.reshape(count, 6, -1).max(axis=1) < d + _SLACK
-    ms, ks = np.nonzero(keep)
+    if not caps.data or not cache.placements:
+        return []
+    bounds = lower_bounds(caps, cache, range(len(caps.data)))
+    ms, ks = np.nonzero(bounds < d + _SLACK)
     return list(zip(ms.tolist(), ks.tolist(), strict=True))
 
 
-def _obstacles(caps: _Capsules, scene: Scene, d: float) -> list[Proximity]:
+def _obstacles(
+    caps: _Capsules,
+    scene: Scene,
+    d: float,
+    tracked: Sequence[tuple[int, int, list]] | None = None,
+) -> list[Proximity]:
+    """Records of the pairs :func:`cull` keeps, or of ``tracked``.
+
+    ``tracked``: the pairs of :func:`_near_obstacles`, whose entries each query
+    updates (its distance, at the capsule's current segment).
+    """
     obstacles = scene.obstacles
     if not obstacles or not caps.names:
         return []
     cache = _cache(scene)
     request, result, placements = cache.request, cache.result, cache.placements
     records, placed = [], -1
-    for m, k in cull(caps, cache, d):
+    if tracked is None:
+        pairs = [(m, k, None) for m, k in cull(caps, cache, d)]
+    else:
+        pairs = tracked
+    for m, k, entry in pairs:
         if m != placed:
             link = cache.links.get(caps.names[m])
             if link is None:
                 link = cache.links[caps.names[m]] = _Link(len(obstacles))
-            link.place(*caps.data[m])
+            x, y, z, ux, uy, uz, r = caps.data[m]
+            link.place(x, y, z, ux, uy, uz, r)
+            segment = (x, y, z, x + ux, y + uy, z + uz)
             placed = m
         functor = link.functors[k]
         if functor is None:
@@ -388,6 +613,8 @@ def _obstacles(caps: _Capsules, scene: Scene, d: float) -> list[Proximity]:
         distance = functor(link.transform, placements[k], request, result)
         if not abs(distance) < _ABSURD:  # coal failed (EPA gives -DBL_MAX): retry
             distance = _retry(functor, link, obstacles[k], cache, caps.names[m])
+        if entry is not None:
+            entry[1], entry[2] = distance, segment
         if distance < d:
             records.append(_record(caps.names[m], obstacles[k].name, distance, result))
     return records
@@ -416,18 +643,19 @@ def _record(
     link: str, other: str, distance: float, result: coal.DistanceResult
 ) -> Proximity:
     """Record of a coal query; the normal is coal's (object 1 -> 2), negated."""
-    point, other_point = result.getNearestPoint1(), result.getNearestPoint2()
-    normal = np.negative(result.normal)
-    nx, ny, nz = normal.tolist()
+    px, py, pz = result.getNearestPoint1().tolist()
+    qx, qy, qz = result.getNearestPoint2().tolist()
+    nx, ny, nz = result.normal.tolist()
+    nx, ny, nz = -nx, -ny, -nz
     if not abs(nx * nx + ny * ny + nz * nz - 1.0) < 1e-6:  # also catches NaN
         # No usable coal normal: sign(distance) (p - q) / |p - q|, same convention.
-        gap = point - other_point
-        normal = gap * (math.copysign(1.0, distance) / max(np.linalg.norm(gap), 1e-300))
-    point.setflags(write=False)
-    other_point.setflags(write=False)
-    normal.setflags(write=False)
-    return Proximity(
-        link, other, "obstacle", float(distance), point, other_point, normal
+        gx, gy, gz = px - qx, py - qy, pz - qz
+        k = math.copysign(1.0, distance) / max(
+            math.sqrt(gx * gx + gy * gy + gz * gz), 1e-300
+        )
+        nx, ny, nz = gx * k, gy * k, gz * k
+    return Proximity._of(
+        link, other, "obstacle", float(distance), (px, py, pz, qx, qy, qz, nx, ny, nz)
     )
 
 
@@ -490,9 +718,9 @@ def _zone_record(
     nx, ny, nz, _ = cache.zone_planes[f]
     h = d0 + r  # height of the end above the plane
     point = (x - r * nx, y - r * ny, z - r * nz)
-    rows = _readonly_rows((*point, x - h * nx, y - h * ny, z - h * nz, nx, ny, nz))
+    coordinates = (*point, x - h * nx, y - h * ny, z - h * nz, nx, ny, nz)
     name = scene.zone_face_names[f]
-    return Proximity(caps.names[m], name, "zone", d0, rows[0], rows[1], rows[2])
+    return Proximity._of(caps.names[m], name, "zone", d0, coordinates)
 
 
 def _clamp(value: float) -> float:
@@ -553,6 +781,17 @@ def _perpendicular(u: Sequence[float], v: Sequence[float]) -> tuple[float, ...]:
 
 def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
     """Closed form: ``|a - b| - r_i - r_j``, a and b the closest axis points."""
+    return _self_pair(caps, i, j, d)[1]
+
+
+def _self_pair(
+    caps: _Capsules, i: int, j: int, d: float
+) -> tuple[float, Proximity | None]:
+    """``(lower bound of the distance, record or None)`` of capsules i and j [m].
+
+    The bound is the distance itself when the closed form ran, else the cheap
+    bound that skipped it (>= ``d``).
+    """
     *p, ux, uy, uz, ri = caps.data[i]
     *q, vx, vy, vz, rj = caps.data[j]
     # |a - b| >= |mid_i - mid_j| - L_i / 2 - L_j / 2: a pair that far apart
@@ -564,7 +803,7 @@ def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
     half_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
     reach = half_i + half_j + ri + rj + d + _SLACK
     if reach > 0.0 and mx * mx + my * my + mz * mz >= reach * reach:
-        return None
+        return math.sqrt(mx * mx + my * my + mz * mz) - half_i - half_j - ri - rj, None
     s, t = segment_parameters(p, (ux, uy, uz), q, (vx, vy, vz))
     a = (p[0] + s * ux, p[1] + s * uy, p[2] + s * uz)
     b = (q[0] + t * vx, q[1] + t * vy, q[2] + t * vz)
@@ -572,20 +811,18 @@ def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
     axes_distance = math.hypot(*gap)
     distance = axes_distance - ri - rj
     if not distance < d:
-        return None
+        return distance, None
     if axes_distance > 1e-12:
         n = tuple(g / axes_distance for g in gap)
     else:  # the axes meet: a unit normal of both axes, arbitrary sign
         n = _perpendicular((ux, uy, uz), (vx, vy, vz))
-    rows = _readonly_rows(
-        [
-            *(a[k] - ri * n[k] for k in range(3)),
-            *(b[k] + rj * n[k] for k in range(3)),
-            *n,
-        ]
+    coordinates = (
+        *(a[k] - ri * n[k] for k in range(3)),
+        *(b[k] + rj * n[k] for k in range(3)),
+        *n,
     )
-    return Proximity(
-        caps.names[i], caps.names[j], "self", distance, rows[0], rows[1], rows[2]
+    return distance, Proximity._of(
+        caps.names[i], caps.names[j], "self", distance, coordinates
     )
 
 
@@ -738,8 +975,8 @@ def proximities(
 
 def segment_proximities(
     names: tuple[str, ...],
-    segments: np.ndarray,
-    radii: np.ndarray,
+    segments: np.ndarray | Sequence[Sequence[float]],
+    radii: np.ndarray | Sequence[float],
     scene: Scene,
     detection_distance: float | None = None,
     self_pairs: Sequence[tuple[int, int]] = (),
@@ -752,8 +989,9 @@ def segment_proximities(
     Args:
         names: Unique capsule names, length K.
         segments: Axis ends in the world frame, ``[k, 0] = p0``, ``[k, 1] = p1``,
-            shape (K, 2, 3) [m] (``KinematicState.capsule_segments_world``).
-        radii: Radii, shape (K,) [m].
+            shape (K, 2, 3) [m] (``KinematicState.capsule_segments_world``), or
+            K tuples ``(x0, y0, z0, x1, y1, z1)`` (``KinematicState.segments``).
+        radii: Radii, shape (K,) [m] (array or floats).
         scene: The scene.
         detection_distance: ``d_i`` [m], > 0; ``None`` = the scene's.
         self_pairs: Index pairs into ``names`` (:func:`self_pair_indices`).
@@ -766,8 +1004,12 @@ def segment_proximities(
     """
     d = _distance(scene, detection_distance)
     caps = _Capsules.from_arrays(names, segments, radii)
+    cache = _cache(scene)
+    tracker, reach = cache.tracker, d + _SLACK
+    deltas, epochs = tracker.update(caps, cache, reach)
+    pairs = _near_obstacles(caps, tracker, deltas, reach)
     return (
-        *_obstacles(caps, scene, d),
+        *_obstacles(caps, scene, d, pairs),
         *_zones(caps, scene, d),
-        *_self_indexed(caps, self_pairs, d),
+        *_self_tracked(caps, self_pairs, d, tracker, deltas, epochs),
     )
