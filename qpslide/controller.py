@@ -140,20 +140,32 @@ def inverse3(J: np.ndarray) -> tuple[np.ndarray, float, float]:
         ``(J^-1, det J, ||J||_F ||J^-1||_F)``; the condition is ``inf`` and the
         inverse NaN when ``det J = 0``.
     """
-    (a, b, c), (d, e, f), (g, h, i) = J.tolist()
+    inv, det, cond = inverse3_rows(J.tolist())
+    return np.array(inv), det, cond
+
+
+def inverse3_rows(
+    J: Sequence[Sequence[float]],
+) -> tuple[tuple[tuple[float, ...], ...], float, float]:
+    """:func:`inverse3` on Python floats: 3 rows in, 3 rows of the inverse out.
+
+    The inverse is 3 rows of NaN when ``det J = 0``.
+    """
+    (a, b, c), (d, e, f), (g, h, i) = J
     c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
     det = a * c0 + b * c1 + c * c2
     if det == 0.0:
-        return np.full((3, 3), np.nan), 0.0, math.inf
+        return ((math.nan,) * 3,) * 3, 0.0, math.inf
     k = 1.0 / det
     inv = (
         (c0 * k, (c * h - b * i) * k, (b * f - c * e) * k),
         (c1 * k, (a * i - c * g) * k, (c * d - a * f) * k),
         (c2 * k, (b * g - a * h) * k, (a * e - b * d) * k),
     )
-    fro = math.sqrt(sum(x * x for x in (a, b, c, d, e, f, g, h, i)))
-    fro_inv = math.sqrt(sum(x * x for row in inv for x in row))
-    return np.array(inv), det, fro * fro_inv
+    fro2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    (p, q, r), (s, t, u), (v, w, x) = inv
+    inv2 = p * p + q * q + r * r + s * s + t * t + u * u + v * v + w * w + x * x
+    return inv, det, math.sqrt(fro2 * inv2)
 
 
 class SlidingController:
@@ -292,6 +304,7 @@ class SlidingController:
             )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
+        self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
         )
@@ -338,17 +351,17 @@ class SlidingController:
             SingularJacobianError: :math:`J` singular or ill-conditioned.
         """
         state = self.robot.kinematics(q)
-        J_inv, det, cond = inverse3(state.ee_jacobian)
+        J_inv, det, cond = inverse3_rows(state.ee_jacobian_rows)
         if not cond <= MAX_CONDITION:
             raise SingularJacobianError(cond)
-        return state, J_inv, det
+        return state, np.array(J_inv), det
 
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
         return segment_proximities(
             state.capsule_names,
-            state.capsule_segments_world,
-            state.capsule_radii,
+            state.segments,
+            self._radii,
             self.scene,
             self._d_i,
             self._self_indices,
@@ -383,7 +396,10 @@ class SlidingController:
     ) -> ControllerStep:
         """The step record: joint velocities and what decided them (stage 5)."""
         velocity = result.velocity
-        qdot = tick.jacobian_inverse @ velocity
+        vx, vy, vz = velocity.tolist()
+        qdot = np.array(
+            [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse.tolist()]
+        )
         skipped = self._contact.skips
         clearance = min(
             (p.distance for p in tick.proximities if not skipped(p.link, p.other)),
@@ -458,4 +474,5 @@ __all__ = [
     "SingularJacobianError",
     "SlidingController",
     "inverse3",
+    "inverse3_rows",
 ]

@@ -2,10 +2,10 @@
 
 A :class:`KinematicState` is built once per tick from one configuration ``q``. It
 runs ``pin.computeJointJacobians`` (which also does the forward kinematics) once
-(``pin.getFrameJacobian`` places the end-effector frame itself; the other frames
-of ``data.oMf`` are not updated), copies what it needs out of the shared
-``pin.Data`` and is afterwards an immutable snapshot: a later tick that reuses the
-same ``pin.Data`` does not change it.
+(no frame placement: ``data.oMf`` is not updated), copies what it needs out of
+the shared ``pin.Data`` as Python floats and is afterwards an immutable
+snapshot: a later tick that reuses the same ``pin.Data`` does not change it. The
+end-effector Jacobian is the point Jacobian below at the end-effector point.
 
 Frames and units: the world frame is the robot's base (root) frame, z up; every
 position is in metres, every Jacobian maps joint velocities [rad/s or m/s] to
@@ -62,6 +62,8 @@ class KinematicLayout:
             belong to the g-th placement of ``[base,] moving_joints`` [m].
             Shape (4 (G + has_base), 2K + 1).
         has_base: Whether some capsule is attached to the base (joint 0).
+        ee_mask: ``support_masks`` row of the end-effector's joint, nv floats.
+        capsule_mask_rows: ``capsule_masks`` as K tuples of nv floats.
     """
 
     model: pin.Model
@@ -76,6 +78,8 @@ class KinematicLayout:
     moving_joints: tuple[int, ...]
     local_points: np.ndarray
     has_base: bool
+    ee_mask: tuple[float, ...] = ()
+    capsule_mask_rows: tuple[tuple[float, ...], ...] = ()
 
     def joint_of(self, link: str) -> int:
         """Id of the joint that carries ``link`` (link, frame, joint or capsule name).
@@ -147,6 +151,10 @@ def build_layout(
         moving_joints=tuple(blocks[1:] if has_base else blocks),
         local_points=local,
         has_base=has_base,
+        ee_mask=tuple(masks[int(ee.parentJoint)].tolist()),
+        capsule_mask_rows=tuple(
+            tuple(row) for row in masks[np.array(joints, dtype=np.intp)].tolist()
+        ),
     )
 
 
@@ -175,8 +183,16 @@ _LEVI_CIVITA = _LEVI_CIVITA.reshape(3, 9)
 class KinematicState:
     """Kinematics of one configuration, computed once per control tick.
 
+    The numbers are kept as Python floats (the control tick reads those); the
+    array attributes are built from them on first use and are read-only.
+
     Attributes:
         q: The configuration (a private copy). Shape (nq,).
+        columns: ``data.J`` as nv tuples ``(v_O, ω)`` (6 floats each, world
+            frame, at the world origin).
+        ee_point: The end-effector point, 3 floats [m], world.
+        ee_jacobian_rows: The rows of ``ee_jacobian``, 3 tuples of nv floats.
+        segments: Capsule axis ends ``(x0, y0, z0, x1, y1, z1)`` [m], K tuples.
         ee_position: End-effector reference point in the world frame [m].
             Shape (3,).
         ee_jacobian: Translational end-effector Jacobian, world-aligned
@@ -188,14 +204,15 @@ class KinematicState:
     """
 
     __slots__ = (
+        "_arrays",
         "_capsules",
         "_layout",
-        "_world_jacobian",
         "capsule_radii",
-        "capsule_segments_world",
-        "ee_jacobian",
-        "ee_position",
+        "columns",
+        "ee_jacobian_rows",
+        "ee_point",
         "q",
+        "segments",
     )
 
     def __init__(self, layout: KinematicLayout, q: np.ndarray) -> None:
@@ -208,25 +225,75 @@ class KinematicState:
         model, data = layout.model, layout.data
         self.q = np.array(q, dtype=float)
         pin.computeJointJacobians(model, data, self.q)
-        # getFrameJacobian places its own frame (data.oMf[ee] = oMi[parent] *
-        # placement): no updateFramePlacements of every frame is needed.
-        self.ee_jacobian = pin.getFrameJacobian(
-            model, data, layout.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-        )[:3]
-        self._world_jacobian = data.J.copy()  # (6, nv); data.J is a view
+        # Python floats for the hot path (numpy's per-call cost dominates at
+        # these sizes); the arrays are built from them on first use.
+        self.columns = list(zip(*data.J.tolist(), strict=True))  # nv (v_O, ω)
         # Every capsule end and the end-effector point in one product:
         # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
         oMi = data.oMi
         blocks = [oMi[j].homogeneous for j in layout.moving_joints]
         if layout.has_base:
             blocks.insert(0, _IDENTITY)
-        world = np.concatenate(blocks, axis=1) @ layout.local_points
-        k = len(layout.capsule_names)
-        self.ee_position = world[:3, -1]
-        self.capsule_segments_world = world[:3, :-1].T.reshape(k, 2, 3)
+        x, y, z = (np.concatenate(blocks, axis=1) @ layout.local_points)[:3].tolist()
+        self.ee_point = px, py, pz = x[-1], y[-1], z[-1]
+        self.segments = [
+            (x[i], y[i], z[i], x[i + 1], y[i + 1], z[i + 1])
+            for i in range(0, len(x) - 1, 2)
+        ]
+        # v_p = v_O + ω × p, on the columns of the joints that move the point.
+        jx, jy, jz = [], [], []
+        for (vx, vy, vz, wx, wy, wz), k in zip(
+            self.columns, layout.ee_mask, strict=True
+        ):
+            jx.append((vx + wy * pz - wz * py) * k)
+            jy.append((vy + wz * px - wx * pz) * k)
+            jz.append((vz + wx * py - wy * px) * k)
+        self.ee_jacobian_rows = (tuple(jx), tuple(jy), tuple(jz))
         self.capsule_radii = layout.capsule_radii
         self._layout = layout
         self._capsules: tuple[Capsule, ...] | None = None
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def _array(self, name: str, build) -> np.ndarray:  # type: ignore[no-untyped-def]
+        array = self._arrays.get(name)
+        if array is None:
+            array = self._arrays[name] = np.array(build(), dtype=float)
+            array.setflags(write=False)
+        return array
+
+    @property
+    def ee_position(self) -> np.ndarray:
+        """End-effector reference point, world [m]. Shape (3,), read-only."""
+        return self._array("ee_position", lambda: self.ee_point)
+
+    @property
+    def ee_jacobian(self) -> np.ndarray:
+        """Translational end-effector Jacobian, world-aligned [m/rad].
+
+        ``v_ee = ee_jacobian @ q̇``; the same numbers as ``pin.getFrameJacobian(
+        ..., LOCAL_WORLD_ALIGNED)[:3]`` up to rounding. Shape (3, nv), read-only.
+        """
+        return self._array("ee_jacobian", lambda: self.ee_jacobian_rows).reshape(3, -1)
+
+    @property
+    def capsule_segments_world(self) -> np.ndarray:
+        """Capsule axis ends, world, ``[k, 0] = p0``, ``[k, 1] = p1`` [m].
+
+        Shape (K, 2, 3), read-only.
+        """
+        return self._array("segments", lambda: self.segments).reshape(-1, 2, 3)
+
+    @property
+    def _world_jacobian(self) -> np.ndarray:
+        """``data.J`` of this ``q``: column k = ``(v_O, ω)`` of dof k. Shape (6, nv)."""
+        return self._array("J", lambda: list(zip(*self.columns, strict=True))).reshape(
+            6, -1
+        )
+
+    @property
+    def capsule_mask_rows(self) -> tuple[tuple[float, ...], ...]:
+        """Support mask of each capsule's joint, K tuples of nv floats (0 or 1)."""
+        return self._layout.capsule_mask_rows
 
     @property
     def capsule_names(self) -> tuple[str, ...]:
@@ -306,6 +373,32 @@ class KinematicState:
         """
         rows = np.array(_normal_rows(points_world, normals)).reshape(-1, 6)
         return (rows @ self._world_jacobian) * self._layout.capsule_masks[capsules]
+
+    def normal_jacobian(
+        self, capsule: int, point: Sequence[float], normal: Sequence[float]
+    ) -> list[float]:
+        r"""One row :math:`n^T J_p` on Python floats (hot path, unchecked).
+
+        Column k is :math:`(n \cdot v_k + (p \times n) \cdot ω_k) M_{jk}`, from
+        ``columns`` (``data.J``) and the capsule's support mask.
+
+        Args:
+            capsule: Capsule index in ``[0, K)``.
+            point: The point, world [m], 3 floats.
+            normal: The direction, 3 floats.
+
+        Returns:
+            nv floats.
+        """
+        px, py, pz = point
+        nx, ny, nz = normal
+        cx, cy, cz = py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx
+        return [
+            (nx * vx + ny * vy + nz * vz + cx * wx + cy * wy + cz * wz) * k
+            for (vx, vy, vz, wx, wy, wz), k in zip(
+                self.columns, self._layout.capsule_mask_rows[capsule], strict=True
+            )
+        ]
 
     def capsule_point_jacobians(
         self, capsules: Sequence[int] | np.ndarray, points_world: np.ndarray

@@ -139,6 +139,10 @@ class Robot:
                 strict=True,
             )
         ]
+        self._fast_angles = (
+            list(zip(plain_v, plain_q, strict=True)),
+            list(zip(cont_v, cont_q, strict=True)),
+        )
         self._fast_cont = list(
             zip(self._cont_c.tolist(), self._cont_s.tolist(), strict=True)
         )
@@ -180,11 +184,14 @@ class Robot:
         Returns:
             Shape (nv,) [rad or m]; continuous joints in (−π, π].
         """
-        q = self._as_q(q)
-        out = np.empty(self.nv)
-        out[self._plain_v] = q[self._plain_q]
-        out[self._cont_v] = np.arctan2(q[self._cont_s], q[self._cont_c])
-        return out
+        values = self._as_q(q).tolist()
+        out = [0.0] * self.nv
+        plain, continuous = self._fast_angles
+        for v, i in plain:
+            out[v] = values[i]
+        for v, c in continuous:
+            out[v] = math.atan2(values[c + 1], values[c])
+        return np.array(out)
 
     def configuration(self, angles: np.ndarray) -> np.ndarray:
         """Configuration from joint angles (inverse of :meth:`angles`).
