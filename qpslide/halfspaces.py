@@ -42,6 +42,15 @@ def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
     Raises:
         InvalidInputError: Not 1-D, wrong length, complex, or not finite.
     """
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.ndim == 1
+        and value.size
+        and (n is None or value.shape[0] == n)
+        and math.isfinite(sum(value.tolist()))  # else: the checks below
+    ):
+        return value.copy()
     array = _as_real_array(value, argument)
     if array.ndim != 1 or array.size == 0:
         raise InvalidInputError(
@@ -89,13 +98,15 @@ class HalfSpaces:
     """
 
     __slots__ = (
+        "_floats",
+        "_n",
+        "_normals",
+        "_norms",
+        "_offsets",
         "_python",
+        "_unit_normals",
+        "_unit_offsets",
         "labels",
-        "normals",
-        "norms",
-        "offsets",
-        "unit_normals",
-        "unit_offsets",
     )
 
     def __init__(
@@ -112,7 +123,7 @@ class HalfSpaces:
         m = A.shape[0]
         if not np.isfinite(A).all():
             raise InvalidInputError("normals", "contains NaN or inf")
-        b = self._offsets(offsets, m)
+        b = self._check_offsets(offsets, m)
         norms = np.sqrt(np.einsum("ij,ij->i", A, A))
         short = np.flatnonzero(norms < MIN_NORMAL_NORM)
         if short.size:
@@ -121,11 +132,7 @@ class HalfSpaces:
                 f"rows {short.tolist()} have a zero normal (norm < {MIN_NORMAL_NORM}); "
                 "a limitation needs a direction: drop the row",
             )
-        self.normals = _frozen(A)
-        self.offsets = _frozen(b)
-        self.norms = _frozen(norms)
-        self.unit_normals = _frozen(A / norms[:, None])
-        self.unit_offsets = _frozen(b / norms)
+        self._set_arrays(A, b, norms)
         self.labels = self._labels(labels, m)
 
     @classmethod
@@ -173,16 +180,110 @@ class HalfSpaces:
         ):
             return cls(normals, offsets, labels)
         self = cls.__new__(cls)
-        self.normals = _frozen(A)
-        self.offsets = _frozen(b)
-        self.norms = _frozen(norms)
-        self.unit_normals = _frozen(A / norms[:, None])
-        self.unit_offsets = _frozen(b / norms)
+        self._set_arrays(A, b, norms)
         self.labels = out
         return self
 
+    def _set_arrays(self, A: np.ndarray, b: np.ndarray, norms: np.ndarray) -> None:
+        self._n = A.shape[1]
+        self._normals = _frozen(A)
+        self._offsets = _frozen(b)
+        self._norms = _frozen(norms)
+        self._unit_normals = _frozen(A / norms[:, None])
+        self._unit_offsets = _frozen(b / norms)
+        self._python = self._floats = None
+
+    @classmethod
+    def of_floats(
+        cls,
+        normals: Sequence[Sequence[float]],
+        offsets: Sequence[float],
+        labels: Sequence[str],
+        n: int,
+    ) -> HalfSpaces:
+        """Cheapest constructor, from Python floats (the control tick's lane).
+
+        The same value and checks as ``HalfSpaces(normals, offsets, labels)``:
+        the rows are normalised on Python floats and the arrays built on first
+        use; anything unusual (a row of another length, a non-finite value, a
+        short normal, a label count) goes to the full constructor, which raises
+        as it would have.
+
+        Args:
+            normals: m sequences of n floats.
+            offsets: m floats.
+            labels: m labels.
+            n: The dimension (used when m = 0).
+        """
+        m = len(normals)
+        if len(offsets) != m or len(labels) != m:
+            return cls(np.array(normals, dtype=float).reshape(m, n), offsets, labels)
+        units, unit_offsets, norms, bmax = [], [], [], 0.0
+        try:
+            for a, b in zip(normals, offsets, strict=True):
+                if len(a) != n:
+                    raise ValueError
+                norm = math.sqrt(sum(x * x for x in a))
+                if not norm >= MIN_NORMAL_NORM or not math.isfinite(norm + b):
+                    raise ValueError
+                k = 1.0 / norm
+                units.append([x * k for x in a])
+                ub = b * k
+                unit_offsets.append(ub)
+                norms.append(norm)
+                if abs(ub) > bmax:
+                    bmax = abs(ub)
+        except (TypeError, ValueError):
+            return cls(normals, offsets, labels)
+        self = cls.__new__(cls)
+        self._n = n
+        self._normals = self._offsets = self._norms = None
+        self._unit_normals = self._unit_offsets = None
+        self._floats = (normals, offsets, norms)
+        self._python = (units, unit_offsets, bmax, not any(unit_offsets))
+        self.labels = tuple(str(label) for label in labels)
+        return self
+
+    def _array(self, values: object, shape: tuple[int, ...]) -> np.ndarray:
+        return _frozen(np.array(values, dtype=np.float64).reshape(shape))
+
+    @property
+    def normals(self) -> np.ndarray:
+        """:math:`A`, read-only, shape (m, n)."""
+        if self._normals is None:
+            self._normals = self._array(self._floats[0], (-1, self._n))  # type: ignore[index]
+        return self._normals
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """:math:`b`, read-only, shape (m,)."""
+        if self._offsets is None:
+            self._offsets = self._array(self._floats[1], (-1,))  # type: ignore[index]
+        return self._offsets
+
+    @property
+    def norms(self) -> np.ndarray:
+        r""":math:`\|a_i\|`, read-only, shape (m,)."""
+        if self._norms is None:
+            self._norms = self._array(self._floats[2], (-1,))  # type: ignore[index]
+        return self._norms
+
+    @property
+    def unit_normals(self) -> np.ndarray:
+        r""":math:`\hat a_i`, read-only, shape (m, n)."""
+        if self._unit_normals is None:
+            self._unit_normals = self._array(self._python[0], (-1, self._n))  # type: ignore[index]
+        return self._unit_normals
+
+    @property
+    def unit_offsets(self) -> np.ndarray:
+        r""":math:`\hat b_i`, read-only, shape (m,)."""
+        if self._unit_offsets is None:
+            self._unit_offsets = self._array(self._python[1], (-1,))  # type: ignore[index]
+        return self._unit_offsets
+
     @staticmethod
-    def _offsets(offsets: object | None, m: int) -> np.ndarray:
+    def _check_offsets(offsets: object | None, m: int) -> np.ndarray:
         if offsets is None:
             return np.zeros(m)
         b = _as_real_array(offsets, "offsets")
@@ -241,7 +342,7 @@ class HalfSpaces:
             absolute value, and whether every offset is zero. Computed once and
             kept (the value is immutable).
         """
-        cached = getattr(self, "_python", None)
+        cached = self._python
         if cached is None:
             offsets = self.unit_offsets.tolist()
             cached = (
@@ -256,16 +357,18 @@ class HalfSpaces:
     @property
     def m(self) -> int:
         """Number of rows."""
-        return int(self.normals.shape[0])
+        return len(self.labels)
 
     @property
     def n(self) -> int:
         """Dimension of the velocity."""
-        return int(self.normals.shape[1])
+        return int(self._n)
 
     @property
     def homogeneous(self) -> bool:
         """True when every offset is zero: the set is a cone with apex at 0."""
+        if self._python is not None:
+            return self._python[3]
         return not self.offsets.any()
 
     def slack(self, v: np.ndarray) -> np.ndarray:

@@ -170,7 +170,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     whenever the general path has something to say: bad input, a zero-scale
     problem, an infeasible set, a large m.
     """
-    n, m = problem.n, problem.unit_normals.shape[0]
+    n, m = problem.n, problem.m
     if n not in (2, 3) or m > FAST_MAX_ROWS:
         return None
     vl = _python_vector(v_user, n)
@@ -189,8 +189,16 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     if v is None:
         return None
     active_tol, active = ACTIVE_RTOL * scale, []
-    for i, (a, b) in enumerate(zip(rows, offsets, strict=True)):
-        slack = sum(x * y for x, y in zip(a, v, strict=True)) - b
+    if n == 3:
+        x, y, z = v
+        slacks = [
+            a[0] * x + a[1] * y + a[2] * z - b
+            for a, b in zip(rows, offsets, strict=True)
+        ]
+    else:
+        x, y = v
+        slacks = [a[0] * x + a[1] * y - b for a, b in zip(rows, offsets, strict=True)]
+    for i, slack in enumerate(slacks):
         if slack < -tol:
             return None  # the general path's gate reports it
         if slack <= active_tol:
@@ -203,7 +211,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         active_labels=tuple(labels[i] for i in active),
         method="enumeration",
         solver=None,
-        modified=any(x != y for x, y in zip(v, vl, strict=True)),
+        modified=tuple(v) != tuple(vl),
     )
 
 

@@ -44,7 +44,7 @@ from :class:`~qpslide.limitations.activation.Activation`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -83,22 +83,80 @@ class TickInput:
     dt: float = 0.01
 
 
-@dataclass(frozen=True, eq=False)
 class Rows:
     r"""End-effector rows :math:`a_i^T v \ge b_i` with their labels.
 
-    Attributes:
+    Built from arrays (:meth:`build`) or from Python floats (:meth:`of_floats`,
+    the control tick's lane, which never touches numpy); either way the value is
+    the same and immutable, and the arrays are built on first use.
+
+    Args:
         normals: :math:`a_i`, shape (m, 3).
+        offsets: :math:`b_i`, shape (m,).
+        labels: One label per row.
+        unavoidable: Labels of dropped rows (zero normal) whose offset was > 0.
+
+    Attributes:
+        normals: :math:`a_i`, shape (m, 3), read-only.
         offsets: :math:`b_i`, shape (m,) [m/s times the unit of the normal].
         labels: One label per row.
         unavoidable: Labels of dropped rows (zero normal) whose offset was > 0:
             violations no end-effector velocity can reduce.
     """
 
-    normals: np.ndarray
-    offsets: np.ndarray
-    labels: tuple[str, ...]
-    unavoidable: tuple[str, ...] = field(default=())
+    __slots__ = ("_floats", "_normals", "_offsets", "labels", "unavoidable")
+
+    def __init__(
+        self,
+        normals: np.ndarray,
+        offsets: np.ndarray,
+        labels: Sequence[str],
+        unavoidable: Sequence[str] = (),
+    ) -> None:
+        self._normals: np.ndarray | None = _readonly(
+            np.array(normals, dtype=float).reshape(-1, 3)
+        )
+        self._offsets: np.ndarray | None = _readonly(
+            np.array(offsets, dtype=float).reshape(-1)
+        )
+        self._floats: tuple[list, list] | None = None
+        self.labels = tuple(labels)
+        self.unavoidable = tuple(unavoidable)
+
+    @classmethod
+    def _of(
+        cls,
+        floats: tuple[list, list],
+        labels: tuple[str, ...],
+        unavoidable: tuple[str, ...] = (),
+    ) -> Rows:
+        rows = cls.__new__(cls)
+        rows._normals = rows._offsets = None
+        rows._floats = floats
+        rows.labels, rows.unavoidable = labels, unavoidable
+        return rows
+
+    @property
+    def normals(self) -> np.ndarray:
+        """:math:`a_i`, shape (m, 3), read-only."""
+        if self._normals is None:
+            self._normals = _readonly(
+                np.array(self._floats[0], dtype=float).reshape(-1, 3)  # type: ignore[index]
+            )
+        return self._normals
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """:math:`b_i`, shape (m,), read-only."""
+        if self._offsets is None:
+            self._offsets = _readonly(np.array(self._floats[1], dtype=float))  # type: ignore[index]
+        return self._offsets
+
+    def floats(self) -> tuple[list, list]:
+        """``(normals, offsets)`` as Python floats: m triples, m floats."""
+        if self._floats is None:
+            self._floats = (self.normals.tolist(), self.offsets.tolist())
+        return self._floats
 
     @classmethod
     def empty(cls) -> Rows:
@@ -121,40 +179,73 @@ class Rows:
         """
         normals = np.asarray(normals, dtype=float).reshape(-1, 3)
         offsets = np.asarray(offsets, dtype=float).reshape(-1)
+        return cls.of_floats(normals.tolist(), offsets.tolist(), labels)
+
+    @classmethod
+    def of_floats(
+        cls,
+        normals: Sequence[Sequence[float]],
+        offsets: Sequence[float],
+        labels: Sequence[str],
+    ) -> Rows:
+        """Rows from Python floats, dropping the rows with a zero normal.
+
+        Args:
+            normals: m triples of floats.
+            offsets: m floats.
+            labels: m labels.
+        """
         labels = tuple(labels)
-        squares = np.einsum("ij,ij->i", normals, normals)
-        if all(x > _ZERO_SQUARE for x in squares.tolist()):  # (False for NaN)
-            return cls(normals, offsets, labels)
-        keep = squares > _ZERO_SQUARE
+        keep, dropped = [], False
+        for a in normals:
+            x, y, z = a
+            ok = x * x + y * y + z * z > _ZERO_SQUARE  # (False for NaN)
+            keep.append(ok)
+            dropped = dropped or not ok
+        if not dropped:
+            return cls._of((list(normals), list(offsets)), labels)
         unavoidable = tuple(
-            labels[i] for i in np.flatnonzero(~keep & (offsets > 0.0)).tolist()
+            lab
+            for lab, ok, b in zip(labels, keep, offsets, strict=True)
+            if not ok and b > 0.0
         )
-        kept = np.flatnonzero(keep).tolist()
-        return cls(
-            normals[keep], offsets[keep], tuple(labels[i] for i in kept), unavoidable
+        kept = [i for i, ok in enumerate(keep) if ok]
+        return cls._of(
+            ([normals[i] for i in kept], [offsets[i] for i in kept]),
+            tuple(labels[i] for i in kept),
+            unavoidable,
         )
 
     @classmethod
     def concatenate(cls, parts: Sequence[Rows]) -> Rows:
         """Stack rows of several limitations, keeping labels and order."""
-        parts = [p for p in parts if len(p.labels) or p.unavoidable]
+        parts = [p for p in parts if p.labels or p.unavoidable]
         if not parts:
             return cls.empty()
         if len(parts) == 1:
             return parts[0]
-        return cls(
-            np.concatenate([p.normals for p in parts]),
-            np.concatenate([p.offsets for p in parts]),
+        normals: list = []
+        offsets: list = []
+        for p in parts:
+            a, b = p.floats()
+            normals += a
+            offsets += b
+        return cls._of(
+            (normals, offsets),
             tuple(lab for p in parts for lab in p.labels),
             tuple(lab for p in parts for lab in p.unavoidable),
         )
 
     def halfspaces(self) -> HalfSpaces:
         """The rows as a validated :class:`~qpslide.halfspaces.HalfSpaces`."""
-        return HalfSpaces.from_rows(self.normals, self.offsets, self.labels)
+        normals, offsets = self.floats()
+        return HalfSpaces.of_floats(normals, offsets, self.labels, 3)
 
     def __len__(self) -> int:
         return len(self.labels)
+
+    def __repr__(self) -> str:
+        return f"Rows(m={len(self)}, labels={list(self.labels)!r})"
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -162,7 +253,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-_EMPTY = Rows(_readonly(np.zeros((0, 3))), _readonly(np.zeros(0)), ())
+_EMPTY = Rows(np.zeros((0, 3)), np.zeros(0), ())
 
 
 @runtime_checkable

@@ -37,6 +37,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from qpslide.errors import InvalidInputError
+from qpslide.kinematics import KinematicState
 from qpslide.limitations import Rows, TickInput
 from qpslide.limitations.activation import Activation
 from qpslide.limitations.joint_limits import angular_row
@@ -82,8 +83,10 @@ class ElbowSingularity:
     def rows(self, tick: TickInput) -> Rows:
         """The row of the nearest singular angle within the detection distance."""
         theta = float(tick.angles[self.joint])
-        s = min(self.singular_angles, key=lambda a: abs(theta - a))
-        d = abs(theta - s)
+        s, d = self.singular_angles[0], abs(theta - self.singular_angles[0])
+        for angle in self.singular_angles[1:]:
+            if abs(theta - angle) < d:
+                s, d = angle, abs(theta - angle)
         if d >= self.activation.detection_distance:
             return Rows.empty()
         sign = 1.0 if theta >= s else -1.0
@@ -130,13 +133,19 @@ class ShoulderSingularity:
         self.activation, self.radius = activation, r
         self.axis_point, self.axis_direction = o, u / norm
         self._u = tuple(self.axis_direction.tolist())
+        self._o = tuple(o.tolist())
 
     def clearance(self, point: np.ndarray) -> tuple[float, tuple[float, float, float]]:
         """``(d, n)``: clearance [m] of ``point`` to the cylinder, radial unit n.
 
         ``n = (0, 0, 0)`` when the point is on the axis (no radial direction).
         """
-        x, y, z = (np.asarray(point, dtype=float) - self.axis_point).tolist()
+        if type(point) is tuple and len(point) == 3:
+            x, y, z = point
+        else:
+            x, y, z = np.asarray(point, dtype=float).reshape(3).tolist()
+        ox, oy, oz = self._o
+        x, y, z = x - ox, y - oy, z - oz
         ux, uy, uz = self._u
         along = x * ux + y * uy + z * uz
         x, y, z = x - along * ux, y - along * uy, z - along * uz
@@ -151,7 +160,10 @@ class ShoulderSingularity:
         On the axis itself (impossible on the JACO, whose point is 9.8 mm off
         it) there is no direction: the row is reported in ``Rows.unavoidable``.
         """
-        d, n = self.clearance(tick.state.ee_position)
+        state = tick.state
+        d, n = self.clearance(
+            state.ee_point if isinstance(state, KinematicState) else state.ee_position
+        )
         if d >= self.activation.detection_distance:
             return Rows.empty()
         b = self.activation.offset(d, tick.dt)
