@@ -34,6 +34,7 @@ from qpslide.proximity import (
     obstacle_proximities,
     proximities,
     segment_parameters,
+    segment_proximities,
     self_proximities,
     zone_proximities,
 )
@@ -490,6 +491,42 @@ def test_cull_is_conservative_but_drops_far_spheres():
                 assert (m, k) in kept
             if gap > d + 1e-3:
                 assert (m, k) not in kept
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_temporal_culling_gives_the_records_of_a_fresh_computation(seed, monkeypatch):
+    """Capsules wandering through a scene: the tick's path (bounds kept between
+    calls) reports exactly the records of the stateless path at every step."""
+    rng = np.random.default_rng(900 + seed)
+    scene = random_scene(rng, 60)
+    d = 0.1
+    names = ("a", "b", "c")
+    radii = [0.05, 0.03, 0.08]
+    pairs = ((0, 1), (1, 2), (0, 2))
+    # each capsule starts by an obstacle, then wanders (a few mm per step)
+    starts = scene.bounding_centers[rng.choice(len(scene.obstacles), 3)]
+    segments = starts[:, None, :] + rng.uniform(-0.25, 0.25, (3, 2, 3))
+    steps, seen = 400, 0
+    for _ in range(steps):
+        segments = segments + rng.normal(scale=0.004, size=segments.shape)
+        tracked = segment_proximities(names, segments, radii, scene, d, pairs)
+        capsules = [
+            cap(n, segments[i, 0], segments[i, 1], radii[i])
+            for i, n in enumerate(names)
+        ]
+        fresh = proximities(
+            capsules, scene, d, [(names[i], names[j]) for i, j in pairs]
+        )
+        assert [(r.link, r.other, r.kind) for r in tracked] == [
+            (r.link, r.other, r.kind) for r in fresh
+        ]
+        for a, b in zip(tracked, fresh, strict=True):
+            assert a.distance == pytest.approx(b.distance, abs=1e-12)
+            assert np.allclose(a.coordinates, b.coordinates, atol=1e-12)
+        seen += len(tracked)
+    assert seen > 50  # near pairs were met
+    # new references (and bounds) now and then, not every step: the point of it
+    assert len(names) < _cache(scene).tracker.epoch < len(names) * steps // 4
 
 
 # ---------------------------------------------------------------- reuse
