@@ -188,7 +188,7 @@ class KinematicState:
 
     Attributes:
         q: The configuration (a private copy). Shape (nq,).
-        columns: ``data.J`` as nv tuples ``(v_O, ω)`` (6 floats each, world
+        columns: ``data.J`` as nv lists ``(v_O, ω)`` (6 floats each, world
             frame, at the world origin).
         ee_point: The end-effector point, 3 floats [m], world.
         ee_jacobian_rows: The rows of ``ee_jacobian``, 3 tuples of nv floats.
@@ -227,7 +227,7 @@ class KinematicState:
         pin.computeJointJacobians(model, data, self.q)
         # Python floats for the hot path (numpy's per-call cost dominates at
         # these sizes); the arrays are built from them on first use.
-        self.columns = list(zip(*data.J.tolist(), strict=True))  # nv (v_O, ω)
+        self.columns = data.J.T.tolist()  # nv lists (v_O, ω), world
         # Every capsule end and the end-effector point in one product:
         # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
         oMi = data.oMi

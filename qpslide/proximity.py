@@ -402,6 +402,11 @@ class _Tracker:
             ref = get(name)
             if ref is not None and ref[6] == r:
                 x0, y0, z0, x1, y1, z1, _, epoch = ref
+                if x == x0 and y == y0 and z == z0 and x + ux == x1:  # unmoved
+                    if y + uy == y1 and z + uz == z1:
+                        deltas.append(0.0)
+                        epochs.append(epoch)
+                        continue
                 a, b, c = x - x0, y - y0, z - z0
                 e0 = a * a + b * b + c * c
                 a, b, c = a + ux + x0 - x1, b + uy + y0 - y1, c + uz + z0 - z1
