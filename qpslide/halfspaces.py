@@ -223,11 +223,15 @@ class HalfSpaces:
             for a, b in zip(normals, offsets, strict=True):
                 if len(a) != n:
                     raise ValueError
-                norm = math.sqrt(sum(x * x for x in a))
+                if n == 3:
+                    x, y, z = a
+                    norm = math.sqrt(x * x + y * y + z * z)
+                else:
+                    norm = math.sqrt(sum(x * x for x in a))
                 if not norm >= MIN_NORMAL_NORM or not math.isfinite(norm + b):
                     raise ValueError
                 k = 1.0 / norm
-                units.append([x * k for x in a])
+                units.append((x * k, y * k, z * k) if n == 3 else [x * k for x in a])
                 ub = b * k
                 unit_offsets.append(ub)
                 norms.append(norm)
@@ -338,7 +342,7 @@ class HalfSpaces:
 
         Returns:
             ``(rows, offsets, max_abs_offset, homogeneous)``: the unit normals as
-            m lists of n floats, the unit offsets as m floats, their largest
+            m sequences of n floats, the unit offsets as m floats, their largest
             absolute value, and whether every offset is zero. Computed once and
             kept (the value is immutable).
         """
