@@ -217,7 +217,7 @@ class HalfSpaces:
         """
         m = len(normals)
         if len(offsets) != m or len(labels) != m:
-            return cls(np.array(normals, dtype=float).reshape(m, n), offsets, labels)
+            return cls(normals if m else np.zeros((0, n)), offsets, labels)
         units, unit_offsets, norms, bmax = [], [], [], 0.0
         try:
             for a, b in zip(normals, offsets, strict=True):
@@ -230,9 +230,10 @@ class HalfSpaces:
                     norm = math.sqrt(sum(x * x for x in a))
                 if not norm >= MIN_NORMAL_NORM or not math.isfinite(norm + b):
                     raise ValueError
-                k = 1.0 / norm
-                units.append((x * k, y * k, z * k) if n == 3 else [x * k for x in a])
-                ub = b * k
+                units.append(
+                    (x / norm, y / norm, z / norm) if n == 3 else [x / norm for x in a]
+                )
+                ub = b / norm
                 unit_offsets.append(ub)
                 norms.append(norm)
                 if abs(ub) > bmax:

@@ -11,6 +11,7 @@ from qpslide import Box, HalfSpaces, InvalidInputError, Scene, Sphere
 from qpslide.capsule import Capsule
 from qpslide.errors import ConfigurationError
 from qpslide.geometry import HalfSpaceZone
+from qpslide.limitations import Rows
 from qpslide.proximity import (
     _cache,
     _Capsules,
@@ -209,3 +210,80 @@ def test_configuration_check_at_the_tolerances(robot):
         p[3] = bad
         with pytest.raises(ConfigurationError, match="non-finite"):
             robot.check_configuration(p)
+
+
+def test_of_floats_is_the_constructor():
+    """The control tick's lane (Python floats) gives the constructor's value."""
+    rng = np.random.default_rng(15)
+    for n in (2, 3):
+        A, b = (
+            rng.normal(size=(5, n)) * 10.0 ** rng.uniform(-3, 3, (5, 1)),
+            rng.normal(size=5),
+        )
+        labels = tuple("abcde")
+        fast = HalfSpaces.of_floats(A.tolist(), b.tolist(), labels, n)
+        slow = HalfSpaces(A, b, labels)
+        for name in ("normals", "offsets", "norms", "unit_normals", "unit_offsets"):
+            np.testing.assert_allclose(
+                getattr(fast, name), getattr(slow, name), rtol=1e-15, atol=0
+            )
+            assert not getattr(fast, name).flags.writeable
+        assert fast.python_rows()[3] == slow.python_rows()[3]
+        assert (fast.labels, fast.m, fast.n) == (slow.labels, slow.m, slow.n)
+    empty = HalfSpaces.of_floats([], [], (), 3)
+    assert (empty.m, empty.n, empty.normals.shape) == (0, 3, (0, 3))
+
+
+@pytest.mark.parametrize(
+    ("normals", "offsets", "labels", "match"),
+    [
+        ([(0.0, 0.0, 1.0), (math.nan, 0.0, 1.0)], [0.0, 0.0], "ab", "normals"),
+        ([(0.0, 0.0, 1.0), (1.0, 0.0, 1.0)], [0.0, math.inf], "ab", "offsets"),
+        ([(0.0, 0.0, 1.0), (0.0, 0.0, 0.0)], [0.0, 0.0], "ab", "zero normal"),
+        ([(0.0, 0.0, 1.0), (1.0, 0.0)], [0.0, 0.0], "ab", "normals"),
+        ([(0.0, 0.0, 1.0)], [0.0, 0.0], "ab", "offsets"),
+        ([(0.0, 0.0, 1.0)], [0.0], "ab", "labels"),
+    ],
+)
+def test_of_floats_checks_as_the_constructor(normals, offsets, labels, match):
+    with pytest.raises(InvalidInputError, match=match):
+        HalfSpaces.of_floats(normals, offsets, tuple(labels), 3)
+
+
+def test_rows_of_floats_are_rows_built_from_arrays():
+    rng = np.random.default_rng(16)
+    A, b = rng.normal(size=(6, 3)), rng.normal(size=6)
+    A[2] = 0.0  # a zero normal with b > 0: dropped, reported unavoidable
+    b[2] = 1.0
+    A[4] = 1e-12  # dropped, b <= 0: not reported
+    b[4] = -1.0
+    labels = [f"r{i}" for i in range(6)]
+    fast, slow = (
+        Rows.of_floats(A.tolist(), b.tolist(), labels),
+        Rows.build(A, b, labels),
+    )
+    np.testing.assert_array_equal(fast.normals, slow.normals)
+    np.testing.assert_array_equal(fast.offsets, slow.offsets)
+    assert fast.labels == slow.labels == ("r0", "r1", "r3", "r5")
+    assert fast.unavoidable == slow.unavoidable == ("r2",)
+    both = Rows.concatenate([fast, Rows.empty(), slow])
+    assert both.labels == fast.labels + slow.labels
+    np.testing.assert_array_equal(both.normals, np.vstack([fast.normals, slow.normals]))
+    problem = both.halfspaces()
+    np.testing.assert_allclose(problem.normals, both.normals, rtol=0, atol=0)
+
+
+def test_kinematic_floats_are_the_arrays(robot):
+    rng = np.random.default_rng(17)
+    for _ in range(10):
+        state = robot.kinematics(robot.configuration(rng.uniform(0.9, 5.3, 3)))
+        np.testing.assert_array_equal(state.ee_position, state.ee_point)
+        np.testing.assert_array_equal(state.ee_jacobian, state.ee_jacobian_rows)
+        np.testing.assert_array_equal(
+            state.capsule_segments_world.reshape(-1, 6), state.segments
+        )
+        for k in range(len(robot.capsules)):
+            p, n = rng.normal(size=3), rng.normal(size=3)
+            expected = n @ state.capsule_point_jacobians([k], p[None])[0]
+            got = state.normal_jacobian(k, p.tolist(), n.tolist())
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
