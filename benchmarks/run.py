@@ -23,7 +23,10 @@ Sections:
    joint limits and both singularities, over the configurations of one
    closed-loop run; each stage of :meth:`SlidingController.step` (the same
    methods ``step`` calls) is timed separately within the same ticks, and the
-   whole ``step`` in a separate pass.
+   whole ``step`` in a separate pass. The ticks run in the loop's order, so the
+   proximity step's temporal culling sees consecutive configurations, as in
+   use; the p99 and the largest ``step`` time show the ticks that renew its
+   bounds.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
 
 Ratios are measured in one run, side by side: this 2-core machine drifts by
@@ -99,8 +102,8 @@ def stats(times_us: Sequence[float] | np.ndarray) -> dict[str, float | int | Non
         times_us: The sample.
 
     Returns:
-        ``median_us``, ``p10_us``, ``p90_us``, ``iqr_us`` and ``n`` (None when
-        the sample is empty).
+        ``median_us``, ``p10_us``, ``p90_us``, ``p99_us``, ``max_us``,
+        ``iqr_us`` and ``n`` (None when the sample is empty).
     """
     t = np.asarray(times_us, dtype=float)
     if t.size == 0:
@@ -108,14 +111,18 @@ def stats(times_us: Sequence[float] | np.ndarray) -> dict[str, float | int | Non
             "median_us": None,
             "p10_us": None,
             "p90_us": None,
+            "p99_us": None,
+            "max_us": None,
             "iqr_us": None,
             "n": 0,
         }
-    q10, q25, q50, q75, q90 = np.percentile(t, [10, 25, 50, 75, 90]).tolist()
+    q10, q25, q50, q75, q90, q99 = np.percentile(t, [10, 25, 50, 75, 90, 99]).tolist()
     return {
         "median_us": q50,
         "p10_us": q10,
         "p90_us": q90,
+        "p99_us": q99,
+        "max_us": float(t.max()),
         "iqr_us": q75 - q25,
         "n": int(t.size),
     }
@@ -639,7 +646,9 @@ def report(results: dict[str, Any]) -> str:
         f"jaco3, the configurations of a {tick.get('ticks', 0)}-tick closed loop "
         "into the wall/table edge, joint limits, elbow and shoulder singularities "
         "on; each stage timed within the same ticks, `step()` in a separate pass. "
-        "Median us (p10-p90).",
+        "Median us (p10-p90). The ticks run in the loop's order, as a controller "
+        "sees them: the proximity step's bounds carry from tick to tick (a tick "
+        "that renews them costs more: see p99 / max).",
         "",
         "| stage | " + " | ".join(f"{k} obstacles" for k in OBSTACLE_COUNTS) + " |",
         "|---|" + "---|" * len(OBSTACLE_COUNTS),
@@ -665,6 +674,16 @@ def report(results: dict[str, Any]) -> str:
     lines.append(
         "| **step()** | "
         + " | ".join(cell(b["step"] if b else None) for b in blocks)
+        + " |"
+    )
+    lines.append(
+        "| step() p99 / max | "
+        + " | ".join(
+            f"{b['step']['p99_us']:.0f} / {b['step']['max_us']:.0f}"
+            if b and b["step"]["median_us"] is not None
+            else "-"
+            for b in blocks
+        )
         + " |"
     )
     lines.append(
