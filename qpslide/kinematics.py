@@ -349,31 +349,6 @@ class KinematicState:
         )
         return (shift @ self._world_jacobian) * mask
 
-    def normal_jacobians(
-        self,
-        capsules: Sequence[int],
-        points_world: Sequence[Sequence[float]],
-        normals: Sequence[Sequence[float]],
-    ) -> np.ndarray:
-        r"""Rows :math:`n_i^T J_{p_i}` for points on capsules (hot path, unchecked).
-
-        With :math:`v_p = v_O + ω × p`, :math:`n^T v_p = n^T v_O + (p × n)^T ω`,
-        so :math:`n^T J_p = [n^T, (p × n)^T]\, J\, M_j` (``J`` the cached world
-        joint Jacobian, ``M_j`` the support mask): one (m, 6) by (6, nv) product
-        for all points, the same numbers as ``n^T`` times
-        :meth:`capsule_point_jacobians` up to rounding.
-
-        Args:
-            capsules: Capsule index of each point, in ``[0, K)``, length m.
-            points_world: The points, world [m], m triples of floats.
-            normals: One direction per point (unit normals), m triples of floats.
-
-        Returns:
-            Shape (m, nv).
-        """
-        rows = np.array(_normal_rows(points_world, normals)).reshape(-1, 6)
-        return (rows @ self._world_jacobian) * self._layout.capsule_masks[capsules]
-
     def normal_jacobian(
         self, capsule: int, point: Sequence[float], normal: Sequence[float]
     ) -> list[float]:
@@ -449,16 +424,6 @@ class KinematicState:
         out = (cross @ jac[3:]).reshape(idx.size, 3, jac.shape[1]) + jac[:3]
         out *= self._layout.support_masks[self._layout.capsule_joints[idx]][:, None, :]
         return out
-
-
-def _normal_rows(
-    points: Sequence[Sequence[float]], normals: Sequence[Sequence[float]]
-) -> list[tuple[float, ...]]:
-    """``[n, p × n]`` per point: the row that maps ``(v_O, ω)`` to ``n . v_p``."""
-    return [
-        (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
-        for (px, py, pz), (nx, ny, nz) in zip(points, normals, strict=True)
-    ]
 
 
 def _three_floats(point: np.ndarray) -> tuple[float, float, float]:

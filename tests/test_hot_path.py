@@ -120,19 +120,6 @@ def test_segment_proximities_reject_non_finite_segments(robot):
         )
 
 
-def test_normal_jacobians_are_n_transpose_point_jacobians(robot):
-    rng = np.random.default_rng(4)
-    for _ in range(20):
-        state = robot.kinematics(robot.configuration(rng.uniform(0.9, 5.3, 3)))
-        idx = rng.integers(0, len(robot.capsules), 6)
-        points, normals = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
-        expected = np.einsum(
-            "mi,mij->mj", normals, state.capsule_point_jacobians(idx, points)
-        )
-        got = state.normal_jacobians(idx.tolist(), points.tolist(), normals.tolist())
-        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
-
-
 def test_from_rows_is_the_constructor():
     rng = np.random.default_rng(5)
     A, b = rng.normal(size=(4, 3)), rng.normal(size=4)
