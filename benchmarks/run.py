@@ -613,6 +613,16 @@ def report(results: dict[str, Any]) -> str:
         "this run, side by side. Failures are counted, never dropped.",
         "",
         "## Targets",
+        *(
+            [
+                "",
+                "**`--quick` run**: sizes are too small for these verdicts (the "
+                "batch's fixed costs, for one, weigh on 1e4 problems); use a full "
+                "run to judge the targets.",
+            ]
+            if cfg.get("quick")
+            else []
+        ),
         "",
     ]
     for t in results["targets"]:
