@@ -153,6 +153,18 @@ class Proximity:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"Proximity records are immutable (cannot set {name!r})")
 
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(
+            f"Proximity records are immutable (cannot delete {name!r})"
+        )
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        """Pickle, copy and deepcopy through :meth:`_of` (the record is immutable)."""
+        return (
+            Proximity._of,
+            (self.link, self.other, self.kind, self.distance, self.coordinates),
+        )
+
     def __repr__(self) -> str:
         return (
             f"Proximity(link={self.link!r}, other={self.other!r}, kind={self.kind!r}, "
@@ -229,6 +241,8 @@ class _Capsules:
             InvalidInputError: A coordinate or radius is not finite, or a radius
                 is not > 0 (the checks of the ``Capsule`` path).
         """
+        if len(set(names)) != len(names):  # the temporal culling keys on them
+            raise InvalidInputError("capsules", f"names must be unique: {names}")
         caps = cls.__new__(cls)
         caps.names = names
         if isinstance(segments, np.ndarray):
@@ -279,7 +293,8 @@ class _Link:
         a``, i.e. columns ``(1 - a_x^2 h, -a_x a_y h, -a_x)``, ``(-a_x a_y h, 1 -
         a_y^2 h, -a_y)``, ``a`` with ``h = 1 / (1 + a_z)``, computed as ``(1 -
         a_z) / (a_x^2 + a_y^2)`` when ``a_z < 0`` (no cancellation); along ``-e_z``
-        a half turn about x. No trigonometry, no quaternion object.
+        (``a_x^2 + a_y^2 <= 1e-300``, an axis within 1e-150 rad of it) a half
+        turn about x. No trigonometry, no quaternion object.
         """
         length = math.sqrt(ux * ux + uy * uy + uz * uz)
         if r != self.radius:
@@ -292,7 +307,7 @@ class _Link:
             ax, ay, az = 0.0, 0.0, 1.0
         across = ax * ax + ay * ay
         pose = self._pose
-        if az >= 0.0 or across > 0.0:
+        if az >= 0.0 or across > 1e-300:  # (1 - a_z) / across stays finite
             h = 1.0 / (1.0 + az) if az >= 0.0 else (1.0 - az) / across
             c = -ax * ay * h
             rotation = (
