@@ -203,11 +203,13 @@ class HalfSpaces:
     ) -> HalfSpaces:
         """Cheapest constructor, from Python floats (the control tick's lane).
 
-        The same value and checks as ``HalfSpaces(normals, offsets, labels)``:
-        the rows are normalised on Python floats and the arrays built on first
-        use; anything unusual (a row of another length, a non-finite value, a
-        short normal, a label count) goes to the full constructor, which raises
-        as it would have.
+        The value of ``HalfSpaces(normals, offsets, labels)`` (the norms and
+        unit rows to the last bit or one ulp: Python sums the squares in order,
+        numpy's einsum may not) with the same checks: the rows are normalised on
+        Python floats, copied into tuples, and the arrays built on first use;
+        anything unusual (no offsets or labels, one string as labels, a row of
+        another length, a non-finite value, a short normal, a label count) goes
+        to the full constructor, which decides and raises as it would have.
 
         Args:
             normals: m sequences of n floats.
@@ -216,9 +218,14 @@ class HalfSpaces:
             n: The dimension (used when m = 0).
         """
         m = len(normals)
-        if len(offsets) != m or len(labels) != m:
+        if (
+            offsets is None
+            or not isinstance(labels, (tuple, list))
+            or len(offsets) != m
+            or len(labels) != m
+        ):
             return cls(normals if m else np.zeros((0, n)), offsets, labels)
-        units, unit_offsets, norms, bmax = [], [], [], 0.0
+        rows, units, unit_offsets, norms, bmax = [], [], [], [], 0.0
         try:
             for a, b in zip(normals, offsets, strict=True):
                 if len(a) != n:
@@ -226,13 +233,17 @@ class HalfSpaces:
                 if n == 3:
                     x, y, z = a
                     norm = math.sqrt(x * x + y * y + z * z)
+                    row = (x, y, z)
                 else:
-                    norm = math.sqrt(sum(x * x for x in a))
+                    row = tuple(a)
+                    norm = math.sqrt(sum(x * x for x in row))
                 if not norm >= MIN_NORMAL_NORM or not math.isfinite(norm + b):
                     raise ValueError
-                units.append(
-                    (x / norm, y / norm, z / norm) if n == 3 else [x / norm for x in a]
-                )
+                rows.append(row)
+                if n == 3:
+                    units.append((x / norm, y / norm, z / norm))
+                else:
+                    units.append(tuple(x / norm for x in row))
                 ub = b / norm
                 unit_offsets.append(ub)
                 norms.append(norm)
@@ -244,7 +255,7 @@ class HalfSpaces:
         self._n = n
         self._normals = self._offsets = self._norms = None
         self._unit_normals = self._unit_offsets = None
-        self._floats = (normals, offsets, norms)
+        self._floats = (tuple(rows), tuple(offsets), tuple(norms))
         self._python = (units, unit_offsets, bmax, not any(unit_offsets))
         self.labels = tuple(str(label) for label in labels)
         return self

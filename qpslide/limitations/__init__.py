@@ -106,6 +106,9 @@ class Rows:
 
     __slots__ = ("_floats", "_normals", "_offsets", "labels", "unavoidable")
 
+    labels: tuple[str, ...]
+    unavoidable: tuple[str, ...]
+
     def __init__(
         self,
         normals: np.ndarray,
@@ -113,50 +116,54 @@ class Rows:
         labels: Sequence[str],
         unavoidable: Sequence[str] = (),
     ) -> None:
-        self._normals: np.ndarray | None = _readonly(
-            np.array(normals, dtype=float).reshape(-1, 3)
-        )
-        self._offsets: np.ndarray | None = _readonly(
-            np.array(offsets, dtype=float).reshape(-1)
-        )
-        self._floats: tuple[list, list] | None = None
-        self.labels = tuple(labels)
-        self.unavoidable = tuple(unavoidable)
+        a = _readonly(np.array(normals, dtype=float).reshape(-1, 3))
+        b = _readonly(np.array(offsets, dtype=float).reshape(-1))
+        _fill(self, None, a, b, tuple(labels), tuple(unavoidable))
 
     @classmethod
     def _of(
         cls,
-        floats: tuple[list, list],
+        floats: tuple[tuple, tuple],
         labels: tuple[str, ...],
         unavoidable: tuple[str, ...] = (),
     ) -> Rows:
+        """Rows from floats the library built and checked (tuples, not copied)."""
         rows = cls.__new__(cls)
-        rows._normals = rows._offsets = None
-        rows._floats = floats
-        rows.labels, rows.unavoidable = labels, unavoidable
+        _fill(rows, floats, None, None, labels, unavoidable)
         return rows
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Rows are immutable (cannot set {name!r})")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"Rows are immutable (cannot delete {name!r})")
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        """Pickle and copy through :meth:`_of`."""
+        return (Rows._of, (self.floats(), self.labels, self.unavoidable))
 
     @property
     def normals(self) -> np.ndarray:
         """:math:`a_i`, shape (m, 3), read-only."""
         if self._normals is None:
-            self._normals = _readonly(
-                np.array(self._floats[0], dtype=float).reshape(-1, 3)  # type: ignore[index]
-            )
-        return self._normals
+            array = np.array(self._floats[0], dtype=float).reshape(-1, 3)  # type: ignore[index]
+            _SLOTS["_normals"](self, _readonly(array))
+        return self._normals  # type: ignore[return-value]
 
     @property
     def offsets(self) -> np.ndarray:
         """:math:`b_i`, shape (m,), read-only."""
         if self._offsets is None:
-            self._offsets = _readonly(np.array(self._floats[1], dtype=float))  # type: ignore[index]
-        return self._offsets
+            array = np.array(self._floats[1], dtype=float)  # type: ignore[index]
+            _SLOTS["_offsets"](self, _readonly(array))
+        return self._offsets  # type: ignore[return-value]
 
-    def floats(self) -> tuple[list, list]:
-        """``(normals, offsets)`` as Python floats: m triples, m floats."""
+    def floats(self) -> tuple[tuple, tuple]:
+        """``(normals, offsets)`` as Python floats: m triples, m floats (tuples)."""
         if self._floats is None:
-            self._floats = (self.normals.tolist(), self.offsets.tolist())
-        return self._floats
+            normals = tuple(map(tuple, self.normals.tolist()))
+            _SLOTS["_floats"](self, (normals, tuple(self.offsets.tolist())))
+        return self._floats  # type: ignore[return-value]
 
     @classmethod
     def empty(cls) -> Rows:
@@ -196,14 +203,16 @@ class Rows:
             labels: m labels.
         """
         labels = tuple(labels)
-        keep, dropped = [], False
+        offsets = tuple(offsets)
+        rows, keep, dropped = [], [], False
         for a in normals:
             x, y, z = a
+            rows.append((x, y, z))
             ok = x * x + y * y + z * z > _ZERO_SQUARE  # (False for NaN)
             keep.append(ok)
             dropped = dropped or not ok
         if not dropped:
-            return cls._of((list(normals), list(offsets)), labels)
+            return cls._of((tuple(rows), offsets), labels)
         unavoidable = tuple(
             lab
             for lab, ok, b in zip(labels, keep, offsets, strict=True)
@@ -211,7 +220,7 @@ class Rows:
         )
         kept = [i for i, ok in enumerate(keep) if ok]
         return cls._of(
-            ([normals[i] for i in kept], [offsets[i] for i in kept]),
+            (tuple(rows[i] for i in kept), tuple(offsets[i] for i in kept)),
             tuple(labels[i] for i in kept),
             unavoidable,
         )
@@ -224,8 +233,8 @@ class Rows:
             return cls.empty()
         if len(parts) == 1:
             return parts[0]
-        normals: list = []
-        offsets: list = []
+        normals: tuple = ()
+        offsets: tuple = ()
         for p in parts:
             a, b = p.floats()
             normals += a
@@ -251,6 +260,19 @@ class Rows:
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
+
+#: Slot setters of ``Rows`` (its ``__setattr__`` refuses every assignment).
+_SLOTS = {name: Rows.__dict__[name].__set__ for name in Rows.__slots__}
+
+
+def _fill(rows, floats, normals, offsets, labels, unavoidable):  # type: ignore[no-untyped-def]
+    """Set every slot of a new ``Rows``."""
+    _SLOTS["_floats"](rows, floats)
+    _SLOTS["_normals"](rows, normals)
+    _SLOTS["_offsets"](rows, offsets)
+    _SLOTS["labels"](rows, labels)
+    _SLOTS["unavoidable"](rows, unavoidable)
 
 
 _EMPTY = Rows(np.zeros((0, 3)), np.zeros(0), ())
