@@ -310,12 +310,12 @@ class Robot:
         return KinematicState(self._layout, self._as_q(q))
 
     def end_effector_position(self, q: np.ndarray) -> np.ndarray:
-        """End-effector point in the world frame [m]. Shape (3,)."""
-        return self.kinematics(q).ee_position
+        """End-effector point in the world frame [m]. Shape (3,), a new array."""
+        return self.kinematics(q).ee_position.copy()
 
     def end_effector_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Translational, world-aligned end-effector Jacobian. Shape (3, nv)."""
-        return self.kinematics(q).ee_jacobian
+        """Translational, world-aligned end-effector Jacobian. Shape (3, nv), new."""
+        return self.kinematics(q).ee_jacobian.copy()
 
     def point_jacobian(
         self, q: np.ndarray, link: str, point_world: np.ndarray

@@ -128,7 +128,7 @@ class ContactLimitation:
             ) from None
         state, act, dt = tick.state, self.activation, tick.dt
         labels = [self._label(p.kind, p.link, p.other) for p in records]
-        if isinstance(state, KinematicState):
+        if isinstance(state, KinematicState) and len(state.columns) == 3:
             # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
             # calls would cost more than the arithmetic at these sizes).
             (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = (
