@@ -36,3 +36,15 @@ def random_instance(rng: np.random.Generator, n: int | None = None, m_max: int =
     else:
         b = rng.normal(-0.5 * v_scale, v_scale, m) * norms
     return A, b, v_u
+
+
+#: Backend failures known and bounded (each is caught and never returned): the
+#: message a backend's failure must contain to be one of them.
+KNOWN_FAILURES = {
+    # quadprog's dual method gives up on degenerate cones (repeated rows)
+    "quadprog": "constraints are inconsistent",
+    "qpsolvers:quadprog": "constraints are inconsistent",
+    # through qpsolvers, ProxQP stops after a few iterations on some feasible
+    # planar sets with many rows (found=False; 2 in 500 here); natively it does not
+    "qpsolvers:proxqp": "found no solution",
+}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from instances import random_instance
+from instances import KNOWN_FAILURES, random_instance
 from reference import reference_projection
 
 import qpslide
@@ -23,16 +23,9 @@ NATIVE = [
     if s in qpslide.installed_solvers()
 ]
 VIA_QPSOLVERS = [f"qpsolvers:{s}" for s in NATIVE]
-#: Documented failure modes (NOTES.md): quadprog refuses degenerate cones whose
-#: answer is the origin. Such failures are caught, never returned, and allowed
-#: up to 1 %; any other failure fails the harness.
-KNOWN_FAILURES = {
-    "quadprog": "constraints are inconsistent",
-    "qpsolvers:quadprog": "constraints are inconsistent",
-    # through qpsolvers, ProxQP stops after a few iterations on some feasible
-    # planar sets with many rows (found=False; 2 in 500 here); natively it does not
-    "qpsolvers:proxqp": "found no solution",
-}
+# Documented failure modes (NOTES.md, instances.KNOWN_FAILURES): quadprog refuses
+# degenerate cones whose answer is the origin. Such failures are caught, never
+# returned, and allowed up to 1 %; any other failure fails the harness.
 
 
 def _exact(problem, v_u):

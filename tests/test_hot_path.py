@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import qpslide
 from qpslide import Box, HalfSpaces, InvalidInputError, Scene, Sphere
 from qpslide.capsule import Capsule
 from qpslide.errors import ConfigurationError
@@ -274,3 +275,135 @@ def test_kinematic_floats_are_the_arrays(robot):
             expected = n @ state.capsule_point_jacobians([k], p[None])[0]
             got = state.normal_jacobian(k, p.tolist(), n.tolist())
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-14)
+
+
+# ------------------------------------------------ the review's regressions
+
+
+def test_records_and_steps_pickle_and_copy(robot):
+    import copy
+    import pickle
+
+    scene = Scene([Box(center=(0.0, -0.55, 0.7), size=(2.0, 0.5, 2.0), name="wall")])
+    ctrl = qpslide.SlidingController(robot, scene)
+    q = robot.home
+    for _ in range(60):  # until the wall is met
+        step = ctrl.step(q, [0.0, -0.1, 0.0], 0.01)
+        q = robot.integrate(q, step.qdot, 0.01)
+    assert step.proximities
+    record = step.proximities[0]
+    for clone in (
+        copy.copy(record),
+        copy.deepcopy(record),
+        pickle.loads(pickle.dumps(record)),
+    ):
+        assert (clone.link, clone.other, clone.kind, clone.distance) == (
+            record.link,
+            record.other,
+            record.kind,
+            record.distance,
+        )
+        np.testing.assert_array_equal(clone.normal, record.normal)
+    with pytest.raises(AttributeError):
+        del record.distance
+    again = pickle.loads(pickle.dumps(step))
+    np.testing.assert_array_equal(again.qdot, step.qdot)
+    rows = pickle.loads(pickle.dumps(Rows.of_floats([(0.0, 0.0, 1.0)], [0.5], ["z"])))
+    assert rows.labels == ("z",) and rows.offsets.tolist() == [0.5]
+
+
+def test_segment_proximities_refuse_duplicate_names():
+    """The temporal culling keys on names: two capsules of one name would share
+    (and lose) bounds, so the tick's path refuses them as proximities() does."""
+    scene = Scene([Sphere(center=(0.0, 0.0, 0.0), radius=0.05)])
+    segments = np.array([[[0.1, 0, 0], [0.2, 0, 0]], [[0.0, 0.1, 0], [0.0, 0.2, 0]]])
+    with pytest.raises(InvalidInputError, match="unique"):
+        segment_proximities(("link", "link"), segments, [0.01, 0.01], scene, 0.1)
+
+
+def test_capsule_placed_along_minus_z_with_a_subnormal_tilt():
+    """a_x^2 + a_y^2 underflows: the pose must stay finite (half turn about x)."""
+    box = Box(center=(0.0, 0.0, -0.2), size=(1.0, 1.0, 0.2), name="box")
+    tilted = Capsule("c", np.array([0.0, 0.0, 0.2]), np.array([1e-156, 0.0, 0.0]), 0.05)
+    straight = Capsule("c", np.array([0.0, 0.0, 0.2]), np.array([0.0, 0.0, 0.0]), 0.05)
+    (a,) = obstacle_proximities([tilted], Scene([box]), 1.0)
+    (b,) = obstacle_proximities([straight], Scene([box]), 1.0)
+    assert a.distance == pytest.approx(b.distance, abs=1e-9)
+    assert a.distance == pytest.approx(0.05, abs=1e-9)
+
+
+def test_float_values_are_immutable_copies():
+    normals, offsets = [[0.0, 0.0, 2.0], [1.0, 0.0, 0.0]], [0.5, 0.0]
+    rows = Rows.of_floats(normals, offsets, ["a", "b"])
+    problem = HalfSpaces.of_floats(normals, offsets, ("a", "b"), 3)
+    normals[0][2], offsets[0] = 7.0, 9.0  # the caller's lists change afterwards
+    np.testing.assert_array_equal(rows.normals, [[0, 0, 2], [1, 0, 0]])
+    np.testing.assert_array_equal(problem.normals, [[0, 0, 2], [1, 0, 0]])
+    np.testing.assert_array_equal(problem.offsets, [0.5, 0.0])
+    assert all(type(part) is tuple for part in rows.floats())
+    with pytest.raises(AttributeError):
+        rows.labels = ("x", "y")
+    with pytest.raises(AttributeError):
+        problem.normals = np.eye(3)
+
+
+@pytest.mark.parametrize(
+    "labels", [lambda: None, lambda: "ab", lambda: iter(["a", "b"])]
+)
+def test_of_floats_hands_odd_labels_to_the_constructor(labels):
+    normals, offsets = [(0.0, 0.0, 1.0), (1.0, 0.0, 0.0)], [0.0, 0.0]
+    try:
+        expected = HalfSpaces(normals, offsets, labels())
+    except InvalidInputError as err:
+        with pytest.raises(InvalidInputError) as caught:
+            HalfSpaces.of_floats(normals, offsets, labels(), 3)
+        assert str(caught.value) == str(err)
+        return
+    got = HalfSpaces.of_floats(normals, offsets, labels(), 3)
+    assert got.labels == expected.labels
+
+
+def test_robot_end_effector_arrays_are_the_callers(robot):
+    J = robot.end_effector_jacobian(robot.home)
+    J *= 2.0  # a new, writable array, as before
+    p = robot.end_effector_position(robot.home)
+    p += 1.0
+    np.testing.assert_allclose(robot.end_effector_jacobian(robot.home) * 2.0, J)
+
+
+def test_contact_rows_of_a_two_dof_robot():
+    """Not the controller's 3x3 case: the general path, J^-1 a pseudo-inverse."""
+    import pinocchio as pin
+
+    from qpslide.limitations import TickInput
+    from qpslide.limitations.activation import Activation
+    from qpslide.limitations.contact import ContactLimitation
+    from qpslide.robot import Robot
+
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "j1")
+    j2 = model.addJoint(
+        j1, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0, 0, 0.3])), "j2"
+    )
+    model.lowerPositionLimit[:] = -3.0
+    model.upperPositionLimit[:] = 3.0
+    model.addFrame(pin.Frame("l2", j2, pin.SE3.Identity(), pin.FrameType.BODY))
+    robot2 = Robot(
+        model,
+        end_effector_frame="l2",
+        end_effector_offset=(0.3, 0, 0),
+        capsules=[Capsule("l2", np.zeros(3), np.array([0.3, 0, 0]), 0.03)],
+    )
+    q = np.array([0.2, 0.4])
+    state = robot2.kinematics(q)
+    records = proximities(
+        state.capsules_world, Scene([Sphere(center=(0.3, 0.1, 0.2), radius=0.05)]), 0.2
+    )
+    J = state.ee_jacobian
+    tick = TickInput(state, robot2.angles(q), J, np.linalg.pinv(J), 0.0, records, 0.01)
+    rows = ContactLimitation(robot2, Activation("paper", 0.2, 0.01, 0.1, 0.02)).rows(
+        tick
+    )
+    (p,) = records
+    expected = p.normal @ state.point_jacobian("l2", p.point) @ np.linalg.pinv(J)
+    np.testing.assert_allclose(rows.normals[0], expected, atol=1e-12)
