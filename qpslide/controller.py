@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from qpslide._frozen import positional_maker
 from qpslide.errors import ConfigurationError, InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
 from qpslide.kinematics import KinematicState
@@ -118,6 +119,11 @@ class ControllerStep:
     proximities: tuple[Proximity, ...] = ()
     unavoidable: tuple[str, ...] = ()
     det_jacobian: float = math.nan
+
+
+#: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
+_tick_of = positional_maker(TickInput)
+_step_of = positional_maker(ControllerStep)
 
 
 def _positive(name: str, value: object, unit: str) -> float:
@@ -327,7 +333,7 @@ class SlidingController:
         """
         state, J_inv, det = self._kinematics(q)
         records = self._proximities(state)
-        return TickInput(
+        return _tick_of(
             state, self.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
         )
 
@@ -405,17 +411,17 @@ class SlidingController:
             (p.distance for p in tick.proximities if not skipped(p.link, p.other)),
             default=math.inf,
         )
-        return ControllerStep(
-            qdot=qdot,
-            velocity=velocity,
-            v_user=v_u,
-            active=result.active_labels,
-            min_clearance=float(clearance),
-            result=result,
-            problem=problem,
-            proximities=tick.proximities,
-            unavoidable=rows.unavoidable,
-            det_jacobian=tick.det_jacobian,
+        return _step_of(
+            qdot,
+            velocity,
+            v_u,
+            result.active_labels,
+            float(clearance),
+            result,
+            problem,
+            tick.proximities,
+            rows.unavoidable,
+            tick.det_jacobian,
         )
 
     def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:

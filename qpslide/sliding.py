@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from qpslide._frozen import positional_maker
 from qpslide.errors import (
     InfeasibleLimitationsError,
     InvalidInputError,
@@ -41,6 +42,8 @@ from qpslide.halfspaces import HalfSpaces, as_vector
 from qpslide.methods import certificate, enumeration, least_violation, paper, qp
 from qpslide.result import SlidingResult
 
+#: ``SlidingResult(*every field)`` without its ``__init__`` (the fast path's).
+_result_of = positional_maker(SlidingResult)
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
 #: Largest m solved on Python floats end to end (beyond, numpy is cheaper).
@@ -204,14 +207,18 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         if slack <= active_tol:
             active.append(i)
     labels = problem.labels
-    return SlidingResult(
-        velocity=np.array(v),
-        v_user=np.array(vl),
-        active=tuple(active),
-        active_labels=tuple(labels[i] for i in active),
-        method="enumeration",
-        solver=None,
-        modified=tuple(v) != tuple(vl),
+    return _result_of(
+        np.array(v),
+        np.array(vl),
+        tuple(active),
+        tuple(labels[i] for i in active),
+        "enumeration",
+        None,
+        tuple(v) != tuple(vl),
+        None,
+        False,
+        "",
+        None,
     )
 
 

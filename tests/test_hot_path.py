@@ -407,3 +407,23 @@ def test_contact_rows_of_a_two_dof_robot():
     (p,) = records
     expected = p.normal @ state.point_jacobian("l2", p.point) @ np.linalg.pinv(J)
     np.testing.assert_allclose(rows.normals[0], expected, atol=1e-12)
+
+
+def test_positional_maker_builds_the_constructors_record():
+    import dataclasses
+
+    from qpslide._frozen import positional_maker
+    from qpslide.result import SlidingResult
+
+    make = positional_maker(SlidingResult)
+    values = (np.ones(3), np.zeros(3), (0,), ("a",), "qp", "daqp", True)
+    values += (None, False, "", None)
+    fast, slow = make(*values), SlidingResult(*values)
+    for f in dataclasses.fields(SlidingResult):
+        assert getattr(fast, f.name) is getattr(slow, f.name)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.method = "enumeration"
+    with pytest.raises(TypeError):
+        make(*values[:-1])  # every field, defaults included
+    with pytest.raises(TypeError):
+        positional_maker(Rows)  # not a dataclass
