@@ -136,26 +136,20 @@ def _positive(name: str, value: object, unit: str) -> float:
     return x
 
 
-def inverse3(J: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Inverse of a 3×3 matrix by its adjugate, its determinant and condition.
-
-    Args:
-        J: Shape (3, 3).
-
-    Returns:
-        ``(J^-1, det J, ||J||_F ||J^-1||_F)``; the condition is ``inf`` and the
-        inverse NaN when ``det J = 0``.
-    """
-    inv, det, cond = inverse3_rows(J.tolist())
-    return np.array(inv), det, cond
-
-
-def inverse3_rows(
+def inverse3(
     J: Sequence[Sequence[float]],
 ) -> tuple[tuple[tuple[float, ...], ...], float, float]:
-    """:func:`inverse3` on Python floats: 3 rows in, 3 rows of the inverse out.
+    """Inverse of a 3×3 matrix by its adjugate, its determinant and condition.
 
-    The inverse is 3 rows of NaN when ``det J = 0``.
+    On Python floats (the tick's lane): the numpy calls would cost more than
+    the arithmetic.
+
+    Args:
+        J: 3 rows of 3 floats.
+
+    Returns:
+        ``(J^-1, det J, ||J||_F ||J^-1||_F)``, the inverse as 3 rows; the
+        condition is ``inf`` and the inverse NaN when ``det J = 0``.
     """
     (a, b, c), (d, e, f), (g, h, i) = J
     c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
@@ -357,7 +351,7 @@ class SlidingController:
             SingularJacobianError: :math:`J` singular or ill-conditioned.
         """
         state = self.robot.kinematics(q)
-        J_inv, det, cond = inverse3_rows(state.ee_jacobian_rows)
+        J_inv, det, cond = inverse3(state.ee_jacobian_rows)
         if not cond <= MAX_CONDITION:
             raise SingularJacobianError(cond)
         return state, np.array(J_inv), det
@@ -480,5 +474,4 @@ __all__ = [
     "SingularJacobianError",
     "SlidingController",
     "inverse3",
-    "inverse3_rows",
 ]

@@ -135,55 +135,6 @@ class HalfSpaces:
         self._set_arrays(A, b, norms)
         self.labels = self._labels(labels, m)
 
-    @classmethod
-    def from_rows(
-        cls, normals: np.ndarray, offsets: np.ndarray, labels: Sequence[str]
-    ) -> HalfSpaces:
-        """Cheaper constructor for rows the library built itself (control tick).
-
-        The same value as ``HalfSpaces(normals, offsets, labels)``, with the same
-        checks: it tests finiteness and the shortest normal on the row norms'
-        and offsets' sums and minimum (a NaN or inf entry makes a sum non-finite)
-        instead of element by element, and hands anything unusual (a shape, a
-        non-finite sum, a short normal, a label count) to the full constructor,
-        which then raises exactly as it would have.
-
-        Args:
-            normals: Float array, shape (m, n).
-            offsets: Float array, shape (m,).
-            labels: m labels.
-
-        Returns:
-            The half-spaces (own, read-only copies of the arrays).
-
-        Raises:
-            InvalidInputError: As :class:`HalfSpaces`.
-        """
-        if offsets is None or labels is None or isinstance(labels, str):
-            return cls(normals, offsets, labels)
-        labels = list(labels)  # read once, even if an iterator
-        A = np.array(normals, dtype=np.float64)
-        b = np.array(offsets, dtype=np.float64)
-        out = tuple(str(label) for label in labels)
-        if (
-            A.ndim != 2
-            or A.shape[1] == 0
-            or b.shape != (A.shape[0],)
-            or len(out) != A.shape[0]
-        ):
-            return cls(normals, offsets, labels)
-        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
-        values = norms.tolist()
-        if values and not (
-            math.isfinite(sum(values) + sum(b.tolist()))
-            and min(values) >= MIN_NORMAL_NORM
-        ):
-            return cls(normals, offsets, labels)
-        self = cls.__new__(cls)
-        self._set_arrays(A, b, norms)
-        self.labels = out
-        return self
-
     def _set_arrays(self, A: np.ndarray, b: np.ndarray, norms: np.ndarray) -> None:
         self._n = A.shape[1]
         self._normals = _frozen(A)

@@ -121,20 +121,6 @@ def test_segment_proximities_reject_non_finite_segments(robot):
         )
 
 
-def test_from_rows_is_the_constructor():
-    rng = np.random.default_rng(5)
-    A, b = rng.normal(size=(4, 3)), rng.normal(size=4)
-    labels = ("a", "b", "c", "d")
-    fast, slow = HalfSpaces.from_rows(A, b, labels), HalfSpaces(A, b, labels)
-    for name in ("normals", "offsets", "norms", "unit_normals", "unit_offsets"):
-        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
-        assert not getattr(fast, name).flags.writeable
-    assert fast.labels == slow.labels
-    assert fast.normals is not A  # its own copy
-    empty = HalfSpaces.from_rows(np.zeros((0, 3)), np.zeros(0), ())
-    assert empty.m == 0 and empty.n == 3
-
-
 @pytest.mark.parametrize(
     ("change", "match"),
     [
@@ -145,24 +131,25 @@ def test_from_rows_is_the_constructor():
         (lambda A, b: (np.full((4, 3), 1e200), b), None),  # norms overflow: accepted
     ],
 )
-def test_from_rows_checks_as_the_constructor(change, match):
+def test_of_floats_checks_arrays_as_the_constructor(change, match):
     rng = np.random.default_rng(6)
     A, b = change(rng.normal(size=(4, 3)), rng.normal(size=4))
     labels = ["a", "b", "c", "d"]
     if match is None:
-        fast, slow = HalfSpaces.from_rows(A, b, labels), HalfSpaces(A, b, labels)
+        fast = HalfSpaces.of_floats(A.tolist(), b.tolist(), labels, 3)
+        slow = HalfSpaces(A, b, labels)
         np.testing.assert_array_equal(fast.unit_normals, slow.unit_normals)
         return
     with pytest.raises(InvalidInputError, match=match) as slow:
         HalfSpaces(A, b, labels)
     with pytest.raises(InvalidInputError, match=match) as fast:
-        HalfSpaces.from_rows(A, b, labels)
+        HalfSpaces.of_floats(A.tolist(), b.tolist(), labels, 3)
     assert str(fast.value) == str(slow.value)
 
 
-def test_from_rows_label_count_is_checked():
+def test_of_floats_label_count_is_checked():
     with pytest.raises(InvalidInputError, match="labels"):
-        HalfSpaces.from_rows(np.eye(3), np.zeros(3), ["a", "b"])
+        HalfSpaces.of_floats(np.eye(3).tolist(), [0.0] * 3, ["a", "b"], 3)
 
 
 def test_configuration_check_at_the_tolerances(robot):
