@@ -128,56 +128,25 @@ class ContactLimitation:
             ) from None
         state, act, dt = tick.state, self.activation, tick.dt
         labels = [self._label(p.kind, p.link, p.other) for p in records]
-        if isinstance(state, KinematicState) and len(state.columns) == 3:
+        if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
             # calls would cost more than the arithmetic at these sizes).
-            (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = (
-                tick.jacobian_inverse.tolist()
-            )
-            columns, masks = state.columns, state.capsule_mask_rows
-            offset = act.offset
+            inverse = tick.jacobian_inverse.tolist()  # nv rows of 3
+            jacobian, offset = state.normal_jacobian, act.offset
             normals, offsets = [], []
             for c, p in zip(idx, records, strict=True):
-                px, py, pz, qx, qy, qz, nx, ny, nz = p.coordinates
-                # n^T J_P, column k: (n . v_k + (P x n) . ω_k) M_k
-                cx, cy, cz = py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx
-                (v0, m0), (v1, m1), (v2, m2) = zip(columns, masks[c], strict=True)
-                w0 = (
-                    nx * v0[0]
-                    + ny * v0[1]
-                    + nz * v0[2]
-                    + cx * v0[3]
-                    + cy * v0[4]
-                    + cz * v0[5]
-                ) * m0
-                w1 = (
-                    nx * v1[0]
-                    + ny * v1[1]
-                    + nz * v1[2]
-                    + cx * v1[3]
-                    + cy * v1[4]
-                    + cz * v1[5]
-                ) * m1
-                w2 = (
-                    nx * v2[0]
-                    + ny * v2[1]
-                    + nz * v2[2]
-                    + cx * v2[3]
-                    + cy * v2[4]
-                    + cz * v2[5]
-                ) * m2
+                coords = p.coordinates
+                n = coords[6:]
+                w = jacobian(c, coords[:3], n)
                 if p.kind == "self":  # minus the other capsule's point velocity
-                    o0, o1, o2 = state.normal_jacobian(
-                        index[p.other], (qx, qy, qz), (nx, ny, nz)
-                    )
-                    w0, w1, w2 = w0 - o0, w1 - o1, w2 - o2
-                normals.append(
-                    (
-                        w0 * j00 + w1 * j10 + w2 * j20,
-                        w0 * j01 + w1 * j11 + w2 * j21,
-                        w0 * j02 + w1 * j12 + w2 * j22,
-                    )
-                )
+                    other = jacobian(index[p.other], coords[3:6], n)
+                    w = [x - y for x, y in zip(w, other, strict=True)]
+                ax = ay = az = 0.0
+                for wk, (r0, r1, r2) in zip(w, inverse, strict=True):
+                    ax += wk * r0
+                    ay += wk * r1
+                    az += wk * r2
+                normals.append((ax, ay, az))
                 offsets.append(offset(p.distance, dt))
             return Rows.of_floats(normals, offsets, labels)
         stack = np.array([(p.point, p.normal) for p in records])  # (m, 2, 3)
