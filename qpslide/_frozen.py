@@ -1,10 +1,12 @@
-"""Building frozen dataclass records on the control tick without their ``__init__``.
+"""Building the control tick's immutable records without their ``__init__``.
 
 A frozen dataclass's ``__init__`` sets each field through ``object.__setattr__``
 (~0.1 us a field); the tick builds three such records (``TickInput``,
 ``SlidingResult``, ``ControllerStep``) from values the library has just made and
-checked, so it fills their ``__dict__`` at once instead. The records stay
-frozen: only their construction is shortened.
+checked, so :func:`positional_maker` fills their ``__dict__`` at once instead.
+The slotted immutable classes (``Proximity``, ``Rows``) refuse assignment in
+``__setattr__``; :func:`slot_filler` sets their slots through the slot
+descriptors. The records stay immutable: only their construction is shortened.
 """
 
 from __future__ import annotations
@@ -46,3 +48,22 @@ def positional_maker(cls: type[T]) -> Callable[..., T]:
         return record
 
     return make
+
+
+def slot_filler(cls: type, names: tuple[str, ...]) -> Callable[..., None]:
+    """``fill(record, *values)``: set the slots ``names`` of ``cls``, in order.
+
+    Args:
+        cls: A class with ``__slots__`` holding every one of ``names``.
+        names: The slots to set.
+
+    Returns:
+        The filler; it bypasses ``cls.__setattr__`` (for construction only).
+    """
+    setters = tuple(cls.__dict__[name].__set__ for name in names)
+
+    def fill(record: object, *values: Any) -> None:
+        for setter, value in zip(setters, values, strict=True):
+            setter(record, value)
+
+    return fill

@@ -52,6 +52,7 @@ from typing import Literal
 import coal
 import numpy as np
 
+from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
 from qpslide.errors import InvalidInputError, QPSlideError
 from qpslide.geometry import Box, Obstacle, frame_from_z
@@ -111,7 +112,7 @@ class Proximity:
         normal: object,
     ) -> None:
         values = np.array((point, other_point, normal), dtype=float).reshape(9)
-        _set(self, link, other, kind, float(distance), tuple(values.tolist()))
+        _set(self, link, other, kind, float(distance), tuple(values.tolist()), None)
 
     @classmethod
     def _of(
@@ -124,7 +125,7 @@ class Proximity:
     ) -> Proximity:
         """A record from 9 floats (hot path, unchecked)."""
         record = cls.__new__(cls)
-        _set(record, link, other, kind, distance, coordinates)
+        _set(record, link, other, kind, distance, coordinates, None)
         return record
 
     def _array(self, i: int) -> np.ndarray:
@@ -173,21 +174,10 @@ class Proximity:
         )
 
 
-_SETTERS = tuple(
-    Proximity.__dict__[name].__set__  # type: ignore[attr-defined]
-    for name in ("link", "other", "kind", "distance", "coordinates", "_arrays")
+#: Fills a new record's slots (its ``__setattr__`` refuses every assignment).
+_set = slot_filler(
+    Proximity, ("link", "other", "kind", "distance", "coordinates", "_arrays")
 )
-
-
-def _set(record, link, other, kind, distance, coordinates):  # type: ignore[no-untyped-def]
-    """Fill a record's slots (bypassing the immutability guard)."""
-    s_link, s_other, s_kind, s_distance, s_coords, s_arrays = _SETTERS
-    s_link(record, link)
-    s_other(record, other)
-    s_kind(record, kind)
-    s_distance(record, distance)
-    s_coords(record, coordinates)
-    s_arrays(record, None)
 
 
 def _coordinates(capsule: Capsule) -> list[float]:
@@ -379,7 +369,7 @@ class _Tracker:
 
     Attributes:
         reach: ``d_i + 1e-6`` the bounds were kept for [m]; another one resets.
-        refs: Capsule name -> ``(x0, y0, z0, x1, y1, z1, r, epoch)`` at its
+        refs: Capsule name -> ``((x0, y0, z0, x1, y1, z1), r, epoch)`` at its
             reference; ``epoch`` counts the references taken.
         near: Capsule name -> ``[[k, bound, anchor], ...]``: the obstacles
             whose lower bound at the reference is below ``reach + BAND`` [m]
@@ -392,9 +382,13 @@ class _Tracker:
     __slots__ = ("epoch", "near", "pairs", "reach", "refs")
 
     def __init__(self) -> None:
-        self.reach = math.nan
+        self.reset(math.nan)
+
+    def reset(self, reach: float) -> None:
+        """Forget every reference and bound; keep bounds for ``reach`` from now on."""
+        self.reach = reach
         self.epoch = 0
-        self.refs: dict[str, tuple[float, ...]] = {}
+        self.refs: dict[str, tuple[tuple[float, ...], float, int]] = {}
         self.near: dict[str, list[list]] = {}
         self.pairs: dict[tuple[str, str], tuple[float, float, float]] = {}
 
@@ -408,31 +402,21 @@ class _Tracker:
         farther than :data:`BAND`.
         """
         if reach != self.reach:
-            self.__init__()  # type: ignore[misc]
-            self.reach = reach
+            self.reset(reach)
         refs, deltas, epochs, stale = self.refs, [], [], []
         get, sqrt, names = refs.get, math.sqrt, caps.names
-        for m, (x, y, z, ux, uy, uz, r) in enumerate(caps.data):
+        for m, data in enumerate(caps.data):
             name = names[m]
             ref = get(name)
-            if ref is not None and ref[6] == r:
-                x0, y0, z0, x1, y1, z1, _, epoch = ref
-                if x == x0 and y == y0 and z == z0 and x + ux == x1:  # unmoved
-                    if y + uy == y1 and z + uz == z1:
-                        deltas.append(0.0)
-                        epochs.append(epoch)
-                        continue
-                a, b, c = x - x0, y - y0, z - z0
-                e0 = a * a + b * b + c * c
-                a, b, c = a + ux + x0 - x1, b + uy + y0 - y1, c + uz + z0 - z1
-                e1 = a * a + b * b + c * c
-                e = e0 if e0 > e1 else e1
+            if ref is not None and ref[1] == data[6]:
+                e = _moved2(data, ref[0])
                 if e <= _BAND2:
                     deltas.append(sqrt(e))
-                    epochs.append(epoch)
+                    epochs.append(ref[2])
                     continue
             self.epoch += 1
-            refs[name] = (x, y, z, x + ux, y + uy, z + uz, r, self.epoch)
+            x, y, z, ux, uy, uz, r = data
+            refs[name] = ((x, y, z, x + ux, y + uy, z + uz), r, self.epoch)
             deltas.append(0.0)
             epochs.append(self.epoch)
             stale.append(m)
@@ -506,21 +490,21 @@ def _near_obstacles(
                     pairs.append((m, entry[0], entry))
                 continue
             if anchor is not seen:
-                seen, moved = anchor, _displacement(caps.data[m], anchor)
+                seen, moved = anchor, math.sqrt(_moved2(caps.data[m], anchor))
             if entry[1] - moved < reach:
                 pairs.append((m, entry[0], entry))
     return pairs
 
 
-def _displacement(data: Sequence[float], anchor: Sequence[float]) -> float:
-    """``max(|p0 - a0|, |p1 - a1|)`` of capsule ``data`` from segment ``anchor``."""
+def _moved2(data: Sequence[float], anchor: Sequence[float]) -> float:
+    """``max(|p0 - a0|, |p1 - a1|)^2`` of capsule ``data`` from segment ``anchor``."""
     x, y, z, ux, uy, uz, _ = data
     x0, y0, z0, x1, y1, z1 = anchor
     a, b, c = x - x0, y - y0, z - z0
     e0 = a * a + b * b + c * c
     a, b, c = x + ux - x1, y + uy - y1, z + uz - z1
     e1 = a * a + b * b + c * c
-    return math.sqrt(e0 if e0 > e1 else e1)
+    return e0 if e0 > e1 else e1
 
 
 def _self_tracked(

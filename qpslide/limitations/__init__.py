@@ -49,6 +49,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from qpslide._frozen import slot_filler
 from qpslide.halfspaces import HalfSpaces
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
@@ -147,7 +148,7 @@ class Rows:
         """:math:`a_i`, shape (m, 3), read-only."""
         if self._normals is None:
             array = np.array(self._floats[0], dtype=float).reshape(-1, 3)  # type: ignore[index]
-            _SLOTS["_normals"](self, _readonly(array))
+            object.__setattr__(self, "_normals", _readonly(array))
         return self._normals  # type: ignore[return-value]
 
     @property
@@ -155,14 +156,14 @@ class Rows:
         """:math:`b_i`, shape (m,), read-only."""
         if self._offsets is None:
             array = np.array(self._floats[1], dtype=float)  # type: ignore[index]
-            _SLOTS["_offsets"](self, _readonly(array))
+            object.__setattr__(self, "_offsets", _readonly(array))
         return self._offsets  # type: ignore[return-value]
 
     def floats(self) -> tuple[tuple, tuple]:
         """``(normals, offsets)`` as Python floats: m triples, m floats (tuples)."""
         if self._floats is None:
             normals = tuple(map(tuple, self.normals.tolist()))
-            _SLOTS["_floats"](self, (normals, tuple(self.offsets.tolist())))
+            object.__setattr__(self, "_floats", (normals, tuple(self.offsets.tolist())))
         return self._floats  # type: ignore[return-value]
 
     @classmethod
@@ -262,17 +263,8 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-#: Slot setters of ``Rows`` (its ``__setattr__`` refuses every assignment).
-_SLOTS = {name: Rows.__dict__[name].__set__ for name in Rows.__slots__}
-
-
-def _fill(rows, floats, normals, offsets, labels, unavoidable):  # type: ignore[no-untyped-def]
-    """Set every slot of a new ``Rows``."""
-    _SLOTS["_floats"](rows, floats)
-    _SLOTS["_normals"](rows, normals)
-    _SLOTS["_offsets"](rows, offsets)
-    _SLOTS["labels"](rows, labels)
-    _SLOTS["unavoidable"](rows, unavoidable)
+#: Fills a new ``Rows``'s slots (its ``__setattr__`` refuses every assignment).
+_fill = slot_filler(Rows, ("_floats", "_normals", "_offsets", "labels", "unavoidable"))
 
 
 _EMPTY = Rows(np.zeros((0, 3)), np.zeros(0), ())
