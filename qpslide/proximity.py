@@ -91,6 +91,9 @@ class Proximity:
             arrays are read-only and the record is immutable.
         coordinates: ``point``, ``other_point`` and ``normal`` as 9 Python floats
             (what the control tick reads; the arrays are built on first use).
+
+    Raises:
+        InvalidInputError: A value is not finite, or a vector not of 3 numbers.
     """
 
     __slots__ = ("_arrays", "coordinates", "distance", "kind", "link", "other")
@@ -111,8 +114,19 @@ class Proximity:
         other_point: object,
         normal: object,
     ) -> None:
-        values = np.array((point, other_point, normal), dtype=float).reshape(9)
-        _set(self, link, other, kind, float(distance), tuple(values.tolist()), None)
+        try:
+            values = np.array((point, other_point, normal), dtype=float).reshape(9)
+            distance = float(distance)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            values, distance = np.full(9, np.nan), math.nan
+        if not (math.isfinite(distance) and np.isfinite(values).all()):
+            raise InvalidInputError(
+                "proximity",
+                "expected a finite distance [m] and finite 3-vectors point, "
+                f"other_point and normal (link {link!r}, other {other!r}): a record "
+                "with NaN would be ignored by the limitations",
+            )
+        _set(self, link, other, kind, distance, tuple(values.tolist()), None)
 
     @classmethod
     def _of(

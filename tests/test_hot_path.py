@@ -248,6 +248,30 @@ def test_rows_of_floats_are_rows_built_from_arrays():
     np.testing.assert_allclose(problem.normals, both.normals, rtol=0, atol=0)
 
 
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_a_broken_normal_is_refused_not_dropped(bad):
+    # A zero normal is dropped (no velocity moves that distance); a NaN one is
+    # a broken limitation: dropping it would let the arm drive into it.
+    for b in (0.0, -1.0, 1.0):
+        for rows in (
+            Rows.of_floats([(1.0, 0.0, 0.0), (bad, 0.0, 1.0)], [0.0, b], ["ok", "x"]),
+            Rows.build(np.array([[1.0, 0.0, 0.0], [bad, 0.0, 1.0]]), [0.0, b], "ab"),
+        ):
+            assert len(rows) == 2 and rows.unavoidable == ()
+            with pytest.raises(InvalidInputError, match="normals"):
+                rows.halfspaces()
+
+
+def test_a_limitation_with_a_nan_row_stops_the_tick(robot):
+    class Broken:
+        def rows(self, tick):
+            return Rows.of_floats([(math.nan, 0.0, 0.0)], [0.0], ["broken"])
+
+    ctrl = qpslide.SlidingController(robot, qpslide.Scene(), extra=[Broken()])
+    with pytest.raises(InvalidInputError, match="normals"):
+        ctrl.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
+
+
 def test_kinematic_floats_are_the_arrays(robot):
     rng = np.random.default_rng(17)
     for _ in range(10):

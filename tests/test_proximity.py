@@ -26,6 +26,7 @@ from qpslide.geometry import (
     Sphere,
 )
 from qpslide.proximity import (
+    Proximity,
     ProximityError,
     _cache,
     _Capsules,
@@ -772,6 +773,27 @@ def test_records_are_frozen():
         record.distance = 0.0
     with pytest.raises(ValueError):
         record.normal[0] = 1.0
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [
+        (np.nan, (0, 0, 0), (0, 0, 0), (1, 0, 0)),
+        (0.01, (0, np.nan, 0), (0, 0, 0), (1, 0, 0)),
+        (0.01, (0, 0, 0), (0, 0, np.inf), (1, 0, 0)),
+        (0.01, (0, 0, 0), (0, 0, 0), (np.nan, 0, 0)),
+        (0.01, (0, 0), (0, 0, 0), (1, 0, 0)),
+        ("far", (0, 0, 0), (0, 0, 0), (1, 0, 0)),
+    ],
+)
+def test_a_record_must_be_finite(fields):
+    # a NaN distance would fail every "distance < d_i" test: the record, and
+    # the limitation it stands for, would be silently ignored
+    distance, point, other_point, normal = fields
+    with pytest.raises(InvalidInputError, match="finite"):
+        Proximity("l", "o", "obstacle", distance, point, other_point, normal)
+    good = Proximity("l", "o", "obstacle", 0.01, (0, 0, 0), (0, 0, 0), (1, 0, 0))
+    assert good.coordinates == (0.0,) * 6 + (1.0, 0.0, 0.0)
 
 
 def test_empty_inputs():

@@ -30,7 +30,9 @@ per row** naming the limitation, e.g. ``"obstacle box0 @ link_3"``,
 * A row whose normal vanishes (``|a| <= ZERO_NORMAL``, e.g. a point of the
   fixed base, which no velocity can move) is not returned. If its offset was
   positive the violation cannot be corrected by any velocity: its label is put in
-  :attr:`Rows.unavoidable` so that the caller can report it.
+  :attr:`Rows.unavoidable` so that the caller can report it. A normal with a
+  NaN is not a vanishing one: it is kept, and building the problem
+  (:meth:`Rows.halfspaces`) raises :class:`~qpslide.errors.InvalidInputError`.
 * A limitation never mutates its input, keeps no state between ticks, and does
   not call the kinematics or the proximity step itself.
 
@@ -198,6 +200,8 @@ class Rows:
     ) -> Rows:
         """Rows from Python floats, dropping the rows with a zero normal.
 
+        A row with a NaN in its normal is kept (see the module docstring).
+
         Args:
             normals: m triples of floats.
             offsets: m floats.
@@ -209,7 +213,9 @@ class Rows:
         for a in normals:
             x, y, z = a
             rows.append((x, y, z))
-            ok = x * x + y * y + z * z > _ZERO_SQUARE  # (False for NaN)
+            # a NaN normal is kept: HalfSpaces refuses it (a broken limitation
+            # must not vanish as if its normal were zero)
+            ok = not x * x + y * y + z * z <= _ZERO_SQUARE
             keep.append(ok)
             dropped = dropped or not ok
         if not dropped:
