@@ -26,7 +26,9 @@ Sections:
    whole ``step`` in a separate pass. The ticks run in the loop's order, so the
    proximity step's temporal culling sees consecutive configurations, as in
    use; the p99 and the largest ``step`` time show the ticks that renew its
-   bounds.
+   bounds. Beside it, the yardstick of ``fused_tick.py``: the same joint
+   velocities (checked on every tick) from one function with no checks and no
+   records, the floor of a Python tick on Pinocchio and coal.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
 
 Ratios are measured in one run, side by side: this 2-core machine drifts by
@@ -57,6 +59,9 @@ from qpslide.limitations import TickInput
 from qpslide.methods import enumeration, qp
 from qpslide.robots import jaco3
 from qpslide.sliding import FEAS_RTOL
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fused_tick import FusedTick  # beside this script
 
 SIZES = (1, 3, 6, 12, 30)
 OBSTACLE_COUNTS = (0, 10, 100)
@@ -363,6 +368,31 @@ def bench_ticks(
     records_per_tick: dict[int, list[int]] = {k: [] for k in scenes}
     errors = dict.fromkeys(scenes, 0)
     first = dict.fromkeys(scenes, "")
+    # The yardstick, checked first: the same q_dot as step() on every tick.
+    v_floats = v.tolist()
+    yardsticks = {k: FusedTick(ctrl) for k, ctrl in ctrls.items()}
+    fused_times: dict[int, list[float]] = {k: [] for k in scenes}
+    agreement: dict[int, dict[str, Any]] = {}
+    for k, fused in yardsticks.items():
+        reference = qpslide.SlidingController(robot, scenes[k])
+        deviation, uncovered = 0.0, 0
+        for q in configurations:
+            mine = fused(q, v_floats)
+            if mine is None:
+                uncovered += 1
+                continue
+            deviation = max(
+                deviation, float(np.abs(mine - reference.step(q, v, DT).qdot).max())
+            )
+        agreement[k] = {"max_qdot_deviation": deviation, "uncovered_ticks": uncovered}
+        if deviation > 1e-12 or uncovered:
+            failures.add(
+                "tick",
+                f"fused yardstick, {k} obstacles",
+                1,
+                f"q_dot deviates by {deviation:.3g} rad/s, "
+                f"{uncovered} ticks not covered",
+            )
     for _ in range(repeats):  # scenes interleaved: the machine's drift hits all
         for k, ctrl in ctrls.items():
             for q in configurations:  # stage by stage
@@ -384,6 +414,11 @@ def bench_ticks(
                     first[k] = first[k] or repr(err)
                     continue
                 step_times[k].append((time.perf_counter() - t) * 1e6)
+            fused = yardsticks[k]
+            for q in configurations:  # the same work fused (fused_tick.py)
+                t = time.perf_counter()
+                fused(q, v_floats)
+                fused_times[k].append((time.perf_counter() - t) * 1e6)
     for k in scenes:
         if errors[k]:
             failures.add("tick", f"{k} obstacles", errors[k], first[k][:200])
@@ -393,6 +428,7 @@ def bench_ticks(
             "stages": {s: stats(table[:, i]) for i, s in enumerate(STAGES)},
             "sum_of_stages": stats(table.sum(axis=1)),
             "step": stats(step_times[k]),
+            "fused": {**stats(fused_times[k]), **agreement[k]},
             "rows_per_tick": np.bincount(rows_per_tick[k]).tolist()
             if rows_per_tick[k]
             else [],
@@ -511,9 +547,10 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             None,
         )
     else:
+        fused = _median(tick.get("10 obstacles"), "fused")
         add(
             "jaco3 tick, 10 obstacles + limits + singularities, median <= 50 us",
-            f"{t10:.1f} us",
+            f"{t10:.1f} us (the same work fused, the yardstick: {_fmt(fused)} us)",
             t10 <= 50.0,
         )
     if t10 is None or t100 is None:
@@ -658,7 +695,16 @@ def report(results: dict[str, Any]) -> str:
         "on; each stage timed within the same ticks, `step()` in a separate pass. "
         "Median us (p10-p90). The ticks run in the loop's order, as a controller "
         "sees them: the proximity step's bounds carry from tick to tick (a tick "
-        "that renews them costs more: see p99 / max).",
+        "that renews them costs more: see p99 / max). The yardstick "
+        "(`benchmarks/fused_tick.py`) does the tick's work in one Python function "
+        "with none of the library's checks, records and result objects, and gives "
+        "the same q_dot (largest deviation: "
+        + ", ".join(
+            f"{b['fused']['max_qdot_deviation']:.1g}"
+            for b in (tick.get(f"{k} obstacles") for k in OBSTACLE_COUNTS)
+            if b
+        )
+        + " rad/s): about the least a Python tick on Pinocchio and coal can cost.",
         "",
         "| stage | " + " | ".join(f"{k} obstacles" for k in OBSTACLE_COUNTS) + " |",
         "|---|" + "---|" * len(OBSTACLE_COUNTS),
@@ -694,6 +740,11 @@ def report(results: dict[str, Any]) -> str:
             else "-"
             for b in blocks
         )
+        + " |"
+    )
+    lines.append(
+        "| the same work fused, no checks nor records (yardstick) | "
+        + " | ".join(cell(b["fused"]) if b else "-" for b in blocks)
         + " |"
     )
     lines.append(

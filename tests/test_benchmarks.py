@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import qpslide
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--quick", "--count", "3", "--ticks", "3", "--batch", "50", "--sizes", "1", "3"]
 
@@ -80,6 +82,9 @@ def test_json_shape(results):
             "output",
         }
         assert block["step"]["median_us"] > 0
+        assert block["fused"]["median_us"] > 0
+        assert block["fused"]["max_qdot_deviation"] <= 1e-12
+        assert block["fused"]["uncovered_ticks"] == 0
     assert r["batch"]["status"] in ("ok", "skipped")
     assert all(set(t) == {"target", "value", "holds"} for t in r["targets"])
     assert len(r["targets"]) == 7
@@ -96,3 +101,33 @@ def test_failures_are_recorded_not_dropped(results):
     assert ("solvers m = 1", "broken (test)") in routes
     assert ("solvers m = 3", "wrong shape (test)") in routes
     assert any("always fails" in f["error"] for f in r["failures"])
+
+
+def test_the_yardstick_computes_the_step_q_dot(bench):
+    # The fused tick is only a yardstick if it does the tick's work: the same
+    # q_dot as step() on a run that slides on the wall and the table edge.
+    robot = bench.jaco3()
+    scene = bench.tick_scenes(0)[10]
+    d = np.array((1.0, -1.0, -1.0))
+    v = bench.SPEED * d / np.linalg.norm(d)
+    qs, steps = qpslide.SlidingController(robot, scene).rollout(
+        robot.home, v, bench.DT, 200
+    )
+    fused = bench.FusedTick(qpslide.SlidingController(robot, scene))
+    rows = 0
+    for q, step in zip(qs[:-1], steps, strict=True):
+        np.testing.assert_allclose(fused(q, v.tolist()), step.qdot, rtol=0, atol=1e-12)
+        rows += step.problem.m
+    assert rows > 200  # it slid: most ticks had one or two contact rows
+    # a tick with a row it does not compute (a joint limit here) is refused
+    lower = robot.lower.copy()
+    lower[1] += 0.01
+    q = robot.configuration(np.where(np.isfinite(lower), lower, 0.0))
+    assert (
+        bench.FusedTick(qpslide.SlidingController(robot, qpslide.Scene()))(
+            q, [0.1, 0, 0]
+        )
+        is None
+    )
+    with pytest.raises(ValueError):
+        bench.FusedTick(qpslide.SlidingController(robot, scene, activation="damper"))

@@ -1,0 +1,233 @@
+"""A yardstick for the control tick: its work in one Python function, nothing else.
+
+:class:`FusedTick` computes the same joint velocities as
+:meth:`qpslide.SlidingController.step` for the benchmark's case (``"paper"``
+activation, ``"enumeration"``, no row but contact rows) with the least Python
+around the native calls:
+
+* the same Pinocchio pass and reads (``computeJointJacobians``, ``data.J``,
+  ``oMi``), the same 3x3 inverse;
+* the same coal queries (its capsule placement, request and functors), culled by
+  exact bounds: a pair is queried when its last coal distance, minus how far the
+  capsule moved since, is below ``d_i``; all pairs are queried again after a
+  capsule moved ``BAND`` from its reference (rare, as in the library);
+* the same self-pair closed form (Ericson's segment parameters), culled the
+  same way, and the joint-limit, elbow and shoulder clearances (it gives up,
+  returning ``None``, on a tick where one of them would give a row);
+* the same rows ``a = (n^T J_P) J^-1``, normalised, and the same projection
+  (``enumeration.project3``).
+
+It skips everything the library adds around that work: input checks, proximity
+records, labels, ``Rows``, ``HalfSpaces``, the result and step records, the
+feasibility gate. So no Python tick doing this work can be much cheaper: the
+benchmark times it beside ``step`` on the same configurations, and checks that
+both give the same ``q_dot``. It is not part of qpslide (it trusts its input
+and checks nothing) and only serves the benchmark.
+"""
+
+from __future__ import annotations
+
+import math
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from qpslide import proximity
+from qpslide.controller import MAX_CONDITION, SlidingController, inverse3
+from qpslide.methods.enumeration import project3
+from qpslide.sliding import FEAS_RTOL
+
+_IDENTITY = np.eye(4)
+
+
+def _moved(segment: tuple[float, ...], anchor: tuple[float, ...]) -> float:
+    """``max(|p0 - a0|, |p1 - a1|)``: how far any point of the segment moved."""
+    a, b, c = segment[0] - anchor[0], segment[1] - anchor[1], segment[2] - anchor[2]
+    e0 = a * a + b * b + c * c
+    a, b, c = segment[3] - anchor[3], segment[4] - anchor[4], segment[5] - anchor[5]
+    e1 = a * a + b * b + c * c
+    return math.sqrt(e0 if e0 > e1 else e1)
+
+
+class FusedTick:
+    """``q -> q_dot`` of a controller's tick, fused (module docstring).
+
+    Args:
+        ctrl: A controller with ``activation="paper"``, ``method="enumeration"``
+            and no ``extra`` limitations, on ``jaco3``.
+
+    Raises:
+        ValueError: Another kind of controller.
+    """
+
+    def __init__(self, ctrl: SlidingController) -> None:
+        if (
+            ctrl.activation.mode != "paper"
+            or ctrl.method != "enumeration"
+            or len(ctrl.limitations) != 4
+            or ctrl.contact.ignore
+        ):
+            raise ValueError("FusedTick covers the default jaco3 controller only")
+        robot, layout = ctrl.robot, ctrl.robot._layout
+        self.model, self.data = layout.model, layout.data
+        self.joints, self.local_points = list(layout.moving_joints), layout.local_points
+        self.has_base = layout.has_base
+        self.ee_mask, self.masks = layout.ee_mask, layout.capsule_mask_rows
+        self.radii = list(ctrl._radii)
+        self.pairs = list(ctrl._self_indices)
+        self.scene = ctrl.scene
+        cache = proximity._cache(ctrl.scene)
+        self.request, self.result = cache.request, cache.result
+        self.placements = cache.placements
+        self.links = [proximity._Link(len(self.placements)) for _ in self.radii]
+        self.d_i = ctrl.activation.detection_distance
+        self.reach = self.d_i + proximity.BAND
+        plain, continuous = robot._fast_angles
+        self.plain, self.continuous = plain, continuous
+        joint_limits, elbow, shoulder = ctrl.limitations[1:]
+        self.watch = [
+            (k, lo, hi, joint_limits.activation.detection_distance)
+            for k, lo, hi in joint_limits._watch
+        ]
+        self.elbow = (
+            elbow.joint,
+            elbow.singular_angles,
+            elbow.activation.detection_distance,
+        )
+        self.shoulder = shoulder
+        self.refs: list[tuple[float, ...] | None] = [None] * len(self.radii)
+        self.near: list[list[list]] = [[] for _ in self.radii]
+        self.self_bounds: dict[tuple[int, int], tuple[float, tuple, tuple]] = {}
+
+    def _query(self, m: int, k: int) -> float:
+        """coal's distance of capsule m (placed) to obstacle k; fills ``result``."""
+        link = self.links[m]
+        functor = link.functors[k]
+        if functor is None:
+            functor = link.functors[k] = coal.ComputeDistance(
+                link.geometry, self.scene.obstacles[k].geometry
+            )
+        self.result.clear()
+        return functor(link.transform, self.placements[k], self.request, self.result)
+
+    def __call__(self, q: np.ndarray, v_user: list[float]) -> np.ndarray | None:
+        """Joint velocities [rad/s] of the tick, or ``None`` (a tick not covered).
+
+        Args:
+            q: A valid configuration, shape (nq,).
+            v_user: The user's velocity, 3 floats [m/s], base frame.
+        """
+        pin.computeJointJacobians(self.model, self.data, q)
+        columns = self.data.J.T.tolist()
+        oMi = self.data.oMi
+        blocks = [oMi[j].homogeneous for j in self.joints]
+        if self.has_base:
+            blocks.insert(0, _IDENTITY)
+        x, y, z = (np.concatenate(blocks, axis=1) @ self.local_points)[:3].tolist()
+        px, py, pz = x[-1], y[-1], z[-1]
+        jx, jy, jz = [], [], []
+        for (vx, vy, vz, wx, wy, wz), k in zip(columns, self.ee_mask, strict=True):
+            jx.append((vx + wy * pz - wz * py) * k)
+            jy.append((vy + wz * px - wx * pz) * k)
+            jz.append((vz + wx * py - wy * px) * k)
+        inverse, _, condition = inverse3((jx, jy, jz))
+        if not condition <= MAX_CONDITION:
+            return None
+        # the angular limitations and the shoulder: no row on a covered tick
+        values = q.tolist()
+        angles = [0.0] * 3
+        for v, i in self.plain:
+            angles[v] = values[i]
+        for v, c in self.continuous:
+            angles[v] = math.atan2(values[c + 1], values[c])
+        for k, lo, hi, band in self.watch:
+            if angles[k] - lo < band or hi - angles[k] < band:
+                return None
+        joint, singular, band = self.elbow
+        if min(abs(angles[joint] - s) for s in singular) < band:
+            return None
+        if self.shoulder.clearance((px, py, pz))[0] < self.d_i:
+            return None
+        # obstacles: (capsule, witness point, normal) of the pairs within d_i
+        contacts = []
+        d_i, segments = self.d_i, []
+        for m, r in enumerate(self.radii):
+            i = 2 * m
+            segment = (x[i], y[i], z[i], x[i + 1], y[i + 1], z[i + 1])
+            segments.append(segment)
+            x0, y0, z0, x1, y1, z1 = segment
+            link, placed = self.links[m], False
+            ref = self.refs[m]
+            if ref is None or _moved(segment, ref) > proximity.BAND:
+                self.refs[m] = segment
+                link.place(x0, y0, z0, x1 - x0, y1 - y0, z1 - z0, r)
+                placed = True
+                entries = []
+                for k in range(len(self.placements)):
+                    distance = self._query(m, k)
+                    if distance < self.reach:
+                        entries.append([k, distance, segment])
+                    if distance < d_i:
+                        contacts.append(self._contact(m))
+                self.near[m] = entries
+                continue
+            for entry in self.near[m]:
+                k, bound, anchor = entry
+                if bound - _moved(segment, anchor) >= d_i:
+                    continue
+                if not placed:
+                    link.place(x0, y0, z0, x1 - x0, y1 - y0, z1 - z0, r)
+                    placed = True
+                distance = self._query(m, k)
+                entry[1], entry[2] = distance, segment
+                if distance < d_i:
+                    contacts.append(self._contact(m))
+        # self pairs: closed form, culled by the last distance
+        for i, j in self.pairs:
+            kept = self.self_bounds.get((i, j))
+            si, sj = segments[i], segments[j]
+            if kept is not None and (
+                kept[0] - _moved(si, kept[1]) - _moved(sj, kept[2]) >= d_i
+            ):
+                continue
+            p, u = si[:3], (si[3] - si[0], si[4] - si[1], si[5] - si[2])
+            o, w = sj[:3], (sj[3] - sj[0], sj[4] - sj[1], sj[5] - sj[2])
+            s, t = proximity.segment_parameters(p, u, o, w)
+            gx = p[0] + s * u[0] - o[0] - t * w[0]
+            gy = p[1] + s * u[1] - o[1] - t * w[1]
+            gz = p[2] + s * u[2] - o[2] - t * w[2]
+            distance = math.sqrt(gx * gx + gy * gy + gz * gz)
+            distance -= self.radii[i] + self.radii[j]
+            self.self_bounds[(i, j)] = (distance, si, sj)
+            if distance < d_i:
+                return None  # a self row: not covered
+        # rows a = (n^T J_P) J^-1 with b = 0, normalised, and the projection
+        units = []
+        for m, (qx, qy, qz), (nx, ny, nz) in contacts:
+            cx, cy, cz = qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx
+            ax = ay = az = 0.0
+            for (vx, vy, vz, wx, wy, wz), k, (r0, r1, r2) in zip(
+                columns, self.masks[m], inverse, strict=True
+            ):
+                wk = (nx * vx + ny * vy + nz * vz + cx * wx + cy * wy + cz * wz) * k
+                ax += wk * r0
+                ay += wk * r1
+                az += wk * r2
+            norm = math.sqrt(ax * ax + ay * ay + az * az)
+            if norm > 1e-9:
+                units.append((ax / norm, ay / norm, az / norm))
+        v = v_user
+        if units:
+            scale = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            v = project3(units, [0.0] * len(units), v, FEAS_RTOL * scale, True)
+            if v is None:
+                return None
+        vx, vy, vz = v
+        return np.array([a * vx + b * vy + c * vz for a, b, c in inverse])
+
+    def _contact(self, m: int) -> tuple:
+        """``(m, witness point on the capsule, outward normal)`` of the last query."""
+        point = self.result.getNearestPoint1().tolist()
+        nx, ny, nz = self.result.normal.tolist()
+        return m, point, (-nx, -ny, -nz)
