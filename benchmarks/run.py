@@ -55,7 +55,6 @@ import numpy as np
 
 import qpslide
 from qpslide.geometry import Box, Sphere
-from qpslide.limitations import TickInput
 from qpslide.methods import enumeration, qp
 from qpslide.robots import jaco3
 from qpslide.sliding import FEAS_RTOL
@@ -333,10 +332,7 @@ def timed_tick(
     t1 = clock()
     state, J_inv, det = ctrl._kinematics(q)
     t2 = clock()
-    records = ctrl._proximities(state)
-    tick = TickInput(
-        state, ctrl.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
-    )
+    tick = ctrl._tick(q, state, J_inv, det, ctrl._proximities(state), dt)
     t3 = clock()
     rows, problem = ctrl.build(tick)
     t4 = clock()

@@ -122,7 +122,6 @@ class ControllerStep:
 
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
-_tick_of = positional_maker(TickInput)
 _step_of = positional_maker(ControllerStep)
 
 
@@ -326,10 +325,7 @@ class SlidingController:
             SingularJacobianError: :math:`J` singular or ill-conditioned.
         """
         state, J_inv, det = self._kinematics(q)
-        records = self._proximities(state)
-        return _tick_of(
-            state, self.robot.angles(q), state.ee_jacobian, J_inv, det, records, dt
-        )
+        return self._tick(q, state, J_inv, det, self._proximities(state), dt)
 
     # The stages of a tick, one method each, so that a benchmark can time them
     # separately on the very code ``step`` runs.
@@ -344,8 +340,10 @@ class SlidingController:
             _positive("dt", dt, "s"),
         )
 
-    def _kinematics(self, q: np.ndarray) -> tuple[KinematicState, np.ndarray, float]:
-        """``(state, J^-1, det J)`` of a checked ``q`` (stage 1).
+    def _kinematics(
+        self, q: np.ndarray
+    ) -> tuple[KinematicState, tuple[tuple[float, ...], ...], float]:
+        """``(state, J^-1 as 3 rows of floats, det J)`` of a checked ``q`` (stage 1).
 
         Raises:
             SingularJacobianError: :math:`J` singular or ill-conditioned.
@@ -354,7 +352,7 @@ class SlidingController:
         J_inv, det, cond = inverse3(state.ee_jacobian_rows)
         if not cond <= MAX_CONDITION:
             raise SingularJacobianError(cond)
-        return state, np.array(J_inv), det
+        return state, J_inv, det
 
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
@@ -366,6 +364,18 @@ class SlidingController:
             self._d_i,
             self._self_indices,
         )
+
+    def _tick(
+        self,
+        q: np.ndarray,
+        state: KinematicState,
+        J_inv: tuple[tuple[float, ...], ...],
+        det: float,
+        records: tuple[Proximity, ...],
+        dt: float,
+    ) -> TickInput:
+        """The limitations' input of stages 1 and 2 (end of stage 2)."""
+        return TickInput._of(state, self.robot.angle_values(q), J_inv, det, records, dt)
 
     def build(self, tick: TickInput) -> tuple[Rows, HalfSpaces]:
         """Every limitation's rows, stacked, and the validated problem (stage 3).
@@ -398,7 +408,7 @@ class SlidingController:
         velocity = result.velocity
         vx, vy, vz = velocity.tolist()
         qdot = np.array(
-            [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse.tolist()]
+            [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
         )
         skipped = self._contact.skips
         clearance = min(

@@ -184,6 +184,10 @@ class Robot:
         Returns:
             Shape (nv,) [rad or m]; continuous joints in (−π, π].
         """
+        return np.array(self.angle_values(q))
+
+    def angle_values(self, q: np.ndarray) -> tuple[float, ...]:
+        """:meth:`angles` as nv Python floats (the control tick's lane)."""
         values = self._as_q(q).tolist()
         out = [0.0] * self.nv
         plain, continuous = self._fast_angles
@@ -191,7 +195,7 @@ class Robot:
             out[v] = values[i]
         for v, c in continuous:
             out[v] = math.atan2(values[c + 1], values[c])
-        return np.array(out)
+        return tuple(out)
 
     def configuration(self, angles: np.ndarray) -> np.ndarray:
         """Configuration from joint angles (inverse of :meth:`angles`).

@@ -272,6 +272,39 @@ def test_a_limitation_with_a_nan_row_stops_the_tick(robot):
         ctrl.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
 
 
+def test_tick_input_floats_are_its_arrays(robot):
+    import copy
+    import pickle
+
+    from qpslide.limitations import TickInput
+
+    ctrl = qpslide.SlidingController(robot, Scene())
+    q = robot.configuration(np.array([0.3, 2.0, 4.0]))
+    fast = ctrl.tick_input(q, 0.01)  # built from floats: arrays on first read
+    J = fast.state.ee_jacobian
+    slow = TickInput(  # built from arrays: floats on first read
+        fast.state, robot.angles(q), J, np.linalg.inv(J), fast.det_jacobian, (), 0.01
+    )
+    np.testing.assert_allclose(
+        fast.jacobian_inverse, np.linalg.inv(J), rtol=1e-12, atol=1e-12
+    )
+    for tick in (fast, slow, pickle.loads(pickle.dumps(fast)), copy.copy(slow)):
+        np.testing.assert_array_equal(tick.angles, robot.angles(q))
+        assert tick.angle_values == tuple(robot.angles(q).tolist())
+        np.testing.assert_array_equal(tick.jacobian, J)
+        assert tick.jacobian_inverse_rows == tuple(
+            map(tuple, tick.jacobian_inverse.tolist())
+        )
+        assert tick.dt == 0.01 and tick.proximities == ()
+    assert fast.det_jacobian == pytest.approx(np.linalg.det(J), rel=1e-12)
+    with pytest.raises(AttributeError):
+        fast.dt = 0.02
+    with pytest.raises(AttributeError):
+        del slow.state
+    with pytest.raises(ValueError):
+        fast.angles[0] = 1.0  # built here: read-only
+
+
 def test_kinematic_floats_are_the_arrays(robot):
     rng = np.random.default_rng(17)
     for _ in range(10):

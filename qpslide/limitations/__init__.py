@@ -46,7 +46,6 @@ from :class:`~qpslide.limitations.activation.Activation`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -62,11 +61,14 @@ ZERO_NORMAL = 1e-9
 _ZERO_SQUARE = ZERO_NORMAL**2
 
 
-@dataclass(frozen=True, eq=False)
 class TickInput:
     r"""What a limitation may read during one tick (produced by earlier steps).
 
-    Attributes:
+    Immutable. The control tick builds it from Python floats (:meth:`_of`) and
+    its arrays on first read; built from arrays (the constructor), its float
+    lanes are read off them on first use. Either way the values are the same.
+
+    Args:
         state: The kinematics of the tick's configuration.
         angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``).
         jacobian: End-effector Jacobian :math:`J`, shape (3, 3) [m/rad],
@@ -75,15 +77,151 @@ class TickInput:
         det_jacobian: :math:`\det J` [m^3].
         proximities: The proximity records of the tick (distance < d_i).
         dt: The tick's duration [s], > 0.
+
+    Attributes:
+        state, angles, jacobian, jacobian_inverse, det_jacobian, proximities,
+            dt: As above (the arrays as given, or read-only when built here).
+        angle_values: ``angles`` as nv Python floats (a tuple).
+        jacobian_inverse_rows: :math:`J^{-1}` as 3 rows of 3 Python floats.
     """
 
+    __slots__ = (
+        "_angle_values",
+        "_angles",
+        "_jacobian",
+        "_jacobian_inverse",
+        "_jacobian_inverse_rows",
+        "det_jacobian",
+        "dt",
+        "proximities",
+        "state",
+    )
+
     state: KinematicState
-    angles: np.ndarray
-    jacobian: np.ndarray
-    jacobian_inverse: np.ndarray
     det_jacobian: float
-    proximities: tuple[Proximity, ...] = ()
-    dt: float = 0.01
+    proximities: tuple[Proximity, ...]
+    dt: float
+
+    def __init__(
+        self,
+        state: KinematicState,
+        angles: np.ndarray,
+        jacobian: np.ndarray,
+        jacobian_inverse: np.ndarray,
+        det_jacobian: float,
+        proximities: tuple[Proximity, ...] = (),
+        dt: float = 0.01,
+    ) -> None:
+        _fill_tick(
+            self,
+            angles,
+            jacobian,
+            jacobian_inverse,
+            None,
+            None,
+            det_jacobian,
+            dt,
+            proximities,
+            state,
+        )
+
+    @classmethod
+    def _of(
+        cls,
+        state: KinematicState,
+        angle_values: tuple[float, ...],
+        jacobian_inverse_rows: tuple[tuple[float, float, float], ...],
+        det_jacobian: float,
+        proximities: tuple[Proximity, ...],
+        dt: float,
+    ) -> TickInput:
+        """The control tick's input from floats (hot path, unchecked).
+
+        ``jacobian`` is then ``state.ee_jacobian``.
+        """
+        tick = cls.__new__(cls)
+        _fill_tick(
+            tick,
+            None,
+            None,
+            None,
+            jacobian_inverse_rows,
+            angle_values,
+            det_jacobian,
+            dt,
+            proximities,
+            state,
+        )
+        return tick
+
+    def _keep(self, slot: str, value: object) -> None:
+        _TICK_SLOTS[slot](self, value)
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Joint angles [rad], shape (nv,)."""
+        if self._angles is None:
+            self._keep("_angles", _readonly(np.array(self._angle_values, dtype=float)))
+        return self._angles  # type: ignore[return-value]
+
+    @property
+    def angle_values(self) -> tuple[float, ...]:
+        """Joint angles [rad] as nv Python floats."""
+        if self._angle_values is None:
+            values = np.asarray(self._angles, dtype=float).reshape(-1).tolist()
+            self._keep("_angle_values", tuple(values))
+        return self._angle_values  # type: ignore[return-value]
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """:math:`J` [m/rad], shape (3, 3), base frame."""
+        if self._jacobian is None:
+            self._keep("_jacobian", self.state.ee_jacobian)
+        return self._jacobian  # type: ignore[return-value]
+
+    @property
+    def jacobian_inverse(self) -> np.ndarray:
+        """:math:`J^{-1}` [rad/m], shape (3, 3)."""
+        if self._jacobian_inverse is None:
+            array = np.array(self._jacobian_inverse_rows, dtype=float)
+            self._keep("_jacobian_inverse", _readonly(array))
+        return self._jacobian_inverse  # type: ignore[return-value]
+
+    @property
+    def jacobian_inverse_rows(self) -> tuple[tuple[float, float, float], ...]:
+        """:math:`J^{-1}` [rad/m] as 3 rows of 3 Python floats."""
+        if self._jacobian_inverse_rows is None:
+            rows = np.asarray(self._jacobian_inverse, dtype=float).tolist()
+            self._keep("_jacobian_inverse_rows", tuple(map(tuple, rows)))
+        return self._jacobian_inverse_rows  # type: ignore[return-value]
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"a TickInput is immutable (cannot set {name!r})")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"a TickInput is immutable (cannot delete {name!r})")
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        """Pickle and copy through the constructor, with the arrays."""
+        return (
+            TickInput,
+            (
+                self.state,
+                self.angles,
+                self.jacobian,
+                self.jacobian_inverse,
+                self.det_jacobian,
+                self.proximities,
+                self.dt,
+            ),
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"TickInput(angles={list(self.angle_values)!r}, "
+            f"det_jacobian={self.det_jacobian!r}, "
+            f"proximities={len(self.proximities)}, dt={self.dt!r})"
+        )
 
 
 class Rows:
@@ -271,6 +409,23 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 #: Fills a new ``Rows``'s slots (its ``__setattr__`` refuses every assignment).
 _fill = slot_filler(Rows, ("_floats", "_normals", "_offsets", "labels", "unavoidable"))
+#: The same for a ``TickInput``, and each slot's setter for the values it builds
+#: on first read.
+_fill_tick = slot_filler(
+    TickInput,
+    (
+        "_angles",
+        "_jacobian",
+        "_jacobian_inverse",
+        "_jacobian_inverse_rows",
+        "_angle_values",
+        "det_jacobian",
+        "dt",
+        "proximities",
+        "state",
+    ),
+)
+_TICK_SLOTS = {name: TickInput.__dict__[name].__set__ for name in TickInput.__slots__}
 
 
 _EMPTY = Rows(np.zeros((0, 3)), np.zeros(0), ())

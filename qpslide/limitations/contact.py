@@ -131,7 +131,7 @@ class ContactLimitation:
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
             # calls would cost more than the arithmetic at these sizes).
-            inverse = tick.jacobian_inverse.tolist()  # nv rows of 3
+            inverse = tick.jacobian_inverse_rows  # nv rows of 3
             jacobian, offset = state.normal_jacobian, act.offset
             normals, offsets = [], []
             for c, p in zip(idx, records, strict=True):

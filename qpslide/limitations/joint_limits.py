@@ -131,7 +131,7 @@ class JointLimits:
         """Rows of the limits within the margin (module docstring)."""
         act, dt = self.activation, tick.dt
         d_i = act.detection_distance
-        angles = tick.angles.tolist()
+        angles = tick.angle_values
         out = []
         for k, lo, hi in self._watch:
             theta = angles[k]

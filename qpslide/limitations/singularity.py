@@ -82,7 +82,7 @@ class ElbowSingularity:
 
     def rows(self, tick: TickInput) -> Rows:
         """The row of the nearest singular angle within the detection distance."""
-        theta = float(tick.angles[self.joint])
+        theta = tick.angle_values[self.joint]
         s, d = self.singular_angles[0], abs(theta - self.singular_angles[0])
         for angle in self.singular_angles[1:]:
             if abs(theta - angle) < d:
