@@ -60,10 +60,15 @@ def slot_filler(cls: type, names: tuple[str, ...]) -> Callable[..., None]:
     Returns:
         The filler; it bypasses ``cls.__setattr__`` (for construction only).
     """
-    setters = tuple(cls.__dict__[name].__set__ for name in names)
-
-    def fill(record: object, *values: Any) -> None:
-        for setter, value in zip(setters, values, strict=True):
-            setter(record, value)
-
+    # Generated, one setter call per slot (as dataclasses generates __init__):
+    # a loop over the setters costs twice as much, and it runs several times
+    # per control tick.
+    setters = {f"_set{i}": cls.__dict__[name].__set__ for i, name in enumerate(names)}
+    values = ", ".join(f"v{i}" for i in range(len(names)))
+    body = "".join(f"    _set{i}(record, v{i})\n" for i in range(len(names)))
+    code = f"def fill(record, {values}):\n{body}    return None\n"
+    namespace: dict[str, Any] = {}
+    exec(code, setters, namespace)  # slot names and indices only
+    fill: Callable[..., None] = namespace["fill"]
+    fill.__qualname__ = f"slot_filler.<{cls.__name__}>"
     return fill

@@ -471,3 +471,25 @@ def test_positional_maker_builds_the_constructors_record():
         make(*values[:-1])  # every field, defaults included
     with pytest.raises(TypeError):
         positional_maker(Rows)  # not a dataclass
+
+
+def test_slot_filler_sets_the_named_slots_in_order():
+    from qpslide._frozen import slot_filler
+
+    class Record:
+        __slots__ = ("a", "b", "c")
+
+        def __setattr__(self, name, value):
+            raise AttributeError(name)
+
+    fill = slot_filler(Record, ("c", "a", "b"))
+    record = object.__new__(Record)
+    fill(record, 1, 2, 3)
+    assert (record.a, record.b, record.c) == (2, 3, 1)
+    with pytest.raises(TypeError):
+        fill(record, 1, 2)  # one value a slot
+    with pytest.raises(AttributeError):
+        record.a = 0
+    nothing = slot_filler(Record, ())
+    nothing(record)
+    assert record.a == 2
