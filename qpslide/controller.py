@@ -410,11 +410,11 @@ class SlidingController:
         qdot = np.array(
             [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
         )
-        skipped = self._contact.skips
-        clearance = min(
-            (p.distance for p in tick.proximities if not skipped(p.link, p.other)),
-            default=math.inf,
-        )
+        records = tick.proximities
+        if self._contact.ignore:
+            skipped = self._contact.skips
+            records = [p for p in records if not skipped(p.link, p.other)]
+        clearance = min([p.distance for p in records], default=math.inf)
         return _step_of(
             qdot,
             velocity,

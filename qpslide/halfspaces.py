@@ -208,7 +208,7 @@ class HalfSpaces:
         self._unit_normals = self._unit_offsets = None
         self._floats = (tuple(rows), tuple(offsets), tuple(norms))
         self._python = (units, unit_offsets, bmax, not any(unit_offsets))
-        self.labels = tuple(str(label) for label in labels)
+        self.labels = tuple(map(str, labels))
         return self
 
     def _array(self, values: object, shape: tuple[int, ...]) -> np.ndarray:

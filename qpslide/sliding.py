@@ -183,7 +183,13 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         v = np.array(vl)
         return SlidingResult(v, v.copy(), (), (), "enumeration", None, False)
     rows, offsets, bmax, homogeneous = problem.python_rows()
-    scale = max(math.sqrt(sum(x * x for x in vl)), bmax)
+    if n == 3:
+        x, y, z = vl
+        speed = math.sqrt(x * x + y * y + z * z)
+    else:
+        x, y = vl
+        speed = math.sqrt(x * x + y * y)
+    scale = speed if speed > bmax else bmax
     if scale == 0.0:
         return None
     tol = FEAS_RTOL * scale
@@ -194,24 +200,26 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     active_tol, active = ACTIVE_RTOL * scale, []
     if n == 3:
         x, y, z = v
-        slacks = [
-            a[0] * x + a[1] * y + a[2] * z - b
-            for a, b in zip(rows, offsets, strict=True)
-        ]
+        for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=True)):
+            slack = ax * x + ay * y + az * z - b
+            if slack < -tol:
+                return None  # the general path's gate reports it
+            if slack <= active_tol:
+                active.append(i)
     else:
         x, y = v
-        slacks = [a[0] * x + a[1] * y - b for a, b in zip(rows, offsets, strict=True)]
-    for i, slack in enumerate(slacks):
-        if slack < -tol:
-            return None  # the general path's gate reports it
-        if slack <= active_tol:
-            active.append(i)
+        for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=True)):
+            slack = ax * x + ay * y - b
+            if slack < -tol:
+                return None
+            if slack <= active_tol:
+                active.append(i)
     labels = problem.labels
     return _result_of(
         np.array(v),
         np.array(vl),
         tuple(active),
-        tuple(labels[i] for i in active),
+        tuple([labels[i] for i in active]),
         "enumeration",
         None,
         tuple(v) != tuple(vl),
