@@ -86,18 +86,32 @@ class ContactLimitation:
             pairs.add((str(link), str(other)))
         self.ignore = frozenset(pairs)
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
-        self._labels: dict[tuple[str, str, str], str] = {}
+        # (kind, link, other) -> (capsule, other capsule or None, label)
+        self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
 
     def skips(self, link: str, other: str) -> bool:
         """True when records of ``link`` against ``other`` are ignored."""
         return link in self._ignored_links or (link, other) in self.ignore
 
-    def _label(self, kind: str, link: str, other: str) -> str:
+    def _pair(self, kind: str, link: str, other: str) -> tuple[int, int | None, str]:
+        """``(capsule, other capsule or None, label)`` of a record (kept).
+
+        Raises:
+            InvalidInputError: ``link`` (or a self pair's ``other``) is not a
+                capsule of the robot.
+        """
         key = (kind, link, other)
-        label = self._labels.get(key)
-        if label is None:
-            label = self._labels[key] = contact_label(kind, link, other)
-        return label
+        pair = self._pairs.get(key)
+        if pair is None:
+            try:
+                c = self._index[link]
+                c_other = self._index[other] if kind == "self" else None
+            except KeyError as err:
+                raise InvalidInputError(
+                    "proximities", f"record names {err} which is not a robot capsule"
+                ) from None
+            pair = self._pairs[key] = (c, c_other, contact_label(kind, link, other))
+        return pair
 
     def rows(self, tick: TickInput) -> Rows:
         """One row per record with ``distance < detection_distance`` (eq. 8).
@@ -117,29 +131,21 @@ class ContactLimitation:
             records = [p for p in records if not self.skips(p.link, p.other)]
         if not records:
             return Rows.empty()
-        index = self._index
-        try:
-            idx = [index[p.link] for p in records]
-            selves = [k for k, p in enumerate(records) if p.kind == "self"]
-            other_idx = [index[records[k].other] for k in selves]
-        except KeyError as err:
-            raise InvalidInputError(
-                "proximities", f"record names {err} which is not a robot capsule"
-            ) from None
-        state, act, dt = tick.state, self.activation, tick.dt
-        labels = [self._label(p.kind, p.link, p.other) for p in records]
+        pairs = [self._pair(p.kind, p.link, p.other) for p in records]
+        labels = [label for _, _, label in pairs]
+        state, offset, dt = tick.state, self.activation.offset, tick.dt
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
             # calls would cost more than the arithmetic at these sizes).
             inverse = tick.jacobian_inverse_rows  # nv rows of 3
-            jacobian, offset = state.normal_jacobian, act.offset
+            jacobian = state.normal_jacobian
             normals, offsets = [], []
-            for c, p in zip(idx, records, strict=True):
+            for (c, c_other, _), p in zip(pairs, records, strict=True):
                 coords = p.coordinates
                 n = coords[6:]
                 w = jacobian(c, coords[:3], n)
-                if p.kind == "self":  # minus the other capsule's point velocity
-                    other = jacobian(index[p.other], coords[3:6], n)
+                if c_other is not None:  # minus the other capsule's point velocity
+                    other = jacobian(c_other, coords[3:6], n)
                     w = [x - y for x, y in zip(w, other, strict=True)]
                 ax = ay = az = 0.0
                 for wk, (r0, r1, r2) in zip(w, inverse, strict=True):
@@ -149,14 +155,17 @@ class ContactLimitation:
                 normals.append((ax, ay, az))
                 offsets.append(offset(p.distance, dt))
             return Rows.of_floats(normals, offsets, labels)
+        idx = [c for c, _, _ in pairs]
+        selves = [k for k, (_, c_other, _) in enumerate(pairs) if c_other is not None]
         stack = np.array([(p.point, p.normal) for p in records])  # (m, 2, 3)
         jac = state.capsule_point_jacobians(idx, stack[:, 0])  # (m, 3, nv)
         if selves:
             others = np.array([records[k].other_point for k in selves])
+            other_idx = [pairs[k][1] for k in selves]
             jac[selves] -= state.capsule_point_jacobians(other_idx, others)
         w = np.matmul(stack[:, 1:2], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
-        b = np.array([act.offset(p.distance, dt) for p in records])
+        b = np.array([offset(p.distance, dt) for p in records])
         return Rows.build(a, b, labels)
 
 
