@@ -278,14 +278,25 @@ class _Capsules:
 class _Link:
     """coal capsule and world placement of one link, updated in place."""
 
-    __slots__ = ("_pose", "functors", "geometry", "half", "radius", "transform")
+    __slots__ = (
+        "_flat",
+        "_rotation",
+        "_translation",
+        "functors",
+        "geometry",
+        "half",
+        "radius",
+        "transform",
+    )
 
     def __init__(self, obstacles: int) -> None:
         self.geometry = coal.Capsule(1.0, 0.0)
         self.radius, self.half = 1.0, 0.0
         self.transform = coal.Transform3s()
         self.functors: list[coal.ComputeDistance | None] = [None] * obstacles
-        self._pose = np.zeros((4, 3))  # rows: R (3 x 3), then the translation
+        pose = np.zeros((4, 3))  # rows: R (3 x 3), then the translation
+        # views made once: the rows written, and the two parts coal reads
+        self._flat, self._rotation, self._translation = pose.ravel(), pose[:3], pose[3]
 
     def place(
         self, x: float, y: float, z: float, ux: float, uy: float, uz: float, r: float
@@ -310,7 +321,6 @@ class _Link:
         else:
             ax, ay, az = 0.0, 0.0, 1.0
         across = ax * ax + ay * ay
-        pose = self._pose
         if az >= 0.0 or across > 1e-300:  # (1 - a_z) / across stays finite
             h = 1.0 / (1.0 + az) if az >= 0.0 else (1.0 - az) / across
             c = -ax * ay * h
@@ -327,13 +337,8 @@ class _Link:
             )
         else:  # along -z: half turn about x
             rotation = (1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)
-        pose.ravel()[:] = (
-            *rotation,
-            x + 0.5 * ux,
-            y + 0.5 * uy,
-            z + 0.5 * uz,
-        )
-        self.transform.setTransform(pose[:3], pose[3])
+        self._flat[:] = (*rotation, x + 0.5 * ux, y + 0.5 * uy, z + 0.5 * uz)
+        self.transform.setTransform(self._rotation, self._translation)
 
 
 class _SceneCache:
