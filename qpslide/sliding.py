@@ -181,7 +181,9 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         return None
     if m == 0:  # nothing limits the user
         v = np.array(vl)
-        return SlidingResult(v, v.copy(), (), (), "enumeration", None, False)
+        return _result_of(
+            v, v.copy(), (), (), "enumeration", None, False, None, False, "", None
+        )
     rows, offsets, bmax, homogeneous = problem.python_rows()
     if n == 3:
         x, y, z = vl
