@@ -61,6 +61,8 @@ from qpslide.scene import Scene, _positive_float
 Kind = Literal["obstacle", "zone", "self"]
 _SLACK = 1e-6  # [m] added to the culling reach: covers rounding of the expansion
 _PYTHON_ZONES = 24  # up to this many (capsule, face) pairs, zones in Python floats
+#: Up to this many (capsule, obstacle) pairs, the tick's bounds in Python floats.
+_PYTHON_BOUNDS = 64
 _ABSURD = 1e6  # [m] a coal distance at least this large (or NaN) is a failure
 #: [m] How far a capsule may move before its obstacle bounds are recomputed.
 BAND = 0.05
@@ -366,6 +368,23 @@ class _SceneCache:
         self.box_half = 0.5 * np.array(
             [scene.obstacles[k].size for k in boxes]  # type: ignore[attr-defined]
         ).reshape(-1, 3)
+        # The same as floats, one entry per obstacle: (c, rho, box), box =
+        # (axis rows, center, half sizes) as 15 floats, or None.
+        box_of = dict(
+            zip(
+                boxes,
+                np.hstack(
+                    [self.box_axes.reshape(-1, 9), self.box_centers, self.box_half]
+                ).tolist(),
+                strict=True,
+            )
+        )
+        self.bound_data = [
+            (*center, radius, box_of.get(k))
+            for k, (center, radius) in enumerate(
+                zip(c.tolist(), rho.tolist(), strict=True)
+            )
+        ]
         self.tracker = _Tracker()
         # Columns [n, -o, 1]: with zone_rows, n.p - o - r, shape (5, F).
         self.zone = np.vstack(
@@ -441,7 +460,12 @@ class _Tracker:
             stale.append(m)
         if stale:
             keep = reach + BAND
-            rows = lower_bounds(caps, cache, stale).tolist() if cache.placements else []
+            if not cache.placements:
+                rows = []
+            elif len(stale) * len(cache.placements) <= _PYTHON_BOUNDS:
+                rows = _lower_bounds_python(caps, cache, stale)
+            else:
+                rows = lower_bounds(caps, cache, stale).tolist()
             for i, m in enumerate(stale):
                 row = rows[i] if rows else ()
                 self.near[caps.names[m]] = [
@@ -483,6 +507,43 @@ def lower_bounds(
             bound[:, cache.box_index], slab.max(axis=2)
         )
     return bound - r[:, None]
+
+
+def _lower_bounds_python(
+    caps: _Capsules, cache: _SceneCache, which: Sequence[int]
+) -> list[list[float]]:
+    """:func:`lower_bounds` on Python floats (few pairs: numpy's calls cost more).
+
+    The same formulas; the sums may round in another order (~1e-16 m), which
+    the culling's ``_SLACK`` covers.
+    """
+    out = []
+    sqrt = math.sqrt
+    for m in which:
+        x, y, z, ux, uy, uz, r = caps.data[m]
+        uu = ux * ux + uy * uy + uz * uz
+        inv = 1.0 / uu if uu > 1e-24 else 0.0
+        ex, ey, ez = x + ux, y + uy, z + uz
+        row = []
+        for cx, cy, cz, rho, box in cache.bound_data:
+            wx, wy, wz = cx - x, cy - y, cz - z
+            t = (wx * ux + wy * uy + wz * uz) * inv
+            t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+            gx, gy, gz = wx - t * ux, wy - t * uy, wz - t * uz
+            bound = sqrt(gx * gx + gy * gy + gz * gz) - rho
+            if box is not None:
+                bx, by, bz, h0, h1, h2 = box[9:]
+                for a, h in ((0, h0), (3, h1), (6, h2)):
+                    ax, ay, az = box[a], box[a + 1], box[a + 2]
+                    p0 = (x - bx) * ax + (y - by) * ay + (z - bz) * az
+                    p1 = (ex - bx) * ax + (ey - by) * ay + (ez - bz) * az
+                    lo, hi = (p0, p1) if p0 < p1 else (p1, p0)
+                    gap = lo - h if lo - h > -hi - h else -hi - h
+                    if gap > bound:
+                        bound = gap
+            row.append(bound - r)
+        out.append(row)
+    return out
 
 
 def _near_obstacles(

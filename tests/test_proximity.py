@@ -30,8 +30,10 @@ from qpslide.proximity import (
     ProximityError,
     _cache,
     _Capsules,
+    _lower_bounds_python,
     _request,
     cull,
+    lower_bounds,
     obstacle_proximities,
     proximities,
     segment_parameters,
@@ -492,6 +494,29 @@ def test_cull_is_conservative_but_drops_far_spheres():
                 assert (m, k) in kept
             if gap > d + 1e-3:
                 assert (m, k) not in kept
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_bounds_in_python_floats_are_the_numpy_bounds(seed):
+    # the tick's renewals take the float version for few pairs; the culling
+    # is only exact if both are the same lower bounds
+    rng = np.random.default_rng(950 + seed)
+    scene = random_scene(rng, 30)
+    cache = _cache(scene)
+    assert any(box is not None for *_, box in cache.bound_data)
+    capsules = [
+        cap(f"l{i}", *rng.uniform(-1, 1, (2, 3)), rng.uniform(0.02, 0.1))
+        for i in range(5)
+    ]
+    p = rng.uniform(-1, 1, 3)
+    capsules.append(cap("point", p, p, 0.05))  # zero length: the sphere case
+    caps = _Capsules(capsules)
+    which = [5, 0, 3]
+    fast = np.array(_lower_bounds_python(caps, cache, which))
+    np.testing.assert_allclose(
+        fast, lower_bounds(caps, cache, which), rtol=0, atol=1e-12
+    )
+    assert fast.shape == (3, 30)
 
 
 @pytest.mark.parametrize("seed", range(3))
