@@ -262,6 +262,16 @@ def test_a_broken_normal_is_refused_not_dropped(bad):
                 rows.halfspaces()
 
 
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_zero_normal_with_a_broken_offset_is_refused_not_dropped(bad):
+    rows = Rows.of_floats([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0)], [bad, 0.0], "xy")
+    assert rows.labels == ("x", "y") and rows.unavoidable == ()
+    with pytest.raises(InvalidInputError, match="offsets"):
+        rows.halfspaces()
+    fine = Rows.of_floats([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0)], [-1.0, 0.0], "xy")
+    assert fine.labels == ("y",)  # a zero normal with a finite offset: dropped
+
+
 def test_a_limitation_with_a_nan_row_stops_the_tick(robot):
     class Broken:
         def rows(self, tick):
@@ -303,6 +313,35 @@ def test_tick_input_floats_are_its_arrays(robot):
         del slow.state
     with pytest.raises(ValueError):
         fast.angles[0] = 1.0  # built here: read-only
+
+
+def test_a_tick_input_does_not_follow_its_callers_arrays(robot):
+    import pickle
+
+    from qpslide.limitations import TickInput
+    from qpslide.limitations.activation import Activation
+    from qpslide.limitations.singularity import ElbowSingularity
+
+    q = robot.configuration(np.array([0.3, 2.0, 3.0]))  # 0.14 rad from the elbow
+    state = robot.kinematics(q)
+    angles, J = robot.angles(q), np.array(state.ee_jacobian)
+    tick = TickInput(state, angles, J, np.linalg.inv(J), np.linalg.det(J), (), 0.01)
+    elbow = ElbowSingularity(Activation("paper", 0.25, 0.15, 0.5, 0.2))
+    assert elbow.rows(tick).labels == ("elbow singularity",)
+    angles[2] = 1.0  # the caller reuses its array: the tick keeps its values
+    J[:] = 0.0
+    assert tick.angles[2] == 3.0 and tick.angle_values[2] == 3.0
+    assert elbow.rows(tick).labels == ("elbow singularity",)
+    assert np.all(tick.jacobian != 0.0)
+    for copy in (tick, pickle.loads(pickle.dumps(tick))):
+        for array in (copy.angles, copy.jacobian, copy.jacobian_inverse):
+            with pytest.raises(ValueError):
+                array[0] = 0.0
+    for bad in (None, np.full(3, np.nan), "abc", 10**400):
+        with pytest.raises(InvalidInputError, match="angles"):
+            TickInput(state, bad, J, J, 1.0)
+    with pytest.raises(InvalidInputError, match="jacobian"):
+        TickInput(state, angles, np.ones(3), J, 1.0)
 
 
 def test_kinematic_floats_are_the_arrays(robot):

@@ -31,7 +31,8 @@ per row** naming the limitation, e.g. ``"obstacle box0 @ link_3"``,
   fixed base, which no velocity can move) is not returned. If its offset was
   positive the violation cannot be corrected by any velocity: its label is put in
   :attr:`Rows.unavoidable` so that the caller can report it. A normal with a
-  NaN is not a vanishing one: it is kept, and building the problem
+  NaN is not a vanishing one, nor is a zero normal whose offset is NaN or
+  infinite: such a row is kept, and building the problem
   (:meth:`Rows.halfspaces`) raises :class:`~qpslide.errors.InvalidInputError`.
 * A limitation never mutates its input, keeps no state between ticks, and does
   not call the kinematics or the proximity step itself.
@@ -45,12 +46,14 @@ from :class:`~qpslide.limitations.activation.Activation`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from qpslide._frozen import slot_filler
+from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
@@ -70,7 +73,8 @@ class TickInput:
 
     Args:
         state: The kinematics of the tick's configuration.
-        angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``).
+        angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``); the
+            arrays are copied.
         jacobian: End-effector Jacobian :math:`J`, shape (3, 3) [m/rad],
             base frame.
         jacobian_inverse: :math:`J^{-1}`, shape (3, 3) [rad/m].
@@ -80,9 +84,12 @@ class TickInput:
 
     Attributes:
         state, angles, jacobian, jacobian_inverse, det_jacobian, proximities,
-            dt: As above (the arrays as given, or read-only when built here).
+            dt: As above; the arrays are read-only.
         angle_values: ``angles`` as nv Python floats (a tuple).
         jacobian_inverse_rows: :math:`J^{-1}` as 3 rows of 3 Python floats.
+
+    Raises:
+        InvalidInputError: An array that is not finite or of the wrong rank.
     """
 
     __slots__ = (
@@ -112,16 +119,18 @@ class TickInput:
         proximities: tuple[Proximity, ...] = (),
         dt: float = 0.01,
     ) -> None:
+        # Copies of its own, read-only: the float lanes read off them later
+        # cannot go stale if the caller edits its arrays.
         _fill_tick(
             self,
-            angles,
-            jacobian,
-            jacobian_inverse,
+            _finite_array(angles, "angles", 1),
+            _finite_array(jacobian, "jacobian", 2),
+            _finite_array(jacobian_inverse, "jacobian_inverse", 2),
             None,
             None,
-            det_jacobian,
-            dt,
-            proximities,
+            float(det_jacobian),
+            float(dt),
+            tuple(proximities),
             state,
         )
 
@@ -338,7 +347,8 @@ class Rows:
     ) -> Rows:
         """Rows from Python floats, dropping the rows with a zero normal.
 
-        A row with a NaN in its normal is kept (see the module docstring).
+        A row with a NaN in its normal, or a zero normal with an offset that
+        is not finite, is kept (see the module docstring).
 
         Args:
             normals: m triples of floats.
@@ -358,6 +368,8 @@ class Rows:
             dropped = dropped or not ok
         if not dropped:
             return cls._of((tuple(rows), offsets), labels)
+        # a zero normal with a NaN or infinite offset is broken too: kept
+        keep = [ok or not math.isfinite(b) for ok, b in zip(keep, offsets, strict=True)]
         unavoidable = tuple(
             lab
             for lab, ok, b in zip(labels, keep, offsets, strict=True)
@@ -405,6 +417,19 @@ class Rows:
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
+
+def _finite_array(value: object, name: str, ndim: int) -> np.ndarray:
+    """A read-only float copy of ``value``, checked finite and of rank ``ndim``."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        array = np.full(0, np.nan)
+    if array.ndim != ndim or not array.size or not np.isfinite(array).all():
+        raise InvalidInputError(
+            name, f"expected a finite {ndim}-D array of numbers, got {value!r}"
+        )
+    return _readonly(array)
 
 
 #: Fills a new ``Rows``'s slots (its ``__setattr__`` refuses every assignment).
