@@ -107,7 +107,7 @@ import numpy as np
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import MIN_NORMAL_NORM, HalfSpaces
 from qpslide.methods.enumeration import DEPENDENT, PARALLEL, project2, project3
-from qpslide.sliding import FEAS_RTOL
+from qpslide.sliding import FEAS_RTOL, MAX_SCALE
 
 #: Problems per chunk (for m <= 6; fewer for more rows per problem): each
 #: numpy call then works on arrays that stay in the cache.
@@ -157,7 +157,10 @@ def slide_batch(
 
     Raises:
         InvalidInputError: Shapes that do not match, NaN or inf, a zero normal
-            (norm < :data:`qpslide.halfspaces.MIN_NORMAL_NORM`), n not 2 or 3 (use
+            (norm < :data:`qpslide.halfspaces.MIN_NORMAL_NORM`) or one whose norm
+            overflows, velocities of ``MAX_SCALE / 2`` or offsets of ``MAX_SCALE *
+            MIN_NORMAL_NORM`` and more (:data:`qpslide.sliding.MAX_SCALE`: the
+            scale is squared), n not 2 or 3 (use
             :func:`qpslide.solve` with ``method="qp"``), a bad ``tol_rtol``; and,
             with ``argument == "offsets"``, when some problems are infeasible (no
             velocity satisfies all their rows, possible only when some offsets are
@@ -1130,13 +1133,29 @@ def _check_inputs(
         raise InvalidInputError(
             "offsets", f"expected shape ({m},) or ({N}, {m}), got {b.shape}"
         )
-    for array, name in ((V, "v_users"), (b, "offsets")):
-        if array is not None and not np.isfinite(array).all():
+    for array, name, largest in (
+        (V, "v_users", 0.5 * MAX_SCALE),  # then |v| < MAX_SCALE (n <= 3)
+        (b, "offsets", MAX_SCALE * MIN_NORMAL_NORM),  # then |b| / |a| < MAX_SCALE
+    ):
+        if array is None:
+            continue
+        if not np.isfinite(array).all():
             raise InvalidInputError(name, "contains NaN or inf")
+        if array.size and not np.abs(array).max() < largest:
+            raise InvalidInputError(
+                name,
+                f"values of {largest:.0e} or more: the solvers square the scale "
+                f"(qpslide.sliding.MAX_SCALE = {MAX_SCALE:.0e}) and would overflow; "
+                "scale the problem (other units)",
+            )
     if A.ndim == 2:
         if not np.isfinite(A).all():
             raise InvalidInputError("normals", "contains NaN or inf")
-        short = np.flatnonzero(np.sqrt(np.einsum("ij,ij->i", A, A)) < MIN_NORMAL_NORM)
+        with np.errstate(over="ignore"):
+            norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        if not np.isfinite(norms).all():
+            raise InvalidInputError("normals", "a row's norm overflows; scale it down")
+        short = np.flatnonzero(norms < MIN_NORMAL_NORM)
         if short.size:
             raise InvalidInputError(
                 "normals",

@@ -28,6 +28,13 @@ from qpslide.errors import InvalidInputError
 MIN_NORMAL_NORM = 1e-12
 
 
+def _named(labels: object, rows: Sequence[int]) -> str:
+    """`` ("label", ...)`` of ``rows`` for an error message, if labels say it."""
+    if not isinstance(labels, (list, tuple)) or any(i >= len(labels) for i in rows):
+        return ""
+    return " (" + ", ".join(repr(str(labels[i])) for i in rows[:5]) + ")"
+
+
 def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
     """Validate a finite real vector and return it as a float64 array.
 
@@ -121,16 +128,24 @@ class HalfSpaces:
                 "normals", f"expected a 2-D array of shape (m, n), got shape {A.shape}"
             )
         m = A.shape[0]
-        if not np.isfinite(A).all():
-            raise InvalidInputError("normals", "contains NaN or inf")
-        b = self._check_offsets(offsets, m)
+        finite = np.isfinite(A).all(axis=1)
+        if not finite.all():
+            bad = np.flatnonzero(~finite).tolist()
+            raise InvalidInputError(
+                "normals", f"rows {bad}{_named(labels, bad)} contain NaN or inf"
+            )
+        b = self._check_offsets(offsets, m, labels)
         norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+        huge = np.flatnonzero(np.isinf(norms))  # |a|^2 overflowed, |a| did not
+        if huge.size:
+            norms[huge] = np.hypot.reduce(A[huge], axis=1)
         short = np.flatnonzero(norms < MIN_NORMAL_NORM)
         if short.size:
+            bad = short.tolist()
             raise InvalidInputError(
                 "normals",
-                f"rows {short.tolist()} have a zero normal (norm < {MIN_NORMAL_NORM}); "
-                "a limitation needs a direction: drop the row",
+                f"rows {bad}{_named(labels, bad)} have a zero normal (norm < "
+                f"{MIN_NORMAL_NORM}); a limitation needs a direction: drop the row",
             )
         self._set_arrays(A, b, norms)
         self.labels = self._labels(labels, m)
@@ -250,7 +265,9 @@ class HalfSpaces:
         return self._unit_offsets
 
     @staticmethod
-    def _check_offsets(offsets: object | None, m: int) -> np.ndarray:
+    def _check_offsets(
+        offsets: object | None, m: int, labels: object = None
+    ) -> np.ndarray:
         if offsets is None:
             return np.zeros(m)
         b = _as_real_array(offsets, "offsets")
@@ -259,7 +276,10 @@ class HalfSpaces:
                 "offsets", f"expected shape ({m},) to match normals, got {b.shape}"
             )
         if not np.isfinite(b).all():
-            raise InvalidInputError("offsets", "contains NaN or inf")
+            bad = np.flatnonzero(~np.isfinite(b)).tolist()
+            raise InvalidInputError(
+                "offsets", f"rows {bad}{_named(labels, bad)} are NaN or inf"
+            )
         return b
 
     @staticmethod

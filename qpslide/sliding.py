@@ -56,6 +56,8 @@ FEAS_RTOL = 1e-9
 ACTIVE_RTOL = 1e-7
 #: Largest distance of a certified QP answer to the optimum, relative to the scale.
 ACCURACY_RTOL = 1e-7
+#: Largest accepted scale max(|v_u|, |b_i|): the solvers square it.
+MAX_SCALE = 1e150
 #: Rows relaxed by more than this (relative) in phase 1 are the conflicting ones;
 #: phase 1's regularisation relaxes consistent rows by ~1e-10 relative at most.
 CONFLICT_RTOL = 1e-7
@@ -119,6 +121,7 @@ def solve(
 
     Raises:
         InvalidInputError: ``v_user`` of the wrong shape or not finite; a
+            scale ``max(|v_u|, |b_i| / |a_i|)`` of :data:`MAX_SCALE` or more; a
             ``solver`` without ``method="qp"``; the enumeration or the paper's
             rule outside R^2/R^3; the paper's rule with non-zero offsets.
         UnknownMethodError: ``method`` is not one of :data:`METHODS`.
@@ -138,9 +141,18 @@ def solve(
     v_u = as_vector(v_user, "v_user", problem.n)
     solver = _check_options(problem, method, solver, on_infeasible)
     A, b = problem.unit_normals, problem.unit_offsets
-    scale = max(float(np.sqrt(v_u @ v_u)), float(np.abs(b).max()) if b.size else 0.0)
+    with np.errstate(over="ignore"):  # an overflow is refused below
+        speed = float(np.sqrt(v_u @ v_u))
+    bmax = float(np.abs(b).max()) if b.size else 0.0
+    scale = max(speed, bmax)
     if problem.m == 0 or scale == 0.0:
         return _result(problem, v_u, v_u.copy(), method, solver, scale)
+    if not scale < MAX_SCALE:
+        raise InvalidInputError(
+            "v_user" if not speed < bmax else "offsets",
+            f"|v_user| or |b_i| / |a_i| reach {MAX_SCALE:.0e}: the solvers square "
+            "them and would overflow; scale the problem (other units)",
+        )
     feas_tol = FEAS_RTOL * scale
     answer = _answer(problem, b, v_u, method, solver, fallback, scale)
     relaxation = None
@@ -156,7 +168,8 @@ def solve(
         relaxation = (problem.unit_offsets - relaxed) * problem.norms
     velocity, cert, why = answer
     slack = A @ velocity - b
-    if slack.min() < -feas_tol:  # the gate: nothing that violates a row leaves
+    if not slack.min() >= -feas_tol:  # the gate (NaN fails it too): nothing
+        # that violates a row leaves
         raise SolverFailedError(
             str(solver or method), f"answer violates a row by {-slack.min():.3g}"
         )
@@ -192,7 +205,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         x, y = vl
         speed = math.sqrt(x * x + y * y)
     scale = speed if speed > bmax else bmax
-    if scale == 0.0:
+    if scale == 0.0 or not scale < MAX_SCALE:
         return None
     tol = FEAS_RTOL * scale
     project = enumeration.project3 if n == 3 else enumeration.project2
@@ -204,7 +217,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         x, y, z = v
         for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=True)):
             slack = ax * x + ay * y + az * z - b
-            if slack < -tol:
+            if not slack >= -tol:  # (NaN too)
                 return None  # the general path's gate reports it
             if slack <= active_tol:
                 active.append(i)
@@ -212,7 +225,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         x, y = v
         for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=True)):
             slack = ax * x + ay * y - b
-            if slack < -tol:
+            if not slack >= -tol:
                 return None
             if slack <= active_tol:
                 active.append(i)

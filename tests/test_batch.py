@@ -598,6 +598,11 @@ def test_infeasible_problems_are_named_not_answered():
         ((np.zeros((2, 3)), [[1, 0, 0], [0, 0, 0]]), "normals", "rows [1]"),
         ((np.zeros((2, 3)) + 1j, np.eye(3)), "v_users", "complex"),
         ((np.zeros((2, 3)), "abc"), "normals", "real numbers"),
+        # magnitudes the solvers' squares overflow: a violating answer before
+        ((np.array([[-1e155, 0, 0]]), np.eye(3)), "v_users", "overflow"),
+        ((np.zeros((1, 3)), np.eye(3), [1e140, 0, 0]), "offsets", "overflow"),
+        ((np.zeros((1, 3)), [[1e200, 0, 0]]), "normals", "overflows"),
+        ((np.zeros((1, 3)), [[[1e200, 0, 0]]]), "normals", "overflows"),
     ],
 )
 def test_invalid_inputs_are_refused(args, argument, words):

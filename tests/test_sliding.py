@@ -299,12 +299,45 @@ def test_osqp_at_its_defaults_would_be_rejected():
         ([0, 0, 0], [[0, 0, 0]], None, "normals"),
         ([0, 0, 0], [["a", 0, 0]], None, "normals"),
         ([[0, 0, 0]], [[1, 0, 0]], None, "v_user"),
+        ([-1e155, 0, 0], [[1, 0, 0]], None, "v_user"),  # |v|^2 overflows
+        ([-1e150, 0, 0], [[1, 0, 0]], None, "v_user"),  # the solvers' squares would
+        ([-1.0, 0, 0], [[1, 0, 0]], [1e151], "offsets"),
     ],
 )
 def test_bad_input_is_a_clear_error(v_user, normals, offsets, argument):
     with pytest.raises(qpslide.InvalidInputError) as info:
         qpslide.slide(v_user, normals, offsets)
     assert info.value.argument == argument
+
+
+@pytest.mark.parametrize("method", ["enumeration", "qp"])
+def test_a_huge_normal_is_normalised_not_lost(method):
+    # |a|^2 overflows for a = 1e200 e_x: the row must still bind (it used to
+    # get a zero unit normal and let v_x < 0 through)
+    problem = qpslide.HalfSpaces([[1e200, 0.0, 0.0], [0.0, 1e-3, 0.0]])
+    np.testing.assert_allclose(problem.norms, [1e200, 1e-3], rtol=1e-15)
+    np.testing.assert_allclose(problem.unit_normals[0], [1.0, 0.0, 0.0])
+    r = qpslide.solve(problem, [-1.0, -1.0, 0.5], method=method)
+    np.testing.assert_allclose(r.velocity, [0.0, 0.0, 0.5], atol=1e-9)
+    assert r.active == (0, 1)
+
+
+def test_the_gate_refuses_a_nan_answer(monkeypatch):
+    # whatever a method answers, the last check before returning: NaN slacks
+    # compare False to everything, so "slack < -tol" would have let it out
+    from qpslide import sliding
+
+    def nan_answer(problem, b, v_u, *args):
+        return np.full_like(v_u, np.nan), None, ""
+
+    monkeypatch.setattr(sliding, "_answer", nan_answer)
+    nan3 = (np.nan,) * 3
+    monkeypatch.setattr(sliding.enumeration, "project3", lambda *args: nan3)
+    for method, solver in (("qp", "daqp"), ("enumeration", None), ("paper", None)):
+        with pytest.raises(qpslide.SolverFailedError):
+            sliding.solve(
+                qpslide.HalfSpaces(np.eye(3)), -np.ones(3), method=method, solver=solver
+            )
 
 
 def test_unknown_method_and_solver():
