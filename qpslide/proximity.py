@@ -95,7 +95,8 @@ class Proximity:
             (what the control tick reads; the arrays are built on first use).
 
     Raises:
-        InvalidInputError: A value is not finite, or a vector not of 3 numbers.
+        InvalidInputError: A value is not finite, a vector not of 3 numbers, or
+            a normal not of unit length (within 1e-6).
     """
 
     __slots__ = ("_arrays", "coordinates", "distance", "kind", "link", "other")
@@ -119,7 +120,7 @@ class Proximity:
         try:
             values = np.array((point, other_point, normal), dtype=float).reshape(9)
             distance = float(distance)  # type: ignore[arg-type]
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             values, distance = np.full(9, np.nan), math.nan
         if not (math.isfinite(distance) and np.isfinite(values).all()):
             raise InvalidInputError(
@@ -128,7 +129,15 @@ class Proximity:
                 f"other_point and normal (link {link!r}, other {other!r}): a record "
                 "with NaN would be ignored by the limitations",
             )
-        _set(self, link, other, kind, distance, tuple(values.tolist()), None)
+        coordinates = tuple(values.tolist())
+        nx, ny, nz = coordinates[6:]
+        if not abs(nx * nx + ny * ny + nz * nz - 1.0) <= 1e-6:
+            raise InvalidInputError(
+                "proximity",
+                f"the normal of link {link!r} / {other!r} must be a unit vector, "
+                f"got {coordinates[6:]}: a zero one would drop the limitation",
+            )
+        _set(self, link, other, kind, distance, coordinates, None)
 
     @classmethod
     def _of(

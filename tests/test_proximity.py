@@ -809,13 +809,17 @@ def test_records_are_frozen():
         (0.01, (0, 0, 0), (0, 0, 0), (np.nan, 0, 0)),
         (0.01, (0, 0), (0, 0, 0), (1, 0, 0)),
         ("far", (0, 0, 0), (0, 0, 0), (1, 0, 0)),
+        (10**400, (0, 0, 0), (0, 0, 0), (1, 0, 0)),
+        (0.01, (0, 0, 0), (0, 0, 0), (0, 0, 0)),
+        (0.01, (0, 0, 0), (0, 0, 0), (1e200, 0, 0)),
     ],
 )
 def test_a_record_must_be_finite(fields):
-    # a NaN distance would fail every "distance < d_i" test: the record, and
-    # the limitation it stands for, would be silently ignored
+    # a NaN distance would fail every "distance < d_i" test, a zero normal
+    # give a zero row: the record, and the limitation it stands for, would be
+    # silently ignored
     distance, point, other_point, normal = fields
-    with pytest.raises(InvalidInputError, match="finite"):
+    with pytest.raises(InvalidInputError, match=r"finite|unit"):
         Proximity("l", "o", "obstacle", distance, point, other_point, normal)
     good = Proximity("l", "o", "obstacle", 0.01, (0, 0, 0), (0, 0, 0), (1, 0, 0))
     assert good.coordinates == (0.0,) * 6 + (1.0, 0.0, 0.0)
