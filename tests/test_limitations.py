@@ -208,6 +208,46 @@ def test_eq8_row_is_the_normal_velocity_of_the_witness_point(robot, link):
         assert rows.offsets[0] == 0.0
 
 
+def test_records_of_one_pair_but_another_kind_get_their_own_rows(robot):
+    # an obstacle, a zone face and a capsule may share a name: the row of each
+    # record follows its kind (label, and the other capsule's motion for a self
+    # pair), whichever came first in earlier ticks
+    lim = ContactLimitation(robot, Activation("paper", 0.05, 0.01))
+    q = robot.configuration([0.3, 2.6, 1.9])
+    segs = robot.kinematics(q).capsule_segments_world
+    k3 = [c.name for c in robot.capsules].index(P + "link_3")
+    point = segs[k3, 1]
+    n = np.array([0.0, 0.0, 1.0])
+
+    far = segs[[c.name for c in robot.capsules].index(P + "link_6"), 1]
+
+    def record(kind, other, other_point):
+        return Proximity(P + "link_3", other, kind, 0.02, point, other_point, n)
+
+    twins = [
+        record("obstacle", "box0", point - 0.02 * n),
+        record("zone", "box0", point - 0.02 * n),
+        record("self", P + "link_6", far),  # link_6's point moves otherwise
+        record("obstacle", P + "link_6", far),
+    ]
+    expected = {
+        r.kind + r.other: lim.rows(tick_of(robot, q, [r])) for r in twins
+    }  # each alone, on a fresh cache of its own pair
+    for order in (twins, twins[::-1]):
+        rows = ContactLimitation(robot, lim.activation).rows(tick_of(robot, q, order))
+        assert rows.labels == tuple(expected[r.kind + r.other].labels[0] for r in order)
+        for i, r in enumerate(order):
+            np.testing.assert_allclose(
+                rows.normals[i], expected[r.kind + r.other].normals[0], atol=1e-15
+            )
+    assert len({rows.labels[i] for i in range(4)}) == 4
+    self_row, obstacle_row = (
+        expected["self" + P + "link_6"],
+        expected["obstacle" + P + "link_6"],
+    )
+    assert not np.allclose(self_row.normals, obstacle_row.normals)
+
+
 def test_contact_rows_give_the_rate_of_real_distances(robot):
     """a . v == d/dt distance(q ⊕ t J^-1 v) for zone and obstacle records."""
     q = robot.configuration([0.3, 2.6, 1.9])
