@@ -35,6 +35,9 @@ import pinocchio as pin
 
 from qpslide import proximity
 from qpslide.controller import MAX_CONDITION, SlidingController, inverse3
+from qpslide.limitations.contact import ContactLimitation
+from qpslide.limitations.joint_limits import JointLimits
+from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
 from qpslide.methods.enumeration import project3
 from qpslide.sliding import FEAS_RTOL
 
@@ -54,19 +57,23 @@ class FusedTick:
     """``q -> q_dot`` of a controller's tick, fused (module docstring).
 
     Args:
-        ctrl: A controller with ``activation="paper"``, ``method="enumeration"``
-            and no ``extra`` limitations, on ``jaco3``.
+        ctrl: A controller with ``activation="paper"``, ``method="enumeration"``,
+            its four default limitations and nothing ignored, on ``jaco3``, in
+            a scene without zones.
 
     Raises:
         ValueError: Another kind of controller.
     """
 
     def __init__(self, ctrl: SlidingController) -> None:
+        kinds = [type(limitation) for limitation in ctrl.limitations]
         if (
             ctrl.activation.mode != "paper"
             or ctrl.method != "enumeration"
-            or len(ctrl.limitations) != 4
+            or kinds
+            != [ContactLimitation, JointLimits, ElbowSingularity, ShoulderSingularity]
             or ctrl.contact.ignore
+            or ctrl.scene.zone_face_names  # it computes no zone rows
         ):
             raise ValueError("FusedTick covers the default jaco3 controller only")
         robot, layout = ctrl.robot, ctrl.robot._layout

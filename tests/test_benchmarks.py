@@ -129,5 +129,18 @@ def test_the_yardstick_computes_the_step_q_dot(bench):
         )
         is None
     )
-    with pytest.raises(ValueError):
-        bench.FusedTick(qpslide.SlidingController(robot, scene, activation="damper"))
+    for other in (
+        qpslide.SlidingController(robot, scene, activation="damper"),
+        qpslide.SlidingController(robot, scene, elbow_margin=None, extra=[object()]),
+        qpslide.SlidingController(
+            robot,
+            qpslide.Scene(
+                [
+                    *scene.obstacles,
+                    qpslide.HalfSpaceZone(point=(0, 0, 0), normal=(0, 0, 1)),
+                ]
+            ),
+        ),
+    ):
+        with pytest.raises(ValueError):
+            bench.FusedTick(other)
