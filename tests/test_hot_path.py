@@ -342,6 +342,15 @@ def test_a_tick_input_does_not_follow_its_callers_arrays(robot):
             TickInput(state, bad, J, J, 1.0)
     with pytest.raises(InvalidInputError, match="jacobian"):
         TickInput(state, angles, np.ones(3), J, 1.0)
+    for shapes in ((np.eye(2), J), (J, np.ones((3, 4)))):
+        with pytest.raises(InvalidInputError, match="shape"):
+            TickInput(state, angles, *shapes, 1.0)
+    for det, dt in ((1.0, math.nan), (1.0, 0.0), (1.0, -0.01), (None, 0.01)):
+        with pytest.raises(InvalidInputError, match="dt"):
+            TickInput(state, angles, J, J, det, (), dt)
+    for records in ([1], None):
+        with pytest.raises(InvalidInputError, match="Proximity records"):
+            TickInput(state, angles, J, J, 1.0, records)
 
 
 def test_kinematic_floats_are_the_arrays(robot):

@@ -89,7 +89,9 @@ class TickInput:
         jacobian_inverse_rows: :math:`J^{-1}` as 3 rows of 3 Python floats.
 
     Raises:
-        InvalidInputError: An array that is not finite or of the wrong rank.
+        InvalidInputError: An array that is not finite or of the wrong shape, a
+            determinant that is not finite, ``dt`` not finite and > 0, a record
+            that is not a :class:`~qpslide.proximity.Proximity`.
     """
 
     __slots__ = (
@@ -121,17 +123,36 @@ class TickInput:
     ) -> None:
         # Copies of its own, read-only: the float lanes read off them later
         # cannot go stale if the caller edits its arrays.
+        angles = _finite_array(angles, "angles", 1)
+        nv = angles.shape[0]
+        jacobian = _finite_array(jacobian, "jacobian", 2)
+        inverse = _finite_array(jacobian_inverse, "jacobian_inverse", 2)
+        if jacobian.shape != (3, nv) or inverse.shape != (nv, 3):
+            raise InvalidInputError(
+                "jacobian",
+                f"expected J of shape (3, {nv}) and J^-1 of shape ({nv}, 3) for "
+                f"{nv} angles, got {jacobian.shape} and {inverse.shape}",
+            )
+        try:
+            det, step = float(det_jacobian), float(dt)
+        except (TypeError, ValueError):
+            det = step = math.nan
+        try:
+            records = tuple(proximities)
+        except TypeError:
+            records = (None,)
+        if not math.isfinite(det) or not (math.isfinite(step) and step > 0.0):
+            raise InvalidInputError(
+                "dt",
+                f"expected a finite det_jacobian and a finite dt > 0 [s], got "
+                f"{det_jacobian!r} and {dt!r}",
+            )
+        if not all(isinstance(p, Proximity) for p in records):
+            raise InvalidInputError(
+                "proximities", "expected a sequence of qpslide Proximity records"
+            )
         _fill_tick(
-            self,
-            _finite_array(angles, "angles", 1),
-            _finite_array(jacobian, "jacobian", 2),
-            _finite_array(jacobian_inverse, "jacobian_inverse", 2),
-            None,
-            None,
-            float(det_jacobian),
-            float(dt),
-            tuple(proximities),
-            state,
+            self, angles, jacobian, inverse, None, None, det, step, records, state
         )
 
     @classmethod
