@@ -88,10 +88,18 @@ class SolverFailedError(QPSlideError, RuntimeError):
     """
 
     def __init__(self, solver: str, reason: str) -> None:
-        super().__init__(
-            f"QP solver {solver!r} failed: {reason}. Use method='enumeration' "
-            "(n = 2 or 3), another solver, or fallback=True"
-        )
+        if solver in ("enumeration", "paper"):  # not a backend: the gate refused it
+            advice = (
+                "this is a bug (or rounding on the edge of the floats' range): "
+                "please report the problem"
+            )
+        else:
+            advice = (
+                "Use method='enumeration' (n = 2 or 3), another solver, or "
+                "fallback=True"
+            )
+        kind = "method" if solver in ("enumeration", "paper") else "QP solver"
+        super().__init__(f"{kind} {solver!r} failed: {reason}. {advice}")
         self.solver = solver
         self.reason = reason
 

@@ -135,10 +135,18 @@ class HalfSpaces:
                 "normals", f"rows {bad}{_named(labels, bad)} contain NaN or inf"
             )
         b = self._check_offsets(offsets, m, labels)
-        norms = np.sqrt(np.einsum("ij,ij->i", A, A))
-        huge = np.flatnonzero(np.isinf(norms))  # |a|^2 overflowed, |a| did not
-        if huge.size:
-            norms[huge] = np.hypot.reduce(A[huge], axis=1)
+        with np.errstate(over="ignore"):  # refused below
+            norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+            huge = np.flatnonzero(np.isinf(norms))  # |a|^2 overflowed; |a|?
+            if huge.size:
+                norms[huge] = np.hypot.reduce(A[huge], axis=1)
+        if huge.size and not np.isfinite(norms).all():
+            bad = np.flatnonzero(~np.isfinite(norms)).tolist()
+            raise InvalidInputError(
+                "normals",
+                f"rows {bad}{_named(labels, bad)} have a norm that overflows: "
+                "scale them down (only their direction counts, with b / |a|)",
+            )
         short = np.flatnonzero(norms < MIN_NORMAL_NORM)
         if short.size:
             bad = short.tolist()

@@ -26,6 +26,7 @@ answer the relaxed problem; ``result.relaxation`` reports the amounts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -56,8 +57,12 @@ FEAS_RTOL = 1e-9
 ACTIVE_RTOL = 1e-7
 #: Largest distance of a certified QP answer to the optimum, relative to the scale.
 ACCURACY_RTOL = 1e-7
-#: Largest accepted scale max(|v_u|, |b_i|): the solvers square it.
-MAX_SCALE = 1e150
+#: Largest accepted scale max(|v_u|, |b_i|): the solvers square it, divided by
+#: PARALLEL = 1e-12 for nearly parallel rows, and (1e140 / 1e-12)^2 is finite.
+MAX_SCALE = 1e140
+#: Below this scale, whose square could underflow, the problem is solved
+#: multiplied by a power of two (exactly).
+MIN_SCALE = 1e-140
 #: Rows relaxed by more than this (relative) in phase 1 are the conflicting ones;
 #: phase 1's regularisation relaxes consistent rows by ~1e-10 relative at most.
 CONFLICT_RTOL = 1e-7
@@ -141,8 +146,12 @@ def solve(
     v_u = as_vector(v_user, "v_user", problem.n)
     solver = _check_options(problem, method, solver, on_infeasible)
     A, b = problem.unit_normals, problem.unit_offsets
-    with np.errstate(over="ignore"):  # an overflow is refused below
-        speed = float(np.sqrt(v_u @ v_u))
+    with np.errstate(over="ignore", under="ignore"):  # both handled below
+        square = float(v_u @ v_u)
+    # |v| without over- or underflow (hypot only where the square would)
+    speed = (
+        math.sqrt(square) if 1e-280 < square < math.inf else math.hypot(*v_u.tolist())
+    )
     bmax = float(np.abs(b).max()) if b.size else 0.0
     scale = max(speed, bmax)
     if problem.m == 0 or scale == 0.0:
@@ -153,14 +162,20 @@ def solve(
             f"|v_user| or |b_i| / |a_i| reach {MAX_SCALE:.0e}: the solvers square "
             "them and would overflow; scale the problem (other units)",
         )
+    if scale < MIN_SCALE:  # their squares would underflow: solve it scaled up
+        return _solve_rescaled(
+            problem, v_u, scale, method, solver, fallback, on_infeasible
+        )
     feas_tol = FEAS_RTOL * scale
     answer = _answer(problem, b, v_u, method, solver, fallback, scale)
     relaxation = None
     if answer is None:  # infeasible
         relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
         conflict = np.flatnonzero(b - relaxed > CONFLICT_RTOL * scale)
-        if on_infeasible == "raise" or conflict.size == 0:
+        if on_infeasible == "raise":
             _raise_infeasible(problem, conflict, (b - relaxed) * problem.norms)
+        # least violation: the relaxed problem is answered even when every
+        # relaxation is below CONFLICT_RTOL (rows conflicting by a hair)
         answer = _answer(problem, relaxed, v_u, method, solver, fallback, scale)
         if answer is None:
             raise QPSlideError("the relaxed limitations are still infeasible (a bug)")
@@ -175,6 +190,43 @@ def solve(
         )
     return _result(
         problem, v_u, velocity, method, solver, scale, slack, cert, why, relaxation
+    )
+
+
+def _solve_rescaled(  # type: ignore[no-untyped-def]
+    problem, v_u, scale, method, solver, fallback, on_infeasible
+) -> SlidingResult:
+    """:func:`solve` of a problem of tiny scale, multiplied by a power of two.
+
+    ``v_u`` and ``b`` times :math:`2^k` (exact, as is the way back) bring the
+    scale near 1; the answer is that problem's divided by :math:`2^k`, checked
+    against the given rows by the same gate. ``certificate`` (``method="qp"``)
+    describes the scaled problem.
+    """
+    factor = math.ldexp(1.0, min(-math.frexp(scale)[1], 1000))  # finite
+    inner = solve(
+        HalfSpaces(problem.normals, problem.offsets * factor, problem.labels),
+        v_u * factor,
+        method=method,
+        solver=solver,
+        fallback=fallback,
+        on_infeasible=on_infeasible,
+    )
+    velocity = inner.velocity / factor
+    b = problem.unit_offsets
+    if inner.relaxation is not None:
+        b = b - inner.relaxation / factor / problem.norms
+    slack = problem.unit_normals @ velocity - b
+    if not slack.min() >= -FEAS_RTOL * scale:
+        raise SolverFailedError(
+            str(solver or method), f"answer violates a row by {-slack.min():.3g}"
+        )
+    return dataclasses.replace(
+        inner,
+        velocity=velocity,
+        v_user=v_u,
+        modified=bool(np.any(velocity != v_u)),
+        relaxation=None if inner.relaxation is None else inner.relaxation / factor,
     )
 
 
@@ -205,7 +257,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         x, y = vl
         speed = math.sqrt(x * x + y * y)
     scale = speed if speed > bmax else bmax
-    if scale == 0.0 or not scale < MAX_SCALE:
+    if not MIN_SCALE <= scale < MAX_SCALE:  # (0 included) the general path's
         return None
     tol = FEAS_RTOL * scale
     project = enumeration.project3 if n == 3 else enumeration.project2

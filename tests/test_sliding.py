@@ -322,6 +322,71 @@ def test_a_huge_normal_is_normalised_not_lost(method):
     assert r.active == (0, 1)
 
 
+def test_a_norm_beyond_the_floats_is_refused():
+    with pytest.raises(qpslide.InvalidInputError, match="overflows") as info:
+        qpslide.HalfSpaces([[1.5e308, 1.5e308, 0.0]], labels=["wall"])
+    assert info.value.argument == "normals" and "'wall'" in str(info.value)
+
+
+@pytest.mark.parametrize("method", ["enumeration", "qp", "paper"])
+@pytest.mark.parametrize("size", [1e-139, 1e-141, 1e-163, 1e-300, 5e-324])
+def test_tiny_velocities_are_projected_too(method, size):
+    # |v|^2 underflows below ~1e-154: the scale read 0 and v left unprojected
+    v = np.array([-size, size, 0.0])
+    r = qpslide.solve(qpslide.HalfSpaces([[1.0, 0.0, 0.0]]), v, method=method)
+    np.testing.assert_array_equal(r.velocity, [0.0, size, 0.0])
+    assert r.active == (0,) and r.modified
+    np.testing.assert_array_equal(r.v_user, v)
+    if method == "enumeration":  # offsets scaled the same way
+        r = qpslide.solve(
+            qpslide.HalfSpaces([[1.0, 0, 0], [0, -1.0, 0]], [1e-170, 0.0]), v
+        )
+        np.testing.assert_array_equal(r.velocity, [1e-170, 0.0, 0.0])
+
+
+def test_tiny_problems_are_the_scaled_down_unit_ones():
+    # below ~1e-154 the squared distances of the candidates underflow: unless
+    # solved scaled up, their order is lost and the answer is not the projection
+    rng = np.random.default_rng(31)
+    tiny = 2.0**-560  # ~1e-169, a power of two: scaling is exact
+    for _ in range(200):
+        A = rng.normal(size=(4, 3))
+        b = rng.normal(size=4) * (rng.uniform() < 0.5)
+        v = rng.normal(size=3)
+        try:
+            unit = qpslide.solve(qpslide.HalfSpaces(A, b), v).velocity
+        except qpslide.InfeasibleLimitationsError:
+            continue
+        small = qpslide.solve(qpslide.HalfSpaces(A, b * tiny), v * tiny).velocity
+        np.testing.assert_array_equal(small, unit * tiny)
+
+
+def test_the_largest_scale_with_the_most_parallel_rows_is_answered():
+    # the crossing of nearly parallel lines lies ~scale / PARALLEL away and the
+    # solvers square that distance (R^2 raised OverflowError on "**" at 1e145)
+    from qpslide.methods.enumeration import PARALLEL
+    from qpslide.sliding import MAX_SCALE
+
+    s = 0.99 * MAX_SCALE
+    A, b, v = [[1, 0], [1, 1.01 * PARALLEL]], [s, -s], [-s, 0.0]
+    for method in ("enumeration", "qp"):
+        np.testing.assert_allclose(
+            qpslide.slide(v, A, b, method=method), [s, 0.0], rtol=1e-12
+        )
+
+
+@pytest.mark.parametrize("method", ["enumeration", "qp"])
+def test_least_violation_answers_rows_that_conflict_by_a_hair(method):
+    # relaxations below CONFLICT_RTOL used to raise InfeasibleLimitationsError
+    # even with on_infeasible="least_violation"
+    problem = qpslide.HalfSpaces([[1, 0], [-1, 0]], [5e-9, 5e-9])
+    r = qpslide.solve(problem, [0, 1], method=method, on_infeasible="least_violation")
+    np.testing.assert_allclose(r.velocity, [0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(r.relaxation, [5e-9, 5e-9], rtol=1e-6)
+    with pytest.raises(qpslide.InfeasibleLimitationsError):
+        qpslide.solve(problem, [0, 1], method=method)
+
+
 def test_the_gate_refuses_a_nan_answer(monkeypatch):
     # whatever a method answers, the last check before returning: NaN slacks
     # compare False to everything, so "slack < -tol" would have let it out

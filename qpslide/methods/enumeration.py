@@ -711,7 +711,7 @@ def project2(
     if not violated:
         return (vx, vy)
     cands = [
-        (res[i] ** 2, vx - res[i] * rows[i][0], vy - res[i] * rows[i][1])
+        (res[i] * res[i], vx - res[i] * rows[i][0], vy - res[i] * rows[i][1])
         for i in violated
     ]
     if homogeneous:
@@ -724,7 +724,7 @@ def project2(
                 continue
             x = (offsets[i] * by - offsets[j] * ay) / det
             y = (ax * offsets[j] - bx * offsets[i]) / det
-            cands.append(((vx - x) ** 2 + (vy - y) ** 2, x, y))
+            cands.append(((vx - x) * (vx - x) + (vy - y) * (vy - y), x, y))
     cands.sort()
     for _, x, y in cands:
         for a, b in zip(rows, offsets, strict=False):
