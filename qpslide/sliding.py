@@ -15,7 +15,9 @@ Methods:
 Tolerances are relative to the problem's scale
 :math:`s = \max(\|v_u\|, \max_i |\hat b_i|)` on unit rows: an answer may violate a
 row by at most ``FEAS_RTOL * s``; this gate is applied to every answer of every
-method before it is returned.
+method before it is returned. A scale of :data:`MAX_SCALE` (1e140) or more is
+refused (the solvers square it); one below :data:`MIN_SCALE` (1e-140), whose
+squares would underflow, is solved multiplied by a power of two, exactly.
 
 Infeasible sets (possible only when some :math:`b_i > 0`) raise
 :class:`~qpslide.errors.InfeasibleLimitationsError` naming the conflicting rows, or,
