@@ -413,7 +413,7 @@ class SlidingController:
         records = tick.proximities
         if self._contact.ignore:
             skipped = self._contact.skips
-            records = [p for p in records if not skipped(p.link, p.other)]
+            records = [p for p in records if not skipped(p.link, p.other, p.kind)]
         clearance = min([p.distance for p in records], default=math.inf)
         return _step_of(
             qdot,
@@ -467,8 +467,17 @@ class SlidingController:
         Returns:
             ``(qs, ticks)``: configurations, shape (steps + 1, nq), and the
             ``steps`` :class:`ControllerStep` records.
+
+        Raises:
+            InvalidInputError: ``steps`` not a whole number >= 0; and as
+                :meth:`step`.
         """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)):
+            raise InvalidInputError("steps", f"expected a whole number, got {steps!r}")
+        if steps < 0:
+            raise InvalidInputError("steps", f"expected steps >= 0, got {steps}")
         q = self.robot.check_configuration(q0)
+        self._check(q, v_user, dt)  # also when steps = 0
         qs, ticks = [q], []
         for _ in range(int(steps)):
             out = self.step(q, v_user, dt)

@@ -403,3 +403,35 @@ def test_ignored_pairs_do_not_count_in_the_clearance():
     )
     assert seen.step(robot.home, [0, 0, 0.0], 0.01).min_clearance < 0  # base below z
     assert quiet.step(robot.home, [0, 0, 0.0], 0.01).min_clearance == float("inf")
+
+
+def test_a_self_pair_is_ignored_whichever_name_comes_first(robot):
+    # records of a self pair name its first capsule as `link`: ignoring the
+    # second one, with "*" or the pair reversed, must skip them too
+    q = robot.configuration([0.0, math.pi, 0.34])  # forearm folded to the shoulder
+    first, second = P + "link_1", P + "link_3"
+    label = f"self {first}/{second}"
+    base = SlidingController(robot, Scene(), activation="damper")
+    seen = base.step(q, [0, 0, -0.1], DT)
+    assert label in seen.problem.labels
+    assert seen.min_clearance < 0.05  # the pair's distance
+    for ignore in ([(second, "*")], [(second, first)], [(first, second)]):
+        ctrl = SlidingController(robot, Scene(), activation="damper", ignore=ignore)
+        step = ctrl.step(q, [0, 0, -0.1], DT)
+        assert label not in step.problem.labels
+        assert step.min_clearance == math.inf  # nothing else near
+
+
+@pytest.mark.parametrize("steps", [2.7, -1, math.nan, None, "3", True])
+def test_rollout_refuses_a_bad_number_of_steps(robot, steps):
+    with pytest.raises(InvalidInputError, match="steps"):
+        SlidingController(robot, Scene()).rollout(robot.home, [0.1, 0, 0], DT, steps)
+
+
+def test_rollout_checks_its_inputs_even_for_zero_steps(robot):
+    ctrl = SlidingController(robot, Scene())
+    qs, ticks = ctrl.rollout(robot.home, [0.1, 0, 0], DT, np.int64(0))
+    assert qs.shape == (1, robot.nq) and ticks == []
+    for v, dt in (([math.nan, 0, 0], DT), ([0.1, 0, 0], -0.01)):
+        with pytest.raises(InvalidInputError):
+            ctrl.rollout(robot.home, v, dt, 0)

@@ -157,7 +157,9 @@ class _Metrics:
     def observe(self, tick, state, task, v_u, v_m, problem, dt) -> None:  # type: ignore[no-untyped-def]
         self.ticks += 1
         protected = [
-            p.distance for p in tick.proximities if not self.skips(p.link, p.other)
+            p.distance
+            for p in tick.proximities
+            if not self.skips(p.link, p.other, p.kind)
         ]
         d_min = min(protected, default=math.inf)
         self.min_clearance = min(self.min_clearance, d_min)

@@ -89,9 +89,17 @@ class ContactLimitation:
         # (kind, link, other) -> (capsule, other capsule or None, label)
         self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
 
-    def skips(self, link: str, other: str) -> bool:
-        """True when records of ``link`` against ``other`` are ignored."""
-        return link in self._ignored_links or (link, other) in self.ignore
+    def skips(self, link: str, other: str, kind: str = "") -> bool:
+        """True when records of ``link`` against ``other`` are ignored.
+
+        A self pair (``kind="self"``) is one pair whichever capsule a record
+        names first: ``(a, "*")`` and ``(a, b)`` also skip the record of ``b``
+        against ``a``.
+        """
+        ignored = self._ignored_links
+        if link in ignored or (link, other) in self.ignore:
+            return True
+        return kind == "self" and (other in ignored or (other, link) in self.ignore)
 
     def _pair(self, kind: str, link: str, other: str) -> tuple[int, int | None, str]:
         """``(capsule, other capsule or None, label)`` of a record (kept).
@@ -128,7 +136,7 @@ class ContactLimitation:
         d_i = self.activation.detection_distance
         records = [p for p in tick.proximities if p.distance < d_i]
         if self.ignore:
-            records = [p for p in records if not self.skips(p.link, p.other)]
+            records = [p for p in records if not self.skips(p.link, p.other, p.kind)]
         if not records:
             return Rows.empty()
         pairs = [self._pair(p.kind, p.link, p.other) for p in records]
