@@ -107,6 +107,10 @@ class ControllerStep:
         unavoidable: Labels of violated limitations no end-effector velocity can
             reduce (zero-normal rows with b > 0, dropped).
         det_jacobian: :math:`\det J` at ``q`` [m³].
+        slowed: Labels of violated limitations left more slowly than their
+            recovery speed asks, which would have needed an end-effector speed
+            above ``max_recovery_speed`` (:meth:`Rows.capped
+            <qpslide.limitations.Rows.capped>`).
     """
 
     qdot: np.ndarray
@@ -119,6 +123,7 @@ class ControllerStep:
     proximities: tuple[Proximity, ...] = ()
     unavoidable: tuple[str, ...] = ()
     det_jacobian: float = math.nan
+    slowed: tuple[str, ...] = ()
 
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
@@ -190,6 +195,10 @@ class SlidingController:
             singularity (rows start this far from the limit).
         joint_damper_gain: Angular :math:`\xi` [rad/s] > 0 (``"damper"``).
         joint_recovery_speed: [rad/s] >= 0.
+        max_recovery_speed: Largest end-effector speed [m/s] > 0 that leaving
+            a violated limitation may ask: where the end-effector barely moves
+            the limitation's point, its recovery is slowed to this instead of
+            an unbounded speed (``step.slowed`` names those limitations).
         elbow_margin: Closest allowed :math:`|\theta_3 - \pi|` [rad] > 0;
             ``None`` disables the elbow limitation. Used for ``jaco3`` only
             (the robot whose singular set is known); for another robot, pass an
@@ -226,6 +235,7 @@ class SlidingController:
         joint_margin: float = 0.1,
         joint_damper_gain: float = 0.5,
         joint_recovery_speed: float = 0.2,
+        max_recovery_speed: float = 0.25,
         elbow_margin: float | None = 0.15,
         shoulder_radius: float | None = 0.1,
         self_pairs: Sequence[tuple[str, str]] | None = None,
@@ -303,6 +313,9 @@ class SlidingController:
             )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
+        self.max_recovery_speed = _positive(
+            "max_recovery_speed", max_recovery_speed, "m/s"
+        )
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
@@ -381,9 +394,12 @@ class SlidingController:
         """Every limitation's rows, stacked, and the validated problem (stage 3).
 
         The problem is built separately from solving it, so that a caller (a
-        baseline, a notebook) can process the same rows another way.
+        baseline, a notebook) can process the same rows another way. No
+        recovery asks more than ``max_recovery_speed`` of the end-effector
+        (:meth:`Rows.capped <qpslide.limitations.Rows.capped>`).
         """
         rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
+        rows = rows.capped(self.max_recovery_speed)
         return rows, rows.halfspaces()
 
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
@@ -426,6 +442,7 @@ class SlidingController:
             tick.proximities,
             rows.unavoidable,
             tick.det_jacobian,
+            rows.slowed,
         )
 
     def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:

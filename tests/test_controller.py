@@ -435,3 +435,53 @@ def test_rollout_checks_its_inputs_even_for_zero_steps(robot):
     for v, dt in (([math.nan, 0, 0], DT), ([0.1, 0, 0], -0.01)):
         with pytest.raises(InvalidInputError):
             ctrl.rollout(robot.home, v, dt, 0)
+
+
+def test_a_recovery_the_hand_can_barely_drive_is_slowed_not_spun(robot):
+    # link_1 below a table tilted 0.57 deg: the end-effector barely moves its
+    # witness point, so leaving at recovery_speed needed ~190 m/s (330 rad/s)
+    table = HalfSpaceZone(point=(0, 0, 0.2), normal=(0, 0.01, 1), name="table")
+    label = f"zone table @ {P}link_1"
+    for cap in (0.25, 0.05):
+        ctrl = SlidingController(
+            robot,
+            Scene([table]),
+            activation="damper",
+            ignore=[(P + "link_base", "*")],
+            max_recovery_speed=cap,
+        )
+        q, before = robot.home, None
+        for _ in range(5):
+            step = ctrl.step(q, [0.0, 0.0, 0.0], DT)
+            assert np.linalg.norm(step.velocity) <= cap * (1 + 1e-9)
+            assert np.abs(step.qdot).max() < 1.0  # rad/s
+            assert step.slowed == (label,) and label in step.active
+            if before is not None:
+                assert step.min_clearance >= before - 1e-12  # never worse
+            before = step.min_clearance
+            q = robot.integrate(q, step.qdot, DT)
+    with pytest.raises(InvalidInputError, match="max_recovery_speed"):
+        SlidingController(robot, Scene(), max_recovery_speed=0.0)
+
+
+def test_rows_capped_lowers_only_the_recoveries_that_ask_too_much():
+    import pickle
+
+    from qpslide.limitations import Rows
+
+    rows = Rows.of_floats(
+        [(1e-3, 0.0, 0.0), (0.0, 2.0, 0.0), (0.0, 0.0, 1e-3), (1.0, 1.0, 0.0)],
+        [0.02, 0.02, -0.5, math.nan],
+        ["tiny", "fine", "approach", "broken"],
+    )
+    capped = rows.capped(0.25)
+    a, b = capped.floats()
+    assert b[0] == pytest.approx(0.25e-3) and b[1:3] == (0.02, -0.5)
+    assert math.isnan(b[3]) and a == rows.floats()[0]
+    assert capped.slowed == ("tiny",) and rows.slowed == ()
+    assert rows.capped(100.0) is rows  # nothing to lower
+    again = pickle.loads(pickle.dumps(capped))
+    assert again.slowed == ("tiny",)
+    np.testing.assert_array_equal(again.offsets, capped.offsets)  # (NaN too)
+    both = Rows.concatenate([capped, Rows.of_floats([(1.0, 0, 0)], [0.0], ["x"])])
+    assert both.slowed == ("tiny",)

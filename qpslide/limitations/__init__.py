@@ -273,12 +273,16 @@ class Rows:
         labels: One label per row.
         unavoidable: Labels of dropped rows (zero normal) whose offset was > 0:
             violations no end-effector velocity can reduce.
+        slowed: Labels of rows whose offset :meth:`capped` lowered: violations
+            the end-effector could only reduce at the asked rate by moving too
+            fast.
     """
 
-    __slots__ = ("_floats", "_normals", "_offsets", "labels", "unavoidable")
+    __slots__ = ("_floats", "_normals", "_offsets", "labels", "slowed", "unavoidable")
 
     labels: tuple[str, ...]
     unavoidable: tuple[str, ...]
+    slowed: tuple[str, ...]
 
     def __init__(
         self,
@@ -289,7 +293,7 @@ class Rows:
     ) -> None:
         a = _readonly(np.array(normals, dtype=float).reshape(-1, 3))
         b = _readonly(np.array(offsets, dtype=float).reshape(-1))
-        _fill(self, None, a, b, tuple(labels), tuple(unavoidable))
+        _fill(self, None, a, b, tuple(labels), tuple(unavoidable), ())
 
     @classmethod
     def _of(
@@ -297,10 +301,11 @@ class Rows:
         floats: tuple[tuple, tuple],
         labels: tuple[str, ...],
         unavoidable: tuple[str, ...] = (),
+        slowed: tuple[str, ...] = (),
     ) -> Rows:
         """Rows from floats the library built and checked (tuples, not copied)."""
         rows = cls.__new__(cls)
-        _fill(rows, floats, None, None, labels, unavoidable)
+        _fill(rows, floats, None, None, labels, unavoidable, slowed)
         return rows
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -311,7 +316,8 @@ class Rows:
 
     def __reduce__(self) -> tuple[object, tuple[object, ...]]:
         """Pickle and copy through :meth:`_of`."""
-        return (Rows._of, (self.floats(), self.labels, self.unavoidable))
+        floats = self.floats()
+        return (Rows._of, (floats, self.labels, self.unavoidable, self.slowed))
 
     @property
     def normals(self) -> np.ndarray:
@@ -421,6 +427,41 @@ class Rows:
             (normals, offsets),
             tuple(lab for p in parts for lab in p.labels),
             tuple(lab for p in parts for lab in p.unavoidable),
+            tuple(lab for p in parts for lab in p.slowed),
+        )
+
+    def capped(self, speed: float) -> Rows:
+        r"""These rows, no recovery asking the end-effector for more than ``speed``.
+
+        A row :math:`a^T v \ge b` with :math:`b > 0` (leaving a violated
+        limitation) needs a speed of at least :math:`b / \|a\|` [m/s] along
+        :math:`a / \|a\|`. Where the end-effector barely moves the limitation's
+        point (:math:`\|a\|` tiny), that is an unbounded speed; the offset is
+        then lowered to :math:`speed \cdot \|a\|`: the violation is reduced
+        more slowly, never increased. The lowered rows' labels are added to
+        :attr:`slowed`. Rows with :math:`b \le 0` are untouched.
+
+        Args:
+            speed: Largest end-effector speed [m/s] a recovery may ask, > 0.
+        """
+        normals, offsets = self.floats()
+        if not offsets or not max(offsets) > 0.0:
+            return self
+        lowered, slowed = [], []
+        for (x, y, z), b, label in zip(normals, offsets, self.labels, strict=True):
+            if b > 0.0:
+                limit = speed * math.sqrt(x * x + y * y + z * z)
+                if b > limit:  # (False for NaN: HalfSpaces refuses those)
+                    b = limit
+                    slowed.append(label)
+            lowered.append(b)
+        if not slowed:
+            return self
+        return Rows._of(
+            (normals, tuple(lowered)),
+            self.labels,
+            self.unavoidable,
+            self.slowed + tuple(slowed),
         )
 
     def halfspaces(self) -> HalfSpaces:
@@ -454,7 +495,9 @@ def _finite_array(value: object, name: str, ndim: int) -> np.ndarray:
 
 
 #: Fills a new ``Rows``'s slots (its ``__setattr__`` refuses every assignment).
-_fill = slot_filler(Rows, ("_floats", "_normals", "_offsets", "labels", "unavoidable"))
+_fill = slot_filler(
+    Rows, ("_floats", "_normals", "_offsets", "labels", "unavoidable", "slowed")
+)
 #: The same for a ``TickInput``, and each slot's setter for the values it builds
 #: on first read.
 _fill_tick = slot_filler(
