@@ -31,8 +31,9 @@ Sections:
    records, the floor of a Python tick on Pinocchio and coal.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
 
-Ratios are measured in one run, side by side: this 2-core machine drifts by
-~30 % between runs.
+Ratios are measured in one run, side by side, the routes (and the tick's
+scenes) interleaved repeat by repeat so that a slow spell hits all of them:
+this 2-core machine drifts by ~30 % between runs and for seconds within one.
 """
 
 from __future__ import annotations
@@ -214,7 +215,7 @@ def compare_routes(
         qpslide.solve(p, v, on_infeasible="least_violation").velocity
         for p, v in problems
     ]
-    out = {}
+    calls: dict[str, tuple[Route, list[tuple]]] = {}
     for route, backend in table.items():
         if backend is None:
             fn: Route = enumeration.project3
@@ -234,7 +235,18 @@ def compare_routes(
                 (np.array(p.unit_normals), p.unit_offsets.copy(), v.copy())
                 for p, v in problems
             ]
-        t, answers = time_calls(fn, args, repeats)
+        calls[route] = (fn, args)
+    # Routes interleaved, one pass over the problems each per repeat: a slow
+    # spell of the machine then hits every route, not one (the ratios hold).
+    times: dict[str, list[np.ndarray]] = {route: [] for route in calls}
+    last: dict[str, list[Any]] = {}
+    for _ in range(repeats):
+        for route, (fn, args) in calls.items():
+            t, last[route] = time_calls(fn, args, 1)
+            times[route].append(t)
+    out = {}
+    for route in calls:
+        t, answers = np.concatenate(times[route]), last[route]
         errors, bad, first = [], 0, ""
         for a, e in zip(answers, exact, strict=True):
             x = None if isinstance(a, Exception) or a is None else np.asarray(a, float)
