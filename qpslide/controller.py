@@ -29,6 +29,12 @@ zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
 above it up to :math:`O(dt^2)` per tick (exactly for the angular ones). With
 ``activation="paper"`` a detected limitation is not approached any further
 (b = 0): the robot stops approaching once within the detection distance.
+
+Known gaps of these guarantees: each (capsule, limitation) pair has one witness
+point, so a capsule parallel to a surface can cross at its other end by O(dt);
+and a tick moving a link farther than ``detection_distance - safety_distance``
+can meet a limitation not yet detected. Leaving a violated limitation never asks
+more than ``max_recovery_speed`` of the end-effector (``step.slowed``).
 """
 
 from __future__ import annotations
