@@ -71,13 +71,15 @@ class TickInput:
     its arrays on first read; built from arrays (the constructor), its float
     lanes are read off them on first use. Either way the values are the same.
 
+    The constructor copies its arrays (read-only copies of its own).
+
     Args:
         state: The kinematics of the tick's configuration.
-        angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``); the
-            arrays are copied.
-        jacobian: End-effector Jacobian :math:`J`, shape (3, 3) [m/rad],
-            base frame.
-        jacobian_inverse: :math:`J^{-1}`, shape (3, 3) [rad/m].
+        angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``).
+        jacobian: End-effector Jacobian :math:`J`, shape (3, nv) [m/rad],
+            base frame (3 x 3 for the controller's arms).
+        jacobian_inverse: :math:`J^{-1}` (or a right inverse), shape (nv, 3)
+            [rad/m].
         det_jacobian: :math:`\det J` [m^3].
         proximities: The proximity records of the tick (distance < d_i).
         dt: The tick's duration [s], > 0.
@@ -86,7 +88,7 @@ class TickInput:
         state, angles, jacobian, jacobian_inverse, det_jacobian, proximities,
             dt: As above; the arrays are read-only.
         angle_values: ``angles`` as nv Python floats (a tuple).
-        jacobian_inverse_rows: :math:`J^{-1}` as 3 rows of 3 Python floats.
+        jacobian_inverse_rows: :math:`J^{-1}` as nv rows of 3 Python floats.
 
     Raises:
         InvalidInputError: An array that is not finite or of the wrong shape, a
@@ -219,7 +221,7 @@ class TickInput:
 
     @property
     def jacobian_inverse_rows(self) -> tuple[tuple[float, float, float], ...]:
-        """:math:`J^{-1}` [rad/m] as 3 rows of 3 Python floats."""
+        """:math:`J^{-1}` [rad/m] as nv rows of 3 Python floats."""
         if self._jacobian_inverse_rows is None:
             rows = np.asarray(self._jacobian_inverse, dtype=float).tolist()
             self._keep("_jacobian_inverse_rows", tuple(map(tuple, rows)))
