@@ -185,14 +185,24 @@ def solve(
         relaxation = (problem.unit_offsets - relaxed) * problem.norms
     velocity, cert, why = answer
     slack = A @ velocity - b
-    if not slack.min() >= -feas_tol:  # the gate (NaN fails it too): nothing
-        # that violates a row leaves
-        raise SolverFailedError(
-            str(solver or method), f"answer violates a row by {-slack.min():.3g}"
-        )
+    _gate(slack, feas_tol, solver or method)
     return _result(
         problem, v_u, velocity, method, solver, scale, slack, cert, why, relaxation
     )
+
+
+def _gate(slack: np.ndarray, tol: float, route: str) -> None:
+    """The gate: nothing that violates a row by more than ``tol`` leaves.
+
+    ``not slack >= -tol`` so that NaN slacks fail it too.
+
+    Raises:
+        SolverFailedError: A slack below ``-tol`` (or NaN).
+    """
+    if not slack.min() >= -tol:
+        raise SolverFailedError(
+            str(route), f"answer violates a row by {-slack.min():.3g}"
+        )
 
 
 def _solve_rescaled(  # type: ignore[no-untyped-def]
@@ -218,11 +228,7 @@ def _solve_rescaled(  # type: ignore[no-untyped-def]
     b = problem.unit_offsets
     if inner.relaxation is not None:
         b = b - inner.relaxation / factor / problem.norms
-    slack = problem.unit_normals @ velocity - b
-    if not slack.min() >= -FEAS_RTOL * scale:
-        raise SolverFailedError(
-            str(solver or method), f"answer violates a row by {-slack.min():.3g}"
-        )
+    _gate(problem.unit_normals @ velocity - b, FEAS_RTOL * scale, solver or method)
     return dataclasses.replace(
         inner,
         velocity=velocity,
