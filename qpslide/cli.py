@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from qpslide.experiment.conditions import CONDITIONS
+from qpslide.experiment.participants import ESCAPE_CHOICES
 from qpslide.halfspaces import HalfSpaces
 from qpslide.methods.qp import installed_solvers
 from qpslide.methods.sequential import sequential_rule
@@ -72,22 +73,49 @@ def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
 
     from qpslide.experiment import figures
     from qpslide.experiment.runner import run_experiment, summarise, table, write_json
-    from qpslide.experiment.task import default_task
+    from qpslide.experiment.task import TASKS
 
+    w = out.write  # type: ignore[attr-defined]
+    if args.sensitivity:
+        from qpslide.experiment.sensitivity import run_sensitivity, sensitivity_table
+
+        rows = run_sensitivity(
+            participants=args.participants,
+            trials=args.trials,
+            seed=args.seed,
+            progress=not args.quiet,
+        )
+        w(
+            "Sensitivity (operator models, not people): stop against slide, "
+            f"{args.participants} participants, seed {args.seed}\n\n"
+            + sensitivity_table(rows)
+            + "\n"
+        )
+        if args.json:
+            import json
+
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps({"sensitivity": rows}, indent=1))
+            w(f"\nwrote {args.json}\n")
+        return 0
     operators = ("full", "divided") if args.operator == "all" else (args.operator,)
     conditions = tuple(args.condition) if args.condition else CONDITIONS
+    task = TASKS[args.task]()
     results, paths = run_experiment(
+        participants=args.participants,
         trials=args.trials,
         seed=args.seed,
         operators=operators,
         conditions=conditions,
+        escape=args.escape,
         progress=not args.quiet,
+        task=task,
     )
-    summary = summarise(results)
-    w = out.write  # type: ignore[attr-defined]
+    summary = summarise(results, args.seed)
     w(
-        "Simulated experiment (operator models, not people): jaco3, task of "
-        "qpslide.experiment.task\n\n" + table(summary) + "\n"
+        "Simulated experiment (operator models, not people): jaco3, task "
+        f"{args.task!r}, {args.participants} participants, escape {args.escape!r}, "
+        f"seed {args.seed}\n\n" + table(summary) + "\n"
     )
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -95,7 +123,7 @@ def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
         figures.time_vs_errors(results, op, out_dir / f"time_vs_errors_{op}.png")
         for op in operators
     ]
-    written.append(figures.top_view(default_task(), paths, out_dir / "top_view.png"))
+    written.append(figures.top_view(task, paths, out_dir / "top_view.png"))
     if args.json:
         write_json(Path(args.json), results, summary)
         written.append(Path(args.json))
@@ -113,10 +141,39 @@ def main(argv: Sequence[str] | None = None) -> int:
         "experiment", help="the paper's experiment, simulated (main job)"
     )
     exp.add_argument(
+        "--participants",
+        type=_positive_int,
+        default=13,
+        help="simulated participants, each with its own drawn parameters "
+        "(default 13, as in the paper)",
+    )
+    exp.add_argument(
         "--trials",
         type=_positive_int,
-        default=6,
-        help="trials per condition and operator",
+        default=1,
+        help="trials per participant, condition and attention level (default 1)",
+    )
+    exp.add_argument(
+        "--escape",
+        choices=ESCAPE_CHOICES,
+        default="mixed",
+        help="how an operator gets out of a stop: random detour, along what "
+        "stopped it, informed (plans around the visible obstacles), or mixed "
+        "(a third of the participants each; default)",
+    )
+    exp.add_argument(
+        "--task",
+        choices=("paper", "singularities"),
+        default="paper",
+        help="the way points: 'paper' (the Fig. 6-like scene) or 'singularities' "
+        "(way points over the base and at full reach)",
+    )
+    exp.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="instead of the table, the stop/slide ratio and error difference "
+        "under each escape and operator parameter (10 reruns of stop and slide; "
+        "about 15 minutes with 13 participants on 2 cores)",
     )
     exp.add_argument("--seed", type=int, default=0, help="seed of the first trial")
     exp.add_argument("--operator", choices=("full", "divided", "all"), default="all")

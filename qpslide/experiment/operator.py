@@ -3,7 +3,8 @@ r"""Simulated operators: the person at the joystick, as a documented, seeded mod
 These are models, not people. A trial's operator steers the end-effector toward
 the next way point at joystick speed, around the *unprotected* cylinders (which
 the controller does not know), and reacts as a person would when the robot does
-not move as commanded.
+not move as commanded. Each participant has its own parameters
+(:mod:`qpslide.experiment.participants` draws them).
 
 The model, per decision (all parameters in :class:`OperatorModel`):
 
@@ -17,28 +18,52 @@ The model, per decision (all parameters in :class:`OperatorModel`):
   noise, an Ornstein-Uhlenbeck process of standard deviation ``direction_noise``
   and time constant ``noise_time``.
 * **Stuck**: if the end-effector moved less than ``stuck_ratio`` of what was
-  commanded since the last decision, the operator tries another direction: a
-  random unit vector perpendicular to the aim, backing off by
-  :data:`DETOUR_BACKOFF` of the aim, held for ``detour_time``; then aims again.
+  commanded since the last decision, the operator *escapes* for ``detour_time``
+  seconds, then aims again. How, is the participant's ``escape`` habit:
+
+  - ``"random"``: a random unit vector perpendicular to the aim, backing off by
+    ``backoff`` of the aim, held for the whole detour; nothing is remembered.
+  - ``"along"``: along whatever stopped the robot: at every decision of the
+    escape, the aim with its components into the perceived limitations removed
+    (the limitations the aim pushes into), plus an outward push of ``push``
+    along their normals. If nothing is perceived (or the aim points straight
+    into a corner), a random detour.
+  - ``"informed"``: the operator knows the *visible* protected obstacles (the
+    table, block, prism, wall, post: not the joint limits, singularities or
+    self pairs) and plans around them: whenever one is detected near the arm and
+    the aim pushes into it, the aim is bent along it (as for ``along``) *before*
+    the robot stops. When stuck anyway (an internal limitation, a corner), a
+    random detour.
+
+  **No escape reads which condition is running.** What the operator perceives
+  (:class:`Percept`) is built from the scene's geometry and the arm's state by
+  the same (paper-activation) rows in every condition
+  (:func:`qpslide.experiment.trial.run_trial`): a person sees what the arm
+  touches, whatever the controller then does with it.
 * **Lapses** (divided attention): at each decision, with probability
   ``lapse_rate * interval``, attention goes to the secondary task for a duration
   drawn uniformly from ``lapse_duration``; the last command is held meanwhile
   (the robot keeps going where it was going).
 * **Secondary task** (the paper's colour naming): a colour every
-  ``colour_period`` s, omitted with probability ``omit_busy`` while the operator
-  is stuck or on a detour, ``omit_free`` otherwise, and named wrongly with
-  probability ``wrong``. Error score (the paper's): 2 per omission, 1 per wrong
-  name, 3 per collision with an unprotected cylinder.
+  ``colour_period`` s, omitted with probability ``omit_free``, plus
+  ``omit_while_stuck`` while the operator is escaping (the robot did not
+  follow), and named wrongly with probability ``wrong``. Error score (the
+  paper's): 2 per omission, 1 per wrong name, 3 per collision with an
+  unprotected cylinder. The same draws also give the colours' outcomes had
+  ``omit_while_stuck`` been 0 (``omissions_unstressed``, ...): the command never
+  depends on the colours, so that is the exact same trial without the assumption.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Share of the aim an operator backs off by while on a detour.
-DETOUR_BACKOFF = 0.3
+#: The escape habits an operator may have (``mixed`` is a share of each across
+#: participants, see :mod:`qpslide.experiment.participants`).
+ESCAPES = ("random", "along", "informed")
 
 
 @dataclass(frozen=True)
@@ -56,12 +81,15 @@ class OperatorModel:
             around it [m].
         stuck_ratio: Fraction of the commanded motion under which the robot is
             "not moving as commanded".
-        detour_time: How long a detour is held [s].
+        escape: ``"random"``, ``"along"`` or ``"informed"`` (see the module).
+        detour_time: How long an escape is held [s].
+        backoff: Share of the aim a random detour backs off by.
+        push: Outward push of an ``along``/``informed`` escape, per unit aim.
         lapse_rate: Attention lapses per second (0: full attention).
         lapse_duration: Range of a lapse's duration [s].
         colour_period: Period of the secondary task [s] (0: no secondary task).
-        omit_busy: Probability of omitting a colour while stuck or detouring.
-        omit_free: Probability of omitting a colour otherwise.
+        omit_free: Probability of omitting a colour.
+        omit_while_stuck: Extra probability of omitting a colour while escaping.
         wrong: Probability of naming a colour wrongly.
     """
 
@@ -73,27 +101,16 @@ class OperatorModel:
     slow_radius: float = 0.06
     avoid_radius: float = 0.10
     stuck_ratio: float = 0.3
+    escape: str = "random"
     detour_time: float = 1.0
+    backoff: float = 0.3
+    push: float = 0.2
     lapse_rate: float = 0.0
     lapse_duration: tuple[float, float] = (0.4, 1.2)
     colour_period: float = 0.0
-    omit_busy: float = 0.0
     omit_free: float = 0.0
+    omit_while_stuck: float = 0.0
     wrong: float = 0.0
-
-
-FULL_ATTENTION = OperatorModel("full")
-DIVIDED_ATTENTION = OperatorModel(
-    "divided",
-    reaction_time=0.4,
-    direction_noise=0.25,
-    lapse_rate=0.25,
-    colour_period=2.0,
-    omit_busy=0.35,
-    omit_free=0.05,
-    wrong=0.05,
-)
-OPERATORS = {"full": FULL_ATTENTION, "divided": DIVIDED_ATTENTION}
 
 
 @dataclass(frozen=True)
@@ -109,6 +126,21 @@ class CylinderView:
     radius: float
 
 
+@dataclass(frozen=True)
+class Percept:
+    """What the operator perceives of the protected limitations near the arm.
+
+    Attributes:
+        normals: Unit directions of end-effector motion that move the arm away
+            from each detected limitation, shape (m, 3), base frame.
+        visible: Shape (m,): True for a visible obstacle or zone, False for an
+            internal limitation (joint limit, singularity, self pair).
+    """
+
+    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    visible: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
 class Operator:
     """One operator during one trial (stateful, seeded by ``rng``).
 
@@ -118,6 +150,8 @@ class Operator:
     """
 
     def __init__(self, model: OperatorModel, rng: np.random.Generator) -> None:
+        if model.escape not in ESCAPES:
+            raise ValueError(f"unknown escape {model.escape!r}; one of {ESCAPES}")
         self.model = model
         self.rng = rng
         self.command = np.zeros(3)
@@ -126,15 +160,21 @@ class Operator:
         self._last_position: np.ndarray | None = None
         self._detour_until = -1.0
         self._detour = np.zeros(3)
+        self._random_detour = True
         self._lapse_until = -1.0
         self._next_colour = model.colour_period if model.colour_period > 0 else np.inf
         self.omissions = 0
         self.wrong_names = 0
+        # the same colours' outcomes had omit_while_stuck been 0 (same draws)
+        self.omissions_unstressed = 0
+        self.wrong_names_unstressed = 0
+        self.escapes = 0
+        self.escape_time = 0.0
         self._now = 0.0
 
     @property
     def busy(self) -> bool:
-        """True while the operator is on a detour (the robot did not follow)."""
+        """True while the operator is escaping (the robot did not follow)."""
         return self._now < self._detour_until
 
     def act(
@@ -143,6 +183,7 @@ class Operator:
         position: np.ndarray,
         target: np.ndarray,
         cylinders: list[CylinderView],
+        percept: Callable[[], Percept] = Percept,
     ) -> np.ndarray:
         """The command at time ``t`` [s]: end-effector velocity, shape (3,) [m/s].
 
@@ -151,6 +192,9 @@ class Operator:
             position: End-effector position now, shape (3,) [m].
             target: The next way point, shape (3,) [m].
             cylinders: The unprotected cylinders the operator avoids.
+            percept: Called (at most once per decision, only by the escapes that
+                need it) for what the operator perceives of the protected
+                limitations now.
         """
         self._now = t
         self._secondary_task(t)
@@ -163,16 +207,31 @@ class Operator:
             return self.command
         aim = self._aim(position, target, cylinders)
         self._update_noise(interval)
+        seen: Percept | None = None
+        if m.escape == "informed":
+            seen = percept()
+            aim = _along(aim, seen, seen.visible, m.push)
         if self._stuck(position, interval) and t >= self._detour_until:
             self._detour_until = t + m.detour_time
+            self.escapes += 1
+            self.escape_time += m.detour_time
+            self._random_detour = m.escape != "along"
             self._detour = _perpendicular_unit(aim, self.rng)
         direction = aim + self._noise * np.linalg.norm(aim)
-        if t < self._detour_until:  # sideways, backing off a little
-            direction = (
-                self._detour
-                - DETOUR_BACKOFF * aim / max(np.linalg.norm(aim), 1e-12)
-                + self._noise
-            ) * np.linalg.norm(aim)
+        if t < self._detour_until:
+            if not self._random_detour:  # along what stopped it, re-read each time
+                seen = percept() if seen is None else seen
+                slid = _along(aim, seen, np.ones(len(seen.visible), bool), m.push)
+                if np.linalg.norm(slid) < 0.2 * np.linalg.norm(aim):
+                    self._random_detour = True  # cornered: try another way
+                else:
+                    direction = slid + self._noise * np.linalg.norm(aim)
+            if self._random_detour:  # sideways, backing off a little
+                direction = (
+                    self._detour
+                    - m.backoff * aim / max(np.linalg.norm(aim), 1e-12)
+                    + self._noise
+                ) * np.linalg.norm(aim)
         norm = np.linalg.norm(direction)
         speed = m.speed * min(1.0, np.linalg.norm(target - position) / m.slow_radius)
         self.command = direction / norm * speed if norm > 0 else np.zeros(3)
@@ -214,13 +273,45 @@ class Operator:
     def _secondary_task(self, t: float) -> None:
         m = self.model
         while t >= self._next_colour:
-            p_omit = m.omit_busy if self.busy else m.omit_free
+            p_omit = m.omit_free + (m.omit_while_stuck if self.busy else 0.0)
             u = self.rng.random()
             if u < p_omit:
                 self.omissions += 1
             elif u < p_omit + m.wrong:
                 self.wrong_names += 1
+            if u < m.omit_free:
+                self.omissions_unstressed += 1
+            elif u < m.omit_free + m.wrong:
+                self.wrong_names_unstressed += 1
             self._next_colour += m.colour_period
+
+
+def _along(aim: np.ndarray, seen: Percept, use: np.ndarray, push: float) -> np.ndarray:
+    r"""The aim slid along the perceived limitations it pushes into.
+
+    A person's, not the exact projection: each normal :math:`n` with
+    :math:`n^T a < 0` has its component removed in turn (twice over, so that two
+    surfaces meeting at an edge are both followed), then ``push * |aim|`` is added
+    along the sum of those normals.
+    """
+    normals = seen.normals[use]
+    if not len(normals):
+        return aim
+    scale = np.linalg.norm(aim)
+    slid = aim.copy()
+    hit = np.zeros(len(normals), bool)
+    for _ in range(2):
+        for i, n in enumerate(normals):
+            into = n @ slid
+            if into < 0:
+                slid = slid - into * n
+                hit[i] = True
+    if hit.any():
+        out = normals[hit].sum(axis=0)
+        size = np.linalg.norm(out)
+        if size > 0:
+            slid = slid + push * scale * out / size
+    return slid
 
 
 def _perpendicular_unit(aim: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -98,3 +98,46 @@ def default_task() -> Task:
     return Task(
         protected, unprotected, waypoints, np.array([0.0, np.pi, np.pi / 2]), ignore
     )
+
+
+def singularity_task() -> Task:
+    """A second task, in which the paper's two singularities shape the paths.
+
+    The same table (protected), no unprotected cylinder, and four way points:
+
+    * S1, in front of the base, then S2, behind it: the straight line from S1 to
+      S2 passes 5 cm from joint 1's axis, inside the shoulder singularity's
+      detection band (the end-effector kept 0.11 m from the axis, detected from
+      0.16 m), so the path must go round the axis;
+    * S3, 3.8 cm *beyond* the arm's reach at the elbow singularity's detection
+      edge (joint 3 at pi - 0.25 rad, 0.977 m from joint 2's axis), as a person
+      reaching for something a little too far: the hand arrives on the stretched-
+      arm limitation and must slide along it to come within the 4 cm of S3;
+    * S4, back in, low in front on the left.
+    """
+    protected = Scene(
+        [HalfSpaceZone(point=(0.0, 0.0, 0.05), normal=(0.0, 0.0, 1.0), name="table")],
+        detection_distance=0.05,
+    )
+    shoulder = np.array([0.0, 0.0, 0.2755])  # joint 2's axis at joint 1's (jaco3)
+    reach = np.array([0.9, -0.44, 0.0])
+    reach = reach / np.linalg.norm(reach) * np.cos(0.2) + [0.0, 0.0, np.sin(0.2)]
+    waypoints = np.array(
+        [
+            [0.12, -0.28, 0.75],  # S1: in front of the base, high
+            [-0.02, 0.28, 0.75],  # S2: behind it: round joint 1's axis (shoulder)
+            shoulder + (0.977 + 0.038) * reach,  # S3: just beyond reach (elbow)
+            [-0.30, -0.50, 0.40],  # S4: back in, front left
+        ]
+    )
+    return Task(
+        protected,
+        Scene([], detection_distance=0.05),
+        waypoints,
+        np.array([0.0, np.pi, np.pi / 2]),
+        (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table")),
+    )
+
+
+#: The tasks of ``qpslide experiment --task``.
+TASKS = {"paper": default_task, "singularities": singularity_task}

@@ -2,8 +2,12 @@
 
 The loop, every tick of ``dt`` seconds:
 
-1. the operator looks at the end-effector and sets the command ``v_u``;
-2. the controller builds the tick's rows (kinematics, proximity, limitations);
+1. the controller builds the tick's rows (kinematics, proximity, limitations);
+2. the operator looks at the end-effector and sets the command ``v_u``; what it
+   perceives of the protected limitations
+   (:class:`~qpslide.experiment.operator.Percept`) comes from the
+   paper-activation rows of the arm's state, built the same way in every
+   condition, so that no escape depends on which condition is running;
 3. the condition turns ``v_u`` into the velocity ``v_m`` sent to the robot
    (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``;
 4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
@@ -12,6 +16,10 @@ The loop, every tick of ``dt`` seconds:
    trial as not completed;
 5. metrics: clearance and penetration of protected limitations, collisions
    with the unprotected cylinders (entries into them), path length, speed ratio.
+
+A trial not completed (time-out, or a fault) has ``completion_time_s = None``
+and ``time_s`` = :data:`TIME_OUT`, flagged by ``timed_out``: the summaries count
+it at the time-out (it was at least that slow), never leave it out.
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ import numpy as np
 
 from qpslide.controller import SingularJacobianError, SlidingController
 from qpslide.experiment.conditions import CONDITIONS, DAMPER_ROWS, command
-from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
+from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
@@ -38,13 +46,29 @@ PENETRATION_TOL = 1e-3
 
 @dataclass
 class TrialResult:
-    """The metrics of one trial (the JSON's ``trials`` entries)."""
+    """The metrics of one trial (the JSON's ``trials`` entries).
+
+    ``participant`` and ``participant_params`` (every drawn parameter of both
+    attention levels, :meth:`~qpslide.experiment.participants.Participant.parameters`)
+    say who did it; ``escape`` is its escape habit, ``session`` its place in the
+    participant's order (from 0), ``repeat`` the trial's number for this
+    participant, condition and attention. ``time_s`` is the completion time, or
+    the time-out when not completed (``timed_out``). ``error_score_unstressed``
+    is the same trial's error score had ``omit_while_stuck`` been 0.
+    """
 
     condition: str
     operator: str
     seed: int
+    participant: int
+    participant_params: dict
+    escape: str
+    session: int
+    repeat: int
     completed: bool
     completion_time_s: float | None
+    time_s: float
+    timed_out: bool
     collisions: int
     protected_violations: int
     max_penetration_m: float
@@ -52,6 +76,11 @@ class TrialResult:
     path_length_m: float
     max_speed_ratio: float
     error_score: int
+    error_score_unstressed: int
+    omissions: int
+    wrong_names: int
+    escapes: int
+    time_escaping_s: float
     time_in_violation_s: float
     waypoints_crossed: int
     faulted: bool
@@ -70,6 +99,10 @@ def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
         "damper": SlidingController(
             robot, task.protected, activation="damper", **common
         ),
+        # the operator's perception (paper rows) when the condition reads others
+        "percept": SlidingController(
+            robot, task.protected, activation="paper", **common
+        ),
     }
 
 
@@ -81,14 +114,36 @@ def run_trial(
     model: OperatorModel,
     seed: int,
     *,
+    participant: int = 0,
+    participant_params: dict | None = None,
+    session: int = 0,
+    repeat: int = 0,
     dt: float = DT,
     time_out: float = TIME_OUT,
     record: bool = False,
 ) -> tuple[TrialResult, np.ndarray | None]:
-    """Run one trial; returns its metrics and (if ``record``) the EE path (T, 3)."""
+    """Run one trial; returns its metrics and (if ``record``) the EE path (T, 3).
+
+    Args:
+        robot: The arm (``jaco3``).
+        task: The scene and way points.
+        controllers: From :func:`make_controllers`.
+        condition: One of :data:`~qpslide.experiment.conditions.CONDITIONS`.
+        model: The operator's parameters (the participant's, this session).
+        seed: Seeds the operator's generator (noise, lapses, detours, colours).
+        participant: The participant's number (recorded).
+        participant_params: Its drawn parameters (recorded).
+        session: Its place in the participant's order (recorded).
+        repeat: The trial's number for this participant and condition (recorded).
+        dt: Tick [s].
+        time_out: Trial length limit [s].
+        record: Return the end-effector path.
+    """
     if condition not in CONDITIONS:
         raise ValueError(f"unknown condition {condition!r}")
-    controller = controllers["damper" if condition in DAMPER_ROWS else "paper"]
+    damped = condition in DAMPER_ROWS
+    controller = controllers["damper" if damped else "paper"]
+    seeing = controllers["percept"]
     gain = controller.activation.gain
     operator = Operator(model, np.random.default_rng(seed))
     views = [
@@ -117,14 +172,35 @@ def run_trial(
         if wp == len(task.waypoints):
             m.completion = t
             break
-        v_u = operator.act(t, ee, task.waypoints[wp], views)
         _, problem = controller.build(tick)
+
+        def percept(q=q, problem=problem) -> Percept:  # type: ignore[no-untyped-def]
+            rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
+            return _percept(rows)
+
+        v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
         v_m = command(condition, problem, v_u, gain)
         m.observe(tick, state, task, v_u, v_m, problem, dt)
         q, clamped = _integrate_clamped(robot, q, tick.jacobian_inverse @ v_m, dt)
         m.clamps += clamped
-    result = m.result(condition, model, seed, operator, wp, steps * dt)
+    who = {
+        "participant": participant,
+        "participant_params": participant_params or {},
+        "session": session,
+        "repeat": repeat,
+    }
+    result = m.result(condition, model, seed, operator, wp, time_out, who)
     return result, (np.array(path) if record else None)
+
+
+def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
+    """The operator's view of the rows: their unit normals, visible or not."""
+    if problem.m == 0:
+        return Percept()
+    visible = np.array(
+        [lab.startswith(("obstacle ", "zone ")) for lab in problem.labels]
+    )
+    return Percept(problem.unit_normals, visible)
 
 
 def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
@@ -188,17 +264,23 @@ class _Metrics:
         for label in {_kind(problem.labels[i]) for i in np.flatnonzero(shaped)}:
             self.active[label] = self.active.get(label, 0) + 1
 
-    def result(self, condition, model, seed, operator, wp, time_out) -> TrialResult:  # type: ignore[no-untyped-def]
+    def result(self, condition, model, seed, operator, wp, time_out, who):  # type: ignore[no-untyped-def]
         completed = self.completion is not None and not self.faulted
-        errors = 3 * self.collisions
+        errors = unstressed = 3 * self.collisions
         if model.colour_period > 0:
             errors += 2 * operator.omissions + operator.wrong_names
+            unstressed += (
+                2 * operator.omissions_unstressed + operator.wrong_names_unstressed
+            )
         return TrialResult(
             condition=condition,
             operator=model.name,
             seed=seed,
+            escape=model.escape,
             completed=completed,
             completion_time_s=self.completion if completed else None,
+            time_s=float(self.completion) if completed else float(time_out),
+            timed_out=not completed,
             collisions=self.collisions,
             protected_violations=self.violations + self.clamps,
             max_penetration_m=self.max_penetration,
@@ -206,12 +288,18 @@ class _Metrics:
             path_length_m=self.path,
             max_speed_ratio=self.max_ratio,
             error_score=errors,
+            error_score_unstressed=unstressed,
+            omissions=operator.omissions,
+            wrong_names=operator.wrong_names,
+            escapes=operator.escapes,
+            time_escaping_s=operator.escape_time,
             time_in_violation_s=self.time_in_violation,
             waypoints_crossed=wp,
             faulted=self.faulted,
             active_share={
                 k: v / max(self.ticks, 1) for k, v in sorted(self.active.items())
             },
+            **who,
         )
 
 
