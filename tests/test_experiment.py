@@ -354,3 +354,13 @@ def test_sequential_can_trespass_where_slide_does_not():
     v_u = np.array([-1.0, -2.0, 0.5])
     assert problem.slack(command("sequential", problem, v_u, 0.1)).min() < -0.1
     assert problem.slack(command("slide", problem, v_u, 0.1)).min() > -1e-12
+
+
+def test_informed_escape_follows_what_it_sees_and_detours_otherwise():
+    model = OperatorModel("full", escape="informed", **QUIET)
+    op, cmds = _stuck_operator(model, WALL)
+    assert op.escapes == 1
+    assert (cmds[2:] @ WALL.normals[0] >= 0).all() and (cmds[2:, 0] > 0.05).all()
+    op, cmds = _stuck_operator(model, JOINT)
+    assert op.escapes == 1
+    assert np.ptp(cmds[2:], axis=0).max() < 1e-12  # a random detour, held

@@ -32,8 +32,9 @@ The model, per decision (all parameters in :class:`OperatorModel`):
     table, block, prism, wall, post: not the joint limits, singularities or
     self pairs) and plans around them: whenever one is detected near the arm and
     the aim pushes into it, the aim is bent along it (as for ``along``) *before*
-    the robot stops. When stuck anyway (an internal limitation, a corner), a
-    random detour.
+    the robot stops. When stuck anyway: along the visible obstacles the aim
+    pushes into, if any (its hand's noise took it into one); else (an internal
+    limitation it cannot see, a corner) a random detour.
 
   **No escape reads which condition is running.** What the operator perceives
   (:class:`Percept`) is built from the scene's geometry and the arm's state by
@@ -160,7 +161,7 @@ class Operator:
         self._last_position: np.ndarray | None = None
         self._detour_until = -1.0
         self._detour = np.zeros(3)
-        self._random_detour = True
+        self._follow: str | None = None  # None: random; 'all' / 'visible' rows
         self._lapse_until = -1.0
         self._next_colour = model.colour_period if model.colour_period > 0 else np.inf
         self.omissions = 0
@@ -208,6 +209,7 @@ class Operator:
         aim = self._aim(position, target, cylinders)
         self._update_noise(interval)
         seen: Percept | None = None
+        raw = aim
         if m.escape == "informed":
             seen = percept()
             aim = _along(aim, seen, seen.visible, m.push)
@@ -215,18 +217,25 @@ class Operator:
             self._detour_until = t + m.detour_time
             self.escapes += 1
             self.escape_time += m.detour_time
-            self._random_detour = m.escape != "along"
+            self._follow = None  # random detour
+            if m.escape == "along":
+                self._follow = "all"
+            elif m.escape == "informed":
+                seen = percept() if seen is None else seen
+                if (seen.visible & (seen.normals @ raw < 0)).any():
+                    self._follow = "visible"
             self._detour = _perpendicular_unit(aim, self.rng)
         direction = aim + self._noise * np.linalg.norm(aim)
         if t < self._detour_until:
-            if not self._random_detour:  # along what stopped it, re-read each time
+            if self._follow is not None:  # along what stopped it, re-read each time
                 seen = percept() if seen is None else seen
-                slid = _along(aim, seen, np.ones(len(seen.visible), bool), m.push)
+                use = seen.visible if self._follow == "visible" else None
+                slid = _along(aim, seen, use, m.push)
                 if np.linalg.norm(slid) < 0.2 * np.linalg.norm(aim):
-                    self._random_detour = True  # cornered: try another way
+                    self._follow = None  # cornered: try another way
                 else:
                     direction = slid + self._noise * np.linalg.norm(aim)
-            if self._random_detour:  # sideways, backing off a little
+            if self._follow is None:  # sideways, backing off a little
                 direction = (
                     self._detour
                     - m.backoff * aim / max(np.linalg.norm(aim), 1e-12)
@@ -286,15 +295,17 @@ class Operator:
             self._next_colour += m.colour_period
 
 
-def _along(aim: np.ndarray, seen: Percept, use: np.ndarray, push: float) -> np.ndarray:
+def _along(
+    aim: np.ndarray, seen: Percept, use: np.ndarray | None, push: float
+) -> np.ndarray:
     r"""The aim slid along the perceived limitations it pushes into.
 
     A person's, not the exact projection: each normal :math:`n` with
     :math:`n^T a < 0` has its component removed in turn (twice over, so that two
     surfaces meeting at an edge are both followed), then ``push * |aim|`` is added
-    along the sum of those normals.
+    along the sum of those normals. ``use`` selects rows (None: all).
     """
-    normals = seen.normals[use]
+    normals = seen.normals if use is None else seen.normals[use]
     if not len(normals):
         return aim
     scale = np.linalg.norm(aim)
