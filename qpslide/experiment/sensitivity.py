@@ -45,6 +45,15 @@ def run_sensitivity(
 ) -> list[dict]:
     """Every row's stop-against-slide comparisons.
 
+    Args:
+        participants: Participants per row (the same ones in every row, but for
+            the row's change).
+        trials: Trials per participant, condition and attention level.
+        seed: The experiment's seed.
+        rows: The rows (default :data:`ROWS`).
+        progress: Progress on stderr.
+        time_out: Trial length limit [s] (shorter only for quick checks).
+
     Returns:
         One dict per row: ``label``, ``escape``, ``full`` and ``divided`` (the
         :func:`~qpslide.experiment.stats.compare` dicts of stop against slide)

@@ -18,8 +18,14 @@ All in ``jaco3``'s base frame (z up, the robot faces -y at home), metres.
   of ticks in which the operator's command pushed into each kind of limitation.
   Measured: the block, the post, the table and joint 3's limit shape the runs;
   the singularities almost never do (a way point counts as crossed within 4 cm,
-  and the stretched-arm band is only millimetres thick in reach), so the task
-  does not exercise them: the controller tests do.
+  and the stretched-arm band is only millimetres thick in reach).
+
+The second task, :func:`singularity_task` (``qpslide experiment --task
+singularities``), is laid out for them: a way point over the base on the far
+side (the straight path crosses the shoulder singularity's band around joint
+1's axis) and one a little beyond the arm's reach (the hand meets the elbow
+singularity, the stretched arm, and slides along it). Its ``active_share``
+shows both shaping the paths.
 """
 
 from __future__ import annotations
