@@ -214,7 +214,7 @@ def table(summary: dict) -> str:
             _mci(g["error_score"]),
             f"{g['protected_violations']['mean']:.1f}",
             f"{1e3 * g['max_penetration_m']:.1f}",
-            f"{1e3 * g['min_clearance_m']:.1f}",
+            _mm(g["min_clearance_m"]),
             f"{g['max_speed_ratio']:.3f}",
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -272,6 +272,11 @@ def _mci(s: dict, sd: bool = False) -> str:
     if sd and s["sd"] is not None:
         text += f" ({s['sd']:.1f})"
     return text
+
+
+def _mm(metres: float) -> str:
+    """Millimetres; "-" when no protected limitation was ever detected."""
+    return f"{1e3 * metres:.1f}" if np.isfinite(metres) else "-"
 
 
 def _ci(ci: list | None, fmt: str) -> str:
