@@ -173,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="instead of the table, the stop/slide ratio and error difference "
         "under each escape and operator parameter (10 reruns of stop and slide; "
-        "about 15 minutes with 13 participants on 2 cores)",
+        "about 10 minutes of CPU with 13 participants, longer on a busy machine)",
     )
     exp.add_argument("--seed", type=int, default=0, help="seed of the first trial")
     exp.add_argument("--operator", choices=("full", "divided", "all"), default="all")
