@@ -21,7 +21,7 @@ from qpslide.experiment.participants import (
     draw_participants,
     session_order,
 )
-from qpslide.experiment.runner import summarise, table
+from qpslide.experiment.runner import run_experiment, summarise, table
 from qpslide.experiment.stats import compare
 from qpslide.experiment.task import default_task, singularity_task
 from qpslide.experiment.trial import TIME_OUT, TrialResult, make_controllers, run_trial
@@ -364,3 +364,20 @@ def test_informed_escape_follows_what_it_sees_and_detours_otherwise():
     op, cmds = _stuck_operator(model, JOINT)
     assert op.escapes == 1
     assert np.ptp(cmds[2:], axis=0).max() < 1e-12  # a random detour, held
+
+
+def test_a_seed_gives_the_same_experiment():
+    def once():  # type: ignore[no-untyped-def]
+        results, _ = run_experiment(
+            participants=2,
+            operators=("divided",),
+            conditions=("stop",),
+            seed=4,
+            progress=False,
+            time_out=8.0,
+        )
+        return [r.as_json() for r in results]
+
+    first = once()
+    assert first == once()
+    assert first[0]["participant_params"] != first[1]["participant_params"]
