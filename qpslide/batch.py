@@ -23,7 +23,9 @@ candidates, the proof and the tolerance of the one-problem enumeration
 * a row is violated when its slack :math:`\hat a^T v - \hat b < -\tau_p`, and a
   candidate is feasible when every slack is :math:`\ge -\tau_p`, with
   :math:`\tau_p = \rho\, s_p`, :math:`\rho` = ``FEAS_RTOL`` and
-  :math:`s_p = \max(\|v_p\|, \max_i |\hat b_{p,i}|)`;
+  :math:`s_p = \max(\|v_p\|, \max_i \max(\hat b_{p,i}, 0))` (the velocity
+  scale of :func:`qpslide.solve`'s tolerance contract: negative offsets never
+  enter it);
 * the answer is the feasible candidate closest to :math:`v_p`.
 
 **Why the candidates are not "every plane, pair and triple".** A vectorised code
@@ -294,7 +296,7 @@ class _Chunk:
     Args:
         R: Residuals :math:`r_i = \hat a_i^T v - \hat b_i`, shape (m, c).
         vv: :math:`\|v\|^2`, shape (c,).
-        bmax: :math:`\max_i |\hat b_i|`, a float or shape (c,).
+        bmax: :math:`\max(0, \max_i \hat b_i)`, a float or shape (c,).
         rho: Relative tolerance.
         hom: True where b = 0: a bool or shape (c,).
         G: Gram entries.
@@ -420,7 +422,7 @@ class _SharedPlan:
         rows, offs = shared.rows, [float(x) for x in b]
         self.n, self.A, self.b, self.G, self.table = n, shared.A, b, shared.G, table
         self.hom = not b.any()
-        self.bmax = float(np.abs(b).max())
+        self.bmax = max(0.0, float(b.max()))
         # the answer is M[id] v + q[id] (M and q padded to R^3)
         M = np.zeros((len(table.kind), 3, 3))
         q = np.zeros((len(table.kind), 3))
@@ -699,7 +701,7 @@ def _solve_each(
     else:
         G = _gram(At, table)
     vv = np.einsum("ic,ic->c", Vt, Vt)
-    bmax = 0.0 if Bt is None else np.abs(Bt).max(axis=0)
+    bmax = 0.0 if Bt is None else np.maximum(Bt.max(axis=0), 0.0)
     chunk = _Chunk(R, vv, bmax, rho, hom, G)
     chunk.planes(table)
     all_hom = hom is True
@@ -1075,7 +1077,7 @@ def _redo_one_by_one(
             None if b is None else (b if b.ndim == 1 else b[p]),
         )
         v, offsets = V[p], rows.unit_offsets.tolist()
-        scale = max(float(np.sqrt(v @ v)), max(map(abs, offsets)))
+        scale = max(float(np.sqrt(v @ v)), max(offsets), 0.0)
         x = project(
             rows.unit_normals.tolist(),
             offsets,

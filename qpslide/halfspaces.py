@@ -199,7 +199,7 @@ class HalfSpaces:
             or len(labels) != m
         ):
             return cls(normals if m else np.zeros((0, n)), offsets, labels)
-        rows, units, unit_offsets, norms, bmax = [], [], [], [], 0.0
+        rows, units, unit_offsets, norms, demand = [], [], [], [], 0.0
         try:
             for a, b in zip(normals, offsets, strict=True):
                 if len(a) != n:
@@ -221,8 +221,8 @@ class HalfSpaces:
                 ub = b / norm
                 unit_offsets.append(ub)
                 norms.append(norm)
-                if abs(ub) > bmax:
-                    bmax = abs(ub)
+                if ub > demand:
+                    demand = ub
         except (TypeError, ValueError):
             return cls(normals, offsets, labels)
         self = cls.__new__(cls)
@@ -230,7 +230,7 @@ class HalfSpaces:
         self._normals = self._offsets = self._norms = None
         self._unit_normals = self._unit_offsets = None
         self._floats = (tuple(rows), tuple(offsets), tuple(norms))
-        self._python = (units, unit_offsets, bmax, not any(unit_offsets))
+        self._python = (units, unit_offsets, demand, not any(unit_offsets))
         self.labels = tuple(map(str, labels))
         return self
 
@@ -329,12 +329,13 @@ class HalfSpaces:
         )
 
     def python_rows(self) -> tuple[list, list, float, bool]:
-        """The unit rows as Python floats, for the pure-Python enumeration.
+        r"""The unit rows as Python floats, for the pure-Python enumeration.
 
         Returns:
-            ``(rows, offsets, max_abs_offset, homogeneous)``: the unit normals as
-            m sequences of n floats, the unit offsets as m floats, their largest
-            absolute value, and whether every offset is zero. Computed once and
+            ``(rows, offsets, demand, homogeneous)``: the unit normals as m
+            sequences of n floats, the unit offsets as m floats, the largest
+            speed a row demands, :math:`\max(0, \max_i \hat b_i)` (see
+            :meth:`demand`), and whether every offset is zero. Computed once and
             kept (the value is immutable).
         """
         cached = self._python
@@ -343,11 +344,30 @@ class HalfSpaces:
             cached = (
                 self.unit_normals.tolist(),
                 offsets,
-                max(map(abs, offsets), default=0.0),
+                max(0.0, max(offsets, default=0.0)),
                 not any(offsets),
             )
             self._python = cached
         return cached
+
+    def demand(self) -> float:
+        r"""The largest speed a row demands, :math:`\max(0, \max_i \hat b_i)`.
+
+        A row with :math:`\hat b_i > 0` is met only by velocities of at least
+        :math:`\hat b_i` along :math:`\hat a_i`: with the user's speed it sets
+        the velocity scale of the problem (:func:`qpslide.solve`). Negative
+        offsets never do: they only allow an approach.
+        """
+        return self.python_rows()[2]
+
+    def subset(self, rows: Sequence[int]) -> HalfSpaces:
+        """The half-spaces of ``rows`` only (indices into this set), in that order."""
+        index = list(rows)
+        return HalfSpaces(
+            self.normals[index] if index else np.zeros((0, self.n)),
+            self.offsets[index],
+            [self.labels[i] for i in index],
+        )
 
     @property
     def m(self) -> int:

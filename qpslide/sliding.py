@@ -12,12 +12,31 @@ Methods:
 * ``"paper"``: the paper's literal rule (:mod:`qpslide.methods.paper`), ``b = 0``
   only; feasible, but not the projection (can be faster than the user asked).
 
-Tolerances are relative to the problem's scale
-:math:`s = \max(\|v_u\|, \max_i |\hat b_i|)` on unit rows: an answer may violate a
-row by at most ``FEAS_RTOL * s``; this gate is applied to every answer of every
-method before it is returned. A scale of :data:`MAX_SCALE` (1e140) or more is
-refused (the solvers square it); one below :data:`MIN_SCALE` (1e-140), whose
-squares would underflow, is solved multiplied by a power of two, exactly.
+The tolerance contract. Every row is measured in its own units, as the signed
+distance of the answer to its plane, :math:`(\hat a_i^T v - \hat b_i)` on the unit
+row :math:`\hat a_i = a_i/\|a_i\|`, :math:`\hat b_i = b_i/\|a_i\|` [m/s for
+end-effector rows], and every answer of every method and backend satisfies
+
+.. math::  \hat a_i^T v_m - \hat b_i \ \ge\ -\,\mathtt{FEAS\_RTOL}\ s
+           \quad \text{for every row } i, \qquad
+           s = \max\big(\|v_u\|,\ \max_i \max(\hat b_i, 0)\big),
+
+:data:`FEAS_RTOL` = 1e-9: ``s`` is the velocity scale of the problem, the user's
+speed or the largest speed a row demands (a positive offset is met only by moving
+at least that fast). No other row enters it: a row with a tiny normal or a huge
+negative offset changes nobody's tolerance. That gate is applied to every answer
+before it is returned; an answer that fails it raises
+:class:`~qpslide.errors.SolverFailedError`, whatever the backend reported.
+
+Rows that cannot bind are handled on purpose: a row with :math:`\hat b_i <
+-2 s` (:data:`IRRELEVANT`) is met with a margin by every velocity the answer can
+be when the offsets are :math:`\le 0`; it is set aside before solving (so that no
+solver sees its huge offset), and the answer is checked on it, then kept only if
+it meets it strictly, else the whole set is solved (:func:`_solve_relevant`).
+
+A scale of :data:`MAX_SCALE` (1e140) or more is refused (the solvers square it);
+one below :data:`MIN_SCALE` (1e-140), whose squares would underflow, is solved
+multiplied by a power of two, exactly.
 
 Infeasible sets (possible only when some :math:`b_i > 0`) raise
 :class:`~qpslide.errors.InfeasibleLimitationsError` naming the conflicting rows, or,
@@ -62,6 +81,10 @@ ACCURACY_RTOL = 1e-7
 #: Largest accepted scale max(|v_u|, |b_i|): the solvers square it, divided by
 #: PARALLEL = 1e-12 for nearly parallel rows, and (1e140 / 1e-12)^2 is finite.
 MAX_SCALE = 1e140
+#: Rows with a unit offset below ``-IRRELEVANT`` times the scale cannot bind
+#: when the offsets are <= 0 (``|v_m| <= |v_u|``): they are set aside, and the
+#: answer is checked on them (:func:`_solve_relevant`).
+IRRELEVANT = 2.0
 #: Below this scale, whose square could underflow, the problem is solved
 #: multiplied by a power of two (exactly).
 MIN_SCALE = 1e-140
@@ -124,11 +147,15 @@ def solve(
         on_infeasible: ``"raise"`` or ``"least_violation"``.
 
     Returns:
-        A :class:`~qpslide.result.SlidingResult`.
+        A :class:`~qpslide.result.SlidingResult`. Its velocity violates no row
+        by more than ``FEAS_RTOL * s`` in that row's own units, with ``s =
+        max(|v_u|, max_i max(b_i / |a_i|, 0))`` (the module docstring's
+        tolerance contract); ``result.active`` lists the rows within
+        ``ACTIVE_RTOL * s`` of tight.
 
     Raises:
         InvalidInputError: ``v_user`` of the wrong shape or not finite; a
-            scale ``max(|v_u|, |b_i| / |a_i|)`` of :data:`MAX_SCALE` or more; a
+            scale ``max(|v_u|, b_i / |a_i|)`` of :data:`MAX_SCALE` or more; a
             ``solver`` without ``method="qp"``; the enumeration or the paper's
             rule outside R^2/R^3; the paper's rule with non-zero offsets.
         UnknownMethodError: ``method`` is not one of :data:`METHODS`.
@@ -139,35 +166,52 @@ def solve(
         InfeasibleLimitationsError: The rows contradict each other and
             ``on_infeasible="raise"``.
     """
-    if method == "enumeration" and solver is None and isinstance(problem, HalfSpaces):
+    if (
+        method == "enumeration"
+        and solver is None
+        and on_infeasible in ON_INFEASIBLE
+        and isinstance(problem, HalfSpaces)
+    ):
         fast = _enumerate_fast(problem, v_user)
         if fast is not None:
             return fast
     if not isinstance(problem, HalfSpaces):
         raise InvalidInputError("problem", "expected a qpslide.HalfSpaces")
     v_u = as_vector(v_user, "v_user", problem.n)
-    solver = _check_options(problem, method, solver, on_infeasible)
-    A, b = problem.unit_normals, problem.unit_offsets
+    solver = check_options(
+        method, solver, on_infeasible, problem.n, problem.homogeneous
+    )
     with np.errstate(over="ignore", under="ignore"):  # both handled below
         square = float(v_u @ v_u)
     # |v| without over- or underflow (hypot only where the square would)
     speed = (
         math.sqrt(square) if 1e-280 < square < math.inf else math.hypot(*v_u.tolist())
     )
-    bmax = float(np.abs(b).max()) if b.size else 0.0
-    scale = max(speed, bmax)
+    demand = problem.demand()
+    scale = max(speed, demand)
     if problem.m == 0 or scale == 0.0:
         return _result(problem, v_u, v_u.copy(), method, solver, scale)
     if not scale < MAX_SCALE:
         raise InvalidInputError(
-            "v_user" if not speed < bmax else "offsets",
-            f"|v_user| or |b_i| / |a_i| reach {MAX_SCALE:.0e}: the solvers square "
+            "v_user" if not speed < demand else "offsets",
+            f"|v_user| or b_i / |a_i| reach {MAX_SCALE:.0e}: the solvers square "
             "them and would overflow; scale the problem (other units)",
         )
+    options = (method, solver, fallback, on_infeasible)
+    if float(problem.unit_offsets.min()) < -IRRELEVANT * scale:
+        return _solve_relevant(problem, v_u, scale, *options)  # rows set aside
+    return _solve_whole(problem, v_u, scale, *options)
+
+
+def _solve_whole(  # type: ignore[no-untyped-def]
+    problem, v_u, scale, method, solver, fallback, on_infeasible
+) -> SlidingResult:
+    """:func:`solve` of a checked problem of scale ``0 < scale < MAX_SCALE``."""
     if scale < MIN_SCALE:  # their squares would underflow: solve it scaled up
         return _solve_rescaled(
             problem, v_u, scale, method, solver, fallback, on_infeasible
         )
+    A, b = problem.unit_normals, problem.unit_offsets
     feas_tol = FEAS_RTOL * scale
     answer = _answer(problem, b, v_u, method, solver, fallback, scale)
     relaxation = None
@@ -203,6 +247,51 @@ def _gate(slack: np.ndarray, tol: float, route: str) -> None:
         raise SolverFailedError(
             str(route), f"answer violates a row by {-slack.min():.3g}"
         )
+
+
+def _solve_relevant(  # type: ignore[no-untyped-def]
+    problem, v_u, scale, method, solver, fallback, on_infeasible
+) -> SlidingResult:
+    r""":func:`solve` without the rows that cannot bind, then checked on them.
+
+    A row with :math:`\hat b_i < -` :data:`IRRELEVANT` :math:`s` is met with a
+    margin by every velocity shorter than :math:`2 s`, and the answer is that
+    short whenever the offsets are :math:`\le 0` (:math:`0` is then feasible
+    and the projection, non-expansive, gives :math:`\|v_m\| \le \|v_u\|`).
+    Such rows are set aside: the others are solved, and the answer is checked on
+    the set-aside rows. If it meets each of them with a positive slack it is the
+    projection onto the whole set (it is the projection onto a larger set and
+    lies in the smaller one); otherwise the whole set is solved as it is.
+    Nothing is relaxed: the gate still measures every row.
+    """
+    b = problem.unit_offsets
+    far = b < -IRRELEVANT * scale
+    inner = solve(
+        problem.subset(np.flatnonzero(~far).tolist()),
+        v_u,
+        method=method,
+        solver=solver,
+        fallback=fallback,
+        on_infeasible=on_infeasible,
+    )
+    velocity = inner.velocity
+    slack = problem.unit_normals @ velocity - b
+    if not (slack[far] > ACTIVE_RTOL * scale).all():  # (NaN too) one may bind
+        return _solve_whole(
+            problem, v_u, scale, method, solver, fallback, on_infeasible
+        )
+    kept = np.flatnonzero(~far)
+    active = tuple(kept[list(inner.active)].tolist())
+    relaxation = None
+    if inner.relaxation is not None:
+        relaxation = np.zeros(problem.m)
+        relaxation[kept] = inner.relaxation
+    return dataclasses.replace(
+        inner,
+        active=active,
+        active_labels=tuple(problem.labels[i] for i in active),
+        relaxation=relaxation,
+    )
 
 
 def _solve_rescaled(  # type: ignore[no-untyped-def]
@@ -257,19 +346,28 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         return _result_of(
             v, v.copy(), (), (), "enumeration", None, False, None, False, "", None
         )
-    rows, offsets, bmax, homogeneous = problem.python_rows()
+    rows, offsets, demand, homogeneous = problem.python_rows()
     if n == 3:
         x, y, z = vl
         speed = math.sqrt(x * x + y * y + z * z)
     else:
         x, y = vl
         speed = math.sqrt(x * x + y * y)
-    scale = speed if speed > bmax else bmax
+    scale = speed if speed > demand else demand
     if not MIN_SCALE <= scale < MAX_SCALE:  # (0 included) the general path's
         return None
     tol = FEAS_RTOL * scale
     project = enumeration.project3 if n == 3 else enumeration.project2
-    v = project(rows, offsets, vl, tol, homogeneous)
+    if min(offsets) < -IRRELEVANT * scale:  # set aside, as _solve_relevant does
+        far = -IRRELEVANT * scale
+        kept = [i for i, b in enumerate(offsets) if not b < far]
+        kept_offsets = [offsets[i] for i in kept]
+        v = project(
+            [rows[i] for i in kept], kept_offsets, vl, tol, not any(kept_offsets)
+        )
+    else:
+        far = -math.inf
+        v = project(rows, offsets, vl, tol, homogeneous)
     if v is None:
         return None
     active_tol, active = ACTIVE_RTOL * scale, []
@@ -280,6 +378,8 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
             if not slack >= -tol:  # (NaN too)
                 return None  # the general path's gate reports it
             if slack <= active_tol:
+                if b < far:  # a set-aside row binds: the general path's
+                    return None
                 active.append(i)
     else:
         x, y = v
@@ -288,6 +388,8 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
             if not slack >= -tol:
                 return None
             if slack <= active_tol:
+                if b < far:
+                    return None
                 active.append(i)
     labels = problem.labels
     return _result_of(
@@ -320,9 +422,28 @@ def _python_vector(value: object, n: int) -> list[float] | None:
     return out if all(map(math.isfinite, out)) else None
 
 
-def _check_options(
-    problem: HalfSpaces, method: str, solver: str | None, on_infeasible: str
+def check_options(
+    method: str,
+    solver: str | None,
+    on_infeasible: str = "raise",
+    n: int = 3,
+    homogeneous: bool = True,
 ) -> str | None:
+    """The options of :func:`solve`, checked; the QP backend's name, if any.
+
+    Args:
+        method, solver, on_infeasible: As in :func:`solve`.
+        n: Dimension of the velocity.
+        homogeneous: Whether every offset is 0 (``method="paper"`` needs it).
+
+    Returns:
+        The solver name ``method="qp"`` will use (its default filled in), else
+        ``None``.
+
+    Raises:
+        UnknownMethodError, UnknownSolverError, SolverNotInstalledError,
+        InvalidInputError: As :func:`solve` does.
+    """
     if method not in METHODS:
         raise UnknownMethodError(str(method), METHODS)
     if on_infeasible not in ON_INFEASIBLE:
@@ -332,13 +453,13 @@ def _check_options(
             raise InvalidInputError(
                 "solver", f"only used with method='qp', not {method!r}"
             )
-        if problem.n not in (2, 3):
+        if n not in (2, 3):
             raise InvalidInputError(
                 "normals",
-                f"method {method!r} works in R^2 and R^3, got n = "
-                f"{problem.n}; use method='qp'",
+                f"method {method!r} works in R^2 and R^3, got n = {n}; use "
+                "method='qp'",
             )
-        if method == "paper" and not problem.homogeneous:
+        if method == "paper" and not homogeneous:
             raise InvalidInputError(
                 "offsets", "the paper's rule is defined for b = 0 only"
             )

@@ -22,7 +22,9 @@ def unit_rows(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def scale_of(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> float:
     _, bh = unit_rows(A, b)
-    return max(1e-300, float(np.linalg.norm(v_u)), float(np.abs(bh).max(initial=0.0)))
+    return max(
+        1e-300, float(np.linalg.norm(v_u)), float(np.maximum(bh, 0.0).max(initial=0.0))
+    )
 
 
 def reference_projection(

@@ -75,7 +75,7 @@ def problem(A, b, p: int) -> HalfSpaces:  # type: ignore[no-untyped-def]
 
 
 def scale_of(rows: HalfSpaces, v: np.ndarray) -> float:
-    return max(float(np.linalg.norm(v)), float(np.abs(rows.unit_offsets).max()))
+    return max(float(np.linalg.norm(v)), rows.demand())
 
 
 def assert_matches_solve(V, A, b, out, methods=("enumeration", "qp")) -> None:  # type: ignore[no-untyped-def]

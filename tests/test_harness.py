@@ -73,7 +73,7 @@ def test_native_backend_agrees_with_the_enumeration_everywhere(instances, solver
         if (answer is None) != (exact is None):
             disagreements.append((k, "infeasibility"))
         elif answer is not None:
-            scale = max(np.linalg.norm(v_u), np.abs(problem.unit_offsets).max())
+            scale = max(np.linalg.norm(v_u), problem.demand())
             if np.linalg.norm(answer - exact) > 1e-6 * scale:
                 disagreements.append((k, np.linalg.norm(answer - exact) / scale))
     assert disagreements == []
@@ -97,7 +97,7 @@ def test_qpsolvers_route_agrees_on_a_subset(instances, solver):
             continue
         assert (exact is None) == (answer is None)
         if exact is not None:
-            scale = max(np.linalg.norm(v_u), np.abs(problem.unit_offsets).max())
+            scale = max(np.linalg.norm(v_u), problem.demand())
             assert np.linalg.norm(answer - exact) <= 1e-6 * scale
     known = KNOWN_FAILURES.get(solver)
     assert [f for f in failures if known is None or known not in f[1]] == []
@@ -113,6 +113,6 @@ def test_enumeration_equals_the_kkt_reference_on_small_instances(instances):
         assert (exact is None) == (expected is None)
         if exact is not None:
             scale = max(
-                np.linalg.norm(v_u), np.abs(b / np.linalg.norm(A, axis=1)).max()
+                np.linalg.norm(v_u), (b / np.linalg.norm(A, axis=1)).max(initial=0.0)
             )
             assert np.linalg.norm(exact - expected) <= 1e-9 * scale

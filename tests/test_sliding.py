@@ -130,7 +130,9 @@ def test_enumeration_equals_the_independent_reference(p):
     A, b, v_u = p
     v = qpslide.slide(v_u, A, b)
     expected = reference_projection(A, b, v_u)
-    s = max(np.linalg.norm(v_u), np.abs(b / np.linalg.norm(A, axis=1)).max(), 1e-300)
+    s = max(
+        np.linalg.norm(v_u), (b / np.linalg.norm(A, axis=1)).max(initial=0.0), 1e-300
+    )
     assert np.linalg.norm(v - expected) <= 1e-9 * s
     assert kkt_residual(A, b, v_u, v) <= 1e-9
 

@@ -35,6 +35,9 @@ ITERATIVE_EPS = 1e-10
 #: stop by itself (1.7 million inner iterations, 30 s, measured), so both its
 #: outer and inner loops are capped; feasible problems here take <= 60 iterations.
 OSQP_MAX_ITER = 10_000
+#: Iterations between two estimates of OSQP's step size rho (0, its default,
+#: times them by the setup cost, which makes runs differ from machine to machine).
+OSQP_RHO_INTERVAL = 25
 PROXQP_MAX_ITER = 300
 #: DAQP's default primal tolerance (1e-6) lets answers violate rows by 1e-6.
 DAQP_PRIMAL_TOL = 1e-10
@@ -101,6 +104,10 @@ class _OSQP:
                 eps_rel=ITERATIVE_EPS,
                 max_iter=OSQP_MAX_ITER,
                 polishing=False,  # OSQP prints "Polishing not needed" even if quiet
+                # rho re-estimated every 25 iterations, not by its timing rule: on
+                # the harness, one problem stalled at max_iter with the default
+                # and is solved in 375 iterations with it
+                adaptive_rho_interval=OSQP_RHO_INTERVAL,
             )
             self._cache[(n, m)] = solver
         else:
