@@ -64,6 +64,7 @@ class KinematicLayout:
         has_base: Whether some capsule is attached to the base (joint 0).
         ee_mask: ``support_masks`` row of the end-effector's joint, nv floats.
         capsule_mask_rows: ``capsule_masks`` as K tuples of nv floats.
+        reach: :func:`reach_radii`, nv floats [m, or 1 for a prismatic dof].
     """
 
     model: pin.Model
@@ -80,6 +81,7 @@ class KinematicLayout:
     has_base: bool
     ee_mask: tuple[float, ...] = ()
     capsule_mask_rows: tuple[tuple[float, ...], ...] = ()
+    reach: tuple[float, ...] = ()
 
     def joint_of(self, link: str) -> int:
         """Id of the joint that carries ``link`` (link, frame, joint or capsule name).
@@ -155,7 +157,61 @@ def build_layout(
         capsule_mask_rows=tuple(
             tuple(row) for row in masks[np.array(joints, dtype=np.intp)].tolist()
         ),
+        reach=reach_radii(
+            model,
+            [(j, c.p0, c.p1, c.radius) for j, c in zip(joints, capsules, strict=True)]
+            + [(int(ee.parentJoint), p, p, 0.0) for p in [ee.placement.translation]],
+        ),
     )
+
+
+def reach_radii(
+    model: pin.Model, bodies: Sequence[tuple[int, object, object, float]]
+) -> tuple[float, ...]:
+    r"""For each velocity dof, a bound on how fast it moves any point of the links.
+
+    A revolute dof :math:`k` moves a point :math:`p` at :math:`|\dot q_k|\,
+    \|u_k \times (p - o_k)\| \le |\dot q_k|\,\|p - o_k\|`, :math:`o_k` the
+    joint's origin. For a capsule carried by joint :math:`j`, whatever the
+    configuration,
+
+    .. math::  \|p - o_k\| \le \sum_{i \in (k, j]} \|o_i - o_{\mathrm{parent}(i)}\|
+               + \max(\|p_0\|, \|p_1\|) + r,
+
+    the sum over the joints between ``k`` and ``j``: consecutive origins are a
+    constant distance apart (``model.jointPlacements[i]``; plus the travel of a
+    prismatic parent), and the capsule's points lie within ``max |p_e| + r`` of
+    its joint's origin. So every point of every link moves at most at
+    :math:`\sum_k |\dot q_k| R_k` [m/s], at every instant of a tick, with
+    :math:`R_k` the largest of these bounds over the bodies ``k`` moves; a
+    prismatic dof moves points at :math:`|\dot q_k|` (:math:`R_k = 1`).
+
+    Args:
+        model: The robot's Pinocchio model.
+        bodies: ``(joint, p0, p1, radius)`` of each capsule (and of the
+            end-effector point, radius 0), in the joint's frame [m].
+
+    Returns:
+        :math:`R_k` for each velocity dof, nv floats [m] (``inf`` when a
+        prismatic joint between has no finite limit).
+    """
+    reach = [0.0] * model.nv
+    for j, p0, p1, radius in bodies:
+        tip = max(float(np.linalg.norm(p0)), float(np.linalg.norm(p1))) + radius
+        chain, length = j, tip  # length: bound on |p - o_chain|
+        while chain > 0:
+            jm = model.joints[chain]
+            step = float(np.linalg.norm(model.jointPlacements[chain].translation))
+            if jm.shortname().startswith("JointModelP"):  # prismatic: speed |q̇|
+                reach[jm.idx_v] = max(reach[jm.idx_v], 1.0)
+                lo = model.lowerPositionLimit[jm.idx_q]
+                hi = model.upperPositionLimit[jm.idx_q]
+                step += float(max(abs(lo), abs(hi)))  # its travel
+            else:
+                reach[jm.idx_v] = max(reach[jm.idx_v], length)
+            length += step
+            chain = model.parents[chain]
+    return tuple(reach)
 
 
 def _capsule_joint(c: Capsule, link_joints: Mapping[str, int]) -> int:

@@ -43,7 +43,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 class Robot:
-    """A serial arm with revolute, prismatic or continuous joints.
+    r"""A serial arm with revolute, prismatic or continuous joints.
 
     One ``pin.Data`` serves every kinematics call: a Robot is not thread-safe,
     use one per thread.
@@ -58,6 +58,13 @@ class Robot:
         lower: Lower angle limits [rad or m]; ``-inf`` if continuous. Shape (nv,).
         upper: Upper angle limits [rad or m]; ``+inf`` if continuous. Shape (nv,).
         home: A valid configuration. Shape (nq,), read-only.
+        velocity_limits: Largest speed of each velocity dof [rad/s or m/s],
+            shape (nv,), read-only: the URDF's ``<limit velocity=...>`` unless
+            given. The controller never commands more.
+        reach_radii: For each velocity dof, :math:`R_k` [m] (1 for a
+            prismatic dof): no point of any capsule moves faster than
+            :math:`\sum_k |\dot q_k| R_k` [m/s]
+            (:func:`qpslide.kinematics.reach_radii`). Shape (nv,), read-only.
         capsules: Link capsules, each in the frame of the joint carrying it.
         end_effector_frame: Frame the end-effector point is attached to.
         end_effector_offset: The point in that frame [m]. Shape (3,).
@@ -77,12 +84,14 @@ class Robot:
         name: str = "robot",
         urdf_path: Path | None = None,
         package_dirs: Sequence[str] | None = None,
+        velocity_limits: Sequence[float] | None = None,
     ) -> None:
         """Wrap a (reduced) model. Prefer :func:`load_robot`.
 
         Raises:
-            ModelError: Unsupported joint, unknown frame or capsule link, or an
-                invalid home posture.
+            ModelError: Unsupported joint, unknown frame or capsule link, an
+                invalid home posture, or a joint without a velocity limit
+                (none in the URDF and none given).
         """
         self.model = pin.Model(model)
         self.name, self.urdf_path = name, urdf_path
@@ -96,6 +105,27 @@ class Robot:
         self.capsules = tuple(capsules)
         self._layout = build_layout(self.model, self.data, ee_id, self.capsules)
         self.home = self._make_home(home_angles)
+        self.velocity_limits = self._velocity_limits(velocity_limits)
+        self.reach_radii = _frozen(self._layout.reach)
+
+    def _velocity_limits(self, given: Sequence[float] | None) -> np.ndarray:
+        """The dofs' speed limits: ``given``, else the model's (URDF), checked > 0."""
+        if given is None:
+            limits = np.array(self.model.velocityLimit, dtype=float)
+            source = "the URDF gives"
+        else:
+            try:
+                limits = np.array(given, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                limits = np.full(0, np.nan)
+            source = "velocity_limits gives"
+        if limits.shape != (self.nv,) or not np.all(np.isfinite(limits) & (limits > 0)):
+            raise ModelError(
+                f"{source} {limits.tolist()} [rad/s or m/s] as the speed limits of "
+                f"joints {list(self.joint_names)}: every joint needs a finite limit "
+                "> 0; pass velocity_limits=[...] (one per joint)"
+            )
+        return _frozen(limits)
 
     def _index_joints(self) -> None:
         m = self.model
@@ -354,6 +384,7 @@ def load_robot(
     capsules: Sequence[Capsule] | None = None,
     home_angles: Sequence[float] | None = None,
     name: str | None = None,
+    velocity_limits: Sequence[float] | None = None,
 ) -> Robot:
     """Load a URDF and lock some joints: the kinematic model qpslide works with.
 
@@ -369,10 +400,13 @@ def load_robot(
         home_angles: Home posture, shape (nv,). None: ``pin.neutral`` with every
             joint outside its limits moved to mid-range.
         name: Robot name; default: the URDF's.
+        velocity_limits: Speed limit of each unlocked joint [rad/s or m/s],
+            shape (nv,); None: the URDF's ``<limit velocity=...>``.
 
     Raises:
         ModelError: Missing/invalid file, unknown joint or frame, a lock value
-            outside its joint's limits, or an unsupported joint left unlocked.
+            outside its joint's limits, an unsupported joint left unlocked, or
+            a joint with no velocity limit (in the URDF or given).
     """
     path = Path(urdf_path)
     if not path.is_file():
@@ -393,6 +427,7 @@ def load_robot(
         name=name or full.name or path.stem,
         urdf_path=path,
         package_dirs=[str(p) for p in package_dirs] if package_dirs else None,
+        velocity_limits=velocity_limits,
     )
 
 
