@@ -53,6 +53,7 @@ from qpslide.limitations import Limitation, Rows, TickInput
 from qpslide.limitations.activation import MODES, Activation
 from qpslide.limitations.contact import ContactLimitation
 from qpslide.limitations.joint_limits import JointLimits
+from qpslide.limitations.joint_velocity_limits import JointVelocityLimits
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
 from qpslide.proximity import Proximity, segment_proximities, self_pair_indices
 from qpslide.result import SlidingResult
@@ -64,11 +65,14 @@ from qpslide.robots import (
     JACO3_SHOULDER_AXIS_POINT,
 )
 from qpslide.scene import Scene
-from qpslide.sliding import solve
+from qpslide.sliding import check_options, solve
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
 MAX_CONDITION = 1e6
+#: Longest accepted tick [s]: a controller ticking more slowly than 1 Hz is not
+#: in control of anything.
+MAX_DT = 1.0
 
 
 class SingularJacobianError(ConfigurationError):
@@ -99,10 +103,11 @@ class ControllerStep:
     r"""What one tick decided.
 
     Attributes:
-        qdot: Joint velocities :math:`J^{-1} v_m`, shape (nv,) [rad/s].
-        velocity: Commanded end-effector velocity :math:`v_m`, shape (3,) [m/s],
-            base frame.
-        v_user: The user's velocity :math:`v_u`, shape (3,) [m/s].
+        qdot: Joint velocities :math:`\alpha J^{-1} v_m`, shape (nv,) [rad/s],
+            each within its speed limit.
+        velocity: Commanded end-effector velocity :math:`\alpha v_m`, shape
+            (3,) [m/s], base frame (``scale`` is :math:`\alpha`).
+        v_user: The user's velocity :math:`v_u` as given, shape (3,) [m/s].
         active: Labels of the rows tight at :math:`v_m`.
         min_clearance: Smallest signed distance among the tick's proximity
             records [m], the ``ignore``-d pairs left out (``inf`` if none was
@@ -117,6 +122,17 @@ class ControllerStep:
             recovery speed asks, which would have needed an end-effector speed
             above ``max_recovery_speed`` (:meth:`Rows.capped
             <qpslide.limitations.Rows.capped>`).
+        scale: :math:`\alpha \in (0, 1]`, the factor the sliding velocity was
+            scaled by so that the tick stays within the joints' speed limits,
+            the displacement proximity looked at and the second-order error
+            bound: ``velocity = scale * result.velocity``, ``qdot = scale *
+            J^{-1} result.velocity`` (1 on an ordinary tick).
+        limited: What slowed this tick, in order: ``"user speed"`` (``v_user``
+            longer than ``max_speed``, clamped before the solve),
+            ``"end-effector speed"`` (a recovery asking more than
+            ``max(max_speed, max_recovery_speed)``), ``"joint k velocity
+            limit"``, ``"tick displacement"``, ``"tick rotation"`` (see
+            :class:`SlidingController`).
     """
 
     qdot: np.ndarray
@@ -130,6 +146,8 @@ class ControllerStep:
     unavoidable: tuple[str, ...] = ()
     det_jacobian: float = math.nan
     slowed: tuple[str, ...] = ()
+    scale: float = 1.0
+    limited: tuple[str, ...] = ()
 
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
@@ -144,6 +162,25 @@ def _positive(name: str, value: object, unit: str) -> float:
     if not (math.isfinite(x) and x > 0.0):
         raise InvalidInputError(name, f"expected a finite number > 0 [{unit}], got {x}")
     return x
+
+
+def _limitations(extra: object) -> list[Limitation]:
+    """``extra`` as a list of limitations, each with a callable ``rows``."""
+    if isinstance(extra, (str, bytes)) or not isinstance(extra, Iterable):
+        raise InvalidInputError(
+            "extra",
+            f"expected a sequence of limitations (objects with rows(tick) -> Rows), "
+            f"got {extra!r}; use () for none",
+        )
+    out = list(extra)
+    for item in out:
+        if not callable(getattr(item, "rows", None)):
+            raise InvalidInputError(
+                "extra",
+                f"{item!r} is not a limitation: it needs a method rows(tick) -> "
+                "qpslide.limitations.Rows",
+            )
+    return out
 
 
 def inverse3(
@@ -221,9 +258,39 @@ class SlidingController:
         ignore: ``(link, other)`` proximity pairs to skip (``other`` may be
             ``"*"``), see :class:`~qpslide.limitations.contact.ContactLimitation`.
         extra: More limitations (anything with ``rows(tick) -> Rows``).
+        max_speed: Largest user speed [m/s] > 0 acted on: a longer ``v_user``
+            is scaled down to it before the solve (``step.limited`` says
+            ``"user speed"``). Default 0.25 m/s, the reduced speed of ISO
+            10218-1 for collaborative operation.
+        velocity_limit_scale: Fraction in (0, 1] of the robot's joint speed
+            limits (``robot.velocity_limits``, from the URDF) the controller
+            may command.
+        max_tick_error: :math:`E` [m] > 0, the largest second-order error a
+            tick may make: the first-order rows are exact along the tangent of
+            each point's path, and a point moving with constant joint rates
+            leaves it by at most :math:`\tfrac12 \Omega^2 R\, dt^2`
+            (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
+            A tick is scaled so that this stays below :math:`E`.
+
+    Every tick also obeys, after the solve, three bounds, by scaling its
+    sliding velocity by one factor :math:`\alpha \le 1` (which keeps every row
+    with :math:`b \le 0` satisfied, and slows a recovery without reversing
+    it): the end-effector speed at most ``max(max_speed,
+    max_recovery_speed)`` (only a recovery can ask for more than the user's
+    speed); each :math:`|\dot q_k| \le w_k`; no point of any capsule moves more
+    than :math:`d_i - d_s` in the tick (:math:`dt \sum_k |\dot q_k| R_k`,
+    ``robot.reach_radii``), nor any joint more than ``joint_margin``, so that
+    no limitation is met that proximity had not looked at; and the
+    second-order error bound above. On an ordinary 100 Hz tick none of them
+    binds; a big tick is slowed (``step.scale``, ``step.limited``).
+
+    Thread safety: a controller keeps per-tick state; use one per thread.
 
     Raises:
-        InvalidInputError: A parameter is out of range.
+        InvalidInputError: A parameter is out of range; ``extra`` not a
+            sequence of limitations.
+        UnknownMethodError, UnknownSolverError, SolverNotInstalledError: An
+            unknown ``method`` or ``solver``, or one not installed.
     """
 
     def __init__(
@@ -247,6 +314,9 @@ class SlidingController:
         self_pairs: Sequence[tuple[str, str]] | None = None,
         ignore: Iterable[tuple[str, str]] = (),
         extra: Sequence[Limitation] = (),
+        max_speed: float = 0.25,
+        velocity_limit_scale: float = 1.0,
+        max_tick_error: float = 5e-4,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
@@ -262,6 +332,8 @@ class SlidingController:
             raise InvalidInputError(
                 "activation", f"unknown activation {activation!r}; choose {MODES}"
             )
+        check_options(method, solver, "least_violation")  # raises now if bad
+        extra = _limitations(extra)
         is_jaco = robot.name == "jaco3"
         self.robot, self.scene = robot, scene
         self.method, self.solver = method, solver
@@ -289,9 +361,11 @@ class SlidingController:
                     "self_pairs", f"{pair!r} is not a pair of capsule names {names}"
                 )
         self._contact = ContactLimitation(robot, metric, ignore)
+        self._speeds = JointVelocityLimits(robot, velocity_limit_scale)
         self.limitations: list[Limitation] = [
             self._contact,
             JointLimits(robot, limits),
+            self._speeds,
         ]
         if is_jaco and elbow_margin is not None:
             em = _positive("elbow_margin", elbow_margin, "rad")
@@ -322,6 +396,28 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
+        self.max_speed = _positive("max_speed", max_speed, "m/s")
+        error = _positive("max_tick_error", max_tick_error, "m")
+        reach = robot.reach_radii.tolist()
+        if not all(math.isfinite(r) for r in reach):
+            raise InvalidInputError(
+                "robot",
+                f"a prismatic joint without finite limits leaves the reach of the "
+                f"links unbounded ({reach}): give it limits",
+            )
+        #: (w_k, R_k, label) per joint; the displacement a tick may make [m];
+        #: the joint rotation sum_k |q̇_k| dt it may make [rad].
+        self._bounds = tuple(
+            zip(
+                self._speeds.limits,
+                reach,
+                [f"joint {k + 1} velocity limit" for k in range(robot.nv)],
+                strict=True,
+            )
+        )
+        self._max_displacement = metric.detection_distance - metric.safety_distance
+        self._max_ee_speed = max(self.max_speed, self.max_recovery_speed)
+        self._max_rotation = min(margin, math.sqrt(2.0 * error / max(reach)))
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
@@ -353,10 +449,17 @@ class SlidingController:
         self, q: np.ndarray, v_user: object, dt: float
     ) -> tuple[np.ndarray, np.ndarray, float]:
         """Validated ``(q, v_u, dt)`` (stage 0)."""
+        step = _positive("dt", dt, "s")
+        if step > MAX_DT:
+            raise InvalidInputError(
+                "dt",
+                f"a tick of {step:g} s is longer than {MAX_DT:g} s: call step() at "
+                "the control rate (e.g. dt = 0.01 s at 100 Hz)",
+            )
         return (
             self.robot.check_configuration(q),
             as_vector(v_user, "v_user", 3),
-            _positive("dt", dt, "s"),
+            step,
         )
 
     def _kinematics(
@@ -408,6 +511,14 @@ class SlidingController:
         rows = rows.capped(self.max_recovery_speed)
         return rows, rows.halfspaces()
 
+    def _command(self, v_u: np.ndarray) -> tuple[np.ndarray, bool]:
+        """``v_u`` clamped to ``max_speed`` (stage 0), and whether it was."""
+        x, y, z = v_u.tolist()
+        speed = math.hypot(x, y, z)  # no overflow for huge components
+        if speed <= self.max_speed:
+            return v_u, False
+        return v_u * (self.max_speed / speed), True
+
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
         """The exact projection, least violation if infeasible (stage 4)."""
         return solve(
@@ -418,6 +529,51 @@ class SlidingController:
             on_infeasible="least_violation",
         )
 
+    def _scaled(
+        self, qdot: list[float], speed: float, dt: float, clamped: bool
+    ) -> tuple[list[float], float, tuple[str, ...]]:
+        r"""``(q̇, α, limited)``: the joint velocities scaled into the tick's bounds.
+
+        :math:`\alpha` is the largest factor <= 1 with :math:`\alpha \|v_m\|
+        \le \max(` ``max_speed, max_recovery_speed`` :math:`)`, :math:`\alpha
+        |\dot q_k| \le w_k`, :math:`\alpha\, dt \sum_k |\dot q_k| R_k \le d_i -
+        d_s` and :math:`\alpha\, dt \sum_k |\dot q_k| \le \theta_{max}` (see
+        the class docstring); each :math:`\dot q_k` is then clipped to
+        :math:`\pm w_k` (rounding of the product).
+
+        Args:
+            qdot: :math:`J^{-1} v_m`, nv floats [rad/s].
+            speed: :math:`\|v_m\|` [m/s].
+            dt: The tick [s].
+            clamped: Whether the user's velocity was clamped to ``max_speed``.
+        """
+        alpha, limited = 1.0, ["user speed"] if clamped else []
+        if speed > self._max_ee_speed:  # only a recovery can ask for that
+            alpha = self._max_ee_speed / speed
+            limited.append("end-effector speed")
+        displacement = rotation = 0.0
+        for rate, (w, reach, label) in zip(qdot, self._bounds, strict=True):
+            speed = abs(rate)
+            if speed * alpha > w:
+                alpha = w / speed
+                limited.append(label)
+            displacement += speed * reach
+            rotation += speed
+        for size, bound, label in (
+            (displacement * dt, self._max_displacement, "tick displacement"),
+            (rotation * dt, self._max_rotation, "tick rotation"),
+        ):
+            if size * alpha > bound:
+                alpha = bound / size
+                limited.append(label)
+        if alpha == 1.0:
+            return qdot, 1.0, tuple(limited)
+        out = []
+        for rate, (w, _, _) in zip(qdot, self._bounds, strict=True):
+            rate *= alpha
+            out.append(w if rate > w else -w if rate < -w else rate)
+        return out, alpha, tuple(limited)
+
     def _output(
         self,
         tick: TickInput,
@@ -425,20 +581,23 @@ class SlidingController:
         problem: HalfSpaces,
         result: SlidingResult,
         v_u: np.ndarray,
+        clamped: bool = False,
     ) -> ControllerStep:
         """The step record: joint velocities and what decided them (stage 5)."""
         velocity = result.velocity
         vx, vy, vz = velocity.tolist()
-        qdot = np.array(
-            [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
-        )
+        rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        rates, alpha, limited = self._scaled(rates, speed, tick.dt, clamped)
+        if alpha != 1.0:
+            velocity = velocity * alpha
         records = tick.proximities
         if self._contact.ignore:
             skipped = self._contact.skips
             records = [p for p in records if not skipped(p.link, p.other, p.kind)]
         clearance = min([p.distance for p in records], default=math.inf)
         return _step_of(
-            qdot,
+            np.array(rates),
             velocity,
             v_u,
             result.active_labels,
@@ -449,6 +608,8 @@ class SlidingController:
             rows.unavoidable,
             tick.det_jacobian,
             rows.slowed,
+            alpha,
+            limited,
         )
 
     def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:
@@ -471,10 +632,11 @@ class SlidingController:
             SolverFailedError: The QP backend failed and no fallback applied.
         """
         q, v_u, dt = self._check(q, v_user, dt)
+        command, clamped = self._command(v_u)
         tick = self.tick_input(q, dt)
         rows, problem = self.build(tick)
-        result = self._solve(problem, v_u)
-        return self._output(tick, rows, problem, result, v_u)
+        result = self._solve(problem, command)
+        return self._output(tick, rows, problem, result, v_u, clamped)
 
     def rollout(
         self, q0: np.ndarray, v_user: object, dt: float, steps: int

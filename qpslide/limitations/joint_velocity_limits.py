@@ -1,0 +1,76 @@
+r"""Joint velocity limits as end-effector rows.
+
+With the square end-effector Jacobian the joint velocities of an end-effector
+velocity :math:`v` [m/s] are :math:`\dot\theta = J^{-1} v`, so the speed limit
+:math:`|\dot\theta_k| \le w_k` [rad/s] of joint :math:`k` is the slab between two
+parallel planes of end-effector velocities,
+
+.. math::  r_k^T v \ge -w_k, \qquad -r_k^T v \ge -w_k,
+
+:math:`r_k^T` row k of :math:`J^{-1}` [rad/m]. Both offsets are negative: the
+rows never contradict each other and :math:`v = 0` always meets them. Unlike the
+other limitations they hold at every tick, wherever the arm is: a joint speed is
+linear in :math:`v`, so the bound is exact, not first order. Near a singularity
+:math:`\|r_k\|` grows and the slab narrows: the arm is slowed there instead of
+spinning. When :math:`\|r_k\| \|v\|` cannot reach :math:`w_k` the rows are far
+from :math:`v` (unit offset :math:`-w_k / \|r_k\|`), and the solver sets them
+aside (:data:`qpslide.sliding.IRRELEVANT`) and checks them afterwards.
+
+The controller also scales every tick's joint velocities into these limits
+after the solve (a violated limitation's relaxed recovery could otherwise ask
+for more), so no commanded :math:`\dot\theta_k` exceeds :math:`w_k`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from qpslide.errors import InvalidInputError
+from qpslide.limitations import Rows, TickInput
+from qpslide.robot import Robot
+
+
+class JointVelocityLimits:
+    """Rows keeping each joint's speed within its limit.
+
+    Args:
+        robot: The robot; its ``velocity_limits`` [rad/s or m/s] are used.
+        scale: Fraction of those limits allowed, in (0, 1].
+
+    Attributes:
+        limits: The enforced limits :math:`w_k`, nv floats [rad/s or m/s].
+
+    Raises:
+        InvalidInputError: ``scale`` not in (0, 1].
+    """
+
+    def __init__(self, robot: Robot, scale: float = 1.0) -> None:
+        try:
+            fraction = float(scale)
+        except (TypeError, ValueError):
+            fraction = math.nan
+        if not 0.0 < fraction <= 1.0:
+            raise InvalidInputError(
+                "velocity_limit_scale",
+                f"expected a fraction of the URDF's speed limits in (0, 1], got "
+                f"{scale!r}",
+            )
+        self.limits = tuple(w * fraction for w in robot.velocity_limits.tolist())
+        self._labels = tuple(
+            (f"joint {k + 1} velocity limit (-)", f"joint {k + 1} velocity limit (+)")
+            for k in range(robot.nv)
+        )
+
+    def rows(self, tick: TickInput) -> Rows:
+        r"""The two rows :math:`\pm r_k^T v \ge -w_k` of every joint."""
+        normals, offsets, labels = [], [], []
+        for (x, y, z), w, (down, up) in zip(
+            tick.jacobian_inverse_rows, self.limits, self._labels, strict=True
+        ):
+            normals += [(x, y, z), (-x, -y, -z)]
+            offsets += [-w, -w]
+            labels += [down, up]
+        return Rows.of_floats(normals, offsets, labels)
+
+
+__all__ = ["JointVelocityLimits"]
