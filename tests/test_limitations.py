@@ -199,13 +199,73 @@ def test_eq8_row_is_the_normal_velocity_of_the_witness_point(robot, link):
         n /= np.linalg.norm(n)
         record = Proximity(name, "box0", "obstacle", 0.02, point, point - 0.02 * n, n)
         rows = lim.rows(tick_of(robot, q, [record]))
-        assert rows.labels == (f"obstacle box0 @ {name}",)
+        assert rows.labels[0] == f"obstacle box0 @ {name}"
+        assert all(lab.startswith(rows.labels[0] + " (end ") for lab in rows.labels[1:])
         position = attached(robot, q, name, point)
         for _ in range(3):
             v = rng.normal(size=3) * 0.1
             v_p = fd(robot, q, v, position)
             assert rows.normals[0] @ v == pytest.approx(n @ v_p, abs=1e-7)
         assert rows.offsets[0] == 0.0
+
+
+@pytest.mark.parametrize("kind", ["obstacle", "self"])
+def test_each_capsule_end_near_the_supporting_plane_has_its_row(robot, kind):
+    """A record whose normal is perpendicular to the capsule's axis (a capsule
+    lying parallel to a face): each end gets the rate of its plane distance,
+    n . (v_e - v'_e) with v'_e the other object's motion at e, checked by finite
+    differences, and an offset from its own plane distance."""
+    act = Activation("damper", 0.05, 0.01, 0.1)
+    lim = ContactLimitation(robot, act)
+    names = [c.name for c in robot.capsules]
+    name, other = P + "link_3", P + "link_1"
+    k = names.index(name)
+    rng = np.random.default_rng(5)
+    for q in random_configurations(robot, 3, 7):
+        segs = robot.kinematics(q).capsule_segments_world
+        e0, e1 = segs[k]
+        axis = (e1 - e0) / np.linalg.norm(e1 - e0)
+        n = np.cross(axis, rng.normal(size=3))
+        n /= np.linalg.norm(n)
+        r = robot.capsules[k].radius
+        mid = 0.5 * (e0 + e1)
+        point, gap = mid - r * n, 0.03
+        record = Proximity(
+            name,
+            other if kind == "self" else "box0",
+            kind,
+            gap,
+            point,
+            point - gap * n,
+            n,
+        )
+        rows = lim.rows(tick_of(robot, q, [record]))
+        base = rows.labels[0]
+        assert rows.labels == (base, base + " (end 0)", base + " (end 1)")
+        np.testing.assert_allclose(rows.offsets[1:], act.offset(gap, 0.01), rtol=1e-9)
+        for row, end in ((1, e0), (2, e1)):
+            mine = attached(robot, q, name, end)
+            theirs = attached(robot, q, other, end) if kind == "self" else None
+            for _ in range(2):
+                v = rng.normal(size=3) * 0.1
+                rate = n @ fd(robot, q, v, mine)
+                if theirs is not None:
+                    rate -= n @ fd(robot, q, v, theirs)
+                assert rows.normals[row] @ v == pytest.approx(rate, abs=1e-7)
+
+
+def test_an_end_beyond_the_detection_distance_or_a_penetration_adds_no_row(robot):
+    lim = ContactLimitation(robot, Activation("paper", 0.05, 0.01))
+    q = robot.home
+    k = [c.name for c in robot.capsules].index(P + "link_3")
+    e0, e1 = robot.kinematics(q).capsule_segments_world[k]
+    r = robot.capsules[k].radius
+    n = (e1 - e0) / np.linalg.norm(e1 - e0)  # along the axis: e1 is 0.38 m away
+    point = e0 - r * n  # the witness at end 0
+    rec = Proximity(P + "link_3", "box0", "obstacle", 0.02, point, point - 0.02 * n, n)
+    assert lim.rows(tick_of(robot, q, [rec])).labels == (f"obstacle box0 @ {P}link_3",)
+    inside = Proximity(P + "link_3", "box0", "obstacle", -0.01, point, point, n)
+    assert len(lim.rows(tick_of(robot, q, [inside])).labels) == 1
 
 
 def test_records_of_one_pair_but_another_kind_get_their_own_rows(robot):
@@ -235,12 +295,14 @@ def test_records_of_one_pair_but_another_kind_get_their_own_rows(robot):
     }  # each alone, on a fresh cache of its own pair
     for order in (twins, twins[::-1]):
         rows = ContactLimitation(robot, lim.activation).rows(tick_of(robot, q, order))
-        assert rows.labels == tuple(expected[r.kind + r.other].labels[0] for r in order)
-        for i, r in enumerate(order):
+        witness = [i for i, lab in enumerate(rows.labels) if " (end " not in lab]
+        labels = tuple(rows.labels[i] for i in witness)  # the end rows come after
+        assert labels == tuple(expected[r.kind + r.other].labels[0] for r in order)
+        for i, r in zip(witness, order, strict=True):
             np.testing.assert_allclose(
                 rows.normals[i], expected[r.kind + r.other].normals[0], atol=1e-15
             )
-    assert len({rows.labels[i] for i in range(4)}) == 4
+    assert len(set(labels)) == 4
     self_row, obstacle_row = (
         expected["self" + P + "link_6"],
         expected["obstacle" + P + "link_6"],
@@ -271,8 +333,9 @@ def test_contact_rows_give_the_rate_of_real_distances(robot):
     lim = ContactLimitation(robot, Activation("damper", d_i, 0.01))
     rows = lim.rows(tick_of(robot, q, now.values()))
     by_label = {f"{p.kind} {p.other} @ {p.link}": key for key, p in now.items()}
-    assert set(rows.labels) <= set(by_label) and len(rows) >= 3
-    dropped = set(by_label) - set(rows.labels)
+    witness = {lab for lab in rows.labels if " (end " not in lab}
+    assert witness <= set(by_label) and len(witness) >= 3
+    dropped = set(by_label) - witness
     rng = np.random.default_rng(7)
     for _ in range(3):
         v = rng.normal(size=3) * 0.1

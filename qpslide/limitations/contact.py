@@ -19,6 +19,26 @@ The row is :math:`a^T v \ge b(d)` with :math:`b` from the
 :class:`~qpslide.limitations.activation.Activation` (``a`` dimensionless,
 ``b`` [m/s]).
 
+The whole capsule, not one point. A link is a capsule: a segment
+:math:`[e_0, e_1]` [m] swept by a ball of radius :math:`r`; the record's witness
+:math:`P` is one point of it, and a capsule lying parallel to a surface could
+cross it at its other end. The other object is convex (obstacles, zone
+half-spaces and capsules all are), so it lies behind its supporting plane
+through :math:`P'` with normal :math:`n`, and the distance of every point of the
+capsule is at least its distance to that plane. That plane distance is linear
+along the segment, so it is smallest at an end: each end :math:`e_k` whose
+plane distance :math:`h_k = n^T (e_k - P') - r` is below :math:`d_i` (and which
+is not the witness's own end) adds the row
+
+.. math::  n^T (J_{e_k} - J'_{e_k})\, J^{-1} v \ \ge\ b(h_k),
+
+:math:`J'_{e_k}` the Jacobian of the point :math:`e_k` moving with the other
+object (zero for obstacles and zones; the second link for a self pair, so that
+the plane moves with it), labelled ``"... (end k)"``. With the witness row, the
+capsule's whole segment then keeps the activation's guarantee to first order.
+A penetrating record (:math:`d < 0`) has no supporting plane and adds no end
+rows; its witness row leads it out.
+
 Immobile points. A point of a link that no joint moves (the base capsule) has
 :math:`J_P = 0`, so :math:`a = 0`: no end-effector velocity changes its
 distance and the row is dropped (:class:`~qpslide.limitations.Rows`). If it was
@@ -86,6 +106,7 @@ class ContactLimitation:
             pairs.add((str(link), str(other)))
         self.ignore = frozenset(pairs)
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
+        self._radii = [float(c.radius) for c in robot.capsules]
         # (kind, link, other) -> (capsule, other capsule or None, label)
         self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
 
@@ -140,7 +161,12 @@ class ContactLimitation:
         if not records:
             return Rows.empty()
         pairs = [self._pair(p.kind, p.link, p.other) for p in records]
-        labels = [label for _, _, label in pairs]
+        items = [
+            (c, o, label, p.coordinates, p.distance)
+            for (c, o, label), p in zip(pairs, records, strict=True)
+        ]
+        items += _end_items(items, tick.state.segments, self._radii, d_i)
+        labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
@@ -148,8 +174,7 @@ class ContactLimitation:
             inverse = tick.jacobian_inverse_rows  # nv rows of 3
             jacobian = state.normal_jacobian
             normals, offsets = [], []
-            for (c, c_other, _), p in zip(pairs, records, strict=True):
-                coords = p.coordinates
+            for c, c_other, _, coords, distance in items:
                 n = coords[6:]
                 w = jacobian(c, coords[:3], n)
                 if c_other is not None:  # minus the other capsule's point velocity
@@ -161,20 +186,61 @@ class ContactLimitation:
                     ay += wk * r1
                     az += wk * r2
                 normals.append((ax, ay, az))
-                offsets.append(offset(p.distance, dt))
+                offsets.append(offset(distance, dt))
             return Rows.of_floats(normals, offsets, labels)
-        idx = [c for c, _, _ in pairs]
-        selves = [k for k, (_, c_other, _) in enumerate(pairs) if c_other is not None]
-        stack = np.array([(p.point, p.normal) for p in records])  # (m, 2, 3)
-        jac = state.capsule_point_jacobians(idx, stack[:, 0])  # (m, 3, nv)
+        idx = [c for c, _, _, _, _ in items]
+        selves = [k for k, item in enumerate(items) if item[1] is not None]
+        coords = np.array([item[3] for item in items]).reshape(-1, 3, 3)
+        jac = state.capsule_point_jacobians(idx, coords[:, 0])  # (m, 3, nv)
         if selves:
-            others = np.array([records[k].other_point for k in selves])
-            other_idx = [pairs[k][1] for k in selves]
-            jac[selves] -= state.capsule_point_jacobians(other_idx, others)
-        w = np.matmul(stack[:, 1:2], jac)[:, 0]  # n^T J_P, (m, nv)
+            other_idx = [items[k][1] for k in selves]
+            jac[selves] -= state.capsule_point_jacobians(other_idx, coords[selves, 1])
+        w = np.matmul(coords[:, 2:3], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
-        b = np.array([offset(p.distance, dt) for p in records])
+        b = np.array([offset(item[4], dt) for item in items])
         return Rows.build(a, b, labels)
+
+
+#: An end closer than this to the witness's segment point [m] is the witness's
+#: own end: its row would repeat the witness row.
+SAME_END = 1e-6
+
+
+def _end_items(items, segments, radii, d_i):  # type: ignore[no-untyped-def]
+    """The capsule ends near each record's supporting plane (module docstring).
+
+    Args:
+        items: ``(capsule, other capsule or None, label, coordinates, distance)``
+            of the records (coordinates: point, other point, normal: 9 floats).
+        segments: Capsule axis ends ``(x0, y0, z0, x1, y1, z1)`` [m], world.
+        radii: Capsule radii [m].
+        d_i: Detection distance [m].
+
+    Returns:
+        The same kind of items for the ends: point ``e_k - r n`` (on the end's
+        ball, nearest the plane), the same point as the other object's point
+        (so that a self pair's plane moves with the second link), the record's
+        normal and the plane distance :math:`h_k`.
+    """
+    out = []
+    for c, c_other, label, coords, distance in items:
+        if not distance >= 0.0:  # penetration: no supporting plane
+            continue
+        px, py, pz, qx, qy, qz, nx, ny, nz = coords
+        r = radii[c]
+        sx, sy, sz = px + r * nx, py + r * ny, pz + r * nz  # witness on the axis
+        x0, y0, z0, x1, y1, z1 = segments[c]
+        for k, (ex, ey, ez) in enumerate(((x0, y0, z0), (x1, y1, z1))):
+            gx, gy, gz = ex - sx, ey - sy, ez - sz
+            if gx * gx + gy * gy + gz * gz <= SAME_END * SAME_END:
+                continue
+            h = nx * (ex - qx) + ny * (ey - qy) + nz * (ez - qz) - r
+            if h < d_i:
+                point = (ex - r * nx, ey - r * ny, ez - r * nz)
+                out.append(
+                    (c, c_other, f"{label} (end {k})", (*point, *point, nx, ny, nz), h)
+                )
+    return out
 
 
 __all__ = ["ContactLimitation", "contact_label"]
