@@ -22,19 +22,26 @@ One :meth:`SlidingController.step` runs the data's way once::
   amount that makes them consistent and projects on the relaxed rows
   (``step.result.relaxation`` tells by how much).
 
-Guarantees (first order in dt; see :mod:`qpslide.limitations.activation`): with
+Guarantees (see :mod:`qpslide.limitations.activation`): with
 ``activation="damper"`` a clearance at or above its safety distance (obstacle,
 zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
 ``elbow_margin`` [rad]; shoulder: ``shoulder_radius + safety_distance``) stays
-above it up to :math:`O(dt^2)` per tick (exactly for the angular ones). With
-``activation="paper"`` a detected limitation is not approached any further
+above it: exactly for the angular ones, and for the distances to within the
+tick's second-order error, at most ``max_tick_error`` (0.5 mm by default). Every
+point of a capsule is covered, not only the witness point: each capsule end
+near a record's supporting plane has a row (:mod:`qpslide.limitations.contact`).
+With ``activation="paper"`` a detected limitation is not approached any further
 (b = 0): the robot stops approaching once within the detection distance.
 
-Known gaps of these guarantees: each (capsule, limitation) pair has one witness
-point, so a capsule parallel to a surface can cross at its other end by O(dt);
-and a tick moving a link farther than ``detection_distance - safety_distance``
-can meet a limitation not yet detected. Leaving a violated limitation never asks
-more than ``max_recovery_speed`` of the end-effector (``step.slowed``).
+Speeds. No commanded joint speed exceeds ``robot.velocity_limits`` (the URDF's,
+times ``velocity_limit_scale``): the limits are rows, so the sliding velocity
+is the exact projection respecting them, and the tick is scaled into them after
+the solve whatever a relaxed recovery asked. The user's command is clamped to
+``max_speed``; no tick moves a capsule point farther than ``detection_distance
+- safety_distance`` (so nothing is met that proximity had not looked at), or a
+joint farther than ``joint_margin``. Leaving a violated limitation never asks
+more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
+``step.scale`` and ``step.limited`` say when and why a tick was slowed.
 """
 
 from __future__ import annotations
