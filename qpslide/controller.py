@@ -368,7 +368,14 @@ class SlidingController:
                     "self_pairs", f"{pair!r} is not a pair of capsule names {names}"
                 )
         self._contact = ContactLimitation(robot, metric, ignore)
-        self._speeds = JointVelocityLimits(robot, velocity_limit_scale)
+        self.max_speed = _positive("max_speed", max_speed, "m/s")
+        self.max_recovery_speed = _positive(
+            "max_recovery_speed", max_recovery_speed, "m/s"
+        )
+        self._max_ee_speed = max(self.max_speed, self.max_recovery_speed)
+        self._speeds = JointVelocityLimits(
+            robot, velocity_limit_scale, self._max_ee_speed
+        )
         self.limitations: list[Limitation] = [
             self._contact,
             JointLimits(robot, limits),
@@ -400,10 +407,6 @@ class SlidingController:
             )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
-        self.max_recovery_speed = _positive(
-            "max_recovery_speed", max_recovery_speed, "m/s"
-        )
-        self.max_speed = _positive("max_speed", max_speed, "m/s")
         error = _positive("max_tick_error", max_tick_error, "m")
         reach = robot.reach_radii.tolist()
         if not all(math.isfinite(r) for r in reach):
@@ -423,7 +426,6 @@ class SlidingController:
             )
         )
         self._max_displacement = metric.detection_distance - metric.safety_distance
-        self._max_ee_speed = max(self.max_speed, self.max_recovery_speed)
         self._max_rotation = min(margin, math.sqrt(2.0 * error / max(reach)))
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(

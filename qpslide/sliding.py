@@ -432,7 +432,9 @@ def check_options(
     """The options of :func:`solve`, checked; the QP backend's name, if any.
 
     Args:
-        method, solver, on_infeasible: As in :func:`solve`.
+        method: As in :func:`solve`.
+        solver: As in :func:`solve`.
+        on_infeasible: As in :func:`solve`.
         n: Dimension of the velocity.
         homogeneous: Whether every offset is 0 (``method="paper"`` needs it).
 

@@ -95,10 +95,10 @@ def test_one_tick_in_an_empty_scene(robot):
     J = robot.end_effector_jacobian(robot.home)
     np.testing.assert_allclose(J @ out.qdot, v, atol=1e-14)
     assert out.active == () and out.min_clearance == math.inf
-    # only the joints' speed limits, never binding at this speed
-    assert out.problem.labels == tuple(
+    # only (some of) the joints' speed limits, never binding at this speed
+    assert set(out.problem.labels) <= {
         f"joint {k} velocity limit ({s})" for k in (1, 2, 3) for s in "-+"
-    )
+    }
     assert out.scale == 1.0 and out.limited == ()
 
 

@@ -101,6 +101,24 @@ def test_the_velocity_rows_shape_the_answer_exactly():
     assert np.linalg.norm(step.velocity) < 0.25  # slowed, and slid
 
 
+def test_a_joint_gets_speed_rows_exactly_when_the_speed_cap_can_reach_its_limit():
+    ctrl = SlidingController(ROBOT, Scene())
+    rng = np.random.default_rng(2)
+    cap = max(ctrl.max_speed, ctrl.max_recovery_speed)
+    seen = set()
+    for _ in range(40):
+        theta = (rng.uniform(-3, 3), rng.uniform(1.5, 4.5), rng.uniform(0.8, 2.7))
+        q = ROBOT.configuration(theta)
+        inverse = np.linalg.inv(ROBOT.end_effector_jacobian(q))
+        labels = ctrl.step(q, [0.0, 0.0, 0.0], 0.01).problem.labels
+        for k in range(3):
+            reach = np.linalg.norm(inverse[k]) * cap > ROBOT.velocity_limits[k]
+            has = f"joint {k + 1} velocity limit (+)" in labels
+            assert has == reach, (theta, k)
+            seen.add(has)
+    assert seen == {True, False}
+
+
 @pytest.mark.parametrize(
     "theta",
     [

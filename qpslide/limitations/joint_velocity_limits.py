@@ -16,9 +16,12 @@ spinning. When :math:`\|r_k\| \|v\|` cannot reach :math:`w_k` the rows are far
 from :math:`v` (unit offset :math:`-w_k / \|r_k\|`), and the solver sets them
 aside (:data:`qpslide.sliding.IRRELEVANT`) and checks them afterwards.
 
-The controller also scales every tick's joint velocities into these limits
-after the solve (a violated limitation's relaxed recovery could otherwise ask
-for more), so no commanded :math:`\dot\theta_k` exceeds :math:`w_k`.
+A joint whose limit no commanded velocity can reach gives no rows: the
+controller never commands an end-effector speed above :math:`V` (its
+``max(max_speed, max_recovery_speed)``), and :math:`|r_k^T v| \le \|r_k\| V <
+w_k` then. The controller also scales every tick's joint velocities into these
+limits after the solve (a violated limitation's relaxed recovery could otherwise
+ask for more), so no commanded :math:`\dot\theta_k` exceeds :math:`w_k`.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ class JointVelocityLimits:
     Args:
         robot: The robot; its ``velocity_limits`` [rad/s or m/s] are used.
         scale: Fraction of those limits allowed, in (0, 1].
+        speed: :math:`V` [m/s], the largest end-effector speed the caller
+            commands; ``inf`` (default): every joint's rows, always.
 
     Attributes:
         limits: The enforced limits :math:`w_k`, nv floats [rad/s or m/s].
@@ -44,7 +49,9 @@ class JointVelocityLimits:
         InvalidInputError: ``scale`` not in (0, 1].
     """
 
-    def __init__(self, robot: Robot, scale: float = 1.0) -> None:
+    def __init__(
+        self, robot: Robot, scale: float = 1.0, speed: float = math.inf
+    ) -> None:
         try:
             fraction = float(scale)
         except (TypeError, ValueError):
@@ -56,20 +63,34 @@ class JointVelocityLimits:
                 f"{scale!r}",
             )
         self.limits = tuple(w * fraction for w in robot.velocity_limits.tolist())
+        if not float(speed) > 0.0:
+            raise InvalidInputError(
+                "speed", f"expected a speed > 0 [m/s], got {speed!r}"
+            )
+        #: |r_k|^2 above which joint k's rows may bind: (w_k / V)^2
+        self._reachable = tuple((w / float(speed)) ** 2 for w in self.limits)
         self._labels = tuple(
             (f"joint {k + 1} velocity limit (-)", f"joint {k + 1} velocity limit (+)")
             for k in range(robot.nv)
         )
 
     def rows(self, tick: TickInput) -> Rows:
-        r"""The two rows :math:`\pm r_k^T v \ge -w_k` of every joint."""
+        r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them."""
         normals, offsets, labels = [], [], []
-        for (x, y, z), w, (down, up) in zip(
-            tick.jacobian_inverse_rows, self.limits, self._labels, strict=True
+        for (x, y, z), w, reachable, (down, up) in zip(
+            tick.jacobian_inverse_rows,
+            self.limits,
+            self._reachable,
+            self._labels,
+            strict=True,
         ):
+            if x * x + y * y + z * z <= reachable:  # |r_k| V <= w_k
+                continue
             normals += [(x, y, z), (-x, -y, -z)]
             offsets += [-w, -w]
             labels += [down, up]
+        if not labels:
+            return Rows.empty()
         return Rows.of_floats(normals, offsets, labels)
 
 
