@@ -18,6 +18,7 @@ Quick use::
 from qpslide.batch import slide_batch
 from qpslide.controller import ControllerStep, SingularJacobianError, SlidingController
 from qpslide.errors import (
+    ConcurrentUseError,
     ConfigurationError,
     InfeasibleLimitationsError,
     InvalidInputError,
@@ -49,6 +50,7 @@ __all__ = [
     "METHODS",
     "Box",
     "BoxZone",
+    "ConcurrentUseError",
     "ConfigurationError",
     "ControllerStep",
     "ConvexPolyhedron",

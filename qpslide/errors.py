@@ -104,6 +104,23 @@ class SolverFailedError(QPSlideError, RuntimeError):
         self.reason = reason
 
 
+class ConcurrentUseError(QPSlideError, RuntimeError):
+    """An object made for one thread at a time was used by two threads at once.
+
+    A :class:`~qpslide.SlidingController` (and the proximity state it keeps
+    between ticks) refuses a second call while one is running instead of mixing
+    the two calls' data. Scenes and robots may be shared; controllers may not:
+    use one controller per thread.
+
+    Attributes:
+        what: The object that was in use (``"SlidingController"`` ...).
+    """
+
+    def __init__(self, what: str, message: str) -> None:
+        super().__init__(f"{what}: {message}")
+        self.what = what
+
+
 class InfeasibleLimitationsError(QPSlideError):
     """No velocity satisfies every limitation ``a_i^T v >= b_i`` at once.
 
