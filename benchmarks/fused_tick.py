@@ -84,8 +84,8 @@ class FusedTick:
         self.radii = list(ctrl._radii)
         self.pairs = list(ctrl._self_indices)
         self.scene = ctrl.scene
-        cache = proximity._cache(ctrl.scene)
-        self.request, self.result = cache.request, cache.result
+        cache = proximity._cache(ctrl.scene)  # read-only, shared by every caller
+        self.request, self.result = cache.request, coal.DistanceResult()
         self.placements = cache.placements
         self.links = [proximity._Link(len(self.placements)) for _ in self.radii]
         self.d_i = ctrl.activation.detection_distance

@@ -17,34 +17,47 @@ Conventions (all checked by the tests):
   points and ``other_point - point = -distance * normal`` (the separating move).
 
 Obstacles go through coal: one ``ComputeDistance`` functor per capsule-obstacle
-pair, built on first use and kept with the scene, the capsule first; coal's normal
-points from object 1 to object 2 and is negated. Before coal, obstacles are culled:
-pair (capsule, obstacle) is dropped when ``dist(c, [p0, p1]) >= rho + r + d_i +
-1e-6`` (bounding sphere ``c``, ``rho``), which implies a true distance >= ``d_i``.
-Zones and capsule pairs are computed in closed form. The coal objects cached per
-scene make these functions not thread-safe for one scene.
+pair, built on first use and kept with the caller's state (see below), the capsule
+first; coal's normal points from object 1 to object 2 and is negated. Before coal,
+obstacles are culled: pair (capsule, obstacle) is dropped when ``dist(c, [p0, p1])
+>= rho + r + d_i + 1e-6`` (bounding sphere ``c``, ``rho``), which implies a true
+distance >= ``d_i``.
+Zones and capsule pairs are computed in closed form.
 
-Temporal culling (the control tick's path, :func:`segment_proximities`). Between
-two ticks a capsule moves little, so the lower bounds above are not recomputed
-every tick. For each capsule the scene's cache keeps a *reference* segment and,
-for every obstacle whose bound at the reference is below ``d_i + 1e-6 +``
-:data:`BAND`, that bound. At a later call the capsule's displacement is bounded
-by ``delta = max(|p0 - p0_ref|, |p1 - p1_ref|)``: every point ``p0 + s u`` of
-the axis moves by ``(1 - s) dp0 + s dp1``, no longer than ``delta``, and the
-radius is the same, so no point of the capsule moved farther than ``delta`` and
-its distance to anything fixed fell by at most ``delta``. A pair is then sent to
-coal only if ``bound - delta < d_i + 1e-6``; a capsule whose ``delta`` exceeds
-``BAND`` (or whose radius or ``d_i`` changed) gets new bounds and a new
-reference. Self pairs keep one bound each, ``dist - delta_i - delta_j`` at the
-time it was computed, and are skipped while ``bound - delta_i - delta_j >= d_i +
-1e-6`` (the triangle inequality of the displacement ``delta``). Both tests only
-drop pairs that cannot be nearer than ``d_i``: the records are those of a fresh
-computation (``tests/test_proximity.py`` checks it along moving capsules).
+What is safe to share. A :class:`~qpslide.scene.Scene`, and what this module
+derives from it once (coal requests, the obstacles' placements, the culling
+arrays: a cache per scene that is never written after it is built), is only
+read: any number of callers and threads may query one scene at once. What the
+queries write (coal's ``DistanceResult``, each link's coal capsule, transform
+and ``ComputeDistance`` functor, the temporal culling's references and bounds)
+belongs to the caller: :func:`obstacle_proximities`, :func:`zone_proximities`,
+:func:`self_proximities` and :func:`proximities` make their own at every call;
+:func:`segment_proximities` takes the caller's :class:`ProximityState` (one per
+controller), which one thread at a time may use (a second one at the same
+time gets :class:`~qpslide.errors.ConcurrentUseError`).
+
+Temporal culling (the control tick's path, :func:`segment_proximities` with a
+:class:`ProximityState`). Between two ticks a capsule moves little, so the lower
+bounds above are not recomputed every tick. For each capsule the state keeps a
+*reference* segment and, for every obstacle whose bound at the reference is below
+``d_i + 1e-6 +`` :data:`BAND`, that bound. At a later call the capsule's
+displacement is bounded by ``delta = max(|p0 - p0_ref|, |p1 - p1_ref|)``: every
+point ``p0 + s u`` of the axis moves by ``(1 - s) dp0 + s dp1``, no longer than
+``delta``, and the radius is the same, so no point of the capsule moved farther than
+``delta`` and its distance to anything fixed fell by at most ``delta``. A pair is
+then sent to coal only if ``bound - delta < d_i + 1e-6``; a capsule whose ``delta``
+exceeds ``BAND`` (or whose radius or ``d_i`` changed) gets new bounds and a new
+reference. Self pairs keep one bound each, ``dist - delta_i - delta_j`` at the time
+it was computed, and are skipped while ``bound - delta_i - delta_j >= d_i + 1e-6``
+(the triangle inequality of the displacement ``delta``). Both tests only drop pairs
+that cannot be nearer than ``d_i``: the records are those of a fresh computation
+(``tests/test_proximity.py`` checks it along moving capsules).
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import weakref
 from collections.abc import Iterable, Sequence
 from typing import Literal
@@ -54,7 +67,7 @@ import numpy as np
 
 from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
-from qpslide.errors import InvalidInputError, QPSlideError
+from qpslide.errors import ConcurrentUseError, InvalidInputError, QPSlideError
 from qpslide.geometry import Box, Obstacle, frame_from_z
 from qpslide.scene import Scene, _positive_float
 
@@ -353,62 +366,150 @@ class _Link:
 
 
 class _SceneCache:
-    """coal objects and culling matrices reused across calls for one scene."""
+    """What the proximity step derives from one scene: never written after ``__init__``.
+
+    coal requests (only read by coal's queries), the obstacles' placements and the
+    culling matrices (read-only arrays, tuples). Nothing here changes from one
+    call to the next, so one cache serves every caller and thread at once; what
+    does change lives in a :class:`ProximityState`.
+    """
+
+    __slots__ = (
+        "bound_data",
+        "box_axes",
+        "box_centers",
+        "box_half",
+        "box_index",
+        "centers",
+        "fallback",
+        "placements",
+        "request",
+        "rho",
+        "zone",
+        "zone_planes",
+    )
 
     def __init__(self, scene: Scene) -> None:
-        self.request = _request(scene.gjk_tolerance, scene.epa_tolerance)
-        self.fallback = _request(scene.gjk_tolerance, 1e-4)
-        self.fallback.gjk_variant = coal.GJKVariant.NesterovAcceleration
-        self.result = coal.DistanceResult()
-        self.links: dict[str, _Link] = {}
-        self.placements = [o.placement for o in scene.obstacles]
+        put = object.__setattr__
+        put(self, "request", _request(scene.gjk_tolerance, scene.epa_tolerance))
+        fallback = _request(scene.gjk_tolerance, 1e-4)
+        fallback.gjk_variant = coal.GJKVariant.NesterovAcceleration
+        put(self, "fallback", fallback)
+        put(self, "placements", tuple(o.placement for o in scene.obstacles))
         c, rho = scene.bounding_centers, scene.bounding_radii
         boxes = [k for k, o in enumerate(scene.obstacles) if isinstance(o, Box)]
-        self.box_index = np.array(boxes, dtype=np.intp)
         # For lower_bounds: centers, radii, and per box its axes (rows), center
         # and half sizes.
-        self.centers, self.rho = c, rho
-        self.box_axes = np.array(
+        box_axes = np.array(
             [scene.obstacles[k].rotation.T for k in boxes]  # type: ignore[attr-defined]
         ).reshape(-1, 3, 3)
-        self.box_centers = np.array(
+        box_centers = np.array(
             [scene.obstacles[k].center for k in boxes]  # type: ignore[attr-defined]
         ).reshape(-1, 3)
-        self.box_half = 0.5 * np.array(
+        box_half = 0.5 * np.array(
             [scene.obstacles[k].size for k in boxes]  # type: ignore[attr-defined]
         ).reshape(-1, 3)
+        for name, array in (
+            ("box_index", np.array(boxes, dtype=np.intp)),
+            ("centers", c),
+            ("rho", rho),
+            ("box_axes", box_axes),
+            ("box_centers", box_centers),
+            ("box_half", box_half),
+        ):
+            array.setflags(write=False)
+            put(self, name, array)
         # The same as floats, one entry per obstacle: (c, rho, box), box =
         # (axis rows, center, half sizes) as 15 floats, or None.
         box_of = dict(
             zip(
                 boxes,
-                np.hstack(
-                    [self.box_axes.reshape(-1, 9), self.box_centers, self.box_half]
-                ).tolist(),
+                map(
+                    tuple,
+                    np.hstack(
+                        [box_axes.reshape(-1, 9), box_centers, box_half]
+                    ).tolist(),
+                ),
                 strict=True,
             )
         )
-        self.bound_data = [
-            (*center, radius, box_of.get(k))
-            for k, (center, radius) in enumerate(
-                zip(c.tolist(), rho.tolist(), strict=True)
-            )
-        ]
-        self.tracker = _Tracker()
+        put(
+            self,
+            "bound_data",
+            tuple(
+                (*center, radius, box_of.get(k))
+                for k, (center, radius) in enumerate(
+                    zip(c.tolist(), rho.tolist(), strict=True)
+                )
+            ),
+        )
         # Columns [n, -o, 1]: with zone_rows, n.p - o - r, shape (5, F).
-        self.zone = np.vstack(
+        zone = np.vstack(
             [
                 scene.zone_normals.T,
                 -scene.zone_offsets,
                 np.ones_like(scene.zone_offsets),
             ]
         )
-        self.zone_planes = [
-            (*n, o)
-            for n, o in zip(
-                scene.zone_normals.tolist(), scene.zone_offsets.tolist(), strict=True
-            )
-        ]
+        zone.setflags(write=False)
+        put(self, "zone", zone)
+        put(
+            self,
+            "zone_planes",
+            tuple(
+                (*n, o)
+                for n, o in zip(
+                    scene.zone_normals.tolist(),
+                    scene.zone_offsets.tolist(),
+                    strict=True,
+                )
+            ),
+        )
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(
+            f"a scene's proximity cache is shared between callers: it is never "
+            f"written (cannot set {name!r})"
+        )
+
+
+class ProximityState:
+    """What the control tick's proximity step keeps between calls, for one caller.
+
+    :func:`segment_proximities` reuses, from one call to the next, coal objects
+    that it writes at every query (a ``DistanceResult``, one capsule geometry,
+    transform and ``ComputeDistance`` functor per link) and the temporal
+    culling's references and bounds (module docstring). Those are mutable, so
+    they live here, on the caller's side, never with the shared
+    :class:`~qpslide.scene.Scene`: each :class:`~qpslide.SlidingController`
+    creates its own. A scene, and what the module derives from it, is only read,
+    so any number of states (controllers, threads) may use one scene at once.
+
+    A state is for one caller at a time: a call that finds the state in use by
+    another thread raises :class:`~qpslide.errors.ConcurrentUseError` instead of
+    mixing the two calls' data. Use one state per thread.
+
+    Args:
+        scene: The scene the state serves (its culling bounds index the scene's
+            obstacles); :func:`segment_proximities` refuses it for another one.
+
+    Raises:
+        InvalidInputError: ``scene`` is not a :class:`~qpslide.scene.Scene`.
+    """
+
+    __slots__ = ("_cache", "_lock", "links", "result", "scene", "tracker")
+
+    def __init__(self, scene: Scene) -> None:
+        _distance(scene, None)  # checks the type
+        self.scene = scene
+        self._cache = _cache(scene)
+        self._lock = threading.Lock()
+        self.result = coal.DistanceResult()
+        self.links: dict[str, _Link] = {}
+        self.tracker = _Tracker()
+
+    def __repr__(self) -> str:
+        return f"ProximityState({self.scene!r}, {len(self.links)} links placed)"
 
 
 class _Tracker:
@@ -632,13 +733,18 @@ def _request(gjk_tolerance: float, epa_tolerance: float) -> coal.DistanceRequest
     return request
 
 
+#: Scene -> its immutable :class:`_SceneCache`, built on first use.
 _CACHES: weakref.WeakKeyDictionary[Scene, _SceneCache] = weakref.WeakKeyDictionary()
+_CACHES_LOCK = threading.Lock()  # one cache per scene, even if two threads ask
 
 
 def _cache(scene: Scene) -> _SceneCache:
     cache = _CACHES.get(scene)
     if cache is None:
-        cache = _CACHES[scene] = _SceneCache(scene)
+        with _CACHES_LOCK:
+            cache = _CACHES.get(scene)
+            if cache is None:
+                cache = _CACHES[scene] = _SceneCache(scene)
     return cache
 
 
@@ -670,20 +776,21 @@ def cull(caps: _Capsules, cache: _SceneCache, d: float) -> list[tuple[int, int]]
 
 def _obstacles(
     caps: _Capsules,
-    scene: Scene,
+    state: ProximityState,
     d: float,
     tracked: Sequence[tuple[int, int, list]] | None = None,
 ) -> list[Proximity]:
     """Records of the pairs :func:`cull` keeps, or of ``tracked``.
 
     ``tracked``: the pairs of :func:`_near_obstacles`, whose entries each query
-    updates (its distance, at the capsule's current segment).
+    updates (its distance, at the capsule's current segment). coal writes into
+    ``state``'s objects only.
     """
-    obstacles = scene.obstacles
+    obstacles = state.scene.obstacles
     if not obstacles or not caps.names:
         return []
-    cache = _cache(scene)
-    request, result, placements = cache.request, cache.result, cache.placements
+    cache, links = state._cache, state.links
+    request, result, placements = cache.request, state.result, cache.placements
     records, placed = [], -1
     if tracked is None:
         pairs = [(m, k, None) for m, k in cull(caps, cache, d)]
@@ -691,9 +798,9 @@ def _obstacles(
         pairs = tracked
     for m, k, entry in pairs:
         if m != placed:
-            link = cache.links.get(caps.names[m])
+            link = links.get(caps.names[m])
             if link is None:
-                link = cache.links[caps.names[m]] = _Link(len(obstacles))
+                link = links[caps.names[m]] = _Link(len(obstacles))
             x, y, z, ux, uy, uz, r = caps.data[m]
             link.place(x, y, z, ux, uy, uz, r)
             segment = (x, y, z, x + ux, y + uy, z + uz)
@@ -705,7 +812,7 @@ def _obstacles(
         result.clear()
         distance = functor(link.transform, placements[k], request, result)
         if not abs(distance) < _ABSURD:  # coal failed (EPA gives -DBL_MAX): retry
-            distance = _retry(functor, link, obstacles[k], cache, caps.names[m])
+            distance = _retry(functor, link, obstacles[k], state, caps.names[m])
         if entry is not None:
             entry[1], entry[2] = distance, segment
         if distance < d:
@@ -717,12 +824,14 @@ def _retry(
     functor: coal.ComputeDistance,
     link: _Link,
     obstacle: Obstacle,
-    cache: _SceneCache,
+    state: ProximityState,
     name: str,
 ) -> float:
     """Query again with the looser fallback request; raise if it fails too."""
-    cache.result.clear()
-    distance = functor(link.transform, obstacle.placement, cache.fallback, cache.result)
+    result = state.result
+    result.clear()
+    fallback = state._cache.fallback
+    distance = functor(link.transform, obstacle.placement, fallback, result)
     if not abs(distance) < _ABSURD:
         raise ProximityError(
             f"coal could not compute the distance between link {name!r} and "
@@ -969,7 +1078,7 @@ def obstacle_proximities(
 
     Args:
         capsules: Link capsules in the world frame, unique names.
-        scene: The scene; its coal objects are cached and reused across calls.
+        scene: The scene (only read).
         detection_distance: ``d_i`` [m], > 0; ``None`` = the scene's.
 
     Returns:
@@ -980,7 +1089,7 @@ def obstacle_proximities(
         InvalidInputError: Bad capsules, scene or detection distance.
     """
     d = _distance(scene, detection_distance)
-    return tuple(_obstacles(_Capsules(capsules), scene, d))
+    return tuple(_obstacles(_Capsules(capsules), ProximityState(scene), d))
 
 
 def zone_proximities(
@@ -1060,7 +1169,7 @@ def proximities(
     d = _distance(scene, detection_distance)
     caps = _Capsules(capsules)
     return (
-        *_obstacles(caps, scene, d),
+        *_obstacles(caps, ProximityState(scene), d),
         *_zones(caps, scene, d),
         *_self(caps, self_pairs, d),
     )
@@ -1073,11 +1182,16 @@ def segment_proximities(
     scene: Scene,
     detection_distance: float | None = None,
     self_pairs: Sequence[tuple[int, int]] = (),
+    state: ProximityState | None = None,
 ) -> tuple[Proximity, ...]:
     """:func:`proximities` of capsules given as arrays (the control tick's path).
 
     The same records, in the same order, as :func:`proximities` on the
-    ``Capsule`` objects of these arrays, without building them.
+    ``Capsule`` objects of these arrays, without building them. With a
+    ``state``, the temporal culling (module docstring) skips the pairs that
+    cannot have come within ``d_i`` since the state's previous call, and the
+    coal objects are reused; without one, every call starts afresh (the same
+    records, more work).
 
     Args:
         names: Unique capsule names, length K.
@@ -1085,24 +1199,48 @@ def segment_proximities(
             shape (K, 2, 3) [m] (``KinematicState.capsule_segments_world``), or
             K tuples ``(x0, y0, z0, x1, y1, z1)`` (``KinematicState.segments``).
         radii: Radii, shape (K,) [m] (array or floats).
-        scene: The scene.
+        scene: The scene (only read: safe to share between callers and threads).
         detection_distance: ``d_i`` [m], > 0; ``None`` = the scene's.
         self_pairs: Index pairs into ``names`` (:func:`self_pair_indices`).
+        state: The caller's :class:`ProximityState` of this ``scene`` (one per
+            controller, used by one thread at a time), or ``None``.
 
     Returns:
         The records.
 
     Raises:
-        InvalidInputError: Bad capsule arrays, scene or detection distance.
+        InvalidInputError: Bad capsule arrays, scene, detection distance, or a
+            ``state`` that is not a :class:`ProximityState` of ``scene``.
+        ConcurrentUseError: ``state`` is in use by another call (another
+            thread) right now.
     """
     d = _distance(scene, detection_distance)
-    caps = _Capsules.from_arrays(names, segments, radii)
-    cache = _cache(scene)
-    tracker, reach = cache.tracker, d + _SLACK
-    deltas, epochs = tracker.update(caps, cache, reach)
-    pairs = _near_obstacles(caps, tracker, deltas, reach)
-    return (
-        *_obstacles(caps, scene, d, pairs),
-        *_zones(caps, scene, d),
-        *_self_tracked(caps, self_pairs, d, tracker, deltas, epochs),
-    )
+    if state is None:
+        state = ProximityState(scene)
+    elif not isinstance(state, ProximityState) or state.scene is not scene:
+        raise InvalidInputError(
+            "state",
+            "expected the ProximityState(scene) of this very scene (a state's "
+            "bounds index its scene's obstacles), got "
+            f"{state!r}",
+        )
+    lock = state._lock
+    if not lock.acquire(False):
+        raise ConcurrentUseError(
+            "ProximityState",
+            "this proximity state (and its controller) is in use by another "
+            "thread: give every thread its own controller (or ProximityState); "
+            "they may share the Scene and the Robot",
+        )
+    try:
+        caps = _Capsules.from_arrays(names, segments, radii)
+        tracker, reach = state.tracker, d + _SLACK
+        deltas, epochs = tracker.update(caps, state._cache, reach)
+        pairs = _near_obstacles(caps, tracker, deltas, reach)
+        return (
+            *_obstacles(caps, state, d, pairs),
+            *_zones(caps, scene, d),
+            *_self_tracked(caps, self_pairs, d, tracker, deltas, epochs),
+        )
+    finally:
+        lock.release()

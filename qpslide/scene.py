@@ -5,6 +5,11 @@ A :class:`Scene` is immutable. It names the unnamed shapes (see
 arrays the proximity step needs every control tick: the obstacles' bounding spheres
 (for culling) and the zones' face planes. All quantities are in the world frame
 (robot base frame, z up), in metres.
+
+A scene is safe to share between controllers and threads: nothing writes into it,
+nor into what :mod:`qpslide.proximity` derives from it; what a query writes (coal's
+results, link transforms, the temporal culling's bounds) belongs to the caller
+(:class:`~qpslide.proximity.ProximityState`, one per controller).
 """
 
 from __future__ import annotations
@@ -76,6 +81,9 @@ class Scene:
 
     Iterating a scene yields its items (named) in the given order; ``len`` is their
     number; ``scene[name]`` returns the item of that name.
+
+    Immutable, hence safe to share between controllers and threads (module
+    docstring).
     """
 
     def __init__(

@@ -28,6 +28,7 @@ from qpslide.geometry import (
 from qpslide.proximity import (
     Proximity,
     ProximityError,
+    ProximityState,
     _cache,
     _Capsules,
     _lower_bounds_python,
@@ -301,7 +302,8 @@ EPA_CYLINDER = dict(
 def failing_scene():
     """A scene whose first coal request uses EPA tolerance 1e-9 (Scene forbids it)."""
     scene = Scene([Cylinder(**EPA_CYLINDER)])
-    _cache(scene).request = _request(1e-9, 1e-9)
+    # the cache is never written by qpslide; the test swaps a request in
+    object.__setattr__(_cache(scene), "request", _request(1e-9, 1e-9))
     return scene
 
 
@@ -317,7 +319,7 @@ def test_failed_epa_is_retried():
 
 def test_coal_failure_is_never_dropped_silently():
     scene = failing_scene()
-    _cache(scene).fallback = _request(1e-9, 1e-9)
+    object.__setattr__(_cache(scene), "fallback", _request(1e-9, 1e-9))
     with pytest.raises(ProximityError):
         proximities([EPA_LINK], scene)
 
@@ -532,10 +534,10 @@ def test_temporal_culling_gives_the_records_of_a_fresh_computation(seed, monkeyp
     # each capsule starts by an obstacle, then wanders (a few mm per step)
     starts = scene.bounding_centers[rng.choice(len(scene.obstacles), 3)]
     segments = starts[:, None, :] + rng.uniform(-0.25, 0.25, (3, 2, 3))
-    steps, seen = 400, 0
+    steps, seen, state = 400, 0, ProximityState(scene)
     for _ in range(steps):
         segments = segments + rng.normal(scale=0.004, size=segments.shape)
-        tracked = segment_proximities(names, segments, radii, scene, d, pairs)
+        tracked = segment_proximities(names, segments, radii, scene, d, pairs, state)
         capsules = [
             cap(n, segments[i, 0], segments[i, 1], radii[i])
             for i, n in enumerate(names)
@@ -552,7 +554,7 @@ def test_temporal_culling_gives_the_records_of_a_fresh_computation(seed, monkeyp
         seen += len(tracked)
     assert seen > 50  # near pairs were met
     # new references (and bounds) now and then, not every step: the point of it
-    assert len(names) < _cache(scene).tracker.epoch < len(names) * steps // 4
+    assert len(names) < state.tracker.epoch < len(names) * steps // 4
 
 
 # ---------------------------------------------------------------- reuse
