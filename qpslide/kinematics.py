@@ -3,8 +3,13 @@
 A :class:`KinematicState` is built once per tick from one configuration ``q``. It
 runs ``pin.computeJointJacobians`` (which also does the forward kinematics) once
 (no frame placement: ``data.oMf`` is not updated), copies what it needs out of
-the shared ``pin.Data`` as Python floats and is afterwards an immutable
-snapshot: a later tick that reuses the same ``pin.Data`` does not change it. The
+the calling thread's ``pin.Data`` as Python floats and is afterwards an immutable
+snapshot: a later tick that reuses the same ``pin.Data`` does not change it.
+
+Thread safety: a robot's layout keeps one ``pin.Data`` per thread (created on
+the thread's first kinematics call), so threads sharing one robot never write
+into each other's data between the pass and the copy; on one thread the pass
+and the copy run back to back, so any number of controllers may share a robot. The
 end-effector Jacobian is the point Jacobian below at the end-effector point.
 
 Frames and units: the world frame is the robot's base (root) frame, z up; every
@@ -27,6 +32,7 @@ coordinates, built once by :func:`build_layout`.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -37,13 +43,30 @@ from qpslide.capsule import Capsule
 from qpslide.errors import InvalidInputError, ModelError
 
 
+class ThreadData(threading.local):
+    """One ``pin.Data`` of a model per thread, created on the thread's first use.
+
+    Attributes:
+        data: The calling thread's ``pin.Data``.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        self._model = model
+        self.data = model.createData()
+
+    def __reduce__(self) -> tuple[type[ThreadData], tuple[pin.Model]]:
+        """Pickle and copy as a new set of per-thread data of the same model."""
+        return (ThreadData, (self._model,))
+
+
 @dataclass(frozen=True, eq=False)
 class KinematicLayout:
     """What a :class:`KinematicState` needs to know about a robot, built once.
 
     Attributes:
         model: The (reduced) Pinocchio model.
-        data: The single ``pin.Data`` reused by every tick.
+        thread_data: The ``pin.Data`` of each thread (``thread_data.data``),
+            reused by every tick of that thread.
         ee_frame_id: Id of the frame whose origin is the end-effector point.
         link_joints: Name of a link, frame, joint or capsule → id of the joint
             that carries it.
@@ -67,7 +90,7 @@ class KinematicLayout:
     """
 
     model: pin.Model
-    data: pin.Data
+    thread_data: ThreadData
     ee_frame_id: int
     link_joints: Mapping[str, int]
     support_masks: np.ndarray
@@ -80,6 +103,11 @@ class KinematicLayout:
     has_base: bool
     ee_mask: tuple[float, ...] = ()
     capsule_mask_rows: tuple[tuple[float, ...], ...] = ()
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's ``pin.Data``."""
+        return self.thread_data.data
 
     def joint_of(self, link: str) -> int:
         """Id of the joint that carries ``link`` (link, frame, joint or capsule name).
@@ -99,13 +127,13 @@ class KinematicLayout:
 
 
 def build_layout(
-    model: pin.Model, data: pin.Data, ee_frame_id: int, capsules: Sequence[Capsule]
+    model: pin.Model, ee_frame_id: int, capsules: Sequence[Capsule]
 ) -> KinematicLayout:
     """Precompute the support masks, the name → joint map and the capsule arrays.
 
     Args:
-        model: The robot's Pinocchio model.
-        data: Its single data.
+        model: The robot's Pinocchio model (its ``pin.Data``, one per thread,
+            are created from it).
         ee_frame_id: Frame whose origin is the end-effector point.
         capsules: Link capsules, each named after a frame or joint of ``model``
             and expressed in the frame of that frame's parent joint.
@@ -140,7 +168,7 @@ def build_layout(
     radii.flags.writeable = False
     return KinematicLayout(
         model=model,
-        data=data,
+        thread_data=ThreadData(model),
         ee_frame_id=ee_frame_id,
         link_joints=link_joints,
         support_masks=masks,
@@ -222,7 +250,7 @@ class KinematicState:
             layout: The robot's layout (from ``Robot``).
             q: Configuration, already checked to have shape (nq,).
         """
-        model, data = layout.model, layout.data
+        model, data = layout.model, layout.thread_data.data
         self.q = np.array(q, dtype=float)
         pin.computeJointJacobians(model, data, self.q)
         # Python floats for the hot path (numpy's per-call cost dominates at

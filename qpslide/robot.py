@@ -45,13 +45,15 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class Robot:
     """A serial arm with revolute, prismatic or continuous joints.
 
-    One ``pin.Data`` serves every kinematics call: a Robot is not thread-safe,
-    use one per thread.
+    Safe to share between controllers and threads: the kinematics of each thread
+    run in that thread's own ``pin.Data`` (:class:`~qpslide.kinematics.ThreadData`)
+    and every other attribute is only read.
 
     Attributes:
         name: Robot name.
         model: The Pinocchio model (reduced, plus the ``EE_FRAME`` frame).
-        data: The single ``pin.Data`` every kinematics call reuses.
+        data: The calling thread's ``pin.Data``, which every kinematics call of
+            that thread reuses (one per thread).
         nq: Configuration size.
         nv: Number of velocity dofs (actuated joints).
         joint_names: Name of the joint of each velocity dof, length nv.
@@ -92,10 +94,14 @@ class Robot:
         self.end_effector_frame = end_effector_frame
         self.end_effector_offset = _frozen(end_effector_offset)
         ee_id = self._add_ee_frame(end_effector_frame, self.end_effector_offset)
-        self.data = self.model.createData()
         self.capsules = tuple(capsules)
-        self._layout = build_layout(self.model, self.data, ee_id, self.capsules)
+        self._layout = build_layout(self.model, ee_id, self.capsules)
         self.home = self._make_home(home_angles)
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's ``pin.Data`` (see :meth:`kinematics`)."""
+        return self._layout.thread_data.data
 
     def _index_joints(self) -> None:
         m = self.model
@@ -309,7 +315,8 @@ class Robot:
 
         Returns:
             End-effector position (3,) and Jacobian (3, nv), link capsules in the
-            world frame, cheap point Jacobians. Overwrites ``self.data``.
+            world frame, cheap point Jacobians. Overwrites ``self.data`` (the
+            calling thread's).
         """
         return KinematicState(self._layout, self._as_q(q))
 
