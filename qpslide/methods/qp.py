@@ -15,11 +15,19 @@ solver that also has a native path (qpsolvers rebuilds OSQP at every call,
 A backend returns the solver's primal answer or raises :class:`BackendError`.
 It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
 does, for every backend alike.
+
+Threads: the OSQP and ProxQP paths keep one solver workspace per problem shape
+and per thread (updated in place, warm-started from the thread's previous
+solve), so threads never write into each other's workspace. On one thread, an
+answer of these two iterative solvers depends on the problems solved before it
+(their warm start), below the certificate's tolerance; the enumeration, DAQP and
+quadprog answers depend on the problem only.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import threading
 import warnings
 from collections.abc import Callable
 
@@ -74,17 +82,25 @@ def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
 _OSQP_ANSWERS = ("solved", "solved inaccurate", "maximum iterations reached")
 
 
-class _OSQP:
-    """OSQP with one workspace per problem shape, updated in place between calls."""
+class _Workspaces(threading.local):
+    """A solver's workspaces by problem shape ``(n, m)``, one dict per thread."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self.by_shape: dict[tuple[int, int], object] = {}
+
+
+class _OSQP:
+    """OSQP with one workspace per problem shape and thread, updated in place."""
+
+    def __init__(self) -> None:
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import osqp
 
         n, m = v_u.shape[0], b.shape[0]
-        solver = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        solver = cache.get((n, m))
         u = np.full(m, np.inf)
         if solver is None:
             from scipy import sparse
@@ -102,7 +118,7 @@ class _OSQP:
                 max_iter=OSQP_MAX_ITER,
                 polishing=False,  # OSQP prints "Polishing not needed" even if quiet
             )
-            self._cache[(n, m)] = solver
+            cache[(n, m)] = solver
         else:
             solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
         result = solver.solve(raise_error=False)  # the status is read below
@@ -125,16 +141,17 @@ def _dense_csc(A: np.ndarray) -> object:
 
 
 class _ProxQP:
-    """ProxQP dense, one solver per problem shape, with accurate settings."""
+    """ProxQP dense, one solver per problem shape and thread, accurate settings."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import proxsuite
 
         n, m = v_u.shape[0], b.shape[0]
-        qp = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        qp = cache.get((n, m))
         u = np.full(m, _INF)
         if qp is None:
             qp = proxsuite.proxqp.dense.QP(n, 0, m)
@@ -146,7 +163,7 @@ class _ProxQP:
             qp.settings.max_iter_in = PROXQP_MAX_ITER
             qp.settings.verbose = False
             qp.init(np.eye(n), -v_u, None, None, A, b, u)
-            self._cache[(n, m)] = qp
+            cache[(n, m)] = qp
         else:
             qp.update(g=-v_u, C=A, l=b, u=u)
         qp.solve()
