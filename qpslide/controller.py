@@ -39,14 +39,16 @@ more than ``max_recovery_speed`` of the end-effector (``step.slowed``).
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Sequence
+import threading
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from qpslide._frozen import positional_maker
-from qpslide.errors import ConfigurationError, InvalidInputError
+from qpslide.errors import ConcurrentUseError, ConfigurationError, InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import Limitation, Rows, TickInput
@@ -54,7 +56,12 @@ from qpslide.limitations.activation import MODES, Activation
 from qpslide.limitations.contact import ContactLimitation
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
-from qpslide.proximity import Proximity, segment_proximities, self_pair_indices
+from qpslide.proximity import (
+    Proximity,
+    ProximityState,
+    segment_proximities,
+    self_pair_indices,
+)
 from qpslide.result import SlidingResult
 from qpslide.robot import Robot
 from qpslide.robots import (
@@ -178,8 +185,46 @@ def inverse3(
     return inv, det, math.sqrt(fro2 * inv2)
 
 
+def _exclusive(
+    method: Callable[..., ControllerStep],
+) -> Callable[..., ControllerStep]:
+    """``method`` run by one thread at a time; a second one raises, never waits.
+
+    A controller keeps state between ticks (its :class:`ProximityState`): two
+    threads stepping it at once would mix their ticks, and waiting would hide
+    that the commands of two threads interleave on one arm.
+    """
+
+    @functools.wraps(method)
+    def exclusive(self: SlidingController, *args: object) -> ControllerStep:
+        lock = self._lock
+        if not lock.acquire(False):
+            raise ConcurrentUseError(
+                "SlidingController",
+                "step() was called while another thread is inside step() of "
+                "the same controller: use one controller per thread (they may "
+                "share the Scene and the Robot)",
+            )
+        try:
+            return method(self, *args)
+        finally:
+            lock.release()
+
+    return exclusive
+
+
 class SlidingController:
     r"""Shared control of a 3-dof arm: the user's velocity slides on every limitation.
+
+    What is safe to share: the ``robot`` and the ``scene`` (only read; a robot
+    runs each thread's kinematics in that thread's own ``pin.Data``) may serve
+    any number of controllers, on one thread or many, and each controller
+    gives exactly what it gives alone. A controller itself keeps state from
+    tick to tick (the proximity step's
+    :class:`~qpslide.proximity.ProximityState`): it is for one thread at a
+    time, and :meth:`step` called while another thread is inside it raises
+    :class:`~qpslide.errors.ConcurrentUseError` (never waits, never mixes the
+    two ticks). Use one controller per arm and thread.
 
     Args:
         robot: The arm; it must have 3 joints (``nv = 3``).
@@ -326,6 +371,8 @@ class SlidingController:
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
         )
+        # What proximity keeps between ticks (thread safety: _exclusive).
+        self._proximity, self._lock = ProximityState(scene), threading.Lock()
 
     @property
     def contact(self) -> ContactLimitation:
@@ -382,6 +429,7 @@ class SlidingController:
             self.scene,
             self._d_i,
             self._self_indices,
+            self._proximity,
         )
 
     def _tick(
@@ -451,6 +499,7 @@ class SlidingController:
             rows.slowed,
         )
 
+    @_exclusive
     def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:
         """One control tick.
 
@@ -469,6 +518,8 @@ class SlidingController:
             InvalidInputError: ``v_user`` not 3 finite numbers; ``dt`` not finite
                 and > 0.
             SolverFailedError: The QP backend failed and no fallback applied.
+            ConcurrentUseError: Another thread is inside ``step`` of this
+                controller.
         """
         q, v_u, dt = self._check(q, v_user, dt)
         tick = self.tick_input(q, dt)
