@@ -196,7 +196,9 @@ def _exclusive(
     """
 
     @functools.wraps(method)
-    def exclusive(self: SlidingController, *args: object) -> ControllerStep:
+    def exclusive(
+        self: SlidingController, *args: object, **kwargs: object
+    ) -> ControllerStep:
         lock = self._lock
         if not lock.acquire(False):
             raise ConcurrentUseError(
@@ -206,7 +208,7 @@ def _exclusive(
                 "share the Scene and the Robot)",
             )
         try:
-            return method(self, *args)
+            return method(self, *args, **kwargs)
         finally:
             lock.release()
 
