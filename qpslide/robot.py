@@ -213,9 +213,14 @@ class Robot:
             Shape (nq,): continuous joints as ``(cos θ, sin θ)``. Limits unchecked.
 
         Raises:
-            InvalidInputError: Wrong shape or non-finite entries.
+            InvalidInputError: Not numbers, wrong shape or non-finite entries.
         """
-        a = np.asarray(angles, dtype=float)
+        try:
+            a = np.asarray(angles, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                "angles", f"expected {self.nv} finite numbers, got {angles!r}"
+            ) from None
         if a.shape != (self.nv,) or not np.all(np.isfinite(a)):
             raise InvalidInputError(
                 "angles", f"expected {self.nv} finite numbers, got {angles!r}"
@@ -244,17 +249,7 @@ class Robot:
         if self._valid_fast(q.tolist()):
             return q
         # Slow path (also the one that words the errors): numpy, every check.
-        if not np.all(np.isfinite(q)):
-            raise ConfigurationError("q", f"non-finite entries in {q}")
-        norm = np.hypot(q[self._cont_c], q[self._cont_s])
-        bad = np.flatnonzero(np.abs(norm**2 - 1.0) > NORM_TOLERANCE)
-        if bad.size:
-            k = self._cont_v[bad[0]]
-            raise ConfigurationError(
-                "q",
-                f"joint {self._names_v[k]}: (cos, sin) has norm {norm[bad[0]]:.9g}, "
-                "not 1; build q with robot.configuration(angles)",
-            )
+        self._check_on_circle(q)
         a, lo, hi = q[self._plain_q], self._plain_lo, self._plain_hi
         out = np.flatnonzero(
             (a < lo - JOINT_LIMIT_TOLERANCE) | (a > hi + JOINT_LIMIT_TOLERANCE)
@@ -268,6 +263,27 @@ class Robot:
             )
         return q
 
+    def _check_on_circle(self, q: np.ndarray) -> None:
+        """Raise unless ``q`` is finite with every (cos, sin) pair unit.
+
+        "Unit" is ``|cos^2 + sin^2 - 1| <= NORM_TOLERANCE``.
+
+        Raises:
+            ConfigurationError: A NaN or infinite entry, or a pair off the circle.
+        """
+        if not np.all(np.isfinite(q)):
+            raise ConfigurationError("q", f"non-finite entries in {q}")
+        norm = np.hypot(q[self._cont_c], q[self._cont_s])
+        bad = np.flatnonzero(np.abs(norm**2 - 1.0) > NORM_TOLERANCE)
+        if bad.size:
+            k = self._cont_v[bad[0]]
+            raise ConfigurationError(
+                "q",
+                f"joint {self._names_v[k]}: (cos, sin) has norm {norm[bad[0]]:.9g}, "
+                f"not 1 (within {NORM_TOLERANCE:g} on its square); build q with "
+                "robot.configuration(angles)",
+            )
+
     def _valid_fast(self, values: list[float]) -> bool:
         """True if ``values`` (q as floats) clearly passes every check.
 
@@ -276,12 +292,8 @@ class Robot:
         only passes well inside its tolerance, so no rounding difference between
         this and the numpy test can change a verdict.
         """
-        if not math.isfinite(sum(values)):  # NaN, inf (or an overflowing sum)
+        if not self._on_circle_fast(values):  # NaN, inf, off the circle
             return False
-        for c, s in self._fast_cont:
-            x, y = values[c], values[s]
-            if not abs(x * x + y * y - 1.0) <= 0.5 * NORM_TOLERANCE:
-                return False
         for i, lo, hi in self._fast_plain:
             if not lo <= values[i] <= hi:
                 return False
@@ -290,21 +302,48 @@ class Robot:
     def integrate(self, q: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarray:
         """Configuration after moving at ``qdot`` for ``dt``: ``q ⊕ (q̇ dt)``.
 
+        Joint limits are not checked (the result may leave them: see
+        :meth:`check_configuration`), but ``q`` must be a configuration: finite,
+        each continuous joint's ``(cos, sin)`` unit within ``NORM_TOLERANCE`` on
+        its square (Pinocchio's integration renormalises a pair to first order
+        only: a pair of norm 2 would come back turned by π).
+
         Args:
             q: Configuration. Shape (nq,).
             qdot: Joint velocities [rad/s or m/s]. Shape (nv,).
-            dt: Duration [s].
+            dt: Duration [s], a finite number (negative integrates backwards).
 
         Returns:
             ``pin.integrate(model, q, qdot * dt)``. Shape (nq,).
+
+        Raises:
+            ConfigurationError: ``q`` of the wrong size, not finite, or a
+                (cos, sin) pair off the unit circle.
+            InvalidInputError: ``qdot`` not nv finite numbers; ``dt`` not one
+                finite number.
         """
         q = self._as_q(q)
-        v = np.asarray(qdot, dtype=float)
-        if v.shape != (self.nv,) or not np.all(np.isfinite(v)):
-            raise InvalidInputError("qdot", f"expected {self.nv} finite numbers")
-        if not np.isfinite(dt):
-            raise InvalidInputError("dt", f"expected a finite duration, got {dt!r}")
-        return pin.integrate(self.model, q, v * float(dt))
+        if not self._on_circle_fast(q.tolist()):
+            self._check_on_circle(q)
+        try:
+            v = np.asarray(qdot, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != (self.nv,) or not np.all(np.isfinite(v)):
+            raise InvalidInputError(
+                "qdot", f"expected {self.nv} finite numbers [rad/s], got {qdot!r}"
+            )
+        return pin.integrate(self.model, q, v * _duration(dt))
+
+    def _on_circle_fast(self, values: list[float]) -> bool:
+        """True if ``values`` is clearly finite and on the circle (as _valid_fast)."""
+        if not math.isfinite(sum(values)):
+            return False
+        for c, s in self._fast_cont:
+            x, y = values[c], values[s]
+            if not abs(x * x + y * y - 1.0) <= 0.5 * NORM_TOLERANCE:
+                return False
+        return True
 
     def kinematics(self, q: np.ndarray) -> KinematicState:
         """The kinematics of one control tick (one forward pass, all cached).
@@ -429,3 +468,17 @@ def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
             "prismatic and continuous joints can be locked at a value"
         )
     return j
+
+
+def _duration(dt: object) -> float:
+    """``dt`` as a float, if it is one finite real number [s]."""
+    if isinstance(dt, bool | str | bytes) or np.ndim(dt) != 0:  # type: ignore[arg-type]
+        number = math.nan
+    else:
+        try:
+            number = float(dt)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            number = math.nan
+    if not math.isfinite(number):
+        raise InvalidInputError("dt", f"expected one finite duration [s], got {dt!r}")
+    return number

@@ -131,6 +131,9 @@ def test_configuration_rejects_bad_angles() -> None:
         ROBOT.configuration([0.0, 2.0])
     with pytest.raises(InvalidInputError):
         ROBOT.configuration([0.0, np.nan, 2.0])
+    for angles in (["a", "b", "c"], [0.0, None, 2.0], "abc", [[1, 2], [3]]):
+        with pytest.raises(InvalidInputError, match="angles"):
+            ROBOT.configuration(angles)
 
 
 # --- check_configuration -------------------------------------------------------
@@ -203,6 +206,57 @@ def test_integrate_rejects_bad_velocities(robot: Robot) -> None:
         robot.integrate(robot.home, np.zeros(3), math.nan)
     with pytest.raises(ConfigurationError):
         robot.integrate(np.zeros(3), np.zeros(3), 0.01)
+
+
+@pytest.mark.parametrize(
+    "qdot", ["abc", ["a", "b", "c"], [0.0, None, 0.0], [[0.1], [0.2], [0.3]], None]
+)
+def test_integrate_names_a_velocity_that_is_not_numbers(robot: Robot, qdot) -> None:
+    with pytest.raises(InvalidInputError, match="qdot"):
+        robot.integrate(robot.home, qdot, 0.01)
+
+
+@pytest.mark.parametrize(
+    "dt", [None, np.ones(3), np.array([0.01]), "0.01", True, math.inf, [0.01]]
+)
+def test_integrate_names_a_duration_that_is_not_one_number(robot: Robot, dt) -> None:
+    with pytest.raises(InvalidInputError, match="dt"):
+        robot.integrate(robot.home, np.full(3, 0.1), dt)
+
+
+def test_integrate_takes_any_real_scalar_duration(robot: Robot) -> None:
+    qdot = np.array([0.1, -0.2, 0.3])
+    expected = robot.integrate(robot.home, qdot, 0.01)
+    for dt in (np.float32(0.01), np.array(0.01), 1e-2):
+        np.testing.assert_allclose(
+            robot.integrate(robot.home, qdot, dt), expected, rtol=1e-7
+        )
+    back = robot.integrate(expected, qdot, -0.01)  # backwards
+    np.testing.assert_allclose(back, robot.home, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("q", "match"),
+    [
+        ([math.nan, 0.0, 3.1, 1.5], "non-finite"),
+        ([1.0, 0.0, 3.1, math.inf], "non-finite"),
+        # norm 2: Pinocchio's first-order renormalisation would turn joint 1 by pi
+        ([2.0, 0.0, 3.1, 1.5], "norm 2"),
+        ([1.2, 0.0, 3.1, 1.5], "norm 1.2"),
+        ([0.0, 0.0, 3.1, 1.5], "norm 0"),
+        ([1.0 + 1e-6, 0.0, 3.1, 1.5], "norm"),  # |c^2 + s^2 - 1| = 2e-6
+    ],
+)
+def test_integrate_refuses_what_is_not_a_configuration(robot: Robot, q, match) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        robot.integrate(np.array(q), np.array([0.1, 0.0, 0.0]), 0.01)
+
+
+def test_integrate_accepts_a_pair_within_the_norm_tolerance(robot: Robot) -> None:
+    # |c^2 + s^2 - 1| = 1e-8 (as check_configuration); limits are not checked
+    q = np.array([1.0 + 5e-9, 0.0, robot.upper[1] + 0.5, 1.5])
+    out = robot.integrate(q, np.array([0.1, 0.0, 0.0]), 0.01)
+    assert robot.angles(out)[0] == pytest.approx(1e-3, abs=1e-12)
 
 
 # --- capsules --------------------------------------------------------------------
