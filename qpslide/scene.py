@@ -75,7 +75,8 @@ class Scene:
             worse, a silently too deep penetration (measured: 0.13 m for 0.11 m).
 
     Raises:
-        InvalidInputError: An item is not an obstacle or zone, two labels (names,
+        InvalidInputError: ``items`` is not an iterable (a single item, a number),
+            an item is not an obstacle or zone, two labels (names,
             or box-zone face labels) are equal, a number is not finite and > 0, or
             ``epa_tolerance`` is outside [1e-7, 1e-2].
 
@@ -94,7 +95,20 @@ class Scene:
         gjk_tolerance: float = 1e-9,
         epa_tolerance: float = 1e-6,
     ) -> None:
-        items = list(items)
+        if isinstance(items, Obstacle | Zone):
+            raise InvalidInputError(
+                "items",
+                f"got a single {type(items).__name__}; pass a list of obstacles "
+                "and zones: Scene([item])",
+            )
+        try:
+            items = list(items)
+        except TypeError:
+            raise InvalidInputError(
+                "items",
+                f"expected an iterable of qpslide.geometry obstacles and zones, got "
+                f"{type(items).__name__} {items!r:.80}",
+            ) from None
         for index, item in enumerate(items):
             if not isinstance(item, Obstacle | Zone):
                 raise InvalidInputError(

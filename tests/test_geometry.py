@@ -237,6 +237,9 @@ def test_empty_scene():
         ),
         ([np.zeros(3)], {}),
         (["box"], {}),
+        (5, {}),
+        (None, {}),
+        (Sphere(center=(0, 0, 0), radius=1), {}),  # one item, not in a list
         ([], {"detection_distance": 0.0}),
         ([], {"detection_distance": np.nan}),
         ([], {"detection_distance": "far"}),
@@ -246,7 +249,7 @@ def test_empty_scene():
     ],
 )
 def test_invalid_scene_raises(items, kwargs):
-    with pytest.raises(InvalidInputError):
+    with pytest.raises(InvalidInputError, match=r"items|distance|tolerance"):
         Scene(items, **kwargs)
 
 
