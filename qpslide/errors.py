@@ -80,28 +80,58 @@ class SolverFailedError(QPSlideError, RuntimeError):
     """A QP backend failed, or returned an answer that did not pass the check.
 
     Raised only when the exact fallback is disabled or impossible (dimension other
-    than 2 or 3). The rejected answer is never returned.
+    than 2 or 3). The rejected answer is never returned. The advice depends on
+    what was tried: ``fallback=True`` is advised only when it was off and can
+    help (the exact enumeration covers n = 2 and 3).
+
+    Args:
+        solver: The backend's (or method's) name.
+        reason: What went wrong.
+        fallback: Whether the exact fallback was enabled; ``None`` when it does
+            not apply (or is not known).
+        n: The problem's dimension, if known.
 
     Attributes:
         solver: The backend's name.
         reason: What went wrong (status, residual that failed ...).
+        fallback: As given.
+        n: As given.
     """
 
-    def __init__(self, solver: str, reason: str) -> None:
+    def __init__(
+        self,
+        solver: str,
+        reason: str,
+        *,
+        fallback: bool | None = None,
+        n: int | None = None,
+    ) -> None:
+        exact = n is None or n in (2, 3)  # can the enumeration answer?
         if solver in ("enumeration", "paper"):  # not a backend: the gate refused it
             advice = (
                 "this is a bug (or rounding on the edge of the floats' range): "
                 "please report the problem"
             )
-        else:
+        elif fallback is False and exact:
             advice = (
                 "Use method='enumeration' (n = 2 or 3), another solver, or "
                 "fallback=True"
             )
+        elif fallback is True and not exact:
+            advice = (
+                f"fallback=True was set, but the exact fallback covers n = 2 or 3 "
+                f"only (n = {n}): use another solver"
+            )
+        elif not exact:
+            advice = f"Use another solver (no exact route for n = {n})"
+        else:
+            advice = "Use method='enumeration' (n = 2 or 3) or another solver"
         kind = "method" if solver in ("enumeration", "paper") else "QP solver"
         super().__init__(f"{kind} {solver!r} failed: {reason}. {advice}")
         self.solver = solver
         self.reason = reason
+        self.fallback = fallback
+        self.n = n
 
 
 class ConcurrentUseError(QPSlideError, RuntimeError):

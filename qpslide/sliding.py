@@ -398,7 +398,7 @@ def _qp_answer(problem, b, v_u, solver, fallback, scale):  # type: ignore[no-unt
         relaxed = least_violation.relaxed_offsets(A, b / scale, v_u / scale) * scale
         if (b - relaxed > CONFLICT_RTOL * scale).any():
             return None
-    raise SolverFailedError(solver, reason)
+    raise SolverFailedError(solver, reason, fallback=fallback, n=problem.n)
 
 
 def _raise_infeasible(

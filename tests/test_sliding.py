@@ -239,6 +239,30 @@ def test_rejected_answer_falls_back_to_the_exact_route(lying_backend):
     np.testing.assert_allclose(r.velocity, [0.0, 0.0, 0.5], atol=1e-12)
 
 
+def test_solver_failure_advises_fallback_only_when_it_was_off(lying_backend):
+    with pytest.raises(qpslide.SolverFailedError, match=r"or fallback=True") as off:
+        qpslide.solve(
+            qpslide.HalfSpaces(FIG_A), FIG_V, method="qp", solver="daqp", fallback=False
+        )
+    assert off.value.fallback is False and off.value.n == 3
+    for fallback in (True, False):  # n = 4: the exact fallback cannot help
+        with pytest.raises(qpslide.SolverFailedError) as on:
+            qpslide.solve(
+                qpslide.HalfSpaces(np.eye(4)),
+                -np.ones(4),
+                method="qp",
+                solver="daqp",
+                fallback=fallback,
+            )
+        message = str(on.value)
+        assert "or fallback=True" not in message and "another solver" in message
+        assert ("fallback=True was set" in message) == fallback
+        assert on.value.fallback is fallback and on.value.n == 4
+    # the constructor's old signature still works, without advising a fallback
+    error = qpslide.SolverFailedError("daqp", "exit flag -1")
+    assert "fallback" not in str(error) and error.fallback is None
+
+
 def test_rejected_answer_raises_without_fallback(lying_backend):
     with pytest.raises(qpslide.SolverFailedError):
         qpslide.solve(
