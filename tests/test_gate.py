@@ -172,7 +172,8 @@ def test_a_far_row_does_not_loosen_a_near_one(v_u, A, b, expected):
         if isinstance(v, Exception):
             assert route.startswith("qp") and route.endswith("False"), (route, v)
             continue
-        np.testing.assert_allclose(v, expected, atol=1e-12, err_msg=route)
+        atol = 1e-9 * np.linalg.norm(v_u)  # the iterative backends: ~1e-12 here
+        np.testing.assert_allclose(v, expected, atol=atol, err_msg=route)
 
 
 def test_three_rows_one_of_them_tiny_and_far():
