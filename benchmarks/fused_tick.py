@@ -14,8 +14,12 @@ around the native calls:
 * the same self-pair closed form (Ericson's segment parameters), culled the
   same way, and the joint-limit, elbow and shoulder clearances (it gives up,
   returning ``None``, on a tick where one of them would give a row);
-* the same rows ``a = (n^T J_P) J^-1``, normalised, and the same projection
-  (``enumeration.project3``).
+* the same rows ``a = (n^T J_P) J^-1`` of the witness points and of the
+  capsule ends near each record's supporting plane, the joints' speed-limit
+  rows ``+-r_k^T v >= -w_k`` where the speed cap can reach them, normalised,
+  and the same projection (``enumeration.project3``) of the clamped command;
+* the same post-solve bounds (joint speeds, end-effector speed, displacement,
+  rotation): it gives up on a tick where one of them would scale it.
 
 It skips everything the library adds around that work: input checks, proximity
 records, labels, ``Rows``, ``HalfSpaces``, the result and step records, the
@@ -35,8 +39,9 @@ import pinocchio as pin
 
 from qpslide import proximity
 from qpslide.controller import MAX_CONDITION, SlidingController, inverse3
-from qpslide.limitations.contact import ContactLimitation
+from qpslide.limitations.contact import SAME_END, ContactLimitation
 from qpslide.limitations.joint_limits import JointLimits
+from qpslide.limitations.joint_velocity_limits import JointVelocityLimits
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
 from qpslide.methods.enumeration import project3
 from qpslide.sliding import FEAS_RTOL
@@ -71,7 +76,13 @@ class FusedTick:
             ctrl.activation.mode != "paper"
             or ctrl.method != "enumeration"
             or kinds
-            != [ContactLimitation, JointLimits, ElbowSingularity, ShoulderSingularity]
+            != [
+                ContactLimitation,
+                JointLimits,
+                JointVelocityLimits,
+                ElbowSingularity,
+                ShoulderSingularity,
+            ]
             or ctrl.contact.ignore
             or ctrl.scene.zone_face_names  # it computes no zone rows
         ):
@@ -92,7 +103,18 @@ class FusedTick:
         self.reach = self.d_i + proximity.BAND
         plain, continuous = robot._fast_angles
         self.plain, self.continuous = plain, continuous
-        joint_limits, elbow, shoulder = ctrl.limitations[1:]
+        joint_limits, speeds, elbow, shoulder = ctrl.limitations[1:]
+        self.d_s = ctrl.activation.safety_distance
+        self.max_speed, self.max_ee_speed = ctrl.max_speed, ctrl._max_ee_speed
+        #: (w_k, (w_k / V)^2, R_k) per joint
+        self.speeds = [
+            (w, reachable, reach)
+            for w, reachable, (_, reach, _) in zip(
+                speeds.limits, speeds._reachable, ctrl._bounds, strict=True
+            )
+        ]
+        self.max_displacement = ctrl._max_displacement
+        self.max_rotation = ctrl._max_rotation
         self.watch = [
             (k, lo, hi, joint_limits.activation.detection_distance)
             for k, lo, hi in joint_limits._watch
@@ -118,12 +140,15 @@ class FusedTick:
         self.result.clear()
         return functor(link.transform, self.placements[k], self.request, self.result)
 
-    def __call__(self, q: np.ndarray, v_user: list[float]) -> np.ndarray | None:
+    def __call__(
+        self, q: np.ndarray, v_user: list[float], dt: float = 0.01
+    ) -> np.ndarray | None:
         """Joint velocities [rad/s] of the tick, or ``None`` (a tick not covered).
 
         Args:
             q: A valid configuration, shape (nq,).
             v_user: The user's velocity, 3 floats [m/s], base frame.
+            dt: The tick [s] (the benchmark's 0.01).
         """
         pin.computeJointJacobians(self.model, self.data, q)
         columns = self.data.J.T.tolist()
@@ -176,7 +201,7 @@ class FusedTick:
                     if distance < self.reach:
                         entries.append([k, distance, segment])
                     if distance < d_i:
-                        contacts.append(self._contact(m))
+                        contacts.append(self._contact(m, segment))
                 self.near[m] = entries
                 continue
             for entry in self.near[m]:
@@ -189,7 +214,7 @@ class FusedTick:
                 distance = self._query(m, k)
                 entry[1], entry[2] = distance, segment
                 if distance < d_i:
-                    contacts.append(self._contact(m))
+                    contacts.append(self._contact(m, segment))
         # self pairs: closed form, culled by the last distance
         for i, j in self.pairs:
             kept = self.self_bounds.get((i, j))
@@ -209,9 +234,29 @@ class FusedTick:
             self.self_bounds[(i, j)] = (distance, si, sj)
             if distance < d_i:
                 return None  # a self row: not covered
+        # the capsule ends near each supporting plane
+        points = []
+        for m, (px, py, pz), (ox, oy, oz), (nx, ny, nz), distance, segment in contacts:
+            if distance < self.d_s:
+                return None  # a recovery row: not covered
+            points.append((m, (px, py, pz), (nx, ny, nz)))
+            r = self.radii[m]
+            sx, sy, sz = px + r * nx, py + r * ny, pz + r * nz
+            x0, y0, z0, x1, y1, z1 = segment
+            for ex, ey, ez in ((x0, y0, z0), (x1, y1, z1)):
+                gx, gy, gz = ex - sx, ey - sy, ez - sz
+                if gx * gx + gy * gy + gz * gz <= SAME_END * SAME_END:
+                    continue
+                h = nx * (ex - ox) + ny * (ey - oy) + nz * (ez - oz) - r
+                if h < self.d_s:
+                    return None
+                if h < d_i:
+                    points.append(
+                        (m, (ex - r * nx, ey - r * ny, ez - r * nz), (nx, ny, nz))
+                    )
         # rows a = (n^T J_P) J^-1 with b = 0, normalised, and the projection
-        units = []
-        for m, (qx, qy, qz), (nx, ny, nz) in contacts:
+        units, offsets = [], []
+        for m, (qx, qy, qz), (nx, ny, nz) in points:
             cx, cy, cz = qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx
             ax = ay = az = 0.0
             for (vx, vy, vz, wx, wy, wz), k, (r0, r1, r2) in zip(
@@ -224,17 +269,49 @@ class FusedTick:
             norm = math.sqrt(ax * ax + ay * ay + az * az)
             if norm > 1e-9:
                 units.append((ax / norm, ay / norm, az / norm))
-        v = v_user
+                offsets.append(0.0)
+        # the joints' speed limits, where the speed cap can reach them
+        for (r0, r1, r2), (w, reachable, _) in zip(inverse, self.speeds, strict=True):
+            norm2 = r0 * r0 + r1 * r1 + r2 * r2
+            if norm2 > reachable:
+                norm = math.sqrt(norm2)
+                units += [
+                    (r0 / norm, r1 / norm, r2 / norm),
+                    (-r0 / norm, -r1 / norm, -r2 / norm),
+                ]
+                offsets += [-w / norm, -w / norm]
+        vx, vy, vz = v_user
+        speed = math.hypot(vx, vy, vz)
+        if speed > self.max_speed:
+            return None  # clamped: not covered
         if units:
-            scale = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            v = project3(units, [0.0] * len(units), v, FEAS_RTOL * scale, True)
+            v = project3(
+                units, offsets, [vx, vy, vz], FEAS_RTOL * speed, not any(offsets)
+            )
             if v is None:
                 return None
-        vx, vy, vz = v
-        return np.array([a * vx + b * vy + c * vz for a, b, c in inverse])
+            vx, vy, vz = v
+        rates = [a * vx + b * vy + c * vz for a, b, c in inverse]
+        # the post-solve bounds: a tick they would scale is not covered
+        if math.sqrt(vx * vx + vy * vy + vz * vz) > self.max_ee_speed:
+            return None
+        displacement = rotation = 0.0
+        for rate, (w, _, reach) in zip(rates, self.speeds, strict=True):
+            if abs(rate) > w:
+                return None
+            displacement += abs(rate) * reach
+            rotation += abs(rate)
+        if (
+            displacement * dt > self.max_displacement
+            or rotation * dt > self.max_rotation
+        ):
+            return None
+        return np.array(rates)
 
-    def _contact(self, m: int) -> tuple:
-        """``(m, witness point on the capsule, outward normal)`` of the last query."""
+    def _contact(self, m: int, segment: tuple[float, ...]) -> tuple:
+        """``(m, witness on the capsule, on the obstacle, outward normal, distance,
+        segment)`` of the last query."""
         point = self.result.getNearestPoint1().tolist()
+        other = self.result.getNearestPoint2().tolist()
         nx, ny, nz = self.result.normal.tolist()
-        return m, point, (-nx, -ny, -nz)
+        return m, point, other, (-nx, -ny, -nz), self.result.min_distance, segment

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import qpslide
+from qpslide.limitations import Rows
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--quick", "--count", "3", "--ticks", "3", "--batch", "50", "--sizes", "1", "3"]
@@ -103,6 +104,13 @@ def test_failures_are_recorded_not_dropped(results):
     assert any("always fails" in f["error"] for f in r["failures"])
 
 
+class NoRows:
+    """A limitation of the user's own (the yardstick refuses controllers with one)."""
+
+    def rows(self, tick):  # type: ignore[no-untyped-def]
+        return Rows.empty()
+
+
 def test_the_yardstick_computes_the_step_q_dot(bench):
     # The fused tick is only a yardstick if it does the tick's work: the same
     # q_dot as step() on a run that slides on the wall and the table edge.
@@ -131,7 +139,7 @@ def test_the_yardstick_computes_the_step_q_dot(bench):
     )
     for other in (
         qpslide.SlidingController(robot, scene, activation="damper"),
-        qpslide.SlidingController(robot, scene, elbow_margin=None, extra=[object()]),
+        qpslide.SlidingController(robot, scene, elbow_margin=None, extra=[NoRows()]),
         qpslide.SlidingController(
             robot,
             qpslide.Scene(
