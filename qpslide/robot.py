@@ -18,6 +18,7 @@ configuration read back from a controller or clamped in floating point passes.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -25,8 +26,14 @@ import numpy as np
 import pinocchio as pin
 
 from qpslide.capsule import Capsule
+from qpslide.capsule_fit import CAPSULE_MARGIN, link_capsules
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
 from qpslide.kinematics import KinematicState, build_layout
+from qpslide.self_collision import (
+    PairSelection,
+    self_collision_pairs,
+    srdf_disabled_pairs,
+)
 
 JOINT_LIMIT_TOLERANCE = 1e-6
 """Slack [rad or m] beyond a joint limit still accepted by ``check_configuration``."""
@@ -71,6 +78,15 @@ class Robot:
         urdf_path: The URDF the model came from, or None.
         package_dirs: Directories resolving its ``package://`` mesh URIs (a list,
             as ``pin.buildGeomFromUrdf(..., package_dirs=)`` wants), or None.
+        self_collision_pairs: Capsule name pairs worth a self-collision
+            limitation (:mod:`qpslide.self_collision`; pass them to the
+            controller as ``self_pairs=``). ``()`` unless :func:`load_robot`
+            chose them.
+        pair_selection: How :func:`load_robot` chose them, with every pair it
+            left out and why (a :class:`~qpslide.self_collision.PairSelection`),
+            or None.
+        unprotected_links: Moving links :func:`load_robot` was told to leave
+            without collision geometry.
     """
 
     def __init__(
@@ -107,6 +123,10 @@ class Robot:
         self.home = self._make_home(home_angles)
         self.velocity_limits = self._velocity_limits(velocity_limits)
         self.reach_radii = _frozen(self._layout.reach)
+        # Filled by load_robot (qpslide.self_collision), not by the constructor.
+        self.self_collision_pairs: tuple[tuple[str, str], ...] = ()
+        self.pair_selection: PairSelection | None = None
+        self.unprotected_links: tuple[str, ...] = ()
 
     def _velocity_limits(self, given: Sequence[float] | None) -> np.ndarray:
         """The dofs' speed limits: ``given``, else the model's (URDF), checked > 0."""
@@ -374,29 +394,58 @@ class Robot:
         return q
 
 
+# --- load_robot: a URDF, its locked joints, its automatic geometry -------------------
+
+
 def load_robot(
     urdf_path: str | Path,
     *,
-    locked_joints: Mapping[str, float],
     end_effector_frame: str,
+    locked_joints: Mapping[str, float] | None = None,
     end_effector_offset: Sequence[float] = (0.0, 0.0, 0.0),
     package_dirs: Sequence[str | Path] | None = None,
     capsules: Sequence[Capsule] | None = None,
+    capsule_margin: float = CAPSULE_MARGIN,
+    srdf: str | Path | None = None,
+    self_pairs: Sequence[tuple[str, str]] | None = None,
+    unprotected_links: Sequence[str] = (),
     home_angles: Sequence[float] | None = None,
     name: str | None = None,
     velocity_limits: Sequence[float] | None = None,
 ) -> Robot:
-    """Load a URDF and lock some joints: the kinematic model qpslide works with.
+    """Load a URDF, lock some joints, and give every link a capsule.
+
+    Geometry. With ``capsules=None`` every link that has URDF ``<collision>``
+    geometry gets a capsule enclosing it with ``capsule_margin`` to spare
+    (:mod:`qpslide.capsule_fit`), named after the link. A *moving* link (one a
+    joint left unlocked moves) that has a body (a ``<visual>`` or a mass > 0)
+    but no collision geometry is refused, unless named in ``unprotected_links``:
+    nothing would keep it off obstacles. Massless, invisible frames (``tool0``,
+    ``panda_hand_tcp``) need none. With ``capsules`` given by hand, the check
+    is per body: every joint that moves a link with a body must carry at least
+    one capsule.
+
+    Self-collision pairs (``robot.self_collision_pairs``, see
+    :mod:`qpslide.self_collision`): ``self_pairs`` if given; else the pairs the
+    ``srdf`` does not disable; else adjacency plus a sweep of the joint space.
 
     Args:
         urdf_path: The URDF file.
-        locked_joints: Joint name → value [rad or m] it is locked at.
         end_effector_frame: Frame (link) carrying the end-effector point.
+        locked_joints: Joint name → value [rad or m] it is locked at; None or
+            ``{}``: every joint moves. Locking is how an arm is reduced, e.g. to
+            the 3 joints the position-only controller needs.
         end_effector_offset: The point in that frame [m]. Shape (3,).
-        package_dirs: Directories resolving ``package://`` mesh URIs (kept for
-            loading the collision meshes later; kinematics needs no mesh).
-        capsules: Link capsules, each named after a link (or joint) and expressed
-            in the frame of the joint carrying that link. None: no capsules.
+        package_dirs: Directories resolving ``package://`` mesh URIs; None:
+            the URDF's parent directories (a URDF inside its package, such as
+            example-robot-data's, then needs none).
+        capsules: Link capsules by hand, each named after a link (or joint) and
+            expressed in the frame of the joint carrying that link; None: fitted.
+        capsule_margin: [m] >= 0, how far inside its capsule every point of a
+            link's collision geometry is (fitted capsules only).
+        srdf: An SRDF whose ``disable_collisions`` pairs are not checked.
+        self_pairs: The self-collision pairs by hand (capsule names).
+        unprotected_links: Moving links knowingly left without geometry.
         home_angles: Home posture, shape (nv,). None: ``pin.neutral`` with every
             joint outside its limits moved to mid-range.
         name: Robot name; default: the URDF's.
@@ -404,9 +453,11 @@ def load_robot(
             shape (nv,); None: the URDF's ``<limit velocity=...>``.
 
     Raises:
-        ModelError: Missing/invalid file, unknown joint or frame, a lock value
-            outside its joint's limits, an unsupported joint left unlocked, or
-            a joint with no velocity limit (in the URDF or given).
+        ModelError: Missing/invalid file, unknown joint, link or frame, a lock
+            value outside its joint's limits, an unsupported joint left
+            unlocked, a joint with no velocity limit (in the URDF or given), a
+            collision mesh that cannot be loaded, or a moving link without
+            geometry (the message names them).
     """
     path = Path(urdf_path)
     if not path.is_file():
@@ -416,19 +467,112 @@ def load_robot(
     except (ValueError, RuntimeError) as e:
         raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
     q_ref = pin.neutral(full)
-    ids = [_lock(full, q_ref, joint, value) for joint, value in locked_joints.items()]
+    locks = locked_joints or {}
+    ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
     reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
-    return Robot(
+    links = _urdf_links(path)
+    unprotected = _unprotected(links, unprotected_links)
+    dirs = [str(p) for p in package_dirs] if package_dirs else _ancestors(path)
+    if capsules is None:
+        _refuse_bare_links(reduced, links, unprotected, None)
+        capsules = link_capsules(reduced, path, dirs, capsule_margin)
+    robot = Robot(
         reduced,
         end_effector_frame=end_effector_frame,
         end_effector_offset=end_effector_offset,
-        capsules=capsules or (),
+        capsules=capsules,
         home_angles=home_angles,
         name=name or full.name or path.stem,
         urdf_path=path,
-        package_dirs=[str(p) for p in package_dirs] if package_dirs else None,
+        package_dirs=dirs,
         velocity_limits=velocity_limits,
     )
+    _refuse_bare_links(robot.model, links, unprotected, robot.capsules)
+    robot.unprotected_links = unprotected
+    if self_pairs is not None:
+        robot.self_collision_pairs = tuple((a, b) for a, b in self_pairs)
+    else:
+        disabled = srdf_disabled_pairs(srdf) if srdf is not None else None
+        robot.pair_selection = self_collision_pairs(
+            robot.model, robot.capsules, robot.home, disabled=disabled
+        )
+        robot.self_collision_pairs = robot.pair_selection.pairs
+    return robot
+
+
+def _ancestors(path: Path) -> list[str]:
+    """The URDF's parent directories: ``package://<pkg>/...`` resolves inside one."""
+    return [str(p) for p in path.resolve().parents]
+
+
+def _urdf_links(path: Path) -> dict[str, tuple[bool, bool]]:
+    """Each URDF link → (has collision geometry, has a body: visual or mass > 0)."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
+    out = {}
+    for link in root.iter("link"):
+        mass = link.find("inertial/mass")
+        heavy = mass is not None and float(mass.get("value", "0")) > 0.0
+        body = heavy or link.find("visual") is not None
+        out[link.get("name", "")] = (link.find("collision") is not None, body)
+    return out
+
+
+def _unprotected(
+    links: Mapping[str, tuple[bool, bool]], names: Sequence[str]
+) -> tuple[str, ...]:
+    """``unprotected_links`` checked against the URDF's links."""
+    if isinstance(names, str):
+        names = (names,)
+    unknown = [n for n in names if n not in links]
+    if unknown:
+        raise ModelError(
+            f"unprotected_links names {unknown}, not links of the URDF; its links: "
+            f"{', '.join(links)}"
+        )
+    return tuple(names)
+
+
+def _refuse_bare_links(
+    model: pin.Model,
+    links: Mapping[str, tuple[bool, bool]],
+    unprotected: Sequence[str],
+    capsules: Sequence[Capsule] | None,
+) -> None:
+    """Raise if a moving link with a body has no geometry (see :func:`load_robot`).
+
+    ``capsules=None``: the URDF's collision geometry is checked; else every
+    moving joint carrying a link with a body must carry one of the capsules.
+    """
+    carriers = None
+    if capsules is not None:
+        carriers = {_carrier(model, c.name) for c in capsules}
+    bare = []
+    for link, (collision, body) in links.items():
+        if not body or link in unprotected or not model.existFrame(link):
+            continue
+        joint = model.frames[model.getFrameId(link)].parentJoint
+        if joint == 0:
+            continue  # the base: no joint moves it
+        covered = collision if carriers is None else joint in carriers
+        if not covered:
+            bare.append(link)
+    if bare:
+        what = "no <collision> geometry" if carriers is None else "no capsule"
+        raise ModelError(
+            f"moving links {bare} have {what}: nothing would keep them off "
+            "obstacles; give them collision geometry (or capsules=), or pass "
+            f"unprotected_links={bare} to accept that"
+        )
+
+
+def _carrier(model: pin.Model, name: str) -> int:
+    """The joint carrying a capsule named after a frame or a joint."""
+    if model.existFrame(name):
+        return int(model.frames[model.getFrameId(name)].parentJoint)
+    return int(model.getJointId(name))
 
 
 def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:

@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata
-import itertools
 import math
 import site
 import sys
@@ -164,32 +163,209 @@ def jaco3() -> Robot:
         end_effector_frame=JACO3_END_EFFECTOR_FRAME,
         package_dirs=[share],
         capsules=capsules,
+        self_pairs=JACO3_SELF_COLLISION_PAIRS,
         home_angles=JACO3_HOME_ANGLES,
         name="jaco3",
     )
+
+
+# --- the full arms ---------------------------------------------------------------
+
+_J = "j2s6s200_joint_"
+JACO6_HOME: Mapping[str, float] = MappingProxyType(
+    dict(
+        zip(
+            (f"{_J}{k}" for k in range(1, 7)),
+            (0.0, math.pi, 0.5 * math.pi, 0.0, 0.75 * math.pi, 0.0),
+            strict=True,
+        )
+    )
+)
+"""JACO6 home [rad]: jaco3's home with the wrist bent 45° at joint 5."""
+UR5_HOME: Mapping[str, float] = MappingProxyType(
+    {
+        "shoulder_pan_joint": 0.0,
+        "shoulder_lift_joint": -0.5 * math.pi,
+        "elbow_joint": 0.5 * math.pi,
+        "wrist_1_joint": -0.5 * math.pi,
+        "wrist_2_joint": -0.5 * math.pi,
+        "wrist_3_joint": 0.0,
+    }
+)
+"""UR5 home [rad]: upper arm vertical, forearm horizontal, tool pointing down."""
+UR5_WRIST_LOCK: Mapping[str, float] = MappingProxyType(
+    {j: UR5_HOME[j] for j in ("wrist_1_joint", "wrist_2_joint", "wrist_3_joint")}
+)
+"""``ur5(locked_joints=UR5_WRIST_LOCK)``: the 3-joint UR5, wrist at home."""
+PANDA_HOME: Mapping[str, float] = MappingProxyType(
+    dict(
+        zip(
+            (f"panda_joint{k}" for k in range(1, 8)),
+            (
+                0.0,
+                -0.25 * math.pi,
+                0.0,
+                -0.75 * math.pi,
+                0.0,
+                0.5 * math.pi,
+                0.25 * math.pi,
+            ),
+            strict=True,
+        )
+    )
+)
+"""Panda home [rad]: the SRDF's ``default`` ("ready") posture."""
+PANDA_FINGERS: Mapping[str, float] = MappingProxyType(
+    {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+)
+"""The Panda's fingers, always locked [m]: 4 cm apart."""
+PANDA_LOCK_TO_3: Mapping[str, float] = MappingProxyType(
+    {f"panda_joint{k}": PANDA_HOME[f"panda_joint{k}"] for k in (3, 5, 6, 7)}
+)
+"""``panda(locked_joints=PANDA_LOCK_TO_3)``: joints 1, 2, 4 move, the rest at home."""
+_KINOVA_SRDF = "example-robot-data/robots/kinova_description/srdf/kinova.srdf"
+_UR5 = "example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+_UR5_SRDF = "example-robot-data/robots/ur_description/srdf/ur5.srdf"
+_PANDA = "example-robot-data/robots/panda_description/urdf/panda.urdf"
+_PANDA_SRDF = "example-robot-data/robots/panda_description/srdf/panda.srdf"
+
+
+def jaco6(locked_joints: Mapping[str, float] | None = None) -> Robot:
+    """The full 6-joint Kinova JACO j2s6s200 (``kinova.urdf``).
+
+    End-effector point: ``j2s6s200_end_effector``, as for :func:`jaco3`.
+    Capsules fitted to each link's collision mesh (:mod:`qpslide.capsule_fit`);
+    self-collision pairs from adjacency plus a sweep (the shipped
+    ``kinova.srdf`` disables no pair).
+
+    Args:
+        locked_joints: Joints to lock [rad]; e.g. ``JACO3_LOCKED_WRIST`` gives
+            jaco3's 3 joints (with fitted capsules, one per link, where
+            :func:`jaco3` has its hand-made table).
+
+    Returns:
+        The robot; home: ``JACO6_HOME`` of the joints left unlocked.
+    """
+    urdf, share = kinova_urdf()
+    return _arm(
+        urdf,
+        share,
+        "jaco6",
+        JACO3_END_EFFECTOR_FRAME,
+        JACO6_HOME,
+        dict(locked_joints or {}),
+        None,
+    )
+
+
+def ur5(locked_joints: Mapping[str, float] | None = None) -> Robot:
+    """The Universal Robots UR5 of example-robot-data (``ur5_robot.urdf``).
+
+    End-effector point: ``tool0`` (the flange). Joints ±2π (elbow ±π), speed
+    limits 3.15 rad/s (joints 1-3) and 3.2 rad/s (wrist). Self-collision pairs:
+    those ``srdf/ur5.srdf`` does not disable.
+
+    Args:
+        locked_joints: Joints to lock [rad]; ``UR5_WRIST_LOCK`` leaves the 3
+            joints the position-only controller needs.
+
+    Returns:
+        The robot; home: ``UR5_HOME`` of the joints left unlocked.
+    """
+    urdf, share = example_robot_data(_UR5)
+    return _arm(
+        urdf,
+        share,
+        "ur5",
+        "tool0",
+        UR5_HOME,
+        dict(locked_joints or {}),
+        share / _UR5_SRDF,
+    )
+
+
+def panda(locked_joints: Mapping[str, float] | None = None) -> Robot:
+    """The Franka Emika Panda of example-robot-data (``panda.urdf``), fingers locked.
+
+    End-effector point: ``panda_hand_tcp``, between the fingertips. Speed
+    limits 2.175 rad/s (joints 1-4) and 2.61 rad/s (5-7). The fingers are
+    locked at ``PANDA_FINGERS``. Self-collision pairs: those
+    ``srdf/panda.srdf`` does not disable.
+
+    Args:
+        locked_joints: More joints to lock [rad]; ``PANDA_LOCK_TO_3`` leaves
+            joints 1, 2, 4.
+
+    Returns:
+        The robot; home: ``PANDA_HOME`` of the joints left unlocked.
+    """
+    urdf, share = example_robot_data(_PANDA)
+    locks = {**PANDA_FINGERS, **(locked_joints or {})}
+    return _arm(
+        urdf, share, "panda", "panda_hand_tcp", PANDA_HOME, locks, share / _PANDA_SRDF
+    )
+
+
+def _arm(
+    urdf: Path,
+    share: Path,
+    name: str,
+    frame: str,
+    home: Mapping[str, float],
+    locks: dict[str, float],
+    srdf: Path | None,
+) -> Robot:
+    return load_robot(
+        urdf,
+        end_effector_frame=frame,
+        locked_joints=locks,
+        package_dirs=[share],
+        srdf=srdf,
+        home_angles=[a for j, a in home.items() if j not in locks],
+        name=name,
+    )
+
+
+# --- finding example-robot-data ----------------------------------------------------
 
 
 @functools.lru_cache(maxsize=1)
 def kinova_urdf() -> tuple[Path, Path]:
     """Locate the JACO j2s6s200 URDF of the installed ``example-robot-data``.
 
+    Returns:
+        ``(urdf_path, package_dir)``, see :func:`example_robot_data`.
+
+    Raises:
+        ModelError: Not found; the message says what to install.
+    """
+    return example_robot_data(_KINOVA)
+
+
+def example_robot_data(relative: str) -> tuple[Path, Path]:
+    """Locate a file of the installed ``example-robot-data``.
+
     Looks in the files the ``example-robot-data`` distribution declares (the pip
     wheel installs them under ``<site-packages>/cmeel.prefix/share``), then in
     ``cmeel.prefix/share`` of every site directory, ``sys.prefix/share`` and
     ``/opt/openrobots/share`` (conda, robotpkg).
 
+    Args:
+        relative: Path below the share directory, e.g.
+            ``"example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"``.
+
     Returns:
-        ``(urdf_path, package_dir)``; ``package_dir`` resolves the URDF's
-        ``package://example-robot-data/...`` mesh URIs.
+        ``(path, package_dir)``; ``package_dir`` (the share directory) resolves
+        the URDFs' ``package://example-robot-data/...`` mesh URIs.
 
     Raises:
         ModelError: Not found; the message says what to install.
     """
     for share in _candidate_shares():
-        if (share / _KINOVA).is_file():
-            return share / _KINOVA, share
+        if (share / relative).is_file():
+            return share / relative, share
     raise ModelError(
-        "the Kinova JACO model (example-robot-data's kinova.urdf) was not found; "
+        f"{Path(relative).name} of example-robot-data was not found; "
         "install it with `pip install example-robot-data` (or "
         "`conda install -c conda-forge example-robot-data`)"
     )
@@ -209,112 +385,3 @@ def _candidate_shares() -> list[Path]:
     shares += [Path(d) / "cmeel.prefix" / "share" for d in dirs if d]
     shares += [Path(sys.prefix) / "share", Path("/opt/openrobots/share")]
     return shares
-
-
-def fit_capsule(
-    name: str, points: np.ndarray, axis: np.ndarray | None = None
-) -> Capsule:
-    """A small capsule containing every point (how the JACO table was made).
-
-    The axis direction ``u`` is ``axis``, or the points' principal direction
-    refined by a pattern search on the volume. The axis line passes through the
-    centre of the minimum enclosing circle (radius ``R0``) of the points
-    projected on the plane normal to ``u``. For each radius ``R`` in
-    ``[R0, 1.6 R0]`` the shortest segment covering the points is exact: a point
-    at axial coordinate ``t`` and distance ``d <= R`` from the line is inside iff
-    ``t0 - h <= t <= t1 + h`` with ``h = sqrt(R² - d²)``; the ``R`` of least
-    volume is kept.
-
-    Args:
-        name: Capsule name (the link it covers).
-        points: Points in one frame [m]. Shape (N, 3).
-        axis: Wanted axis direction in that frame, or None. Shape (3,).
-
-    Returns:
-        The capsule, in the points' frame (radius 0 if the points are collinear
-        along ``u``).
-    """
-    p = np.asarray(points, dtype=float)
-    if axis is not None:
-        return _fit_along(name, p, np.asarray(axis, dtype=float))[1]
-    c = p.mean(axis=0)
-    u = np.linalg.eigh(np.cov((p - c).T))[1][:, -1]
-    best = _fit_along(name, p, u)
-    step = 0.05
-    while step > 1e-4:
-        e1, e2 = _normal_basis(best[2])
-        trials = [best[2] + step * s * e for e in (e1, e2) for s in (1.0, -1.0)]
-        better = min((_fit_along(name, p, v) for v in trials), key=lambda b: b[0])
-        if better[0] < best[0]:
-            best = better
-        else:
-            step *= 0.5
-    return best[1]
-
-
-def _normal_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    e1 = np.cross(u, np.eye(3)[np.argmin(np.abs(u))])
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(u, e1)
-
-
-def _fit_along(
-    name: str, p: np.ndarray, u: np.ndarray
-) -> tuple[float, Capsule, np.ndarray]:
-    """Least-volume capsule of axis direction ``u``: (volume, capsule, unit u)."""
-    u = u / np.linalg.norm(u)
-    e1, e2 = _normal_basis(u)
-    c = p.mean(axis=0)
-    plane = (p - c) @ np.column_stack((e1, e2))
-    centre = _enclosing_circle(plane)
-    d2 = np.einsum("ij,ij->i", plane - centre, plane - centre)
-    origin = c + centre[0] * e1 + centre[1] * e2
-    t = (p - origin) @ u
-    best = (math.inf, 0.0, 0.0, 0.0)
-    for r in math.sqrt(d2.max()) * np.linspace(1.0, 1.6, 61):
-        h = np.sqrt(np.maximum(r * r - d2, 0.0))
-        t0, t1 = (t + h).min(), (t - h).max()
-        if t0 > t1:  # the points fit in a sphere: any centre in [t1, t0] works
-            t0 = t1 = 0.5 * (t0 + t1)
-        vol = math.pi * r * r * (t1 - t0 + 4.0 * r / 3.0)
-        best = min(best, (vol, r, t0, t1))
-    vol, r, t0, t1 = best
-    return vol, Capsule(name, origin + t0 * u, origin + t1 * u, float(r)), u
-
-
-def _enclosing_circle(xy: np.ndarray) -> np.ndarray:
-    """Centre of the smallest circle containing the 2-D points. Shape (2,).
-
-    Active set: solve exactly (every pair and triple) for a few support points,
-    add the farthest point outside, repeat until none is.
-    """
-    far = np.argsort(np.einsum("ij,ij->i", xy - xy.mean(0), xy - xy.mean(0)))
-    support = list(far[-4:])
-    while True:
-        centre, r2 = _circle_of_few(xy[support])
-        d2 = np.einsum("ij,ij->i", xy - centre, xy - centre)
-        worst = int(np.argmax(d2))
-        if d2[worst] <= r2 * (1.0 + 1e-12) or worst in support:
-            return centre
-        support.append(worst)
-
-
-def _circle_of_few(pts: np.ndarray) -> tuple[np.ndarray, float]:
-    """Smallest circle through 2 or 3 of ``pts`` containing all (brute force)."""
-    n = len(pts)
-    i, j = np.triu_indices(n, 1)
-    centres = [0.5 * (pts[i] + pts[j])]
-    triples = np.array(list(itertools.combinations(range(n), 3)), int).reshape(-1, 3)
-    a, b, c = pts[triples[:, 0]], pts[triples[:, 1]], pts[triples[:, 2]]
-    ab, ac = b - a, c - a
-    det = 2.0 * (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
-    ok = np.abs(det) > 1e-15
-    n2b, n2c = np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ac, ac)
-    off = np.column_stack(
-        (ac[:, 1] * n2b - ab[:, 1] * n2c, ab[:, 0] * n2c - ac[:, 0] * n2b)
-    )
-    centres.append(a[ok] + off[ok] / det[ok, None])
-    cand = np.vstack(centres)
-    r2 = ((pts[None, :, :] - cand[:, None, :]) ** 2).sum(-1).max(axis=1)
-    k = int(np.argmin(r2))
-    return cand[k], float(r2[k])

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from qpslide import robots
 from qpslide.capsule import Capsule
+from qpslide.capsule_fit import fit_capsule
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
 from qpslide.robot import JOINT_LIMIT_TOLERANCE, Robot, load_robot
 from qpslide.robots import (
@@ -26,7 +27,6 @@ from qpslide.robots import (
     JACO3_SHOULDER_AXIS_DIRECTION,
     JACO3_SHOULDER_AXIS_POINT,
     JACO3_UPPER_ARM_LENGTH,
-    fit_capsule,
     jaco3,
     kinova_urdf,
 )
@@ -404,7 +404,9 @@ def test_loader_with_other_locked_joints() -> None:
         capsules=[
             Capsule("j2s6s200_link_4", np.zeros(3), np.array([0, 0, -0.1]), 0.03)
         ],
+        unprotected_links=[_P + "link_2", _P + "link_3"],  # no capsule on purpose
     )
+    assert other.unprotected_links == (_P + "link_2", _P + "link_3")
     assert (other.nq, other.nv) == (4, 3)  # joints 2, 3 and the continuous 4
     assert other.joint_names == (J + "2", J + "3", J + "4")
     assert other.name == "kinova"
@@ -436,13 +438,14 @@ def test_loader_with_other_locked_joints() -> None:
 
 
 def test_loader_without_locks_gives_the_six_dof_arm() -> None:
-    full = load_robot(
-        URDF, locked_joints={}, end_effector_frame="j2s6s200_end_effector"
-    )
+    full = load_robot(URDF, end_effector_frame="j2s6s200_end_effector")
     assert (full.nq, full.nv) == (9, 6)
-    assert full.capsules == ()
     full.check_configuration(full.home)  # neutral moved inside the limits
-    assert len(full.kinematics(full.home).capsules_world) == 0
+    # capsules fitted to every link's collision mesh (tests/test_robots.py)
+    assert [c.name for c in full.capsules] == list(
+        dict.fromkeys(n for links in JACO3_CAPSULE_MESHES.values() for n in links)
+    )
+    assert len(full.kinematics(full.home).capsules_world) == 11
 
 
 @pytest.mark.parametrize(
