@@ -19,23 +19,25 @@ How a link's capsule is fitted (:func:`fit_link_capsule`):
    :math:`u` covering :math:`P` (axis line through the centre of the smallest
    circle enclosing :math:`P` projected on the plane normal to :math:`u`; the
    shortest covering segment for each radius of a scan). The least volume of
-   the four wins.
+   the four, judged on at most 1000 of the points (every k-th), wins; its
+   capsule is then fitted to all of them.
 3. The radius is then recomputed exactly for that segment :math:`S`:
    :math:`R = \max(\max_{p \in P} d(p, S), \max_i d(c_i, S) + r_i) + \text{margin}`.
    Since :math:`d(\cdot, S)` is 1-Lipschitz, every point within ``margin`` of
    the geometry is then inside too.
 
 Tightness: not a minimal enclosing capsule (the axis is one of four directions
-and its line is fixed by the 2-D enclosing circle), but on the JACO, UR5 and
-Panda every capsule's volume is between 0.5 and 3 times the volume of the
-geometry's bounding box aligned with the capsule axis (tests check < 4), the
-extra coming from the rounded ends and the margin; the hand-fitted JACO
-capsules of :mod:`qpslide.robots` (same :func:`fit_capsule`, refined axes)
-are within 10 % of the automatic ones' volume.
+and its line is fixed by the 2-D enclosing circle), but the radius is exact for
+the segment chosen (the farthest point touches ``radius - margin``). On the
+JACO, UR5 and Panda a capsule's volume is 0.85-2.2 times that of the geometry's
+bounding box aligned with the capsule axis for most links, up to 3.8
+for flat or tiny ones (the UR5's base disc, its 1 cm ``ee_link`` box, where a
+capsule is nearly a sphere and the margin counts); tests check 0.5-5.
 
-Cost: loading the meshes is the slow part (Pinocchio/coal through assimp:
-~0.5 s for the JACO's Collada meshes, ~0.05 s for the UR5's and Panda's STL);
-the fitting itself takes ~10-60 ms a link. :func:`link_capsules` keeps the
+Cost (measured on the 2-core test machine): fitting takes 0.08-0.25 s per
+robot (UR5, Panda, JACO's 11 meshes of up to 22k vertices). Loading the meshes
+(Pinocchio/coal through assimp) is the slow part for the JACO's Collada files,
+~1 s; ~0.05 s for the UR5's and Panda's STL. :func:`link_capsules` keeps the
 result per URDF file (and its modification time) for the process, so a second
 robot built from the same URDF - another set of locked joints - reuses it.
 """
@@ -60,6 +62,8 @@ CAPSULE_MARGIN = 1e-3
 """Default margin [m]: every collision-geometry point is this far inside its capsule."""
 _POLYGON = 32
 """Sides of the polygon circumscribed about a cylinder's end discs."""
+_AXIS_SAMPLE = 1000
+"""At most this many points (every k-th) choose among the candidate axes."""
 
 
 @dataclass(frozen=True)
@@ -122,8 +126,11 @@ def fit_link_capsule(geometry: LinkGeometry, margin: float = CAPSULE_MARGIN) -> 
     )
     c = shape.mean(axis=0)
     axes = [np.linalg.eigh(np.cov((shape - c).T))[1][:, -1], *np.eye(3)]
-    best = min((_fit_along(geometry.link, shape, u) for u in axes), key=lambda f: f[0])
-    cap = best[1]
+    sample = shape[:: -(-len(shape) // _AXIS_SAMPLE)]  # every k-th point
+    chosen = min(
+        (_fit_along(geometry.link, sample, u) for u in axes), key=lambda f: f[0]
+    )
+    cap = _fit_along(geometry.link, shape, chosen[2])[1]
     radius = enclosing_radius(geometry, cap.p0, cap.p1) + float(margin)
     return Capsule(geometry.link, cap.p0, cap.p1, radius)
 
@@ -334,16 +341,16 @@ def _fit_along(
     d2 = np.einsum("ij,ij->i", plane - centre, plane - centre)
     origin = c + centre[0] * e1 + centre[1] * e2
     t = (p - origin) @ u
-    best = (math.inf, 0.0, 0.0, 0.0)
-    for r in math.sqrt(d2.max()) * np.linspace(1.0, 1.6, 61):
-        h = np.sqrt(np.maximum(r * r - d2, 0.0))
-        t0, t1 = (t + h).min(), (t - h).max()
-        if t0 > t1:  # the points fit in a sphere: any centre in [t1, t0] works
-            t0 = t1 = 0.5 * (t0 + t1)
-        vol = math.pi * r * r * (t1 - t0 + 4.0 * r / 3.0)
-        best = min(best, (vol, r, t0, t1))
-    vol, r, t0, t1 = best
-    return vol, Capsule(name, origin + t0 * u, origin + t1 * u, float(r)), u
+    radii = math.sqrt(d2.max()) * np.linspace(1.0, 1.6, 61)
+    h = np.sqrt(np.maximum(radii[:, None] ** 2 - d2[None, :], 0.0))  # (61, N)
+    t0, t1 = (t + h).min(axis=1), (t - h).max(axis=1)
+    # points that fit in a sphere: any centre in [t1, t0] works, take the middle
+    mid = 0.5 * (t0 + t1)
+    t0, t1 = np.where(t0 > t1, mid, t0), np.where(t0 > t1, mid, t1)
+    volumes = math.pi * radii**2 * (t1 - t0 + 4.0 * radii / 3.0)
+    k = int(np.argmin(volumes))
+    vol, r = float(volumes[k]), float(radii[k])
+    return vol, Capsule(name, origin + t0[k] * u, origin + t1[k] * u, r), u
 
 
 def _enclosing_circle(xy: np.ndarray) -> np.ndarray:

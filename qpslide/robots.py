@@ -1,4 +1,24 @@
-"""Ready-made robots: the paper's 3-dof Kinova JACO (:func:`jaco3`).
+"""Ready-made robots: the paper's 3-dof JACO (:func:`jaco3`), and full arms.
+
+The full arms, from example-robot-data (found like the JACO, see
+:func:`example_robot_data`), keep their URDF's link and joint names and speed
+limits; capsules are fitted to every link's collision geometry
+(:mod:`qpslide.capsule_fit`, 1 mm margin) and self-collision pairs chosen by
+:mod:`qpslide.self_collision` (``robot.self_collision_pairs``)::
+
+    robot     joints  point              home [rad]                      pairs
+    jaco6()   6       j2s6s200_end_eff.  (0, π, π/2, 0, 3π/4, 0)         sweep
+    ur5()     6       tool0              (0, -π/2, π/2, -π/2, -π/2, 0)   ur5.srdf
+    panda()   7       panda_hand_tcp     (0, -π/4, 0, -3π/4, 0, π/2, π/4) panda.srdf
+
+Each home is 0.5 rad or more inside every limit, the hand in front of the base
+(jaco6 at (0.01, -0.50, 0.87) m, i.e. -y is the JACO's front; UR5 at (0.49,
+0.11, 0.43), tool down; Panda at (0.31, 0, 0.49), hand down), the smallest
+singular value of the position Jacobian 0.22-0.30 m and of the 6 x nv
+Jacobian 0.14-0.23. The Panda's fingers are always locked (``PANDA_FINGERS``).
+Each factory takes ``locked_joints`` to reduce the arm (the rest keep their
+home angles): ``jaco6(JACO3_LOCKED_WRIST)``, ``ur5(UR5_WRIST_LOCK)`` and
+``panda(PANDA_LOCK_TO_3)`` are 3-joint arms for the position controller.
 
 ``jaco3`` loads the Kinova JACO j2s6s200 of example-robot-data (``kinova.urdf``)
 and locks the wrist joints 4-6 at ``JACO3_LOCKED_WRIST`` = (0, π, 0) rad: a
@@ -12,7 +32,8 @@ joint-2/3 axes. What is left is a spatial RRR arm, ``q = (cos θ1, sin θ1, θ2,
   horizontal, point at (0.0098, -0.5748, 0.6855) m; det J = 0.135 m³,
   cond(J) = 3.2, 1.24 rad or more from every joint limit.
 
-Capsules, fitted by :func:`fit_capsule` to the URDF collision-mesh vertices of
+The jaco3 capsules, fitted by :func:`qpslide.capsule_fit.fit_capsule` to the
+URDF collision-mesh vertices of
 the links in ``JACO3_CAPSULE_MESHES`` (``link_3`` also covers wrist links 4, 5;
 each finger capsule its proximal and distal meshes), axis along the frame axis
 given (PCA for the fingers), ends rounded to 0.5 mm, radius rounded up by

@@ -34,3 +34,12 @@ def test_the_robot_example_gives_what_it_says():
     np.testing.assert_allclose(step.velocity, [0.05, 0.002, -0.003], atol=2e-3)
     assert step.active == ("obstacle block @ j2s6s200_link_6",)
     assert 0.01 - 1e-3 <= step.min_clearance <= 0.012
+
+
+def test_the_any_urdf_example_gives_what_it_says():
+    env: dict = {}
+    exec(_blocks()[2], env)
+    arm = env["arm"]
+    assert [c.name for c in arm.capsules][-2:] == ["wrist_3_link", "ee_link"]
+    assert arm.nv == 3
+    np.testing.assert_allclose(env["ur5"]().velocity_limits, [3.15] * 3 + [3.2] * 3)
