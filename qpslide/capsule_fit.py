@@ -125,7 +125,8 @@ def fit_link_capsule(geometry: LinkGeometry, margin: float = CAPSULE_MARGIN) -> 
         + [c + r * offsets for c, r in zip(b[:, :3], b[:, 3], strict=True)]
     )
     c = shape.mean(axis=0)
-    axes = [np.linalg.eigh(np.cov((shape - c).T))[1][:, -1], *np.eye(3)]
+    spread = (shape - c).T @ (shape - c)  # covariance up to a factor
+    axes = [np.linalg.eigh(spread)[1][:, -1], *np.eye(3)]
     sample = shape[:: -(-len(shape) // _AXIS_SAMPLE)]  # every k-th point
     chosen = min(
         (_fit_along(geometry.link, sample, u) for u in axes), key=lambda f: f[0]
@@ -373,6 +374,8 @@ def _enclosing_circle(xy: np.ndarray) -> np.ndarray:
 def _circle_of_few(pts: np.ndarray) -> tuple[np.ndarray, float]:
     """Smallest circle through 2 or 3 of ``pts`` containing all (brute force)."""
     n = len(pts)
+    if n == 1:
+        return pts[0].copy(), 0.0
     i, j = np.triu_indices(n, 1)
     centres = [0.5 * (pts[i] + pts[j])]
     triples = np.array(list(itertools.combinations(range(n), 3)), int).reshape(-1, 3)

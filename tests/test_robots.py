@@ -15,6 +15,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import qpslide
 from qpslide import capsule_fit, robots
@@ -170,6 +172,39 @@ def test_fit_link_capsule_handles_balls_exactly() -> None:
     c = capsule_fit.fit_link_capsule(geom, margin=0.0)
     assert capsule_fit.enclosing_radius(geom, c.p0, c.p1) <= c.radius + 1e-12
     assert c.radius == pytest.approx(0.03, abs=2e-3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(1, 60),
+    st.integers(0, 3),
+    st.floats(0.0, 0.01),
+    st.integers(0, 2**32 - 1),
+)
+def test_fit_link_capsule_always_encloses(
+    n_points: int, n_balls: int, margin: float, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    stretch = rng.uniform(0.01, 0.5, 3)
+    points = rng.normal(size=(n_points, 3)) * stretch + rng.normal(size=3)
+    balls = np.column_stack(
+        (rng.normal(size=(n_balls, 3)) * stretch, rng.uniform(0, 0.05, n_balls))
+    )
+    geom = capsule_fit.LinkGeometry("l", points, balls)
+    c = capsule_fit.fit_link_capsule(geom, margin)
+    need = capsule_fit.enclosing_radius(geom, c.p0, c.p1)
+    assert need == pytest.approx(c.radius - margin, abs=1e-12)
+    d = segment_distances(points, c.p0, c.p1)
+    assert d.max() <= c.radius - margin + 1e-12
+    if n_balls:
+        far = segment_distances(balls[:, :3], c.p0, c.p1) + balls[:, 3]
+        assert far.max() <= c.radius - margin + 1e-12
+
+
+def test_a_missing_mesh_says_to_pass_package_dirs(tmp_path: Path) -> None:
+    urdf = _write_urdf(tmp_path, link2="<mesh filename='package://nowhere/link2.stl'/>")
+    with pytest.raises(ModelError, match="package_dirs"):
+        load_robot(urdf, end_effector_frame="tool")
 
 
 def test_fitted_capsules_are_cached_per_urdf() -> None:
