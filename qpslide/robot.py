@@ -456,8 +456,10 @@ def load_robot(
         ModelError: Missing/invalid file, unknown joint, link or frame, a lock
             value outside its joint's limits, an unsupported joint left
             unlocked, a joint with no velocity limit (in the URDF or given), a
-            collision mesh that cannot be loaded, or a moving link without
-            geometry (the message names them).
+            collision mesh that cannot be loaded, a moving link without
+            geometry (the message names them), or ``self_pairs`` naming no
+            capsule pair.
+        InvalidInputError: ``capsule_margin`` negative or not finite.
     """
     path = Path(urdf_path)
     if not path.is_file():
@@ -470,12 +472,18 @@ def load_robot(
     locks = locked_joints or {}
     ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
     reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
+    margin = float(capsule_margin)
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise InvalidInputError(
+            "capsule_margin",
+            f"expected a finite margin >= 0 [m], got {capsule_margin!r}",
+        )
     links = _urdf_links(path)
     unprotected = _unprotected(links, unprotected_links)
     dirs = [str(p) for p in package_dirs] if package_dirs else _ancestors(path)
     if capsules is None:
         _refuse_bare_links(reduced, links, unprotected, None)
-        capsules = link_capsules(reduced, path, dirs, capsule_margin)
+        capsules = link_capsules(reduced, path, dirs, margin)
     robot = Robot(
         reduced,
         end_effector_frame=end_effector_frame,
@@ -490,7 +498,7 @@ def load_robot(
     _refuse_bare_links(robot.model, links, unprotected, robot.capsules)
     robot.unprotected_links = unprotected
     if self_pairs is not None:
-        robot.self_collision_pairs = tuple((a, b) for a, b in self_pairs)
+        robot.self_collision_pairs = _pairs_of(robot.capsules, self_pairs)
     else:
         disabled = srdf_disabled_pairs(srdf) if srdf is not None else None
         robot.pair_selection = self_collision_pairs(
@@ -498,6 +506,24 @@ def load_robot(
         )
         robot.self_collision_pairs = robot.pair_selection.pairs
     return robot
+
+
+def _pairs_of(
+    capsules: Sequence[Capsule], pairs: Sequence[tuple[str, str]]
+) -> tuple[tuple[str, str], ...]:
+    """``self_pairs`` checked: pairs of two different capsule names."""
+    names = {c.name for c in capsules}
+    out = []
+    for pair in pairs:
+        if isinstance(pair, str) or len(pair) != 2 or not set(pair) <= names:
+            raise ModelError(
+                f"self_pairs: {pair!r} is not a pair of capsule names; capsules: "
+                f"{', '.join(sorted(names))}"
+            )
+        if pair[0] == pair[1]:
+            raise ModelError(f"self_pairs: {pair!r} pairs a capsule with itself")
+        out.append((str(pair[0]), str(pair[1])))
+    return tuple(out)
 
 
 def _ancestors(path: Path) -> list[str]:

@@ -201,6 +201,23 @@ def test_fit_link_capsule_always_encloses(
         assert far.max() <= c.radius - margin + 1e-12
 
 
+def test_load_robot_checks_margin_and_pairs(tmp_path: Path) -> None:
+    urdf = _write_urdf(tmp_path, link2="<box size='0.05 0.05 0.2'/>")
+    for bad in (-1e-3, math.nan):
+        with pytest.raises(qpslide.InvalidInputError, match="capsule_margin"):
+            load_robot(urdf, end_effector_frame="tool", capsule_margin=bad)
+    for pairs in ([("base", "nope")], [("link1", "link1")], ["base"]):
+        with pytest.raises(ModelError, match="self_pairs"):
+            load_robot(urdf, end_effector_frame="tool", self_pairs=pairs)
+    wide = load_robot(urdf, end_effector_frame="tool", capsule_margin=0.01)
+    thin = load_robot(urdf, end_effector_frame="tool", capsule_margin=0.0)
+    for a, b in zip(wide.capsules, thin.capsules, strict=True):
+        assert a.radius == pytest.approx(b.radius + 0.01, abs=1e-12)
+    given = load_robot(urdf, end_effector_frame="tool", self_pairs=[("base", "link2")])
+    assert given.self_collision_pairs == (("base", "link2"),)
+    assert given.pair_selection is None
+
+
 def test_a_missing_mesh_says_to_pass_package_dirs(tmp_path: Path) -> None:
     urdf = _write_urdf(tmp_path, link2="<mesh filename='package://nowhere/link2.stl'/>")
     with pytest.raises(ModelError, match="package_dirs"):
