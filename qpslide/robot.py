@@ -472,7 +472,10 @@ def load_robot(
     locks = locked_joints or {}
     ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
     reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
-    margin = float(capsule_margin)
+    try:
+        margin = float(capsule_margin)
+    except (TypeError, ValueError):
+        margin = math.nan
     if not (math.isfinite(margin) and margin >= 0.0):
         raise InvalidInputError(
             "capsule_margin",

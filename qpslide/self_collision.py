@@ -16,6 +16,9 @@ for the capsules of a (possibly reduced) model, in this order:
    ``seed``; a continuous joint in :math:`[-\pi, \pi)`) are swept and a pair is
    kept only if its capsules come closer than ``clearance`` at some sample
    (MoveIt's setup assistant drops the "never in collision" pairs the same way).
+   A sweep can miss a pair that only meets in a sliver of the joint space: on
+   the 6-joint JACO, 3000 samples give the same 29 pairs as 30000, and one of
+   five other seeds misses one of them (``link_3``, ``link_finger_2``).
 4. *Apart at home*: a pair whose capsules overlap at home (gap <= 0) is left
    out (reason ``"home"``): a limitation violated from the start could only
    push the arm around. The capsules are inflated meshes, so this can drop a
