@@ -32,7 +32,7 @@ the segment chosen (the farthest point touches ``radius - margin``). On the
 JACO, UR5 and Panda a capsule's volume is 0.85-2.2 times that of the geometry's
 bounding box aligned with the capsule axis for most links, up to 3.8
 for flat or tiny ones (the UR5's base disc, its 1 cm ``ee_link`` box, where a
-capsule is nearly a sphere and the margin counts); tests check 0.5-5.
+capsule is nearly a sphere and the margin counts); tests hold each to 0.85-3.8.
 
 Cost (measured on the 2-core test machine): fitting takes 0.08-0.25 s per
 robot (UR5, Panda, JACO's 11 meshes of up to 22k vertices). Loading the meshes

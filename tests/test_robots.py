@@ -132,7 +132,7 @@ def test_fitted_capsules_are_tight(arm) -> None:
         plane = plane @ np.linalg.eigh(np.cov(plane.T))[1]
         box = np.ptp(local[:, 0]) * np.prod(np.ptp(plane, axis=0))
         volume = math.pi * c.radius**2 * (c.length + 4.0 * c.radius / 3.0)
-        assert 0.5 < volume / box < 5.0, (c.name, volume / box)
+        assert 0.85 < volume / box < 3.8, (c.name, volume / box)  # as documented
 
 
 def test_capsules_of_primitives_enclose_them(tmp_path: Path) -> None:
