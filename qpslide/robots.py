@@ -48,7 +48,8 @@ given (PCA for the fingers), ends rounded to 0.5 mm, radius rounded up by
     link_finger_1         3      PCA   (-2.5, 524, 23)       (-2.5, 568.5, 81.5)    17.0
     link_finger_2         3      PCA   (-2.5, 524, -46)      (-2.5, 568.5, -104)    17.0
 
-Every mesh vertex lies inside its capsule with 0.5-1 mm to spare; every radius
+Every mesh vertex lies inside its capsule with 0.3-0.8 mm to spare (fingers
+0.32, 0.42 mm; the others 0.55-0.78 mm); every radius
 is below ``JACO3_CAPSULE_RADIUS_BOUND`` = 0.06 m. A capsule covering the
 flat-bottomed base must reach below it: ``link_base`` goes down to z = -0.023 m,
 so a floor limitation at z = 0 must not include it (its Jacobian is zero anyway).

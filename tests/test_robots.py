@@ -115,6 +115,17 @@ def test_every_collision_vertex_is_inside_its_capsule_with_the_margin(arm) -> No
             assert d.max() <= c.radius - CAPSULE_MARGIN + 1e-12, link
 
 
+def test_jaco3_table_encloses_its_meshes_with_the_documented_spare() -> None:
+    """jaco3 keeps its hand-made table: 0.3-0.8 mm between mesh and surface."""
+    robot = robots.jaco3()
+    shapes = urdf_shapes(robot)
+    for c in robot.capsules:
+        links = robots.JACO3_CAPSULE_MESHES[c.name]
+        pts = np.vstack([p for link in links for _, p in shapes[link]])
+        spare = c.radius - segment_distances(pts, c.p0, c.p1).max()
+        assert 0.3e-3 < spare < 0.8e-3, (c.name, spare)
+
+
 def test_fitted_capsules_are_tight(arm) -> None:
     shapes = urdf_shapes(arm)
     for c in arm.capsules:
