@@ -113,6 +113,13 @@ def test_every_collision_vertex_is_inside_its_capsule_with_the_margin(arm) -> No
             assert carrier == joint
             d = segment_distances(pts, c.p0, c.p1)
             assert d.max() <= c.radius - CAPSULE_MARGIN + 1e-12, link
+    # link_geometries: the same points, in the same (carrying joint) frames
+    mine = capsule_fit.link_geometries(arm.model, arm.urdf_path, arm.package_dirs)
+    assert sorted(mine) == sorted(shapes)
+    for link, objects in shapes.items():
+        theirs = np.vstack([p for _, p in objects])
+        np.testing.assert_allclose(mine[link].points.min(0), theirs.min(0), atol=1e-9)
+        np.testing.assert_allclose(mine[link].points.max(0), theirs.max(0), atol=1e-9)
 
 
 def test_jaco3_table_encloses_its_meshes_with_the_documented_spare() -> None:
