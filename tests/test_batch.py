@@ -204,7 +204,8 @@ def test_paper_figures_and_counterexamples_in_one_batch():
     np.testing.assert_allclose(
         slide_batch(V, A), [[0, 0, 0.5], [1, 2, 3], [0, 0, 0]], atol=1e-15
     )
-    # NOTES.md: pairs need only one violated row; the sum rule overshoots
+    # the two counterexamples of test_sliding: pairs need only one violated
+    # row; the sum rule overshoots
     A2 = np.array([[[0.0, 0.0, 1.0], [1.0, 0.0, -1.0]], [[1, 0, 0], [1, 1, 0]]])
     V2 = np.array([[-0.5, 1.0, -1.0], [-1.0, 0.5, 1.0]])
     np.testing.assert_allclose(

@@ -23,7 +23,7 @@ NATIVE = [
     if s in qpslide.installed_solvers()
 ]
 VIA_QPSOLVERS = [f"qpsolvers:{s}" for s in NATIVE]
-# Documented failure modes (NOTES.md, instances.KNOWN_FAILURES): quadprog refuses
+# Documented failure modes (instances.KNOWN_FAILURES): quadprog refuses
 # degenerate cones whose answer is the origin. Such failures are caught, never
 # returned, and allowed up to 1 %; any other failure fails the harness.
 

@@ -135,9 +135,21 @@ def test_enumeration_equals_the_independent_reference(p):
     assert kkt_residual(A, b, v_u, v) <= 1e-9
 
 
+#: The backends certified exact (qpslide.methods.qp.CERTIFIED) among those
+#: installed; the others (clarabel, piqp: interior-point) are checked answer by
+#: answer, each rejected answer replaced by the exact fallback.
+CERTIFIED = [b for b in BACKENDS if b in qp_backends.CERTIFIED]
+UNCERTIFIED = [b for b in BACKENDS if b not in qp_backends.CERTIFIED]
+
+
+def test_the_certified_backends_are_the_native_ones():
+    assert set(qp_backends.CERTIFIED) == set(qp_backends.NATIVE)
+    assert {"daqp", "osqp", "proxqp"} <= set(CERTIFIED)  # the required dependencies
+
+
 @settings(max_examples=150, deadline=None)
-@given(problems(), st.sampled_from(BACKENDS))
-def test_every_backend_agrees_with_the_enumeration(p, backend):
+@given(problems(), st.sampled_from(CERTIFIED))
+def test_every_certified_backend_agrees_with_the_enumeration(p, backend):
     A, b, v_u = p
     exact = qpslide.slide(v_u, A, b)
     problem = qpslide.HalfSpaces(A, b)
@@ -156,6 +168,42 @@ def test_every_backend_agrees_with_the_enumeration(p, backend):
     )
     if result.certificate is not None:  # None: nothing to solve (m = 0 or v_u = 0)
         assert result.certificate.accepted
+
+
+@pytest.mark.skipif(not UNCERTIFIED, reason="no uncertified backend installed")
+@settings(max_examples=150, deadline=None)
+@given(problems(), st.sampled_from(UNCERTIFIED or ["(none)"]))
+def test_an_uncertified_backend_is_exact_or_replaced_by_the_fallback(p, backend):
+    A, b, v_u = p
+    exact = qpslide.slide(v_u, A, b)
+    problem = qpslide.HalfSpaces(A, b)
+    result = qpslide.solve(problem, v_u, method="qp", solver=backend)
+    if result.fallback:  # rejected: the exact enumeration answered
+        np.testing.assert_array_equal(result.velocity, exact)
+        with pytest.raises(qpslide.SolverFailedError, match=backend):
+            qpslide.solve(problem, v_u, method="qp", solver=backend, fallback=False)
+        return
+    assert np.linalg.norm(result.velocity - exact) <= 1e-6 * max(
+        np.linalg.norm(v_u), 1e-300
+    )
+    if result.certificate is not None:
+        assert result.certificate.accepted
+
+
+@pytest.mark.skipif(not UNCERTIFIED, reason="no uncertified backend installed")
+@pytest.mark.parametrize("backend", UNCERTIFIED or ["(none)"])
+def test_a_weakly_active_row_is_answered_within_the_certificate(backend):
+    # v_u lies on the row's plane with a zero multiplier: an interior-point
+    # iterate only approaches it as the square root of the duality gap (clarabel
+    # and piqp at their defaults: 5e-5 and 2e-6 away, rejected).
+    problem = qpslide.HalfSpaces([[1.0, 0.0]], [0.0])
+    result = qpslide.solve(problem, [0.0, 1.0], method="qp", solver=backend)
+    if result.fallback:
+        np.testing.assert_array_equal(result.velocity, [0.0, 1.0])
+        assert result.fallback_reason  # why the answer was rejected
+    else:
+        assert result.certificate.accepted
+        assert np.linalg.norm(result.velocity - [0.0, 1.0]) <= 1e-7
 
 
 @settings(max_examples=200, deadline=None)
@@ -251,7 +299,7 @@ def test_rejected_answer_raises_without_fallback(lying_backend):
 
 
 def test_osqp_at_its_defaults_would_be_rejected():
-    """NOTES.md: OSQP at its defaults says solved with wrong answers; caught."""
+    """OSQP at its defaults says solved with answers off by up to 1.8; caught."""
     import osqp
     from scipy import sparse
 

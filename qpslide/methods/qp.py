@@ -6,11 +6,22 @@ Every backend solves the same problem on unit rows,
 
 in any dimension ``n``. Native paths (``"daqp"``, ``"osqp"``, ``"proxqp"``,
 ``"quadprog"``) call the solver's own Python API with settings that make it
-accurate (measured in NOTES.md: at their defaults OSQP and ProxQP report success
-with answers off by up to 1.8). Any other solver known to qpsolvers is reached
-through ``qpsolvers.solve_problem``; ``"qpsolvers:NAME"`` forces that route for a
-solver that also has a native path (qpsolvers rebuilds OSQP at every call,
-~0.7 ms, hence the native paths).
+accurate: at their defaults OSQP and ProxQP report success with answers off by up
+to 1.8 and 0.7 (random cones in R^3, osqp 1.1.3, proxsuite 0.8.0), and already at
+1e-9 tolerances by at most ~7e-9; hence :data:`ITERATIVE_EPS`. Any other solver known
+to qpsolvers is reached through ``qpsolvers.solve_problem``; ``"qpsolvers:NAME"``
+forces that route for a solver that also has a native path (qpsolvers rebuilds
+OSQP at every call, ~0.7 ms, hence the native paths).
+
+**Certified exact** (every answer accepted by the certificate in the test suite's
+random and adversarial problems, apart from the failures they report
+themselves): ``daqp``, ``osqp``, ``proxqp``, ``quadprog`` (:data:`CERTIFIED`).
+The interior-point solvers of the ``solvers`` extra, ``clarabel`` and ``piqp``,
+are run with tight tolerances (:data:`QPSOLVERS_SETTINGS`) but cannot be exact
+where a row is weakly active (zero slack and zero multiplier, e.g.
+``A = [[1, 0]], b = [0], v_u = [0, 1]``): their iterate approaches it as the
+square root of the duality gap. The certificate rejects such answers, and
+:func:`qpslide.solve` answers by the exact fallback (``result.fallback``).
 
 A backend returns the solver's primal answer or raises :class:`BackendError`.
 It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
@@ -36,6 +47,9 @@ ITERATIVE_EPS = 1e-10
 #: outer and inner loops are capped; feasible problems here take <= 60 iterations.
 OSQP_MAX_ITER = 10_000
 PROXQP_MAX_ITER = 300
+#: Accuracy asked of the interior-point solvers (Clarabel, PIQP), see
+#: :data:`QPSOLVERS_SETTINGS`.
+INTERIOR_POINT_EPS = 1e-13
 #: DAQP's default primal tolerance (1e-6) lets answers violate rows by 1e-6.
 DAQP_PRIMAL_TOL = 1e-10
 _INF = 1e30
@@ -175,6 +189,26 @@ QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
         "eps_duality_gap_abs": ITERATIVE_EPS,
         "max_iter": PROXQP_MAX_ITER,
     },
+    # Interior-point solvers: their iterate nears a weakly active row (zero slack,
+    # zero multiplier) only as the square root of the duality gap, so no setting
+    # makes them exact everywhere. At their defaults the certificate rejected 82
+    # (Clarabel) and 241 (PIQP) of ~1000 random feasible cones; with these, 15
+    # and 0. Tighter Clarabel tolerances end in "insufficient progress".
+    "clarabel": {
+        "tol_gap_abs": INTERIOR_POINT_EPS,
+        "tol_gap_rel": INTERIOR_POINT_EPS,
+        "tol_feas": INTERIOR_POINT_EPS,
+        "tol_ktratio": 1e-10,
+        "verbose": False,
+    },
+    "piqp": {
+        "eps_abs": INTERIOR_POINT_EPS / 10,
+        "eps_rel": 0.0,
+        "check_duality_gap": True,
+        "eps_duality_gap_abs": INTERIOR_POINT_EPS / 10,
+        "eps_duality_gap_rel": 0.0,
+        "verbose": False,
+    },
 }
 
 
@@ -202,6 +236,10 @@ def _via_qpsolvers(name: str) -> Backend:
 
     return backend
 
+
+#: The backends whose answers are exact wherever they report success (see the
+#: module docstring); others are certified answer by answer, like these.
+CERTIFIED = ("daqp", "osqp", "proxqp", "quadprog")
 
 #: Backends with a native fast path, and the module each needs.
 NATIVE: dict[str, tuple[str, Callable[[], Backend]]] = {
