@@ -15,35 +15,45 @@ Quick use::
     result.velocity, result.active_labels, result.certificate
 """
 
-from qpslide.batch import slide_batch
-from qpslide.controller import ControllerStep, SingularJacobianError, SlidingController
-from qpslide.errors import (
-    ConfigurationError,
-    InfeasibleLimitationsError,
-    InvalidInputError,
-    ModelError,
-    QPSlideError,
-    SolverFailedError,
-    SolverNotInstalledError,
-    UnknownMethodError,
-    UnknownSolverError,
-)
-from qpslide.geometry import (
-    Box,
-    BoxZone,
-    ConvexPolyhedron,
-    Cylinder,
-    HalfSpaceZone,
-    Sphere,
-)
-from qpslide.halfspaces import HalfSpaces
-from qpslide.methods.qp import installed_solvers, known_solvers
-from qpslide.result import SlidingResult
-from qpslide.robot import Robot, load_robot
-from qpslide.scene import Scene
-from qpslide.sliding import METHODS, slide, solve
+import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
+
+#: Where each public name lives. Modules are imported on first use (PEP 562), so
+#: that ``import qpslide`` (and the command line's ``--help``, ``--version`` and
+#: argument errors) does not pay for Pinocchio and coal until they are needed.
+_EXPORTS = {
+    "slide_batch": "qpslide.batch",
+    "ControllerStep": "qpslide.controller",
+    "SingularJacobianError": "qpslide.controller",
+    "SlidingController": "qpslide.controller",
+    "ConfigurationError": "qpslide.errors",
+    "InfeasibleLimitationsError": "qpslide.errors",
+    "InvalidInputError": "qpslide.errors",
+    "ModelError": "qpslide.errors",
+    "QPSlideError": "qpslide.errors",
+    "SolverFailedError": "qpslide.errors",
+    "SolverNotInstalledError": "qpslide.errors",
+    "UnknownMethodError": "qpslide.errors",
+    "UnknownSolverError": "qpslide.errors",
+    "Box": "qpslide.geometry",
+    "BoxZone": "qpslide.geometry",
+    "ConvexPolyhedron": "qpslide.geometry",
+    "Cylinder": "qpslide.geometry",
+    "HalfSpaceZone": "qpslide.geometry",
+    "Sphere": "qpslide.geometry",
+    "HalfSpaces": "qpslide.halfspaces",
+    "installed_solvers": "qpslide.methods.qp",
+    "known_solvers": "qpslide.methods.qp",
+    "SlidingResult": "qpslide.result",
+    "Robot": "qpslide.robot",
+    "load_robot": "qpslide.robot",
+    "Scene": "qpslide.scene",
+    "METHODS": "qpslide.sliding",
+    "slide": "qpslide.sliding",
+    "solve": "qpslide.sliding",
+}
 
 __all__ = [
     "METHODS",
@@ -77,3 +87,51 @@ __all__ = [
     "slide_batch",
     "solve",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import the module of a public name on first use, then keep the name."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'qpslide' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})
+
+
+if TYPE_CHECKING:  # what static tools see: the same names, eagerly
+    from qpslide.batch import slide_batch
+    from qpslide.controller import (
+        ControllerStep,
+        SingularJacobianError,
+        SlidingController,
+    )
+    from qpslide.errors import (
+        ConfigurationError,
+        InfeasibleLimitationsError,
+        InvalidInputError,
+        ModelError,
+        QPSlideError,
+        SolverFailedError,
+        SolverNotInstalledError,
+        UnknownMethodError,
+        UnknownSolverError,
+    )
+    from qpslide.geometry import (
+        Box,
+        BoxZone,
+        ConvexPolyhedron,
+        Cylinder,
+        HalfSpaceZone,
+        Sphere,
+    )
+    from qpslide.halfspaces import HalfSpaces
+    from qpslide.methods.qp import installed_solvers, known_solvers
+    from qpslide.result import SlidingResult
+    from qpslide.robot import Robot, load_robot
+    from qpslide.scene import Scene
+    from qpslide.sliding import METHODS, slide, solve

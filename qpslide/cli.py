@@ -1,36 +1,103 @@
-"""The ``qpslide`` command: ``qpslide demo`` and ``qpslide solvers``."""
+"""The qpslide command line: qpslide experiment | demo | solvers.
+
+Every argument is checked before any work starts (numbers in range, names known,
+output paths writable); a mistake is answered with one line on stderr and exit
+status 2, Ctrl-C with one line and status 130, a failure while working (a file
+that cannot be written after all, a solver error) with one line and status 1.
+
+Each subcommand is one ``_add_<name>`` function that builds its parser and sets
+the defaults ``run`` (the work, called with the parsed arguments) and, if needed,
+``check`` (checks that need several options or the file system, called with the
+parsed arguments before ``run``; they end in the subcommand parser's
+``error``); :data:`SUBCOMMANDS` lists them in the order ``--help`` shows them.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TextIO
 
-import numpy as np
-
-from qpslide.experiment.conditions import CONDITIONS
-from qpslide.halfspaces import HalfSpaces
-from qpslide.methods.qp import installed_solvers
-from qpslide.methods.sequential import sequential_rule
-from qpslide.sliding import solve
+from qpslide import __version__
+from qpslide.errors import QPSlideError
 
 #: The paper's Fig. 3/4 set-up: two planes meeting along z, v_u toward both.
-FIG_NORMALS = np.array([[1.0, 0.0, 0.0], [-1.0, 1.0, 0.0]])
-FIG_V_USER = np.array([-1.0, -2.0, 0.5])
+FIG_NORMALS = ((1.0, 0.0, 0.0), (-1.0, 1.0, 0.0))
+FIG_V_USER = (-1.0, -2.0, 0.5)
+#: Largest ``--seed`` (seeds are numpy's, non-negative; 32 bits kept portable).
+MAX_SEED = 2**32 - 1
+#: Exit status of a user's mistake (argparse's), of an interrupt (128 + SIGINT).
+USAGE_ERROR, INTERRUPTED = 2, 130
+
+DESCRIPTION = """\
+qpslide: shared control of a collaborative robot that slides along its
+limitations instead of stopping: the user's end-effector velocity is projected
+onto every limitation at once (obstacles, zones, joint limits, singularities).
+Run "qpslide COMMAND --help" for what a command does and its options."""
 
 
-def _fmt(v: np.ndarray) -> str:
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions kept as written, a wide option column, commands one a line."""
+
+    def __init__(self, prog: str) -> None:
+        super().__init__(prog, max_help_position=30)
+
+    def _format_action(self, action: argparse.Action) -> str:
+        text = super()._format_action(action)
+        if isinstance(action, argparse._SubParsersAction):  # drop "COMMAND" line
+            text = text.split("\n", 1)[1]
+        return text
+
+    def _iter_indented_subactions(self, action: argparse.Action):  # type: ignore[no-untyped-def]
+        # the commands at the options' indent (argparse measures them there)
+        yield from getattr(action, "_get_subactions", list)()
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line: ``prog: error: message``."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Print ``message`` on one line and exit with status 2."""
+        self.exit(
+            USAGE_ERROR,
+            f"{self.prog}: error: {message} (see '{self.prog} --help')\n",
+        )
+
+
+# --- demo ---------------------------------------------------------------------
+
+
+def _fmt(v: Sequence[float]) -> str:
     return "(" + ", ".join(f"{x:+.4f}" for x in v) + ")"
 
 
-def demo(out: object = sys.stdout) -> int:
-    """Print the paper's Fig. 3 and Fig. 4 cases solved by every method."""
+def demo(out: TextIO | None = None) -> int:
+    """Print the paper's Fig. 3 and Fig. 4 cases solved by every method.
+
+    Args:
+        out: Where to print (default: ``sys.stdout``).
+
+    Returns:
+        The exit status, 0.
+    """
+    import numpy as np
+
+    from qpslide.halfspaces import HalfSpaces
+    from qpslide.methods.qp import installed_solvers
+    from qpslide.methods.sequential import sequential_rule
+    from qpslide.sliding import solve
+
     problem = HalfSpaces(FIG_NORMALS, labels=["plane 1", "plane 2"])
-    w = out.write  # type: ignore[attr-defined]
+    v_user = np.array(FIG_V_USER)
+    w = (sys.stdout if out is None else out).write
     w("qpslide demo: two limitation planes through the origin, normals\n")
     w(f"  a1 = {_fmt(FIG_NORMALS[0])}, a2 = {_fmt(FIG_NORMALS[1])}\n")
     w(f"  user's velocity v_u = {_fmt(FIG_V_USER)}, going toward both\n\n")
-    seq = sequential_rule(problem.unit_normals, problem.unit_offsets, FIG_V_USER)
+    seq = sequential_rule(problem.unit_normals, problem.unit_offsets, v_user)
     w("Fig. 3, limitations processed one after the other:\n")
     w(
         f"  v = {_fmt(seq)}; slack on plane 1 = {problem.slack(seq)[0]:+.4f}"
@@ -40,7 +107,7 @@ def demo(out: object = sys.stdout) -> int:
     for method, solver in [("enumeration", None), ("paper", None)] + [
         ("qp", s) for s in installed_solvers()
     ]:
-        r = solve(problem, FIG_V_USER, method=method, solver=solver)
+        r = solve(problem, v_user, method=method, solver=solver)
         name = method if solver is None else f"qp/{solver}"
         w(
             f"  {name:<14} v = {_fmt(r.velocity)}  "
@@ -50,7 +117,12 @@ def demo(out: object = sys.stdout) -> int:
     v_u = np.array([-1.0, 0.5, 1.0])
     exact = solve(HalfSpaces(a2), v_u).velocity
     paper = solve(HalfSpaces(a2), v_u, method="paper").velocity
-    w("\nWhere the paper's literal rule is not the projection (NOTES.md):\n")
+    w(
+        "\nWhere the paper's literal rule (method='paper': the sum of the "
+        "surviving\nprojections) is not the projection: both rows active, the "
+        "plane and the line\nprojections both survive, and their sum is faster "
+        "than the user asked:\n"
+    )
     w(f"  a1 = (1,0,0), a2 = (1,1,0)/sqrt2, v_u = {_fmt(v_u)}\n")
     w(
         f"  exact {_fmt(exact)} |v| = {np.linalg.norm(exact):.4f}; paper's sum "
@@ -60,22 +132,68 @@ def demo(out: object = sys.stdout) -> int:
     return 0
 
 
-def solvers(out: object = sys.stdout) -> int:
-    """Print the QP backends usable on this machine."""
-    out.write("installed QP solvers: " + ", ".join(installed_solvers()) + "\n")  # type: ignore[attr-defined]
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "demo",
+        help="the paper's Fig. 3 and Fig. 4 cases, solved by every method",
+        description=(
+            "Solve the paper's Fig. 3 and Fig. 4 cases (two limitation planes, the\n"
+            "user's velocity toward both) by the sequential rule, the exact\n"
+            "enumeration, the paper's literal rule and every installed QP backend,\n"
+            "and show a case where the paper's literal rule is faster than asked."
+        ),
+        formatter_class=_Formatter,
+    )
+    parser.set_defaults(run=lambda args: demo())
+
+
+# --- solvers ------------------------------------------------------------------
+
+
+def solvers(out: TextIO | None = None) -> int:
+    """Print the QP backends usable on this machine (on ``out``, or stdout)."""
+    from qpslide.methods.qp import installed_solvers
+
+    (sys.stdout if out is None else out).write(
+        "installed QP solvers: " + ", ".join(installed_solvers()) + "\n"
+    )
     return 0
 
 
-def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
-    """Run the simulated experiment, print the table, write figures and JSON."""
-    from pathlib import Path
+def _add_solvers(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "solvers",
+        help="list the QP backends usable on this machine",
+        description=(
+            "List the QP backends usable with method='qp' on this machine: the\n"
+            "native paths first (daqp, osqp, proxqp, quadprog), then the other\n"
+            "solvers qpsolvers finds. More: pip install 'qpslide[solvers]'."
+        ),
+        formatter_class=_Formatter,
+    )
+    parser.set_defaults(run=lambda args: solvers())
 
+
+# --- experiment ---------------------------------------------------------------
+
+
+def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """Run the simulated experiment, print the table, write figures and JSON.
+
+    Args:
+        args: The parsed ``experiment`` options, already checked by
+            :func:`_check_experiment`.
+        out: Where to print the table (default: ``sys.stdout``).
+
+    Returns:
+        The exit status, 0.
+    """
     from qpslide.experiment import figures
     from qpslide.experiment.runner import run_experiment, summarise, table, write_json
     from qpslide.experiment.task import default_task
 
     operators = ("full", "divided") if args.operator == "all" else (args.operator,)
-    conditions = tuple(args.condition) if args.condition else CONDITIONS
+    conditions = tuple(args.condition) if args.condition else _conditions()
     results, paths = run_experiment(
         trials=args.trials,
         seed=args.seed,
@@ -84,7 +202,7 @@ def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
         progress=not args.quiet,
     )
     summary = summarise(results)
-    w = out.write  # type: ignore[attr-defined]
+    w = (sys.stdout if out is None else out).write
     w(
         "Simulated experiment (operator models, not people): jaco3, task of "
         "qpslide.experiment.task\n\n" + table(summary) + "\n"
@@ -92,10 +210,14 @@ def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [
-        figures.time_vs_errors(results, op, out_dir / f"time_vs_errors_{op}.png")
+        figures.save(
+            figures.time_vs_errors(results, op), out_dir / f"time_vs_errors_{op}.png"
+        )
         for op in operators
     ]
-    written.append(figures.top_view(default_task(), paths, out_dir / "top_view.png"))
+    written.append(
+        figures.save(figures.top_view(default_task(), paths), out_dir / "top_view.png")
+    )
     if args.json:
         write_json(Path(args.json), results, summary)
         written.append(Path(args.json))
@@ -103,43 +225,187 @@ def experiment(args: argparse.Namespace, out: object = sys.stdout) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``qpslide`` command."""
-    parser = argparse.ArgumentParser(prog="qpslide", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("demo", help="the paper's Fig. 3 and Fig. 4 cases, solved")
-    sub.add_parser("solvers", help="list the installed QP backends")
-    exp = sub.add_parser(
-        "experiment", help="the paper's experiment, simulated (main job)"
+def _conditions() -> tuple[str, ...]:
+    from qpslide.experiment.conditions import CONDITIONS
+
+    return CONDITIONS
+
+
+def _add_experiment(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "experiment",
+        help="the paper's user study, simulated (the main job)",
+        description=(
+            "Run the paper's experiment (Section VI) simulated on the 3-DOF JACO and\n"
+            "its task scene: seeded operator models (full or divided attention)\n"
+            "bring the end-effector through four way points under each condition\n"
+            "(stop, slide, slide-damper, sequential, potential-field), every\n"
+            "condition with the same operators and seeds. Prints the table of\n"
+            "times, collisions, errors and clearances; writes the figures to --out\n"
+            "and, with --json, every trial's metrics. The defaults take about a\n"
+            "minute. These are results of a stated operator model, not of people."
+        ),
+        formatter_class=_Formatter,
     )
-    exp.add_argument(
+    parser.add_argument(
         "--trials",
-        type=_positive_int,
+        type=_whole_number("--trials", 1),
         default=6,
-        help="trials per condition and operator",
+        metavar="N",
+        help="trials per condition and operator (default: %(default)s)",
     )
-    exp.add_argument("--seed", type=int, default=0, help="seed of the first trial")
-    exp.add_argument("--operator", choices=("full", "divided", "all"), default="all")
-    exp.add_argument(
+    parser.add_argument(
+        "--seed",
+        type=_whole_number("--seed", 0, MAX_SEED),
+        default=0,
+        metavar="S",
+        help=(
+            "seed of the first trial; trial k uses S + k, "
+            f"0 <= S + N - 1 <= {MAX_SEED} (default: %(default)s)"
+        ),
+    )
+    parser.add_argument(
+        "--operator",
+        choices=("full", "divided", "all"),
+        default="all",
+        help="operator model: full or divided attention, or both (default: all)",
+    )
+    parser.add_argument(
         "--condition",
         action="append",
-        choices=CONDITIONS,
-        help="a condition to run (repeatable; default: all)",
+        choices=_conditions(),
+        metavar="NAME",
+        help=(
+            "a condition to run, repeatable: "
+            + ", ".join(_conditions())
+            + " (default: all of them)"
+        ),
     )
-    exp.add_argument("--out", default="qpslide-out", help="folder for the figures")
-    exp.add_argument("--json", default=None, help="write the trials and summary here")
-    exp.add_argument("--quiet", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
-    if args.command == "experiment":
-        return experiment(args)
-    return {"demo": demo, "solvers": solvers}[args.command]()
+    parser.add_argument(
+        "--out",
+        default="qpslide-out",
+        metavar="DIR",
+        help="folder for the figures, created if missing (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--json",
+        default=None,
+        metavar="PATH",
+        help="also write every trial's metrics and the summary to this file",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(run=experiment, check=lambda a: _check_experiment(parser, a))
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError("must be >= 1")
-    return value
+def _check_experiment(
+    parser: argparse.ArgumentParser, args: argparse.Namespace
+) -> None:
+    """Everything the run will need, checked before it starts."""
+    if args.seed + args.trials - 1 > MAX_SEED:
+        parser.error(
+            f"--seed {args.seed} with --trials {args.trials} goes past the last "
+            f"seed {MAX_SEED}"
+        )
+    _writable_folder(parser, "--out", Path(args.out))
+    if args.json is not None:
+        path = Path(args.json)
+        if path.is_dir():
+            parser.error(f"--json {path}: is a folder; give a file name")
+        if not args.json or path.name in ("", ".", ".."):
+            parser.error(f"--json {args.json!r}: give a file name")
+        _writable_folder(parser, "--json", path.parent, of=path)
+
+
+def _writable_folder(
+    parser: argparse.ArgumentParser, option: str, folder: Path, of: Path | None = None
+) -> None:
+    """Exit with a usage error unless ``folder`` exists or can be made, writable.
+
+    Nothing is left behind: the check creates and removes a temporary folder in
+    the nearest existing ancestor (or in ``folder`` itself if it exists).
+    """
+    shown = of if of is not None else folder
+    existing = folder
+    while not existing.exists():
+        if existing.is_symlink():  # a dangling link: mkdir would fail on it
+            parser.error(f"{option} {shown}: {existing} is a broken symbolic link")
+        existing = existing.parent
+    if not existing.is_dir():
+        what = "is a file" if existing == folder else f"{existing} is a file"
+        parser.error(f"{option} {shown}: {what}, not a folder")
+    try:
+        probe = tempfile.mkdtemp(prefix=".qpslide-check-", dir=existing)
+    except OSError as err:
+        parser.error(f"{option} {shown}: cannot write in {existing} ({_why(err)})")
+    os.rmdir(probe)
+
+
+def _why(err: OSError) -> str:
+    return err.strerror or type(err).__name__
+
+
+def _whole_number(
+    option: str, lowest: int, highest: int | None = None
+) -> Callable[[str], int]:
+    """An argparse ``type``: a whole number in ``[lowest, highest]``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number, got {text!r}"
+            ) from None
+        if value < lowest or (highest is not None and value > highest):
+            bound = f">= {lowest}" if highest is None else f"in [{lowest}, {highest}]"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        return value
+
+    parse.__name__ = option  # argparse names the type in some messages
+    return parse
+
+
+# --- the command --------------------------------------------------------------
+
+#: The subcommands, in the order of ``qpslide --help``.
+SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
+    _add_experiment,
+    _add_demo,
+    _add_solvers,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``qpslide`` parser with every subcommand of :data:`SUBCOMMANDS`."""
+    parser = _Parser(
+        prog="qpslide", description=DESCRIPTION, formatter_class=_Formatter
+    )
+    parser.add_argument("--version", action="version", version=f"qpslide {__version__}")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", title="commands"
+    )
+    for add in SUBCOMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``qpslide`` command; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        check = getattr(args, "check", None)
+        if check is not None:
+            check(args)
+        return args.run(args)
+    except KeyboardInterrupt:
+        sys.stderr.write(
+            ("\n" if sys.stderr.isatty() else "") + "qpslide: interrupted\n"
+        )
+        return INTERRUPTED
+    except (QPSlideError, OSError) as err:
+        sys.stderr.write(f"qpslide: error: {err}\n")
+        return 1
 
 
 if __name__ == "__main__":
