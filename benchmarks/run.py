@@ -791,36 +791,45 @@ def report(results: dict[str, Any]) -> str:
 
 
 def plot(results: dict[str, Any], path: Path) -> None:
-    """Solver medians against m, and the tick's stages (one PNG)."""
-    import matplotlib
+    """Solver medians against m, and the tick's stages (one PNG).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn on its own ``Figure`` (no pyplot, no backend switch). A backend's
+    routes share a hue: its kernel dark and solid, through qpsolvers dark and
+    dashed, its ``solve()`` route light, dotted and with triangles; the
+    legends sit below the axes, off the data.
+    """
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig = Figure(figsize=(12, 6.5))
+    ax1, ax2 = fig.subplots(1, 2)
     sizes = results["solvers"]["random"]
     ms = [int(m) for m in sizes]
     names = list(next(iter(sizes.values()))) if sizes else []
-    colours: dict[str, Any] = {}
-    for route in names:  # one colour per backend, one line style per route kind
+    palette = colormaps["tab20"]
+    hues: dict[str, int] = {}
+    for route in names:
         y = [sizes[str(m)][route]["median_us"] for m in ms]
+        if route == "enumeration":
+            ax1.plot(ms, y, "-", marker="o", color="k", lw=2.5, label=route)
+            continue
         backend = route.removeprefix("solve() ").split(" ")[0]
-        colour = colours.setdefault(backend, f"C{len(colours) % 10}")
-        style = (
-            ":"
-            if route.startswith("solve()")
-            else "--"
-            if "qpsolvers" in route
-            else "-"
-        )
-        width = 2.5 if route == "enumeration" else 1.2
-        ax1.plot(ms, y, style, marker="o", color=colour, lw=width, label=route)
+        if backend == "enumeration":  # solve() on the exact route: grey
+            ax1.plot(ms, y, ":", marker="^", color="0.5", lw=1.5, label=route)
+            continue
+        hue = hues.setdefault(backend, len(hues) % 10)
+        if route.startswith("solve()"):
+            colour, style, marker = palette(2 * hue + 1), ":", "^"
+        else:
+            colour = palette(2 * hue)
+            style, marker = ("--", "s") if "qpsolvers" in route else ("-", "o")
+        ax1.plot(ms, y, style, marker=marker, color=colour, lw=1.5, label=route)
     ax1.set_xscale("log")
     ax1.set_yscale("log")
     ax1.set_xlabel("rows m")
     ax1.set_ylabel("median time per solve [us]")
     ax1.set_title("solvers, random cones")
-    ax1.legend(fontsize=6)
+    ax1.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.13))
     tick = results["tick"]
     labels = [k for k in tick if k.endswith("obstacles")]
     bottom = np.zeros(len(labels))
@@ -833,10 +842,9 @@ def plot(results: dict[str, Any], path: Path) -> None:
     ax2.axhline(50.0, color="r", linestyle=":", label="50 us target")
     ax2.set_ylabel("median [us]")
     ax2.set_title("jaco3 control tick, by stage")
-    ax2.legend(fontsize=7)
+    ax2.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.08))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 # --------------------------------------------------------------------------- #
