@@ -103,6 +103,7 @@ from collections.abc import Sequence
 from itertools import combinations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import MIN_NORMAL_NORM, HalfSpaces
@@ -130,9 +131,9 @@ Gram = Sequence[Sequence["np.ndarray | float"]]
 
 
 def slide_batch(
-    v_users: object,
-    normals: object,
-    offsets: object | None = None,
+    v_users: ArrayLike,
+    normals: ArrayLike,
+    offsets: ArrayLike | None = None,
     *,
     tol_rtol: float | None = None,
 ) -> np.ndarray:
@@ -1100,7 +1101,7 @@ def _redo_one_by_one(
 
 
 def _check_inputs(
-    v_users: object, normals: object, offsets: object | None
+    v_users: ArrayLike, normals: ArrayLike, offsets: ArrayLike | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, bool | np.ndarray]:
     """Check shapes and finiteness (rows per problem: in :func:`_unit_rows`).
 
@@ -1170,7 +1171,7 @@ def _check_inputs(
     return V, A, b, (bool(hom[0]) if hom.all() or not hom.any() else hom)
 
 
-def _real_array(value: object, argument: str) -> np.ndarray:
+def _real_array(value: ArrayLike, argument: str) -> np.ndarray:
     if np.iscomplexobj(value):
         raise InvalidInputError(argument, "complex values are not velocities")
     try:

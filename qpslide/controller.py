@@ -63,7 +63,7 @@ from qpslide.robots import (
     JACO3_SHOULDER_AXIS_DIRECTION,
     JACO3_SHOULDER_AXIS_POINT,
 )
-from qpslide.scene import Scene
+from qpslide.scene import DETECTION_DISTANCE, Scene
 from qpslide.sliding import solve
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
@@ -233,7 +233,7 @@ class SlidingController:
         *,
         method: str = "enumeration",
         solver: str | None = None,
-        detection_distance: float = 0.05,
+        detection_distance: float = DETECTION_DISTANCE,
         safety_distance: float = 0.01,
         activation: str = "paper",
         damper_gain: float = 0.1,

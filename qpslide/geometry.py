@@ -30,6 +30,7 @@ from typing import ClassVar
 
 import coal
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide.errors import InvalidInputError
 
@@ -42,7 +43,7 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _vector(argument: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+def _vector(argument: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a read-only float array of ``shape`` with finite entries."""
     try:
         array = np.array(value, dtype=float)
@@ -65,7 +66,7 @@ def _positive(argument: str, value: object) -> float:
     return float(number)
 
 
-def _unit(argument: str, value: object) -> np.ndarray:
+def _unit(argument: str, value: ArrayLike) -> np.ndarray:
     """Return ``value`` (shape (3,)) divided by its norm; it must not be zero."""
     vector = _vector(argument, value, (3,))
     norm = float(np.linalg.norm(vector))
@@ -74,7 +75,7 @@ def _unit(argument: str, value: object) -> np.ndarray:
     return _frozen(vector / norm)
 
 
-def _rotation(argument: str, value: object) -> np.ndarray:
+def _rotation(argument: str, value: ArrayLike) -> np.ndarray:
     """Validate a rotation matrix (world from shape), shape (3, 3).
 
     Accepted when ``max|R^T R - I| <= 1e-6`` and ``det R > 0``; the nearest proper

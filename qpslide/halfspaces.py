@@ -21,6 +21,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide.errors import InvalidInputError
 
@@ -35,7 +36,7 @@ def _named(labels: object, rows: Sequence[int]) -> str:
     return " (" + ", ".join(repr(str(labels[i])) for i in rows[:5]) + ")"
 
 
-def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
+def as_vector(value: ArrayLike, argument: str, n: int | None = None) -> np.ndarray:
     """Validate a finite real vector and return it as a float64 array.
 
     Args:
@@ -70,7 +71,18 @@ def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
     return array
 
 
-def _as_real_array(value: object, argument: str) -> np.ndarray:
+def _dimension(n: object) -> int:
+    """``n`` of ``HalfSpaces([], n=n)``: a whole number >= 1."""
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise InvalidInputError(
+            "normals",
+            f"no rows ([]) and n = {n!r}: give the dimension, "
+            "HalfSpaces([], n=3), or use HalfSpaces.empty(n) or np.zeros((0, n))",
+        )
+    return int(n)
+
+
+def _as_real_array(value: ArrayLike, argument: str) -> np.ndarray:
     try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -84,16 +96,19 @@ class HalfSpaces:
     r"""The limitations :math:`A v \ge b` with a label per row.
 
     Args:
-        normals: Row normals :math:`A`, shape (m, n); ``m = 0`` is allowed when
-            ``n`` is given by a (0, n) array.
+        normals: Row normals :math:`A`, shape (m, n). No rows: a (0, n) array,
+            or an empty sequence (``[]``) with ``n`` given.
         offsets: Offsets :math:`b`, shape (m,); ``None`` means zeros. Same unit as
             ``normals @ v`` (for end-effector rows, [m/s] times the normal's unit).
         labels: One label per row saying where it came from; ``None`` gives
             ``"row 0"``, ``"row 1"``, ...
+        n: The dimension of the velocity, read only when ``normals`` is an
+            empty sequence (an empty list of rows is no rows, of dimension ``n``).
 
     Raises:
         InvalidInputError: Wrong shapes, NaN or inf, a normal shorter than
-            :data:`MIN_NORMAL_NORM`, or a label count that does not match.
+            :data:`MIN_NORMAL_NORM`, a label count that does not match, or no
+            rows given as ``[]`` without a valid ``n``.
 
     Attributes:
         normals: :math:`A`, read-only, shape (m, n).
@@ -118,11 +133,15 @@ class HalfSpaces:
 
     def __init__(
         self,
-        normals: object,
-        offsets: object | None = None,
+        normals: ArrayLike,
+        offsets: ArrayLike | None = None,
         labels: Sequence[str] | None = None,
+        *,
+        n: int | None = None,
     ) -> None:
         A = _as_real_array(normals, "normals")
+        if A.shape == (0,):  # [] or (): no rows, of the dimension n
+            A = np.zeros((0, _dimension(n)))
         if A.ndim != 2 or A.shape[1] == 0:
             raise InvalidInputError(
                 "normals", f"expected a 2-D array of shape (m, n), got shape {A.shape}"
@@ -274,7 +293,7 @@ class HalfSpaces:
 
     @staticmethod
     def _check_offsets(
-        offsets: object | None, m: int, labels: object = None
+        offsets: ArrayLike | None, m: int, labels: object = None
     ) -> np.ndarray:
         if offsets is None:
             return np.zeros(m)

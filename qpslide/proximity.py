@@ -51,6 +51,7 @@ from typing import Literal
 
 import coal
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
@@ -113,9 +114,9 @@ class Proximity:
         other: str,
         kind: Kind,
         distance: float,
-        point: object,
-        other_point: object,
-        normal: object,
+        point: ArrayLike,
+        other_point: ArrayLike,
+        normal: ArrayLike,
     ) -> None:
         try:
             values = np.array((point, other_point, normal), dtype=float).reshape(9)

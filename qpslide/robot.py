@@ -97,6 +97,14 @@ class Robot:
         self._layout = build_layout(self.model, self.data, ee_id, self.capsules)
         self.home = self._make_home(home_angles)
 
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, "
+            f"joints={list(self.joint_names)!r}, "
+            f"end_effector={self.end_effector_frame!r}, "
+            f"capsules={len(self.capsules)})"
+        )
+
     def _index_joints(self) -> None:
         m = self.model
         plain_v, plain_q, cont_v, cont_q = [], [], [], []

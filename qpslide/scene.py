@@ -50,6 +50,14 @@ def _check_unique(labels: list[str]) -> None:
         seen.add(label)
 
 
+#: Default detection distance :math:`d_i` [m]: of a :class:`Scene` (proximity
+#: queries without a distance) and of
+#: :class:`~qpslide.controller.SlidingController` (obstacles, zones, self pairs,
+#: the shoulder cylinder). 5 cm: half a second before contact at 0.1 m/s, a
+#: joystick speed.
+DETECTION_DISTANCE = 0.05
+
+
 class Scene:
     """Obstacles and protection zones, validated and prepared for proximity queries.
 
@@ -60,7 +68,8 @@ class Scene:
             and zones (:class:`~qpslide.geometry.HalfSpaceZone`,
             :class:`~qpslide.geometry.BoxZone`), in any order. May be empty.
         detection_distance: Default detection distance ``d_i`` [m], > 0: a
-            limitation is reported when its distance to a link is below it.
+            limitation is reported when its distance to a link is below it
+            (default :data:`DETECTION_DISTANCE`, the controller's too).
         gjk_tolerance: Convergence tolerance of coal's GJK (separated shapes) [m],
             > 0. coal's default (1e-6) leaves errors up to ~1e-6 m on curved
             shapes; 1e-9 costs about the same.
@@ -82,7 +91,7 @@ class Scene:
         self,
         items: Iterable[Item] = (),
         *,
-        detection_distance: float = 0.1,
+        detection_distance: float = DETECTION_DISTANCE,
         gjk_tolerance: float = 1e-9,
         epa_tolerance: float = 1e-6,
     ) -> None:

@@ -485,3 +485,15 @@ def test_rows_capped_lowers_only_the_recoveries_that_ask_too_much():
     np.testing.assert_array_equal(again.offsets, capped.offsets)  # (NaN too)
     both = Rows.concatenate([capped, Rows.of_floats([(1.0, 0, 0)], [0.0], ["x"])])
     assert both.slowed == ("tiny",)
+
+
+def test_one_detection_distance_default_for_scene_and_controller(robot):
+    import inspect
+
+    from qpslide.scene import DETECTION_DISTANCE
+
+    default = inspect.signature(SlidingController).parameters["detection_distance"]
+    assert default.default is DETECTION_DISTANCE
+    assert Scene().detection_distance == DETECTION_DISTANCE
+    controller = SlidingController(robot, Scene())
+    assert controller.activation.detection_distance == DETECTION_DISTANCE

@@ -792,6 +792,7 @@ def test_records_are_frozen():
         proximities(
             [cap("l", (0, 0, 0), (0, 0, 1), 0.1)],
             Scene([Sphere(center=(0.3, 0, 0), radius=0.1)]),
+            0.2,
         )
     )
     with pytest.raises(AttributeError):

@@ -491,3 +491,12 @@ def test_missing_example_robot_data_says_what_to_install(
         monkeypatch.undo()
         robots.kinova_urdf.cache_clear()
     assert kinova_urdf()[0].is_file()
+
+
+def test_repr_names_the_robot_and_its_joints() -> None:
+    text = repr(ROBOT)
+    assert text.startswith("Robot('jaco3', nv=3, nq=4")
+    for name in ROBOT.joint_names:
+        assert name in text
+    assert f"capsules={len(ROBOT.capsules)}" in text
+    assert ROBOT.end_effector_frame in text

@@ -507,3 +507,27 @@ def test_the_float_fast_path_equals_the_general_path(monkeypatch):
         if f is not None:
             np.testing.assert_array_equal(f[0], g[0])
             assert f[1:] == g[1:]
+
+
+# --- no rows -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("rows", [[], (), np.zeros(0)])
+def test_an_empty_list_of_rows_is_no_rows_of_the_given_dimension(rows):
+    problem = qpslide.HalfSpaces(rows, [], n=3)
+    assert (problem.m, problem.n) == (0, 3)
+    assert problem.normals.shape == (0, 3) and problem.labels == ()
+    r = qpslide.solve(problem, [1.0, -2.0, 0.5])
+    np.testing.assert_array_equal(r.velocity, [1.0, -2.0, 0.5])
+    assert not r.modified and r.active == ()
+
+
+@pytest.mark.parametrize("n", [None, 0, -1, 2.0, True, "3"])
+def test_an_empty_list_of_rows_needs_a_dimension(n):
+    with pytest.raises(qpslide.InvalidInputError, match="no rows"):
+        qpslide.HalfSpaces([], n=n)
+
+
+def test_n_is_ignored_when_the_rows_say_the_dimension():
+    assert qpslide.HalfSpaces(np.zeros((0, 2)), n=3).n == 2
+    assert qpslide.HalfSpaces([[1.0, 0.0]], n=7).n == 2
