@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"
 #: Matplotlib's backend in the kernel: inline, whatever the caller's MPLBACKEND.
 INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
-#: Longest a single cell may run [s].
-CELL_TIMEOUT = 60
+#: Longest a single cell may run [s] (a guard against a hang, not a target).
+CELL_TIMEOUT = 120
 
 
 def kernel_environment() -> dict[str, str]:

@@ -59,7 +59,10 @@ def spy(monkeypatch):  # type: ignore[no-untyped-def]
 
 
 # ------------------------------------------------------------- random instances
-@pytest.mark.parametrize("rtol", [FEAS_RTOL, 1e-6, 1e-3, 1e-2])
+@pytest.mark.parametrize(  # the library's tolerance in every run, the rest: slow
+    "rtol",
+    [FEAS_RTOL, *(pytest.param(r, marks=pytest.mark.slow) for r in (1e-6, 1e-3, 1e-2))],
+)
 def test_equals_the_exhaustive_search_on_random_and_adversarial_instances(rtol):
     """tests/instances.py: m = 1..30, rows scaled 1e-3..1e3 with duplicates,
     multiples and negations, b = 0, b <= 0 or mixed (maybe empty)."""

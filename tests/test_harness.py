@@ -58,7 +58,12 @@ def test_the_instances_cover_what_they_claim(instances):
     assert any((b > 0).any() for _, b, _ in instances)
 
 
-@pytest.mark.parametrize("solver", NATIVE)
+#: daqp (the default backend) in every run; the other sweeps are the slow group
+#: (``-m slow``, run by .ci/run after the default run).
+SWEPT = [s if s == "daqp" else pytest.param(s, marks=pytest.mark.slow) for s in NATIVE]
+
+
+@pytest.mark.parametrize("solver", SWEPT)
 def test_native_backend_agrees_with_the_enumeration_everywhere(instances, solver):
     disagreements, failures, infeasible = [], [], 0
     for k, (A, b, v_u) in enumerate(instances):

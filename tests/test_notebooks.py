@@ -38,8 +38,10 @@ EXPECTED = (
     "04_solver_comparison",
     "05_experiment",
 )
-#: Longest a whole notebook may take, kernel start included [s].
-NOTEBOOK_BUDGET = 60
+#: Longest a whole notebook may take, kernel start included [s]: a guard against
+#: a notebook that runs away, not a speed target (notebook 05, the slowest, takes
+#: ~20 s alone on 2 cores, ~60 s when other jobs share them).
+NOTEBOOK_BUDGET = 180
 #: A code cell drawing a figure: pyplot's show, or a figure of qpslide's
 #: ``experiment.figures`` (a Figure shown as the cell's value or by display()).
 DRAWS = re.compile(r"plt\.show\(\)|figures\.(time_vs_errors|top_view)\(")
