@@ -403,6 +403,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             ("\n" if sys.stderr.isatty() else "") + "qpslide: interrupted\n"
         )
         return INTERRUPTED
+    except BrokenPipeError:  # stdout closed early (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (QPSlideError, OSError) as err:
         sys.stderr.write(f"qpslide: error: {err}\n")
         return 1

@@ -207,3 +207,20 @@ def test_a_failure_while_working_is_one_line_and_status_1(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("qpslide: error: ")
     assert "osqp" in err
+
+
+def test_a_closed_stdout_ends_quietly(tmp_path):
+    """``qpslide demo | head -1``: no error message, no traceback."""
+    with subprocess.Popen(
+        [sys.executable, "-m", "qpslide.cli", "demo"],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        bufsize=0,
+    ) as proc:
+        proc.stdout.close()  # the reader is gone before the demo prints
+        stderr = proc.stderr.read()
+        proc.wait(timeout=120)
+    assert stderr == b"", stderr.decode()
+    assert proc.returncode == 1
