@@ -28,6 +28,7 @@ _EXPORTS = {
     "ControllerStep": "qpslide.controller",
     "SingularJacobianError": "qpslide.controller",
     "SlidingController": "qpslide.controller",
+    "ConcurrentUseError": "qpslide.errors",
     "ConfigurationError": "qpslide.errors",
     "InfeasibleLimitationsError": "qpslide.errors",
     "InvalidInputError": "qpslide.errors",
@@ -59,6 +60,7 @@ __all__ = [
     "METHODS",
     "Box",
     "BoxZone",
+    "ConcurrentUseError",
     "ConfigurationError",
     "ControllerStep",
     "ConvexPolyhedron",
@@ -111,6 +113,7 @@ if TYPE_CHECKING:  # what static tools see: the same names, eagerly
         SlidingController,
     )
     from qpslide.errors import (
+        ConcurrentUseError,
         ConfigurationError,
         InfeasibleLimitationsError,
         InvalidInputError,

@@ -224,3 +224,12 @@ def test_a_closed_stdout_ends_quietly(tmp_path):
         proc.wait(timeout=120)
     assert stderr == b"", stderr.decode()
     assert proc.returncode == 1
+
+
+def test_every_public_name_resolves_lazily():
+    """qpslide imports its modules on first use: every name of __all__ must map."""
+    assert set(qpslide.__all__) == {*qpslide._EXPORTS, "__version__"}
+    for name in qpslide.__all__:
+        assert getattr(qpslide, name) is not None
+    with pytest.raises(AttributeError, match="no_such_name"):
+        qpslide.no_such_name  # noqa: B018

@@ -26,11 +26,19 @@ square root of the duality gap. The certificate rejects such answers, and
 A backend returns the solver's primal answer or raises :class:`BackendError`.
 It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
 does, for every backend alike.
+
+Threads: the OSQP and ProxQP paths keep one solver workspace per problem shape
+and per thread (updated in place, warm-started from the thread's previous
+solve), so threads never write into each other's workspace. On one thread, an
+answer of these two iterative solvers depends on the problems solved before it
+(their warm start), below the certificate's tolerance; the enumeration, DAQP and
+quadprog answers depend on the problem only.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import threading
 import warnings
 from collections.abc import Callable
 
@@ -46,6 +54,9 @@ ITERATIVE_EPS = 1e-10
 #: stop by itself (1.7 million inner iterations, 30 s, measured), so both its
 #: outer and inner loops are capped; feasible problems here take <= 60 iterations.
 OSQP_MAX_ITER = 10_000
+#: Iterations between two estimates of OSQP's step size rho (0, its default,
+#: times them by the setup cost, which makes runs differ from machine to machine).
+OSQP_RHO_INTERVAL = 25
 PROXQP_MAX_ITER = 300
 #: Accuracy asked of the interior-point solvers (Clarabel, PIQP), see
 #: :data:`QPSOLVERS_SETTINGS`.
@@ -88,17 +99,25 @@ def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
 _OSQP_ANSWERS = ("solved", "solved inaccurate", "maximum iterations reached")
 
 
-class _OSQP:
-    """OSQP with one workspace per problem shape, updated in place between calls."""
+class _Workspaces(threading.local):
+    """A solver's workspaces by problem shape ``(n, m)``, one dict per thread."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self.by_shape: dict[tuple[int, int], object] = {}
+
+
+class _OSQP:
+    """OSQP with one workspace per problem shape and thread, updated in place."""
+
+    def __init__(self) -> None:
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import osqp
 
         n, m = v_u.shape[0], b.shape[0]
-        solver = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        solver = cache.get((n, m))
         u = np.full(m, np.inf)
         if solver is None:
             from scipy import sparse
@@ -115,8 +134,12 @@ class _OSQP:
                 eps_rel=ITERATIVE_EPS,
                 max_iter=OSQP_MAX_ITER,
                 polishing=False,  # OSQP prints "Polishing not needed" even if quiet
+                # rho re-estimated every 25 iterations, not by its timing rule: on
+                # the harness, one problem stalled at max_iter with the default
+                # and is solved in 375 iterations with it
+                adaptive_rho_interval=OSQP_RHO_INTERVAL,
             )
-            self._cache[(n, m)] = solver
+            cache[(n, m)] = solver
         else:
             solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
         result = solver.solve(raise_error=False)  # the status is read below
@@ -139,16 +162,17 @@ def _dense_csc(A: np.ndarray) -> object:
 
 
 class _ProxQP:
-    """ProxQP dense, one solver per problem shape, with accurate settings."""
+    """ProxQP dense, one solver per problem shape and thread, accurate settings."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import proxsuite
 
         n, m = v_u.shape[0], b.shape[0]
-        qp = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        qp = cache.get((n, m))
         u = np.full(m, _INF)
         if qp is None:
             qp = proxsuite.proxqp.dense.QP(n, 0, m)
@@ -160,7 +184,7 @@ class _ProxQP:
             qp.settings.max_iter_in = PROXQP_MAX_ITER
             qp.settings.verbose = False
             qp.init(np.eye(n), -v_u, None, None, A, b, u)
-            self._cache[(n, m)] = qp
+            cache[(n, m)] = qp
         else:
             qp.update(g=-v_u, C=A, l=b, u=u)
         qp.solve()
