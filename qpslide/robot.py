@@ -153,6 +153,14 @@ class Robot:
         """The calling thread's ``pin.Data`` (see :meth:`kinematics`)."""
         return self._layout.thread_data.data
 
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, "
+            f"joints={list(self.joint_names)!r}, "
+            f"end_effector={self.end_effector_frame!r}, "
+            f"capsules={len(self.capsules)})"
+        )
+
     def _index_joints(self) -> None:
         m = self.model
         plain_v, plain_q, cont_v, cont_q = [], [], [], []
