@@ -53,6 +53,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide._frozen import positional_maker
 from qpslide.errors import ConcurrentUseError, ConfigurationError, InvalidInputError
@@ -504,7 +505,7 @@ class SlidingController:
     # separately on the very code ``step`` runs.
 
     def _check(
-        self, q: np.ndarray, v_user: object, dt: float
+        self, q: np.ndarray, v_user: ArrayLike, dt: float
     ) -> tuple[np.ndarray, np.ndarray, float]:
         """Validated ``(q, v_u, dt)`` (stage 0)."""
         step = _positive("dt", dt, "s")
@@ -672,7 +673,7 @@ class SlidingController:
         )
 
     @_exclusive
-    def step(self, q: np.ndarray, v_user: object, dt: float) -> ControllerStep:
+    def step(self, q: np.ndarray, v_user: ArrayLike, dt: float) -> ControllerStep:
         """One control tick.
 
         Args:
@@ -701,7 +702,7 @@ class SlidingController:
         return self._output(tick, rows, problem, result, v_u, clamped)
 
     def rollout(
-        self, q0: np.ndarray, v_user: object, dt: float, steps: int
+        self, q0: np.ndarray, v_user: ArrayLike, dt: float, steps: int
     ) -> tuple[np.ndarray, list[ControllerStep]]:
         """Closed loop with a constant user velocity: ``q ← q ⊕ q̇ dt``.
 

@@ -1,7 +1,8 @@
 r"""The check every QP answer passes before it may leave the library.
 
 A backend's word ("solved") is not trusted: at their defaults OSQP and ProxQP
-report success with answers off by up to 1.8 (NOTES.md). For an answer ``v`` to
+report success with answers off by up to 1.8 (measured on random cones, n = 3,
+with status "solved"). For an answer ``v`` to
 :math:`\min \|v - v_u\|^2` s.t. :math:`\hat A v \ge \hat b` (unit rows), the check
 
 1. **feasibility**: :math:`\max_i (\hat b_i - \hat a_i^T v) \le` ``feas_tol``: the

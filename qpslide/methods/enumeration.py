@@ -24,7 +24,7 @@ origin). ``S`` holds a violated row: were every row of ``S`` satisfied by ``v_u`
 :math:`\|d\|^2 = \sum \lambda_i \hat a_i^T d \le 0`, so :math:`v^* = v_u`. Hence
 :math:`v^*` is a candidate; it is feasible, and no feasible point is closer to
 ``v_u`` than the projection, so the closest feasible candidate is :math:`v^*`.
-If no candidate is feasible the set is empty. NOTES.md's counterexample to
+If no candidate is feasible the set is empty. The counterexample to
 "pairs of violated rows only" (:math:`a_1 = (0,0,1)`, :math:`a_2 = (1,0,-1)/\sqrt2`,
 :math:`v_u = (-0.5, 1, -1)`) is the reason pairs need only *one* violated row.
 
