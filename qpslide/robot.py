@@ -18,6 +18,7 @@ configuration read back from a controller or clamped in floating point passes.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -25,8 +26,14 @@ import numpy as np
 import pinocchio as pin
 
 from qpslide.capsule import Capsule
+from qpslide.capsule_fit import CAPSULE_MARGIN, link_capsules
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
 from qpslide.kinematics import KinematicState, build_layout
+from qpslide.self_collision import (
+    PairSelection,
+    self_collision_pairs,
+    srdf_disabled_pairs,
+)
 
 JOINT_LIMIT_TOLERANCE = 1e-6
 """Slack [rad or m] beyond a joint limit still accepted by ``check_configuration``."""
@@ -43,27 +50,45 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 class Robot:
-    """A serial arm with revolute, prismatic or continuous joints.
+    r"""A serial arm with revolute, prismatic or continuous joints.
 
-    One ``pin.Data`` serves every kinematics call: a Robot is not thread-safe,
-    use one per thread.
+    Safe to share between controllers and threads: the kinematics of each thread
+    run in that thread's own ``pin.Data`` (:class:`~qpslide.kinematics.ThreadData`)
+    and every other attribute is only read.
 
     Attributes:
         name: Robot name.
         model: The Pinocchio model (reduced, plus the ``EE_FRAME`` frame).
-        data: The single ``pin.Data`` every kinematics call reuses.
+        data: The calling thread's ``pin.Data``, which every kinematics call of
+            that thread reuses (one per thread).
         nq: Configuration size.
         nv: Number of velocity dofs (actuated joints).
         joint_names: Name of the joint of each velocity dof, length nv.
         lower: Lower angle limits [rad or m]; ``-inf`` if continuous. Shape (nv,).
         upper: Upper angle limits [rad or m]; ``+inf`` if continuous. Shape (nv,).
         home: A valid configuration. Shape (nq,), read-only.
+        velocity_limits: Largest speed of each velocity dof [rad/s or m/s],
+            shape (nv,), read-only: the URDF's ``<limit velocity=...>`` unless
+            given. The controller never commands more.
+        reach_radii: For each velocity dof, :math:`R_k` [m] (1 for a
+            prismatic dof): no point of any capsule moves faster than
+            :math:`\sum_k |\dot q_k| R_k` [m/s]
+            (:func:`qpslide.kinematics.reach_radii`). Shape (nv,), read-only.
         capsules: Link capsules, each in the frame of the joint carrying it.
         end_effector_frame: Frame the end-effector point is attached to.
         end_effector_offset: The point in that frame [m]. Shape (3,).
         urdf_path: The URDF the model came from, or None.
         package_dirs: Directories resolving its ``package://`` mesh URIs (a list,
             as ``pin.buildGeomFromUrdf(..., package_dirs=)`` wants), or None.
+        self_collision_pairs: Capsule name pairs worth a self-collision
+            limitation (:mod:`qpslide.self_collision`; pass them to the
+            controller as ``self_pairs=``). ``()`` unless :func:`load_robot`
+            chose them.
+        pair_selection: How :func:`load_robot` chose them, with every pair it
+            left out and why (a :class:`~qpslide.self_collision.PairSelection`),
+            or None.
+        unprotected_links: Moving links :func:`load_robot` was told to leave
+            without collision geometry.
     """
 
     def __init__(
@@ -77,12 +102,14 @@ class Robot:
         name: str = "robot",
         urdf_path: Path | None = None,
         package_dirs: Sequence[str] | None = None,
+        velocity_limits: Sequence[float] | None = None,
     ) -> None:
         """Wrap a (reduced) model. Prefer :func:`load_robot`.
 
         Raises:
-            ModelError: Unsupported joint, unknown frame or capsule link, or an
-                invalid home posture.
+            ModelError: Unsupported joint, unknown frame or capsule link, an
+                invalid home posture, or a joint without a velocity limit
+                (none in the URDF and none given).
         """
         self.model = pin.Model(model)
         self.name, self.urdf_path = name, urdf_path
@@ -92,10 +119,47 @@ class Robot:
         self.end_effector_frame = end_effector_frame
         self.end_effector_offset = _frozen(end_effector_offset)
         ee_id = self._add_ee_frame(end_effector_frame, self.end_effector_offset)
-        self.data = self.model.createData()
         self.capsules = tuple(capsules)
-        self._layout = build_layout(self.model, self.data, ee_id, self.capsules)
+        self._layout = build_layout(self.model, ee_id, self.capsules)
         self.home = self._make_home(home_angles)
+        self.velocity_limits = self._velocity_limits(velocity_limits)
+        self.reach_radii = _frozen(self._layout.reach)
+        # Filled by load_robot (qpslide.self_collision), not by the constructor.
+        self.self_collision_pairs: tuple[tuple[str, str], ...] = ()
+        self.pair_selection: PairSelection | None = None
+        self.unprotected_links: tuple[str, ...] = ()
+
+    def _velocity_limits(self, given: Sequence[float] | None) -> np.ndarray:
+        """The dofs' speed limits: ``given``, else the model's (URDF), checked > 0."""
+        if given is None:
+            limits = np.array(self.model.velocityLimit, dtype=float)
+            source = "the URDF gives"
+        else:
+            try:
+                limits = np.array(given, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                limits = np.full(0, np.nan)
+            source = "velocity_limits gives"
+        if limits.shape != (self.nv,) or not np.all(np.isfinite(limits) & (limits > 0)):
+            raise ModelError(
+                f"{source} {limits.tolist()} [rad/s or m/s] as the speed limits of "
+                f"joints {list(self.joint_names)}: every joint needs a finite limit "
+                "> 0; pass velocity_limits=[...] (one per joint)"
+            )
+        return _frozen(limits)
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's ``pin.Data`` (see :meth:`kinematics`)."""
+        return self._layout.thread_data.data
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, nv={self.nv}, nq={self.nq}, "
+            f"joints={list(self.joint_names)!r}, "
+            f"end_effector={self.end_effector_frame!r}, "
+            f"capsules={len(self.capsules)})"
+        )
 
     def _index_joints(self) -> None:
         m = self.model
@@ -207,9 +271,14 @@ class Robot:
             Shape (nq,): continuous joints as ``(cos θ, sin θ)``. Limits unchecked.
 
         Raises:
-            InvalidInputError: Wrong shape or non-finite entries.
+            InvalidInputError: Not numbers, wrong shape or non-finite entries.
         """
-        a = np.asarray(angles, dtype=float)
+        try:
+            a = np.asarray(angles, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                "angles", f"expected {self.nv} finite numbers, got {angles!r}"
+            ) from None
         if a.shape != (self.nv,) or not np.all(np.isfinite(a)):
             raise InvalidInputError(
                 "angles", f"expected {self.nv} finite numbers, got {angles!r}"
@@ -238,17 +307,7 @@ class Robot:
         if self._valid_fast(q.tolist()):
             return q
         # Slow path (also the one that words the errors): numpy, every check.
-        if not np.all(np.isfinite(q)):
-            raise ConfigurationError("q", f"non-finite entries in {q}")
-        norm = np.hypot(q[self._cont_c], q[self._cont_s])
-        bad = np.flatnonzero(np.abs(norm**2 - 1.0) > NORM_TOLERANCE)
-        if bad.size:
-            k = self._cont_v[bad[0]]
-            raise ConfigurationError(
-                "q",
-                f"joint {self._names_v[k]}: (cos, sin) has norm {norm[bad[0]]:.9g}, "
-                "not 1; build q with robot.configuration(angles)",
-            )
+        self._check_on_circle(q)
         a, lo, hi = q[self._plain_q], self._plain_lo, self._plain_hi
         out = np.flatnonzero(
             (a < lo - JOINT_LIMIT_TOLERANCE) | (a > hi + JOINT_LIMIT_TOLERANCE)
@@ -262,6 +321,27 @@ class Robot:
             )
         return q
 
+    def _check_on_circle(self, q: np.ndarray) -> None:
+        """Raise unless ``q`` is finite with every (cos, sin) pair unit.
+
+        "Unit" is ``|cos^2 + sin^2 - 1| <= NORM_TOLERANCE``.
+
+        Raises:
+            ConfigurationError: A NaN or infinite entry, or a pair off the circle.
+        """
+        if not np.all(np.isfinite(q)):
+            raise ConfigurationError("q", f"non-finite entries in {q}")
+        norm = np.hypot(q[self._cont_c], q[self._cont_s])
+        bad = np.flatnonzero(np.abs(norm**2 - 1.0) > NORM_TOLERANCE)
+        if bad.size:
+            k = self._cont_v[bad[0]]
+            raise ConfigurationError(
+                "q",
+                f"joint {self._names_v[k]}: (cos, sin) has norm {norm[bad[0]]:.9g}, "
+                f"not 1 (within {NORM_TOLERANCE:g} on its square); build q with "
+                "robot.configuration(angles)",
+            )
+
     def _valid_fast(self, values: list[float]) -> bool:
         """True if ``values`` (q as floats) clearly passes every check.
 
@@ -270,12 +350,8 @@ class Robot:
         only passes well inside its tolerance, so no rounding difference between
         this and the numpy test can change a verdict.
         """
-        if not math.isfinite(sum(values)):  # NaN, inf (or an overflowing sum)
+        if not self._on_circle_fast(values):  # NaN, inf, off the circle
             return False
-        for c, s in self._fast_cont:
-            x, y = values[c], values[s]
-            if not abs(x * x + y * y - 1.0) <= 0.5 * NORM_TOLERANCE:
-                return False
         for i, lo, hi in self._fast_plain:
             if not lo <= values[i] <= hi:
                 return False
@@ -284,21 +360,48 @@ class Robot:
     def integrate(self, q: np.ndarray, qdot: np.ndarray, dt: float) -> np.ndarray:
         """Configuration after moving at ``qdot`` for ``dt``: ``q ⊕ (q̇ dt)``.
 
+        Joint limits are not checked (the result may leave them: see
+        :meth:`check_configuration`), but ``q`` must be a configuration: finite,
+        each continuous joint's ``(cos, sin)`` unit within ``NORM_TOLERANCE`` on
+        its square (Pinocchio's integration renormalises a pair to first order
+        only: a pair of norm 2 would come back turned by π).
+
         Args:
             q: Configuration. Shape (nq,).
             qdot: Joint velocities [rad/s or m/s]. Shape (nv,).
-            dt: Duration [s].
+            dt: Duration [s], a finite number (negative integrates backwards).
 
         Returns:
             ``pin.integrate(model, q, qdot * dt)``. Shape (nq,).
+
+        Raises:
+            ConfigurationError: ``q`` of the wrong size, not finite, or a
+                (cos, sin) pair off the unit circle.
+            InvalidInputError: ``qdot`` not nv finite numbers; ``dt`` not one
+                finite number.
         """
         q = self._as_q(q)
-        v = np.asarray(qdot, dtype=float)
-        if v.shape != (self.nv,) or not np.all(np.isfinite(v)):
-            raise InvalidInputError("qdot", f"expected {self.nv} finite numbers")
-        if not np.isfinite(dt):
-            raise InvalidInputError("dt", f"expected a finite duration, got {dt!r}")
-        return pin.integrate(self.model, q, v * float(dt))
+        if not self._on_circle_fast(q.tolist()):
+            self._check_on_circle(q)
+        try:
+            v = np.asarray(qdot, dtype=float)
+        except (TypeError, ValueError):
+            v = None
+        if v is None or v.shape != (self.nv,) or not np.all(np.isfinite(v)):
+            raise InvalidInputError(
+                "qdot", f"expected {self.nv} finite numbers [rad/s], got {qdot!r}"
+            )
+        return pin.integrate(self.model, q, v * _duration(dt))
+
+    def _on_circle_fast(self, values: list[float]) -> bool:
+        """True if ``values`` is clearly finite and on the circle (as _valid_fast)."""
+        if not math.isfinite(sum(values)):
+            return False
+        for c, s in self._fast_cont:
+            x, y = values[c], values[s]
+            if not abs(x * x + y * y - 1.0) <= 0.5 * NORM_TOLERANCE:
+                return False
+        return True
 
     def kinematics(self, q: np.ndarray) -> KinematicState:
         """The kinematics of one control tick (one forward pass, all cached).
@@ -309,7 +412,8 @@ class Robot:
 
         Returns:
             End-effector position (3,) and Jacobian (3, nv), link capsules in the
-            world frame, cheap point Jacobians. Overwrites ``self.data``.
+            world frame, cheap point Jacobians. Overwrites ``self.data`` (the
+            calling thread's).
         """
         return KinematicState(self._layout, self._as_q(q))
 
@@ -344,35 +448,72 @@ class Robot:
         return q
 
 
+# --- load_robot: a URDF, its locked joints, its automatic geometry -------------------
+
+
 def load_robot(
     urdf_path: str | Path,
     *,
-    locked_joints: Mapping[str, float],
     end_effector_frame: str,
+    locked_joints: Mapping[str, float] | None = None,
     end_effector_offset: Sequence[float] = (0.0, 0.0, 0.0),
     package_dirs: Sequence[str | Path] | None = None,
     capsules: Sequence[Capsule] | None = None,
+    capsule_margin: float = CAPSULE_MARGIN,
+    srdf: str | Path | None = None,
+    self_pairs: Sequence[tuple[str, str]] | None = None,
+    unprotected_links: Sequence[str] = (),
     home_angles: Sequence[float] | None = None,
     name: str | None = None,
+    velocity_limits: Sequence[float] | None = None,
 ) -> Robot:
-    """Load a URDF and lock some joints: the kinematic model qpslide works with.
+    """Load a URDF, lock some joints, and give every link a capsule.
+
+    Geometry. With ``capsules=None`` every link that has URDF ``<collision>``
+    geometry gets a capsule enclosing it with ``capsule_margin`` to spare
+    (:mod:`qpslide.capsule_fit`), named after the link. A *moving* link (one a
+    joint left unlocked moves) that has a body (a ``<visual>`` or a mass > 0)
+    but no collision geometry is refused, unless named in ``unprotected_links``:
+    nothing would keep it off obstacles. Massless, invisible frames (``tool0``,
+    ``panda_hand_tcp``) need none. With ``capsules`` given by hand, the check
+    is per body: every joint that moves a link with a body must carry at least
+    one capsule.
+
+    Self-collision pairs (``robot.self_collision_pairs``, see
+    :mod:`qpslide.self_collision`): ``self_pairs`` if given; else the pairs the
+    ``srdf`` does not disable; else adjacency plus a sweep of the joint space.
 
     Args:
         urdf_path: The URDF file.
-        locked_joints: Joint name → value [rad or m] it is locked at.
         end_effector_frame: Frame (link) carrying the end-effector point.
+        locked_joints: Joint name → value [rad or m] it is locked at; None or
+            ``{}``: every joint moves. Locking is how an arm is reduced, e.g. to
+            the 3 joints the position-only controller needs.
         end_effector_offset: The point in that frame [m]. Shape (3,).
-        package_dirs: Directories resolving ``package://`` mesh URIs (kept for
-            loading the collision meshes later; kinematics needs no mesh).
-        capsules: Link capsules, each named after a link (or joint) and expressed
-            in the frame of the joint carrying that link. None: no capsules.
+        package_dirs: Directories resolving ``package://`` mesh URIs; None:
+            the URDF's parent directories (a URDF inside its package, such as
+            example-robot-data's, then needs none).
+        capsules: Link capsules by hand, each named after a link (or joint) and
+            expressed in the frame of the joint carrying that link; None: fitted.
+        capsule_margin: [m] >= 0, how far inside its capsule every point of a
+            link's collision geometry is (fitted capsules only).
+        srdf: An SRDF whose ``disable_collisions`` pairs are not checked.
+        self_pairs: The self-collision pairs by hand (capsule names).
+        unprotected_links: Moving links knowingly left without geometry.
         home_angles: Home posture, shape (nv,). None: ``pin.neutral`` with every
             joint outside its limits moved to mid-range.
         name: Robot name; default: the URDF's.
+        velocity_limits: Speed limit of each unlocked joint [rad/s or m/s],
+            shape (nv,); None: the URDF's ``<limit velocity=...>``.
 
     Raises:
-        ModelError: Missing/invalid file, unknown joint or frame, a lock value
-            outside its joint's limits, or an unsupported joint left unlocked.
+        ModelError: Missing/invalid file, unknown joint, link or frame, a lock
+            value outside its joint's limits, an unsupported joint left
+            unlocked, a joint with no velocity limit (in the URDF or given), a
+            collision mesh that cannot be loaded, a moving link without
+            geometry (the message names them), or ``self_pairs`` naming no
+            capsule pair.
+        InvalidInputError: ``capsule_margin`` negative or not finite.
     """
     path = Path(urdf_path)
     if not path.is_file():
@@ -382,18 +523,139 @@ def load_robot(
     except (ValueError, RuntimeError) as e:
         raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
     q_ref = pin.neutral(full)
-    ids = [_lock(full, q_ref, joint, value) for joint, value in locked_joints.items()]
+    locks = locked_joints or {}
+    ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
     reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
-    return Robot(
+    try:
+        margin = float(capsule_margin)
+    except (TypeError, ValueError):
+        margin = math.nan
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise InvalidInputError(
+            "capsule_margin",
+            f"expected a finite margin >= 0 [m], got {capsule_margin!r}",
+        )
+    links = _urdf_links(path)
+    unprotected = _unprotected(links, unprotected_links)
+    dirs = [str(p) for p in package_dirs] if package_dirs else _ancestors(path)
+    if capsules is None:
+        _refuse_bare_links(reduced, links, unprotected, None)
+        capsules = link_capsules(reduced, path, dirs, margin)
+    robot = Robot(
         reduced,
         end_effector_frame=end_effector_frame,
         end_effector_offset=end_effector_offset,
-        capsules=capsules or (),
+        capsules=capsules,
         home_angles=home_angles,
         name=name or full.name or path.stem,
         urdf_path=path,
-        package_dirs=[str(p) for p in package_dirs] if package_dirs else None,
+        package_dirs=dirs,
+        velocity_limits=velocity_limits,
     )
+    _refuse_bare_links(robot.model, links, unprotected, robot.capsules)
+    robot.unprotected_links = unprotected
+    if self_pairs is not None:
+        robot.self_collision_pairs = _pairs_of(robot.capsules, self_pairs)
+    else:
+        disabled = srdf_disabled_pairs(srdf) if srdf is not None else None
+        robot.pair_selection = self_collision_pairs(
+            robot.model, robot.capsules, robot.home, disabled=disabled
+        )
+        robot.self_collision_pairs = robot.pair_selection.pairs
+    return robot
+
+
+def _pairs_of(
+    capsules: Sequence[Capsule], pairs: Sequence[tuple[str, str]]
+) -> tuple[tuple[str, str], ...]:
+    """``self_pairs`` checked: pairs of two different capsule names."""
+    names = {c.name for c in capsules}
+    out = []
+    for pair in pairs:
+        if isinstance(pair, str) or len(pair) != 2 or not set(pair) <= names:
+            raise ModelError(
+                f"self_pairs: {pair!r} is not a pair of capsule names; capsules: "
+                f"{', '.join(sorted(names))}"
+            )
+        if pair[0] == pair[1]:
+            raise ModelError(f"self_pairs: {pair!r} pairs a capsule with itself")
+        out.append((str(pair[0]), str(pair[1])))
+    return tuple(out)
+
+
+def _ancestors(path: Path) -> list[str]:
+    """The URDF's parent directories: ``package://<pkg>/...`` resolves inside one."""
+    return [str(p) for p in path.resolve().parents]
+
+
+def _urdf_links(path: Path) -> dict[str, tuple[bool, bool]]:
+    """Each URDF link → (has collision geometry, has a body: visual or mass > 0)."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
+    out = {}
+    for link in root.iter("link"):
+        mass = link.find("inertial/mass")
+        heavy = mass is not None and float(mass.get("value", "0")) > 0.0
+        body = heavy or link.find("visual") is not None
+        out[link.get("name", "")] = (link.find("collision") is not None, body)
+    return out
+
+
+def _unprotected(
+    links: Mapping[str, tuple[bool, bool]], names: Sequence[str]
+) -> tuple[str, ...]:
+    """``unprotected_links`` checked against the URDF's links."""
+    if isinstance(names, str):
+        names = (names,)
+    unknown = [n for n in names if n not in links]
+    if unknown:
+        raise ModelError(
+            f"unprotected_links names {unknown}, not links of the URDF; its links: "
+            f"{', '.join(links)}"
+        )
+    return tuple(names)
+
+
+def _refuse_bare_links(
+    model: pin.Model,
+    links: Mapping[str, tuple[bool, bool]],
+    unprotected: Sequence[str],
+    capsules: Sequence[Capsule] | None,
+) -> None:
+    """Raise if a moving link with a body has no geometry (see :func:`load_robot`).
+
+    ``capsules=None``: the URDF's collision geometry is checked; else every
+    moving joint carrying a link with a body must carry one of the capsules.
+    """
+    carriers = None
+    if capsules is not None:
+        carriers = {_carrier(model, c.name) for c in capsules}
+    bare = []
+    for link, (collision, body) in links.items():
+        if not body or link in unprotected or not model.existFrame(link):
+            continue
+        joint = model.frames[model.getFrameId(link)].parentJoint
+        if joint == 0:
+            continue  # the base: no joint moves it
+        covered = collision if carriers is None else joint in carriers
+        if not covered:
+            bare.append(link)
+    if bare:
+        what = "no <collision> geometry" if carriers is None else "no capsule"
+        raise ModelError(
+            f"moving links {bare} have {what}: nothing would keep them off "
+            "obstacles; give them collision geometry (or capsules=), or pass "
+            f"unprotected_links={bare} to accept that"
+        )
+
+
+def _carrier(model: pin.Model, name: str) -> int:
+    """The joint carrying a capsule named after a frame or a joint."""
+    if model.existFrame(name):
+        return int(model.frames[model.getFrameId(name)].parentJoint)
+    return int(model.getJointId(name))
 
 
 def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
@@ -422,3 +684,17 @@ def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
             "prismatic and continuous joints can be locked at a value"
         )
     return j
+
+
+def _duration(dt: object) -> float:
+    """``dt`` as a float, if it is one finite real number [s]."""
+    if isinstance(dt, bool | str | bytes) or np.ndim(dt) != 0:  # type: ignore[arg-type]
+        number = math.nan
+    else:
+        try:
+            number = float(dt)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            number = math.nan
+    if not math.isfinite(number):
+        raise InvalidInputError("dt", f"expected one finite duration [s], got {dt!r}")
+    return number

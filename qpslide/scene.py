@@ -5,6 +5,11 @@ A :class:`Scene` is immutable. It names the unnamed shapes (see
 arrays the proximity step needs every control tick: the obstacles' bounding spheres
 (for culling) and the zones' face planes. All quantities are in the world frame
 (robot base frame, z up), in metres.
+
+A scene is safe to share between controllers and threads: nothing writes into it,
+nor into what :mod:`qpslide.proximity` derives from it; what a query writes (coal's
+results, link transforms, the temporal culling's bounds) belongs to the caller
+(:class:`~qpslide.proximity.ProximityState`, one per controller).
 """
 
 from __future__ import annotations
@@ -50,6 +55,14 @@ def _check_unique(labels: list[str]) -> None:
         seen.add(label)
 
 
+#: Default detection distance :math:`d_i` [m]: of a :class:`Scene` (proximity
+#: queries without a distance) and of
+#: :class:`~qpslide.controller.SlidingController` (obstacles, zones, self pairs,
+#: the shoulder cylinder). 5 cm: half a second before contact at 0.1 m/s, a
+#: joystick speed.
+DETECTION_DISTANCE = 0.05
+
+
 class Scene:
     """Obstacles and protection zones, validated and prepared for proximity queries.
 
@@ -60,7 +73,8 @@ class Scene:
             and zones (:class:`~qpslide.geometry.HalfSpaceZone`,
             :class:`~qpslide.geometry.BoxZone`), in any order. May be empty.
         detection_distance: Default detection distance ``d_i`` [m], > 0: a
-            limitation is reported when its distance to a link is below it.
+            limitation is reported when its distance to a link is below it
+            (default :data:`DETECTION_DISTANCE`, the controller's too).
         gjk_tolerance: Convergence tolerance of coal's GJK (separated shapes) [m],
             > 0. coal's default (1e-6) leaves errors up to ~1e-6 m on curved
             shapes; 1e-9 costs about the same.
@@ -70,23 +84,40 @@ class Scene:
             worse, a silently too deep penetration (measured: 0.13 m for 0.11 m).
 
     Raises:
-        InvalidInputError: An item is not an obstacle or zone, two labels (names,
+        InvalidInputError: ``items`` is not an iterable (a single item, a number),
+            an item is not an obstacle or zone, two labels (names,
             or box-zone face labels) are equal, a number is not finite and > 0, or
             ``epa_tolerance`` is outside [1e-7, 1e-2].
 
     Iterating a scene yields its items (named) in the given order; ``len`` is their
     number; ``scene[name]`` returns the item of that name.
+
+    Immutable, hence safe to share between controllers and threads (module
+    docstring).
     """
 
     def __init__(
         self,
         items: Iterable[Item] = (),
         *,
-        detection_distance: float = 0.1,
+        detection_distance: float = DETECTION_DISTANCE,
         gjk_tolerance: float = 1e-9,
         epa_tolerance: float = 1e-6,
     ) -> None:
-        items = list(items)
+        if isinstance(items, Obstacle | Zone):
+            raise InvalidInputError(
+                "items",
+                f"got a single {type(items).__name__}; pass a list of obstacles "
+                "and zones: Scene([item])",
+            )
+        try:
+            items = list(items)
+        except TypeError:
+            raise InvalidInputError(
+                "items",
+                f"expected an iterable of qpslide.geometry obstacles and zones, got "
+                f"{type(items).__name__} {items!r:.80}",
+            ) from None
         for index, item in enumerate(items):
             if not isinstance(item, Obstacle | Zone):
                 raise InvalidInputError(

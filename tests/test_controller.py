@@ -95,7 +95,11 @@ def test_one_tick_in_an_empty_scene(robot):
     J = robot.end_effector_jacobian(robot.home)
     np.testing.assert_allclose(J @ out.qdot, v, atol=1e-14)
     assert out.active == () and out.min_clearance == math.inf
-    assert out.problem.m == 0
+    # only (some of) the joints' speed limits, never binding at this speed
+    assert set(out.problem.labels) <= {
+        f"joint {k} velocity limit ({s})" for k in (1, 2, 3) for s in "-+"
+    }
+    assert out.scale == 1.0 and out.limited == ()
 
 
 @pytest.mark.parametrize(
@@ -485,3 +489,15 @@ def test_rows_capped_lowers_only_the_recoveries_that_ask_too_much():
     np.testing.assert_array_equal(again.offsets, capped.offsets)  # (NaN too)
     both = Rows.concatenate([capped, Rows.of_floats([(1.0, 0, 0)], [0.0], ["x"])])
     assert both.slowed == ("tiny",)
+
+
+def test_one_detection_distance_default_for_scene_and_controller(robot):
+    import inspect
+
+    from qpslide.scene import DETECTION_DISTANCE
+
+    default = inspect.signature(SlidingController).parameters["detection_distance"]
+    assert default.default is DETECTION_DISTANCE
+    assert Scene().detection_distance == DETECTION_DISTANCE
+    controller = SlidingController(robot, Scene())
+    assert controller.activation.detection_distance == DETECTION_DISTANCE

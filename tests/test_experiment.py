@@ -192,18 +192,19 @@ def test_a_trial_not_completed_is_flagged_at_the_time_out(arm):
 def test_time_outs_count_in_the_means(run):
     _, data = run
     trials = [TrialResult(**t) for t in data["trials"] if t["operator"] == "full"]
-    first = next(t for t in trials if t.condition == "stop")
+    first = next(t for t in trials if t.condition == "slide")
+    assert first.completed  # sliding completes (tested below)
     out = replace(
         first, completed=False, completion_time_s=None, time_s=TIME_OUT, timed_out=True
     )
     trials = [out if t is first else t for t in trials]
     summary = summarise(trials)
-    stops = [t.time_s for t in trials if t.condition == "stop"]
-    group = summary["groups"]["full/stop"]
-    assert TIME_OUT in stops
-    assert group["time_s"]["mean"] == pytest.approx(np.mean(stops))
-    assert group["timed_out"] == 1
     slides = [t.time_s for t in trials if t.condition == "slide"]
+    group = summary["groups"]["full/slide"]
+    assert TIME_OUT in slides
+    assert group["time_s"]["mean"] == pytest.approx(np.mean(slides))
+    assert group["timed_out"] == 1
+    stops = [t.time_s for t in trials if t.condition == "stop"]
     ratio = summary["comparisons"]["full"]["stop"]["time_ratio"]
     assert ratio == pytest.approx(np.mean(stops) / np.mean(slides))
     assert "1 timed out" in table(summary)

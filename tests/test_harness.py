@@ -23,7 +23,7 @@ NATIVE = [
     if s in qpslide.installed_solvers()
 ]
 VIA_QPSOLVERS = [f"qpsolvers:{s}" for s in NATIVE]
-# Documented failure modes (NOTES.md, instances.KNOWN_FAILURES): quadprog refuses
+# Documented failure modes (instances.KNOWN_FAILURES): quadprog refuses
 # degenerate cones whose answer is the origin. Such failures are caught, never
 # returned, and allowed up to 1 %; any other failure fails the harness.
 
@@ -58,7 +58,12 @@ def test_the_instances_cover_what_they_claim(instances):
     assert any((b > 0).any() for _, b, _ in instances)
 
 
-@pytest.mark.parametrize("solver", NATIVE)
+#: daqp (the default backend) in every run; the other sweeps are the slow group
+#: (``-m slow``, run by .ci/run after the default run).
+SWEPT = [s if s == "daqp" else pytest.param(s, marks=pytest.mark.slow) for s in NATIVE]
+
+
+@pytest.mark.parametrize("solver", SWEPT)
 def test_native_backend_agrees_with_the_enumeration_everywhere(instances, solver):
     disagreements, failures, infeasible = [], [], 0
     for k, (A, b, v_u) in enumerate(instances):
@@ -73,7 +78,7 @@ def test_native_backend_agrees_with_the_enumeration_everywhere(instances, solver
         if (answer is None) != (exact is None):
             disagreements.append((k, "infeasibility"))
         elif answer is not None:
-            scale = max(np.linalg.norm(v_u), np.abs(problem.unit_offsets).max())
+            scale = max(np.linalg.norm(v_u), problem.demand())
             if np.linalg.norm(answer - exact) > 1e-6 * scale:
                 disagreements.append((k, np.linalg.norm(answer - exact) / scale))
     assert disagreements == []
@@ -97,7 +102,7 @@ def test_qpsolvers_route_agrees_on_a_subset(instances, solver):
             continue
         assert (exact is None) == (answer is None)
         if exact is not None:
-            scale = max(np.linalg.norm(v_u), np.abs(problem.unit_offsets).max())
+            scale = max(np.linalg.norm(v_u), problem.demand())
             assert np.linalg.norm(answer - exact) <= 1e-6 * scale
     known = KNOWN_FAILURES.get(solver)
     assert [f for f in failures if known is None or known not in f[1]] == []
@@ -113,6 +118,6 @@ def test_enumeration_equals_the_kkt_reference_on_small_instances(instances):
         assert (exact is None) == (expected is None)
         if exact is not None:
             scale = max(
-                np.linalg.norm(v_u), np.abs(b / np.linalg.norm(A, axis=1)).max()
+                np.linalg.norm(v_u), (b / np.linalg.norm(A, axis=1)).max(initial=0.0)
             )
             assert np.linalg.norm(exact - expected) <= 1e-9 * scale

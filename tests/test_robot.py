@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from qpslide import robots
 from qpslide.capsule import Capsule
+from qpslide.capsule_fit import fit_capsule
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
 from qpslide.robot import JOINT_LIMIT_TOLERANCE, Robot, load_robot
 from qpslide.robots import (
@@ -26,7 +27,6 @@ from qpslide.robots import (
     JACO3_SHOULDER_AXIS_DIRECTION,
     JACO3_SHOULDER_AXIS_POINT,
     JACO3_UPPER_ARM_LENGTH,
-    fit_capsule,
     jaco3,
     kinova_urdf,
 )
@@ -131,6 +131,9 @@ def test_configuration_rejects_bad_angles() -> None:
         ROBOT.configuration([0.0, 2.0])
     with pytest.raises(InvalidInputError):
         ROBOT.configuration([0.0, np.nan, 2.0])
+    for angles in (["a", "b", "c"], [0.0, None, 2.0], "abc", [[1, 2], [3]]):
+        with pytest.raises(InvalidInputError, match="angles"):
+            ROBOT.configuration(angles)
 
 
 # --- check_configuration -------------------------------------------------------
@@ -203,6 +206,57 @@ def test_integrate_rejects_bad_velocities(robot: Robot) -> None:
         robot.integrate(robot.home, np.zeros(3), math.nan)
     with pytest.raises(ConfigurationError):
         robot.integrate(np.zeros(3), np.zeros(3), 0.01)
+
+
+@pytest.mark.parametrize(
+    "qdot", ["abc", ["a", "b", "c"], [0.0, None, 0.0], [[0.1], [0.2], [0.3]], None]
+)
+def test_integrate_names_a_velocity_that_is_not_numbers(robot: Robot, qdot) -> None:
+    with pytest.raises(InvalidInputError, match="qdot"):
+        robot.integrate(robot.home, qdot, 0.01)
+
+
+@pytest.mark.parametrize(
+    "dt", [None, np.ones(3), np.array([0.01]), "0.01", True, math.inf, [0.01]]
+)
+def test_integrate_names_a_duration_that_is_not_one_number(robot: Robot, dt) -> None:
+    with pytest.raises(InvalidInputError, match="dt"):
+        robot.integrate(robot.home, np.full(3, 0.1), dt)
+
+
+def test_integrate_takes_any_real_scalar_duration(robot: Robot) -> None:
+    qdot = np.array([0.1, -0.2, 0.3])
+    expected = robot.integrate(robot.home, qdot, 0.01)
+    for dt in (np.float32(0.01), np.array(0.01), 1e-2):
+        np.testing.assert_allclose(
+            robot.integrate(robot.home, qdot, dt), expected, rtol=1e-7
+        )
+    back = robot.integrate(expected, qdot, -0.01)  # backwards
+    np.testing.assert_allclose(back, robot.home, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("q", "match"),
+    [
+        ([math.nan, 0.0, 3.1, 1.5], "non-finite"),
+        ([1.0, 0.0, 3.1, math.inf], "non-finite"),
+        # norm 2: Pinocchio's first-order renormalisation would turn joint 1 by pi
+        ([2.0, 0.0, 3.1, 1.5], "norm 2"),
+        ([1.2, 0.0, 3.1, 1.5], "norm 1.2"),
+        ([0.0, 0.0, 3.1, 1.5], "norm 0"),
+        ([1.0 + 1e-6, 0.0, 3.1, 1.5], "norm"),  # |c^2 + s^2 - 1| = 2e-6
+    ],
+)
+def test_integrate_refuses_what_is_not_a_configuration(robot: Robot, q, match) -> None:
+    with pytest.raises(ConfigurationError, match=match):
+        robot.integrate(np.array(q), np.array([0.1, 0.0, 0.0]), 0.01)
+
+
+def test_integrate_accepts_a_pair_within_the_norm_tolerance(robot: Robot) -> None:
+    # |c^2 + s^2 - 1| = 1e-8 (as check_configuration); limits are not checked
+    q = np.array([1.0 + 5e-9, 0.0, robot.upper[1] + 0.5, 1.5])
+    out = robot.integrate(q, np.array([0.1, 0.0, 0.0]), 0.01)
+    assert robot.angles(out)[0] == pytest.approx(1e-3, abs=1e-12)
 
 
 # --- capsules --------------------------------------------------------------------
@@ -404,7 +458,9 @@ def test_loader_with_other_locked_joints() -> None:
         capsules=[
             Capsule("j2s6s200_link_4", np.zeros(3), np.array([0, 0, -0.1]), 0.03)
         ],
+        unprotected_links=[_P + "link_2", _P + "link_3"],  # no capsule on purpose
     )
+    assert other.unprotected_links == (_P + "link_2", _P + "link_3")
     assert (other.nq, other.nv) == (4, 3)  # joints 2, 3 and the continuous 4
     assert other.joint_names == (J + "2", J + "3", J + "4")
     assert other.name == "kinova"
@@ -436,13 +492,14 @@ def test_loader_with_other_locked_joints() -> None:
 
 
 def test_loader_without_locks_gives_the_six_dof_arm() -> None:
-    full = load_robot(
-        URDF, locked_joints={}, end_effector_frame="j2s6s200_end_effector"
-    )
+    full = load_robot(URDF, end_effector_frame="j2s6s200_end_effector")
     assert (full.nq, full.nv) == (9, 6)
-    assert full.capsules == ()
     full.check_configuration(full.home)  # neutral moved inside the limits
-    assert len(full.kinematics(full.home).capsules_world) == 0
+    # capsules fitted to every link's collision mesh (tests/test_robots.py)
+    assert [c.name for c in full.capsules] == list(
+        dict.fromkeys(n for links in JACO3_CAPSULE_MESHES.values() for n in links)
+    )
+    assert len(full.kinematics(full.home).capsules_world) == 11
 
 
 @pytest.mark.parametrize(
@@ -491,3 +548,12 @@ def test_missing_example_robot_data_says_what_to_install(
         monkeypatch.undo()
         robots.kinova_urdf.cache_clear()
     assert kinova_urdf()[0].is_file()
+
+
+def test_repr_names_the_robot_and_its_joints() -> None:
+    text = repr(ROBOT)
+    assert text.startswith("Robot('jaco3', nv=3, nq=4")
+    for name in ROBOT.joint_names:
+        assert name in text
+    assert f"capsules={len(ROBOT.capsules)}" in text
+    assert ROBOT.end_effector_frame in text

@@ -6,20 +6,39 @@ Every backend solves the same problem on unit rows,
 
 in any dimension ``n``. Native paths (``"daqp"``, ``"osqp"``, ``"proxqp"``,
 ``"quadprog"``) call the solver's own Python API with settings that make it
-accurate (measured in NOTES.md: at their defaults OSQP and ProxQP report success
-with answers off by up to 1.8). Any other solver known to qpsolvers is reached
-through ``qpsolvers.solve_problem``; ``"qpsolvers:NAME"`` forces that route for a
-solver that also has a native path (qpsolvers rebuilds OSQP at every call,
-~0.7 ms, hence the native paths).
+accurate: at their defaults OSQP and ProxQP report success with answers off by up
+to 1.8 and 0.7 (random cones in R^3, osqp 1.1.3, proxsuite 0.8.0), and already at
+1e-9 tolerances by at most ~7e-9; hence :data:`ITERATIVE_EPS`. Any other solver known
+to qpsolvers is reached through ``qpsolvers.solve_problem``; ``"qpsolvers:NAME"``
+forces that route for a solver that also has a native path (qpsolvers rebuilds
+OSQP at every call, ~0.7 ms, hence the native paths).
+
+**Certified exact** (every answer accepted by the certificate in the test suite's
+random and adversarial problems, apart from the failures they report
+themselves): ``daqp``, ``osqp``, ``proxqp``, ``quadprog`` (:data:`CERTIFIED`).
+The interior-point solvers of the ``solvers`` extra, ``clarabel`` and ``piqp``,
+are run with tight tolerances (:data:`QPSOLVERS_SETTINGS`) but cannot be exact
+where a row is weakly active (zero slack and zero multiplier, e.g.
+``A = [[1, 0]], b = [0], v_u = [0, 1]``): their iterate approaches it as the
+square root of the duality gap. The certificate rejects such answers, and
+:func:`qpslide.solve` answers by the exact fallback (``result.fallback``).
 
 A backend returns the solver's primal answer or raises :class:`BackendError`.
 It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
 does, for every backend alike.
+
+Threads: the OSQP and ProxQP paths keep one solver workspace per problem shape
+and per thread (updated in place, warm-started from the thread's previous
+solve), so threads never write into each other's workspace. On one thread, an
+answer of these two iterative solvers depends on the problems solved before it
+(their warm start), below the certificate's tolerance; the enumeration, DAQP and
+quadprog answers depend on the problem only.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import threading
 import warnings
 from collections.abc import Callable
 
@@ -35,7 +54,13 @@ ITERATIVE_EPS = 1e-10
 #: stop by itself (1.7 million inner iterations, 30 s, measured), so both its
 #: outer and inner loops are capped; feasible problems here take <= 60 iterations.
 OSQP_MAX_ITER = 10_000
+#: Iterations between two estimates of OSQP's step size rho (0, its default,
+#: times them by the setup cost, which makes runs differ from machine to machine).
+OSQP_RHO_INTERVAL = 25
 PROXQP_MAX_ITER = 300
+#: Accuracy asked of the interior-point solvers (Clarabel, PIQP), see
+#: :data:`QPSOLVERS_SETTINGS`.
+INTERIOR_POINT_EPS = 1e-13
 #: DAQP's default primal tolerance (1e-6) lets answers violate rows by 1e-6.
 DAQP_PRIMAL_TOL = 1e-10
 _INF = 1e30
@@ -74,17 +99,25 @@ def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
 _OSQP_ANSWERS = ("solved", "solved inaccurate", "maximum iterations reached")
 
 
-class _OSQP:
-    """OSQP with one workspace per problem shape, updated in place between calls."""
+class _Workspaces(threading.local):
+    """A solver's workspaces by problem shape ``(n, m)``, one dict per thread."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self.by_shape: dict[tuple[int, int], object] = {}
+
+
+class _OSQP:
+    """OSQP with one workspace per problem shape and thread, updated in place."""
+
+    def __init__(self) -> None:
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import osqp
 
         n, m = v_u.shape[0], b.shape[0]
-        solver = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        solver = cache.get((n, m))
         u = np.full(m, np.inf)
         if solver is None:
             from scipy import sparse
@@ -101,8 +134,12 @@ class _OSQP:
                 eps_rel=ITERATIVE_EPS,
                 max_iter=OSQP_MAX_ITER,
                 polishing=False,  # OSQP prints "Polishing not needed" even if quiet
+                # rho re-estimated every 25 iterations, not by its timing rule: on
+                # the harness, one problem stalled at max_iter with the default
+                # and is solved in 375 iterations with it
+                adaptive_rho_interval=OSQP_RHO_INTERVAL,
             )
-            self._cache[(n, m)] = solver
+            cache[(n, m)] = solver
         else:
             solver.update(q=-v_u, l=b, u=u, Ax=np.ascontiguousarray(A.T).ravel())
         result = solver.solve(raise_error=False)  # the status is read below
@@ -125,16 +162,17 @@ def _dense_csc(A: np.ndarray) -> object:
 
 
 class _ProxQP:
-    """ProxQP dense, one solver per problem shape, with accurate settings."""
+    """ProxQP dense, one solver per problem shape and thread, accurate settings."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, int], object] = {}
+        self._workspaces = _Workspaces()
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
         import proxsuite
 
         n, m = v_u.shape[0], b.shape[0]
-        qp = self._cache.get((n, m))
+        cache = self._workspaces.by_shape
+        qp = cache.get((n, m))
         u = np.full(m, _INF)
         if qp is None:
             qp = proxsuite.proxqp.dense.QP(n, 0, m)
@@ -146,7 +184,7 @@ class _ProxQP:
             qp.settings.max_iter_in = PROXQP_MAX_ITER
             qp.settings.verbose = False
             qp.init(np.eye(n), -v_u, None, None, A, b, u)
-            self._cache[(n, m)] = qp
+            cache[(n, m)] = qp
         else:
             qp.update(g=-v_u, C=A, l=b, u=u)
         qp.solve()
@@ -175,6 +213,26 @@ QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
         "eps_duality_gap_abs": ITERATIVE_EPS,
         "max_iter": PROXQP_MAX_ITER,
     },
+    # Interior-point solvers: their iterate nears a weakly active row (zero slack,
+    # zero multiplier) only as the square root of the duality gap, so no setting
+    # makes them exact everywhere. At their defaults the certificate rejected 82
+    # (Clarabel) and 241 (PIQP) of ~1000 random feasible cones; with these, 15
+    # and 0. Tighter Clarabel tolerances end in "insufficient progress".
+    "clarabel": {
+        "tol_gap_abs": INTERIOR_POINT_EPS,
+        "tol_gap_rel": INTERIOR_POINT_EPS,
+        "tol_feas": INTERIOR_POINT_EPS,
+        "tol_ktratio": 1e-10,
+        "verbose": False,
+    },
+    "piqp": {
+        "eps_abs": INTERIOR_POINT_EPS / 10,
+        "eps_rel": 0.0,
+        "check_duality_gap": True,
+        "eps_duality_gap_abs": INTERIOR_POINT_EPS / 10,
+        "eps_duality_gap_rel": 0.0,
+        "verbose": False,
+    },
 }
 
 
@@ -202,6 +260,10 @@ def _via_qpsolvers(name: str) -> Backend:
 
     return backend
 
+
+#: The backends whose answers are exact wherever they report success (see the
+#: module docstring); others are certified answer by answer, like these.
+CERTIFIED = ("daqp", "osqp", "proxqp", "quadprog")
 
 #: Backends with a native fast path, and the module each needs.
 NATIVE: dict[str, tuple[str, Callable[[], Backend]]] = {
