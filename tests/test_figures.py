@@ -19,7 +19,7 @@ from matplotlib.text import Annotation
 from qpslide.experiment import figures
 from qpslide.experiment.conditions import CONDITIONS
 from qpslide.experiment.task import default_task
-from qpslide.experiment.trial import TrialResult
+from qpslide.experiment.trial import TIME_OUT, TrialResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,6 +42,18 @@ def trial(condition, operator="full", time=30.0, errors=3):
         waypoints_crossed=4,
         faulted=False,
         active_share={},
+        participant=0,
+        participant_params={},
+        escape="random",
+        session=0,
+        repeat=0,
+        time_s=TIME_OUT if time is None else time,
+        timed_out=time is None,
+        error_score_unstressed=errors,
+        omissions=0,
+        wrong_names=0,
+        escapes=0,
+        time_escaping_s=0.0,
     )
 
 
