@@ -136,10 +136,14 @@ class Percept:
             from each detected limitation, shape (m, 3), base frame.
         visible: Shape (m,): True for a visible obstacle or zone, False for an
             internal limitation (joint limit, singularity, self pair).
+        offsets: Shape (m,) [m/s]: the rows' unit offsets (``n^T v >= b``): 0
+            for a limitation reached, negative for a bound on speed (a joint
+            velocity limit), which only a faster command pushes into.
     """
 
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     visible: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    offsets: np.ndarray | None = None
 
 
 class Operator:
@@ -212,7 +216,7 @@ class Operator:
         raw = aim
         if m.escape == "informed":
             seen = percept()
-            aim = _along(aim, seen, seen.visible, m.push)
+            aim = _along(aim, seen, seen.visible, m.push, m.speed)
         if self._stuck(position, interval) and t >= self._detour_until:
             self._detour_until = t + m.detour_time
             self.escapes += 1
@@ -222,7 +226,7 @@ class Operator:
                 self._follow = "all"
             elif m.escape == "informed":
                 seen = percept() if seen is None else seen
-                if (seen.visible & (seen.normals @ raw < 0)).any():
+                if (seen.visible & _into(raw, seen, m.speed)).any():
                     self._follow = "visible"
             self._detour = _perpendicular_unit(aim, self.rng)
         direction = aim + self._noise * np.linalg.norm(aim)
@@ -230,7 +234,7 @@ class Operator:
             if self._follow is not None:  # along what stopped it, re-read each time
                 seen = percept() if seen is None else seen
                 use = seen.visible if self._follow == "visible" else None
-                slid = _along(aim, seen, use, m.push)
+                slid = _along(aim, seen, use, m.push, m.speed)
                 if np.linalg.norm(slid) < 0.2 * np.linalg.norm(aim):
                     self._follow = None  # cornered: try another way
                 else:
@@ -295,30 +299,47 @@ class Operator:
             self._next_colour += m.colour_period
 
 
+def _into(aim: np.ndarray, seen: Percept, speed: float) -> np.ndarray:
+    """Shape (m,): the rows a command of ``speed`` [m/s] along ``aim`` pushes into."""
+    if not len(seen.normals):
+        return np.zeros(0, dtype=bool)
+    size = np.linalg.norm(aim)
+    v = aim / size * speed if size > 0 else aim
+    offsets = np.zeros(len(seen.normals)) if seen.offsets is None else seen.offsets
+    return seen.normals @ v < offsets
+
+
 def _along(
-    aim: np.ndarray, seen: Percept, use: np.ndarray | None, push: float
+    aim: np.ndarray,
+    seen: Percept,
+    use: np.ndarray | None,
+    push: float,
+    speed: float,
 ) -> np.ndarray:
     r"""The aim slid along the perceived limitations it pushes into.
 
-    A person's, not the exact projection: each normal :math:`n` with
-    :math:`n^T a < 0` has its component removed in turn (twice over, so that two
-    surfaces meeting at an edge are both followed), then ``push * |aim|`` is added
-    along the sum of those normals. ``use`` selects rows (None: all).
+    A person's, not the exact projection: each row the command (``aim`` at
+    ``speed``) pushes into (:func:`_into`) has its normal's component removed
+    in turn (twice over, so that two surfaces meeting at an edge are both
+    followed), then ``push * |aim|`` is added along the sum of those normals.
+    ``use`` selects rows (None: all).
     """
-    normals = seen.normals if use is None else seen.normals[use]
-    if not len(normals):
+    keep = np.ones(len(seen.normals), bool) if use is None else use
+    if not keep.any():
         return aim
     scale = np.linalg.norm(aim)
     slid = aim.copy()
-    hit = np.zeros(len(normals), bool)
+    hit = np.zeros(len(seen.normals), bool)
     for _ in range(2):
-        for i, n in enumerate(normals):
-            into = n @ slid
-            if into < 0:
-                slid = slid - into * n
-                hit[i] = True
+        into = _into(slid, seen, speed) & keep
+        for i in np.flatnonzero(into):
+            n = seen.normals[i]
+            component = n @ slid
+            if component < 0:
+                slid = slid - component * n
+            hit[i] = True
     if hit.any():
-        out = normals[hit].sum(axis=0)
+        out = seen.normals[hit].sum(axis=0)
         size = np.linalg.norm(out)
         if size > 0:
             slid = slid + push * scale * out / size

@@ -200,7 +200,7 @@ def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
     visible = np.array(
         [lab.startswith(("obstacle ", "zone ")) for lab in problem.labels]
     )
-    return Percept(problem.unit_normals, visible)
+    return Percept(problem.unit_normals, visible, problem.unit_offsets)
 
 
 def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
