@@ -170,6 +170,8 @@ _step_of = positional_maker(ControllerStep)
 
 
 def _positive(name: str, value: object, unit: str) -> float:
+    if isinstance(value, bool):  # float(True) == 1.0: not a quantity
+        raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -276,9 +278,9 @@ class SlidingController:
     Args:
         robot: The arm; it must have 3 joints (``nv = 3``).
         scene: Obstacles and zones (may be empty: ``Scene()``).
-        method: ``qpslide.solve`` method (``"enumeration"``, ``"qp"``, ``"paper"``;
-            ``"paper"`` only works while every offset is 0, i.e. with
-            ``activation="paper"`` and nothing violated).
+        method: ``qpslide.solve`` method, ``"enumeration"`` or ``"qp"`` (the
+            paper's literal rule, ``"paper"``, needs every offset to be 0, which
+            the joints' speed limits never are: it is refused).
         solver: QP backend for ``method="qp"``.
         detection_distance: :math:`d_i` [m] > 0 for obstacles, zones, self pairs
             and the shoulder cylinder.
@@ -388,6 +390,14 @@ class SlidingController:
                 "activation", f"unknown activation {activation!r}; choose {MODES}"
             )
         check_options(method, solver, "least_violation")  # raises now if bad
+        if method == "paper":
+            raise InvalidInputError(
+                "method",
+                "the paper's literal rule is defined for b = 0 only, and every tick "
+                "has rows with b < 0 (the joints' speed limits, the damper): "
+                "compare it on a step's rows instead, qpslide.solve(step.problem, "
+                "v_user, method='paper')",
+            )
         extra = _limitations(extra)
         is_jaco = robot.name == "jaco3"
         self.robot, self.scene = robot, scene

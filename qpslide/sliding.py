@@ -266,31 +266,40 @@ def _solve_relevant(  # type: ignore[no-untyped-def]
     """
     b = problem.unit_offsets
     far = b < -IRRELEVANT * scale
-    inner = solve(
-        problem.subset(np.flatnonzero(~far).tolist()),
-        v_u,
-        method=method,
-        solver=solver,
-        fallback=fallback,
-        on_infeasible=on_infeasible,
-    )
+    kept = np.flatnonzero(~far)
+    try:
+        inner = solve(
+            problem.subset(kept.tolist()),
+            v_u,
+            method=method,
+            solver=solver,
+            fallback=fallback,
+            on_infeasible=on_infeasible,
+        )
+    except InfeasibleLimitationsError as err:  # its rows index the subset
+        rows = kept[list(err.rows)].tolist()
+        raise InfeasibleLimitationsError(rows, err.labels, err.violation) from None
     velocity = inner.velocity
     slack = problem.unit_normals @ velocity - b
     if not (slack[far] > ACTIVE_RTOL * scale).all():  # (NaN too) one may bind
         return _solve_whole(
             problem, v_u, scale, method, solver, fallback, on_infeasible
         )
-    kept = np.flatnonzero(~far)
     active = tuple(kept[list(inner.active)].tolist())
-    relaxation = None
+    relaxation = cert = None
     if inner.relaxation is not None:
         relaxation = np.zeros(problem.m)
         relaxation[kept] = inner.relaxation
+    if inner.certificate is not None:  # one multiplier per row of the problem
+        multipliers = np.zeros(problem.m)
+        multipliers[kept] = inner.certificate.multipliers
+        cert = dataclasses.replace(inner.certificate, multipliers=multipliers)
     return dataclasses.replace(
         inner,
         active=active,
         active_labels=tuple(problem.labels[i] for i in active),
         relaxation=relaxation,
+        certificate=cert,
     )
 
 

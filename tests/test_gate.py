@@ -202,3 +202,35 @@ def test_a_row_set_aside_that_binds_after_all_is_solved_with_the_rest():
         result = qpslide.solve(qpslide.HalfSpaces(A, b), v_user)
         np.testing.assert_allclose(result.velocity, expected, atol=1e-9)
         assert 2 in result.active
+
+
+# row 0 is set aside (unit offset -100 < -2 s with s = 1); rows 1 and 2
+# (x >= 1 and -x >= 1) contradict each other.
+CONFLICT = qpslide.HalfSpaces(
+    [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
+    [-100.0, 1.0, 1.0],
+    labels=["far floor", "a", "b"],
+)
+
+
+def test_infeasible_error_rows_index_the_problem_not_the_subset():
+    """The set-aside path maps the subset's rows back to the caller's problem."""
+    with pytest.raises(qpslide.InfeasibleLimitationsError) as err:
+        qpslide.solve(CONFLICT, [0.0, 0.0, 0.1])
+    e = err.value
+    assert e.labels == ("a", "b")
+    # the indices must name the same rows as the labels
+    assert [CONFLICT.labels[i] for i in e.rows] == list(e.labels)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp", "proxqp", "quadprog"])
+def test_certificate_multipliers_have_one_entry_per_row(solver):
+    problem = qpslide.HalfSpaces(
+        [[0.0, 0.0, 1e-8], [1.0, 0.0, 0.0]], [-1.0, 0.0], labels=["far", "wall"]
+    )
+    result = qpslide.solve(problem, [-0.05, 0.0, 0.0], method="qp", solver=solver)
+    np.testing.assert_allclose(result.velocity, [0.0, 0.0, 0.0], atol=1e-9)
+    assert result.active_labels == ("wall",)
+    multipliers = result.certificate.multipliers
+    assert multipliers.shape == (problem.m,)
+    assert multipliers[1] > 0 and multipliers[0] == 0  # the wall's, not the far row's

@@ -249,7 +249,7 @@ def test_a_tilted_floor_does_not_let_the_arm_into_a_box(tilt):
 # --------------------------------------------------------------------------- #
 
 
-@pytest.mark.parametrize("dt", [1e300, 2.0, math.inf])
+@pytest.mark.parametrize("dt", [1e300, 2.0, math.inf, True])
 def test_a_tick_longer_than_a_second_is_refused(dt):
     ctrl = SlidingController(ROBOT, Scene())
     with pytest.raises(qpslide.InvalidInputError) as err:
@@ -273,6 +273,7 @@ def test_extra_must_be_limitations(extra):
         (dict(max_speed=0.0), qpslide.InvalidInputError),
         (dict(velocity_limit_scale=1.5), qpslide.InvalidInputError),
         (dict(max_tick_error=-1.0), qpslide.InvalidInputError),
+        (dict(method="paper"), qpslide.InvalidInputError),  # b < 0 rows always
     ],
 )
 def test_bad_options_are_refused_at_construction(kwargs, error):
@@ -285,3 +286,78 @@ def test_an_unknown_on_infeasible_is_refused_even_when_feasible():
     with pytest.raises(qpslide.InvalidInputError) as err:
         qpslide.solve(problem, [1.0, 0.0, 0.0], on_infeasible="foo")
     assert err.value.argument == "on_infeasible"
+
+
+def segment_box_distance(p0, p1, center, half):  # type: ignore[no-untyped-def]
+    """Distance of segment [p0, p1] to an axis-aligned box (ternary search:
+    the distance of a point to a convex set is convex along a segment)."""
+
+    def point(p):  # type: ignore[no-untyped-def]
+        return float(np.linalg.norm(np.maximum(np.abs(p - center) - half, 0.0)))
+
+    lo, hi = 0.0, 1.0
+    for _ in range(100):
+        a, b = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if point(p0 + a * (p1 - p0)) <= point(p0 + b * (p1 - p0)):
+            hi = b
+        else:
+            lo = a
+    return min(point(p0), point(p1), point(p0 + 0.5 * (lo + hi) * (p1 - p0)))
+
+
+def clearance(q, center, half):  # type: ignore[no-untyped-def]
+    """Smallest distance of a moving capsule to the box [m], base excluded."""
+    segments = np.asarray(ROBOT.kinematics(q).capsule_segments_world)
+    return min(
+        segment_box_distance(s[0], s[1], center, half) - float(c.radius)
+        for s, c in zip(segments, ROBOT.capsules, strict=True)
+        if c.name != "j2s6s200_link_base"
+    )
+
+
+def test_sliding_along_a_pillar_keeps_the_safety_distance_to_max_tick_error():
+    """Pressing on a face and sliding back and forth at dt = 0.1 s: every tick's
+    second-order error points into the face (the path bends toward joint 1's
+    axis); the recovery undoes a small violation within the tick, so the errors
+    do not add up (judged by an independent segment-box distance)."""
+    center, size = np.array([0.25, 0.0, 0.175]), np.array([0.1, 0.8, 0.35])
+    scene = qpslide.Scene([qpslide.Box(center=center, size=size, name="pillar")])
+    ctrl = qpslide.SlidingController(
+        ROBOT, scene, activation="damper", ignore=[("j2s6s200_link_base", "*")]
+    )
+    dt = 0.1
+    q = ROBOT.configuration((1.551, 2.974, 5.266))  # hand outside the pillar
+    assert clearance(q, center, size / 2) > ctrl.activation.detection_distance - 0.01
+    worst = np.inf
+    for t in range(80):  # press on the face and slide sideways, back and forth
+        side = 1.0 if (t // 6) % 2 == 0 else -1.0
+        step = ctrl.step(q, [-0.05, 0.25 * side, 0.0], dt)
+        q = ROBOT.integrate(q, step.qdot, dt)
+        worst = min(worst, clearance(q, center, size / 2))
+    assert worst < ctrl.activation.detection_distance  # it did slide along it
+    # the safety distance to within max_tick_error, after 80 ticks of sliding:
+    # each tick's error is inward here, and used to pile up to 1.6 mm
+    assert worst >= ctrl.activation.safety_distance - 5e-4
+
+
+BAD_VALUES = {
+    "scene of an int": lambda: qpslide.Scene(5),
+    "integrate dt None": lambda: ROBOT.integrate(ROBOT.home, [0.0, 0.0, 0.0], None),
+    "integrate qdot str": lambda: ROBOT.integrate(ROBOT.home, "abc", 0.01),
+    "configuration of str": lambda: ROBOT.configuration(["a", "b", "c"]),
+    "integrate NaN q": lambda: ROBOT.integrate(
+        np.array([math.nan, 0.0, 3.0, 1.5]), [0.0, 0.0, 0.0], 0.01
+    ),
+    "integrate non-unit pair": lambda: ROBOT.integrate(
+        np.array([-2.0, 0.0, 3.0, 1.5]), [0.0, 0.0, 0.0], 0.01
+    ),
+    "step dt True": lambda: qpslide.SlidingController(ROBOT, qpslide.Scene()).step(
+        ROBOT.home, [0.0, 0.0, 0.0], True
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_VALUES))
+def test_bad_values_raise_a_qpslide_error(case):
+    with pytest.raises(qpslide.QPSlideError):
+        BAD_VALUES[case]()

@@ -24,9 +24,15 @@ Violation (:math:`d < d_s`, including penetration :math:`d < 0`), both modes:
 the row asks the limitation to be *left* at a speed growing with the violation
 and capped by ``recovery_speed`` :math:`\rho` [unit/s],
 
-.. math::  b = \min\Big(\rho,\; \rho\,\frac{d_s - d}{d_i - d_s}\Big) > 0,
+.. math::  b = \min\Big(\rho,\; \max\Big(\rho\,\frac{d_s - d}{d_i - d_s},\;
+           \frac{d_s - d}{\Delta t}\Big)\Big) > 0,
 
-continuous at :math:`d_s` (:math:`b = 0` there). ``recovery_speed = 0`` gives
+continuous at :math:`d_s` (:math:`b = 0` there). The second term asks a small
+violation (below :math:`\rho\,\Delta t`) to be undone within the tick: the
+second-order error of each tick (:math:`e`, always toward the surface while
+sliding along it) then cannot pile up over ticks, and a clearance settles at
+:math:`d_s - e` at worst instead of :math:`d_s - e\,(d_i - d_s)/(\rho\,
+\Delta t)`. ``recovery_speed = 0`` gives
 :math:`b = 0` (stop approaching, but do not push out). A positive offset may
 conflict with other rows; the controller then takes the least-violating velocity.
 
@@ -123,7 +129,7 @@ class Activation:
         d_s, span = self.safety_distance, self.detection_distance - self.safety_distance
         excess = d - d_s
         rec = self.recovery_speed
-        inside = np.minimum(rec, rec * (-excess) / span)
+        inside = np.minimum(rec, np.maximum(rec * (-excess) / span, -excess / dt))
         if self.mode == "paper":
             outside = np.zeros_like(d)
         else:
@@ -135,7 +141,8 @@ class Activation:
         excess = distance - self.safety_distance
         span = self.detection_distance - self.safety_distance
         if excess < 0.0:
-            return min(self.recovery_speed, self.recovery_speed * (-excess) / span)
+            rec = self.recovery_speed
+            return min(rec, max(rec * (-excess) / span, -excess / dt))
         if self.mode == "paper":
             return 0.0
         return max(-self.gain * excess / span, -excess / dt)
