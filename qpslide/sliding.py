@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -60,12 +61,13 @@ from qpslide.errors import (
     SolverFailedError,
     UnknownMethodError,
 )
-from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.halfspaces import HalfSpaces, as_vector, plain_unit_rows
 from qpslide.methods import certificate, enumeration, least_violation, paper, qp
 from qpslide.result import SlidingResult
 
 #: ``SlidingResult(*every field)`` without its ``__init__`` (the fast path's).
 _result_of = positional_maker(SlidingResult)
+_FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64``: 0.1 us, ``==``: 0.4
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
 #: Largest m solved on Python floats end to end (beyond, numpy is cheaper).
@@ -120,6 +122,10 @@ def slide(
         UnknownMethodError, UnknownSolverError, SolverNotInstalledError,
         SolverFailedError, InfeasibleLimitationsError: see :func:`solve`.
     """
+    if method == "enumeration" and solver is None:
+        fast = _slide_fast(v_user, normals, offsets)
+        if fast is not None:
+            return fast
     return solve(
         HalfSpaces(normals, offsets), v_user, method=method, solver=solver
     ).velocity
@@ -328,38 +334,105 @@ def _solve_rescaled(  # type: ignore[no-untyped-def]
 
 
 def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None:
-    """The enumeration on Python floats end to end, for small feasible problems.
+    """:func:`solve` by the enumeration on Python floats, for small problems.
 
-    The same answer, gate and active set as the general path, without numpy calls
-    on the way (their overhead dominates at the paper's sizes). Returns ``None``
-    whenever the general path has something to say: bad input, a zero-scale
-    problem, an infeasible set, a large m.
+    The same answer, gate and active set as the general path, without numpy
+    calls on the way (their overhead dominates at the paper's sizes). Returns
+    ``None`` whenever the general path has something to say: bad input, a
+    zero-scale problem, an infeasible set, a large m.
     """
-    n, m = problem.n, problem.m
-    if n not in (2, 3) or m > FAST_MAX_ROWS:
+    rows, offsets, demand, homogeneous = problem.python_rows()
+    n = problem.n
+    if (n != 2 and n != 3) or len(rows) > FAST_MAX_ROWS:
         return None
     vl = _python_vector(v_user, n)
     if vl is None:
         return None
-    if m == 0:  # nothing limits the user
+    if not rows:  # nothing limits the user
         v = np.array(vl)
         return _result_of(
             v, v.copy(), (), (), "enumeration", None, False, None, False, "", None
         )
-    rows, offsets, demand, homogeneous = problem.python_rows()
+    answer = _project_gated(rows, offsets, demand, homogeneous, vl)
+    if answer is None:
+        return None
+    v, active = answer
+    labels = problem.labels
+    return _result_of(
+        np.array(v),
+        np.array(vl),
+        tuple(active),
+        tuple([labels[i] for i in active]),
+        "enumeration",
+        None,
+        v != tuple(vl),
+        None,
+        False,
+        "",
+        None,
+    )
+
+
+def _slide_fast(
+    v_user: object, normals: object, offsets: object | None
+) -> np.ndarray | None:
+    """:func:`slide` by the enumeration on Python floats, for small problems.
+
+    No :class:`HalfSpaces` is built (``slide`` reads neither labels nor arrays):
+    the rows are read by :func:`~qpslide.halfspaces.plain_unit_rows`, projected
+    and gated by :func:`_project_gated`, as :func:`_enumerate_fast` does. Returns
+    ``None`` whenever the general path has something to say (it then builds the
+    ``HalfSpaces``, which raises on bad input).
+    """
+    vl = _python_vector(v_user)
+    if vl is None:
+        return None
+    unit = plain_unit_rows(normals, offsets, len(vl))
+    if unit is None or len(unit[0]) > FAST_MAX_ROWS:
+        return None
+    answer = _project_gated(*unit, vl)
+    return None if answer is None else np.array(answer[0])
+
+
+def _project_gated(  # type: ignore[no-untyped-def]
+    rows, offsets, demand, homogeneous, vl
+) -> tuple[tuple[float, ...], list[int]] | None:
+    r"""The enumeration's answer on Python floats, gated, and its active rows.
+
+    Args:
+        rows: The unit normals, m >= 1 sequences of n floats.
+        offsets: The unit offsets, m floats.
+        demand: :math:`\max(0, \max_i \hat b_i)`.
+        homogeneous: Whether every offset is zero.
+        vl: The user's velocity, n = 2 or 3 finite floats.
+
+    (The first four as :meth:`HalfSpaces.python_rows` gives them.)
+
+    Returns:
+        ``(velocity, active)``, the answer as a tuple of floats and the rows
+        within ``ACTIVE_RTOL * s`` of tight, after the gate of the module's
+        tolerance contract (every slack ``>= -FEAS_RTOL * s`` on unit rows,
+        ``s = max(|v_u|, demand)``; rows with :math:`\hat b_i < -2 s` set aside,
+        and kept only if they stay loose, as :func:`_solve_relevant` does); or
+        ``None`` when the general path must answer: a scale outside
+        ``[MIN_SCALE, MAX_SCALE)`` (0 included), an infeasible set, a
+        failed gate, a set-aside row that binds.
+    """
+    n = len(vl)
     if n == 3:
         x, y, z = vl
         speed = math.sqrt(x * x + y * y + z * z)
+        project = enumeration.project3
     else:
         x, y = vl
         speed = math.sqrt(x * x + y * y)
+        project = enumeration.project2
     scale = speed if speed > demand else demand
     if not MIN_SCALE <= scale < MAX_SCALE:  # (0 included) the general path's
         return None
     tol = FEAS_RTOL * scale
-    project = enumeration.project3 if n == 3 else enumeration.project2
-    if min(offsets) < -IRRELEVANT * scale:  # set aside, as _solve_relevant does
-        far = -IRRELEVANT * scale
+    far = -IRRELEVANT * scale
+    if not homogeneous and min(offsets) < far:  # set aside, as _solve_relevant
         kept = [i for i, b in enumerate(offsets) if not b < far]
         kept_offsets = [offsets[i] for i in kept]
         v = project(
@@ -391,35 +464,40 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
                 if b < far:
                     return None
                 active.append(i)
-    labels = problem.labels
-    return _result_of(
-        np.array(v),
-        np.array(vl),
-        tuple(active),
-        tuple([labels[i] for i in active]),
-        "enumeration",
-        None,
-        tuple(v) != tuple(vl),
-        None,
-        False,
-        "",
-        None,
-    )
+    return v, active
 
 
-def _python_vector(value: object, n: int) -> list[float] | None:
-    """``value`` as n finite Python floats, or ``None`` (let the general path judge)."""
-    if isinstance(value, np.ndarray):
-        if value.dtype != np.float64 or value.shape != (n,):
+def _python_vector(value: object, n: int | None = None) -> Sequence[float] | None:
+    """``value`` as finite Python floats, or ``None`` (the general path judges).
+
+    ``n`` of them; 2 or 3 when ``n`` is None. A list or tuple of floats is
+    returned as it is (it is only read); 3-vectors are checked unrolled (a
+    loop or a builtin call per element costs more than the test).
+    """
+    kind = type(value)
+    if kind is np.ndarray:
+        if value.dtype is not _FLOAT64 or value.ndim != 1:  # type: ignore[attr-defined]
             return None
-        out = value.tolist()
-    elif isinstance(value, (list, tuple)) and len(value) == n:
-        if not all(type(x) in (float, int) for x in value):
-            return None
-        out = [float(x) for x in value]
+        out = value.tolist()  # type: ignore[attr-defined]
+    elif kind is list or kind is tuple:
+        out = value
     else:
         return None
-    return out if all(map(math.isfinite, out)) else None
+    size = len(out)  # type: ignore[arg-type]
+    if size != n if n is not None else size != 3 and size != 2:
+        return None
+    if size == 3:
+        x, y, z = out  # type: ignore[misc]
+        if type(x) is float and type(y) is float and type(z) is float:
+            return out if math.isfinite(x + y + z) else None  # type: ignore[return-value]
+    if not {type(x) for x in out} <= {float, int}:  # type: ignore[attr-defined]
+        return None
+    try:
+        out = [float(x) for x in out]  # type: ignore[attr-defined]
+    except OverflowError:  # an int beyond the floats
+        return None
+    # (finite input whose sum overflows goes the general way too)
+    return out if math.isfinite(sum(out)) else None
 
 
 def check_options(
@@ -432,7 +510,9 @@ def check_options(
     """The options of :func:`solve`, checked; the QP backend's name, if any.
 
     Args:
-        method, solver, on_infeasible: As in :func:`solve`.
+        method: As in :func:`solve`.
+        solver: As in :func:`solve`.
+        on_infeasible: As in :func:`solve`.
         n: Dimension of the velocity.
         homogeneous: Whether every offset is 0 (``method="paper"`` needs it).
 
@@ -456,8 +536,7 @@ def check_options(
         if n not in (2, 3):
             raise InvalidInputError(
                 "normals",
-                f"method {method!r} works in R^2 and R^3, got n = {n}; use "
-                "method='qp'",
+                f"method {method!r} works in R^2 and R^3, got n = {n}; use method='qp'",
             )
         if method == "paper" and not homogeneous:
             raise InvalidInputError(
