@@ -73,7 +73,7 @@ def as_vector(value: object, argument: str, n: int | None = None) -> np.ndarray:
 def _as_real_array(value: object, argument: str) -> np.ndarray:
     try:
         array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, OverflowError) as err:  # (ints beyond floats)
         raise InvalidInputError(
             argument, f"not an array of real numbers ({err})"
         ) from err
