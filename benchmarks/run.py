@@ -173,13 +173,40 @@ def time_calls(
 # --------------------------------------------------------------------------- #
 
 
-def routes() -> dict[str, Route | None]:
-    """The timed callables: enumeration (None) and every installed backend."""
-    out: dict[str, Route | None] = {"enumeration": None}
+#: The raw native daqp call (``routes()``'s marker): ``daqp.solve(H, f, A,
+#: bupper, blower, sense)`` with its arrays allocated once per call site, the
+#: floor a native QP call has from Python. qpslide's own daqp backend builds
+#: ``H``, ``bupper`` per call and passes a tolerance (2.6x the raw call).
+RAW_DAQP = "daqp.solve, arrays allocated once"
+#: What each route of the solver tables is (the report's legend).
+ROUTE_KINDS = {
+    "enumeration": "kernel: `enumeration.project3` on prebuilt Python floats",
+    "daqp (native)": "raw call: `daqp.solve(H, f, A, bupper, blower, sense)`, "
+    "arrays allocated once per call site (the floor)",
+    "daqp (qpslide backend)": "qpslide's daqp backend (`method='qp'` without "
+    "its certificate), arrays built per call",
+    "slide() lists": "public call: `qpslide.slide(v, A[, b])` from lists",
+    "slide() arrays": "public call: `qpslide.slide(v, A[, b])` from float64 arrays",
+    "solve()": "public call: `qpslide.solve(problem, v)` on a built `HalfSpaces`",
+    "solve() qp daqp": "public call: `qpslide.solve(problem, v, method='qp')`, "
+    "daqp, certified",
+}
+#: Problems per chunk: the routes take turns chunk by chunk, so a slow spell
+#: of the (shared) machine hits every route alike.
+CHUNK = 25
+
+
+def routes() -> dict[str, Route | str | None]:
+    """The timed kernels: enumeration (None), the raw daqp call, every backend."""
+    out: dict[str, Route | str | None] = {"enumeration": None}
     for name in qp.installed_solvers():
         if name in qp.NATIVE:
-            out[f"{name} (native)"] = qp.get_backend(name)
+            out[f"{name} (native)"] = (
+                RAW_DAQP if name == "daqp" else qp.get_backend(name)
+            )
         out[f"{name} (qpsolvers)"] = qp.get_backend(f"qpsolvers:{name}")
+    if "daqp" in qp.installed_solvers():
+        out["daqp (qpslide backend)"] = qp.get_backend("daqp")
     return out
 
 
@@ -194,14 +221,118 @@ def random_problems(
 
 
 def _scale(problem: qpslide.HalfSpaces, v: np.ndarray) -> float:
+    """The tolerance contract's s = max(|v_u|, max_i max(b_i / |a_i|, 0))."""
     b = problem.unit_offsets
-    return max(float(np.sqrt(v @ v)), float(np.abs(b).max()) if b.size else 0.0)
+    return max(float(np.sqrt(v @ v)), float(b.max(initial=0.0)))
+
+
+def _same(answer: Any) -> Any:
+    return answer
+
+
+def _daqp_answer(answer: tuple) -> Any:
+    """``x`` of ``daqp.solve``'s ``(x, fval, exitflag, info)``, if it solved."""
+    x, _, flag, _ = answer
+    return x if flag >= 1 else RuntimeError(f"daqp exit flag {flag}")
+
+
+def _velocity(answer: Any) -> Any:
+    return getattr(answer, "velocity", answer)
+
+
+def _calls(
+    problems: Sequence[tuple[qpslide.HalfSpaces, np.ndarray]],
+    table: dict[str, Route | str | None],
+) -> dict[str, tuple[Route, list[tuple], Callable[[Any], Any]]]:
+    """Each route's callable, its prebuilt arguments, and how to read its answer.
+
+    Everything a route needs is built here, before any timer: the kernels get
+    the unit rows (floats for the enumeration, arrays for the backends), the
+    raw daqp call its six arrays, the public calls what a user would pass.
+    """
+    calls: dict[str, tuple[Route, list[tuple], Callable[[Any], Any]]] = {}
+    for route, backend in table.items():
+        if backend is None:
+            calls[route] = (
+                enumeration.project3,
+                [
+                    (
+                        p.unit_normals.tolist(),
+                        p.unit_offsets.tolist(),
+                        v.tolist(),
+                        FEAS_RTOL * _scale(p, v),
+                        p.homogeneous,
+                    )
+                    for p, v in problems
+                ],
+                _same,
+            )
+        elif backend == RAW_DAQP:
+            import daqp
+
+            H, shared = np.eye(3), {}
+            for p, _ in problems:  # bupper and sense: one pair per m
+                shared.setdefault(
+                    p.m, (np.full(p.m, 1e30), np.zeros(p.m, dtype=np.int32))
+                )
+            calls[route] = (
+                daqp.solve,
+                [
+                    (
+                        H,
+                        -v,
+                        np.array(p.unit_normals),
+                        shared[p.m][0],
+                        p.unit_offsets.copy(),
+                        shared[p.m][1],
+                    )
+                    for p, v in problems
+                ],
+                _daqp_answer,
+            )
+        else:
+            calls[route] = (
+                backend,  # type: ignore[assignment]
+                [
+                    (np.array(p.unit_normals), p.unit_offsets.copy(), v.copy())
+                    for p, v in problems
+                ],
+                _same,
+            )
+
+    def offsets(p: qpslide.HalfSpaces, lists: bool) -> Any:
+        if p.homogeneous:
+            return None  # slide(v, A)
+        return p.offsets.tolist() if lists else np.array(p.offsets)
+
+    calls["slide() lists"] = (
+        qpslide.slide,
+        [(v.tolist(), p.normals.tolist(), offsets(p, True)) for p, v in problems],
+        _velocity,
+    )
+    calls["slide() arrays"] = (
+        qpslide.slide,
+        [(v.copy(), np.array(p.normals), offsets(p, False)) for p, v in problems],
+        _velocity,
+    )
+    calls["solve()"] = (qpslide.solve, [(p, v.copy()) for p, v in problems], _velocity)
+    if "daqp" in qp.installed_solvers():
+
+        def solve_qp(p: qpslide.HalfSpaces, v: np.ndarray) -> Any:
+            return qpslide.solve(p, v, method="qp", solver="daqp")
+
+        calls["solve() qp daqp"] = (
+            solve_qp,
+            [(p, v.copy()) for p, v in problems],
+            _velocity,
+        )
+    return calls
 
 
 def compare_routes(
     section: str,
     problems: Sequence[tuple[qpslide.HalfSpaces, np.ndarray]],
-    table: dict[str, Route | None],
+    table: dict[str, Route | str | None],
     repeats: int,
     failures: Failures,
 ) -> dict[str, dict[str, Any]]:
@@ -209,46 +340,40 @@ def compare_routes(
 
     The exact answer is ``qpslide.solve`` (enumeration, least violation when the
     rows are inconsistent). A route's failures are its exceptions and its
-    answers that are not 3 finite numbers.
+    answers that are not 3 finite numbers. Each route also gets its time
+    relative to the raw daqp call: the ratio of the medians, and the range of
+    that ratio over the repeats (``ratio_range``), the noise of the machine.
     """
     exact = [
         qpslide.solve(p, v, on_infeasible="least_violation").velocity
         for p, v in problems
     ]
-    calls: dict[str, tuple[Route, list[tuple]]] = {}
-    for route, backend in table.items():
-        if backend is None:
-            fn: Route = enumeration.project3
-            args = [
-                (
-                    p.unit_normals.tolist(),
-                    p.unit_offsets.tolist(),
-                    v.tolist(),
-                    FEAS_RTOL * _scale(p, v),
-                    p.homogeneous,
-                )
-                for p, v in problems
-            ]
-        else:
-            fn = backend
-            args = [
-                (np.array(p.unit_normals), p.unit_offsets.copy(), v.copy())
-                for p, v in problems
-            ]
-        calls[route] = (fn, args)
-    # Routes interleaved, one pass over the problems each per repeat: a slow
-    # spell of the machine then hits every route, not one (the ratios hold).
-    times: dict[str, list[np.ndarray]] = {route: [] for route in calls}
-    last: dict[str, list[Any]] = {}
+    calls = _calls(problems, table)
+    # Routes interleaved chunk by chunk: a slow spell of the machine then hits
+    # every route, not one (the ratios hold).
+    chunks = [slice(k, k + CHUNK) for k in range(0, max(len(problems), 1), CHUNK)]
+    times: dict[str, list[list[np.ndarray]]] = {r: [] for r in calls}
+    last: dict[str, list[Any]] = {r: [] for r in calls}
     for _ in range(repeats):
-        for route, (fn, args) in calls.items():
-            t, last[route] = time_calls(fn, args, 1)
-            times[route].append(t)
+        for r in calls:
+            times[r].append([])
+            last[r] = []
+        for chunk in chunks:
+            for route, (fn, args, _) in calls.items():
+                t, answers = time_calls(fn, args[chunk], 1)
+                times[route][-1].append(t)
+                last[route].extend(answers)
+    per_repeat = {
+        r: [np.concatenate(rep) if rep else np.array([]) for rep in times[r]]
+        for r in calls
+    }
+    ref = per_repeat.get("daqp (native)")
     out = {}
-    for route in calls:
-        t, answers = np.concatenate(times[route]), last[route]
+    for route, (_, _, pick) in calls.items():
+        t, answers = np.concatenate(per_repeat[route]), last[route]
         errors, bad, first = [], 0, ""
         for a, e in zip(answers, exact, strict=True):
+            a = a if isinstance(a, Exception) else pick(a)  # (may be an error)
             x = None if isinstance(a, Exception) or a is None else np.asarray(a, float)
             if x is None or x.shape != (3,) or not np.isfinite(x).all():
                 bad += 1
@@ -257,26 +382,21 @@ def compare_routes(
             errors.append(float(np.linalg.norm(x - e)))
         if bad:
             failures.add(section, route, bad, first[:200])
+        ratios = (
+            [
+                float(np.median(mine) / np.median(theirs))
+                for mine, theirs in zip(per_repeat[route], ref, strict=True)
+                if mine.size and theirs.size
+            ]
+            if ref is not None
+            else []
+        )
         out[route] = {
             **stats(t),
             "max_error": max(errors) if errors else None,
             "failures": bad,
+            "ratio_range": [min(ratios), max(ratios)] if ratios else None,
         }
-    # the full public call (certificate and gate included), for the record
-    for solver in (
-        "enumeration",
-        *[n for n in ("daqp",) if n in qp.installed_solvers()],
-    ):
-        kw = {} if solver == "enumeration" else {"method": "qp", "solver": solver}
-
-        def call(p: qpslide.HalfSpaces, v: np.ndarray, kw: dict = kw) -> Any:
-            return qpslide.solve(p, v, on_infeasible="least_violation", **kw)
-
-        t, answers = time_calls(call, list(problems), 1)
-        bad = sum(isinstance(a, Exception) for a in answers)
-        if bad:
-            failures.add(section, f"solve() {solver}", bad, repr(answers[0])[:200])
-        out[f"solve() {solver}"] = {**stats(t), "max_error": None, "failures": bad}
     return out
 
 
@@ -519,38 +639,79 @@ def _median(d: dict[str, Any] | None, *keys: str) -> float | None:
     return d.get("median_us") if isinstance(d, dict) else None
 
 
+#: Issue 13's target 1 (public calls) and the kernel's own targets: m, the
+#: largest ratio to the raw daqp call, and the word for it.
+SOLVER_TARGETS = (
+    (1, 1.0, "faster than"),
+    (3, 1.0, "faster than"),
+    (6, 1.5, "within 1.5x of"),
+    (12, 2.0, "within 2x of"),
+)
+KERNEL_TARGETS = (
+    (1, 1.0, "faster than"),
+    (3, 1.0, "faster than"),
+    (6, 1.0, "faster than"),
+    (12, 2.0, "within 2x of"),
+)
+
+
+def _meets(ratio: float, bound: float) -> bool:
+    return ratio < bound if bound == 1.0 else ratio <= bound
+
+
+def _ratio_text(row: dict[str, Any], ref: float) -> str:
+    """``"8.1 us, 1.30x (1.21-1.42 over the repeats)"``."""
+    r = row["median_us"] / ref
+    spread = row.get("ratio_range")
+    rng = f" ({spread[0]:.2f}-{spread[1]:.2f} over the repeats)" if spread else ""
+    return f"{row['median_us']:.1f} us, {r:.2f}x{rng}"
+
+
 def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
-    """Each target: its statement, the measured value and whether it holds."""
+    """Each target: its statement, the call it times, the measured value, verdict.
+
+    ``call`` names what the figure is for: ``kernel`` (the enumeration on
+    prebuilt floats), ``slide()`` and ``solve()`` (the public calls, checks,
+    certificate of the answer and gate included), ``tick`` (``step()``) or
+    ``batch``. Ratios are to the raw daqp call of the same run.
+    """
     out: list[dict[str, Any]] = []
 
-    def add(target: str, value: str, holds: bool | None) -> None:
-        out.append({"target": target, "value": value, "holds": holds})
+    def add(target: str, call: str, value: str, holds: bool | None) -> None:
+        out.append({"target": target, "call": call, "value": value, "holds": holds})
 
     sizes = results["solvers"]["random"]
-    for m, bound, word in (
-        (1, 1.0, "faster than"),
-        (3, 1.0, "faster than"),
-        (6, 1.0, "faster than"),
-        (12, 2.0, "within 2x of"),
+    for call, routes_, table in (
+        ("kernel", ("enumeration",), KERNEL_TARGETS),
+        ("slide()", ("slide() lists", "slide() arrays"), SOLVER_TARGETS),
+        ("solve()", ("solve()",), SOLVER_TARGETS),
     ):
-        e = _median(sizes.get(str(m)), "enumeration")
-        dq = _median(sizes.get(str(m)), "daqp (native)")
-        if e is None or dq is None:
-            add(f"enumeration {word} daqp native at m = {m}", "not measured", None)
-            continue
-        ratio = e / dq
-        holds = ratio < 1.0 if bound == 1.0 else ratio <= bound
-        add(
-            f"enumeration {word} daqp native at m = {m}",
-            f"{e:.1f} us vs {dq:.1f} us (ratio {ratio:.2f})",
-            holds,
-        )
+        for m, bound, word in table:
+            rows = sizes.get(str(m), {})
+            what = {
+                "kernel": "enumeration kernel",
+                "slide()": "slide(v, A) from lists and from arrays",
+                "solve()": "solve() on a built HalfSpaces",
+            }[call]
+            target = f"{what} {word} the raw daqp call at m = {m}"
+            dq = _median(rows, "daqp (native)")
+            mine = [rows.get(r) for r in routes_]
+            if dq is None or any(r is None or r["median_us"] is None for r in mine):
+                add(target, call, "not measured", None)
+                continue
+            value = "; ".join(
+                (f"{r}: " if len(routes_) > 1 else "") + _ratio_text(row, dq)
+                for r, row in zip(routes_, mine, strict=True)
+            )
+            holds = all(_meets(row["median_us"] / dq, bound) for row in mine)
+            add(target, call, f"{value}; daqp raw {dq:.1f} us", holds)
     tick = results["tick"]
     t10 = _median(tick.get("10 obstacles"), "step")
     t100 = _median(tick.get("100 obstacles"), "step")
     if t10 is None:
         add(
             "jaco3 tick, 10 obstacles + limits + singularities, median <= 50 us",
+            "tick",
             "not measured",
             None,
         )
@@ -558,16 +719,21 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         fused = _median(tick.get("10 obstacles"), "fused")
         add(
             "jaco3 tick, 10 obstacles + limits + singularities, median <= 50 us",
+            "tick",
             f"{t10:.1f} us (the same work fused, the yardstick: {_fmt(fused)} us)",
             t10 <= 50.0,
         )
     if t10 is None or t100 is None:
         add(
-            "jaco3 tick, 100 obstacles <= 2x the 10-obstacle tick", "not measured", None
+            "jaco3 tick, 100 obstacles <= 2x the 10-obstacle tick",
+            "tick",
+            "not measured",
+            None,
         )
     else:
         add(
             "jaco3 tick, 100 obstacles <= 2x the 10-obstacle tick",
+            "tick",
             f"{t100:.1f} us vs {t10:.1f} us (ratio {t100 / t10:.2f})",
             t100 <= 2.0 * t10,
         )
@@ -576,6 +742,7 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
     if batch.get("status") != "ok" or case.get("status") != "ok":
         add(
             "batch >= 1e6 problems/s at m = 6",
+            "batch",
             f"skipped: {batch.get('reason', case.get('error', 'failed'))}",
             None,
         )
@@ -583,6 +750,7 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         rate = case["problems_per_s"]
         add(
             "batch >= 1e6 problems/s at m = 6 (rows per problem)",
+            "batch",
             f"{rate:.3g} problems/s (n = {batch['n']})",
             rate >= 1e6,
         )
@@ -626,17 +794,33 @@ def _fmt(x: float | None, digits: int = 1) -> str:
 def _route_table(rows: dict[str, dict[str, Any]]) -> list[str]:
     ref = rows.get("daqp (native)", {}).get("median_us")
     lines = [
-        "| route | median us | p10-p90 | / daqp native | max error | failures |",
+        "| route | median us | p10-p90 | / daqp raw (range over repeats) "
+        "| max error | failures |",
         "|---|---|---|---|---|---|",
     ]
     for route, r in rows.items():
         ratio = f"{r['median_us'] / ref:.2f}" if ref and r["median_us"] else "-"
+        spread = r.get("ratio_range")
+        if spread and ratio != "-":
+            ratio += f" ({spread[0]:.2f}-{spread[1]:.2f})"
         err = "-" if r["max_error"] is None else f"{r['max_error']:.1e}"
         lines.append(
             f"| {route} | {_fmt(r['median_us'])} | {_fmt(r['p10_us'])}-"
             f"{_fmt(r['p90_us'])} | {ratio} | {err} | {r['failures']} |"
         )
     return lines
+
+
+def _legend() -> list[str]:
+    """What each route of the solver tables times."""
+    return [
+        "Routes: " + "; ".join(f"**{k}**: {v}" for k, v in ROUTE_KINDS.items()) + "; "
+        "the other backends: qpslide's native backend or qpsolvers, on prebuilt "
+        "arrays. Kernels get prebuilt unit rows; public calls get what a user "
+        "passes and include every check, the certificate (`method='qp'`) and "
+        "the gate.",
+        "",
+    ]
 
 
 def report(results: dict[str, Any]) -> str:
@@ -670,12 +854,20 @@ def report(results: dict[str, Any]) -> str:
         ),
         "",
     ]
+    lines += [
+        "Ratios are to the raw daqp call (`daqp.solve(H, f, A, bupper, blower, "
+        "sense)`, arrays allocated once per call site) in this run; the range is "
+        "that ratio's spread over the repeats (the machine may be shared).",
+        "",
+        "| target | call | measured | verdict |",
+        "|---|---|---|---|",
+    ]
     for t in results["targets"]:
         verdict = {True: "holds", False: "does not hold", None: "not measured"}[
             t["holds"]
         ]
-        lines.append(f"- {t['target']}: **{verdict}** ({t['value']})")
-    lines += ["", "## 1a. Solvers on random cones (b = 0)", ""]
+        lines.append(f"| {t['target']} | {t['call']} | {t['value']} | **{verdict}** |")
+    lines += ["", "## 1a. Solvers on random cones (b = 0)", "", *_legend()]
     for m, rows in results["solvers"]["random"].items():
         lines += [f"### m = {m}", "", *_route_table(rows), ""]
     lines += [

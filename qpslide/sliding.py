@@ -105,6 +105,15 @@ def slide(
 ) -> np.ndarray:
     """The sliding velocity: ``v_user`` projected onto ``{v : normals v >= offsets}``.
 
+    With the enumeration, small problems (n = 2 or 3, at most
+    :data:`FAST_MAX_ROWS` rows, lists or tuples of floats and ints, or float64
+    arrays) are read, projected and gated on Python floats
+    (:func:`~qpslide.halfspaces.plain_unit_rows`, :func:`_project_gated`): no
+    :class:`HalfSpaces` is built, as its numpy checks of tiny arrays cost ~8x
+    the whole call at m = 1. Anything else, bad input included, goes through
+    ``solve(HalfSpaces(normals, offsets), v_user)``: the same answer, gate and
+    errors either way.
+
     Args:
         v_user: The velocity the user commands, shape (n,) (for the end-effector,
             [m/s] in the base frame).
@@ -122,10 +131,13 @@ def slide(
         UnknownMethodError, UnknownSolverError, SolverNotInstalledError,
         SolverFailedError, InfeasibleLimitationsError: see :func:`solve`.
     """
-    if method == "enumeration" and solver is None:
-        fast = _slide_fast(v_user, normals, offsets)
-        if fast is not None:
-            return fast
+    if method == "enumeration" and solver is None:  # on floats when it can
+        vl = _python_vector(v_user)
+        unit = None if vl is None else plain_unit_rows(normals, offsets, len(vl))
+        if unit is not None and len(unit[0]) <= FAST_MAX_ROWS:
+            answer = _project_gated(*unit, vl)
+            if answer is not None:
+                return np.array(answer[0])
     return solve(
         HalfSpaces(normals, offsets), v_user, method=method, solver=solver
     ).velocity
@@ -373,27 +385,6 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     )
 
 
-def _slide_fast(
-    v_user: object, normals: object, offsets: object | None
-) -> np.ndarray | None:
-    """:func:`slide` by the enumeration on Python floats, for small problems.
-
-    No :class:`HalfSpaces` is built (``slide`` reads neither labels nor arrays):
-    the rows are read by :func:`~qpslide.halfspaces.plain_unit_rows`, projected
-    and gated by :func:`_project_gated`, as :func:`_enumerate_fast` does. Returns
-    ``None`` whenever the general path has something to say (it then builds the
-    ``HalfSpaces``, which raises on bad input).
-    """
-    vl = _python_vector(v_user)
-    if vl is None:
-        return None
-    unit = plain_unit_rows(normals, offsets, len(vl))
-    if unit is None or len(unit[0]) > FAST_MAX_ROWS:
-        return None
-    answer = _project_gated(*unit, vl)
-    return None if answer is None else np.array(answer[0])
-
-
 def _project_gated(  # type: ignore[no-untyped-def]
     rows, offsets, demand, homogeneous, vl
 ) -> tuple[tuple[float, ...], list[int]] | None:
@@ -446,7 +437,7 @@ def _project_gated(  # type: ignore[no-untyped-def]
     active_tol, active = ACTIVE_RTOL * scale, []
     if n == 3:
         x, y, z = v
-        for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=True)):
+        for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=False)):
             slack = ax * x + ay * y + az * z - b
             if not slack >= -tol:  # (NaN too)
                 return None  # the general path's gate reports it
@@ -456,7 +447,7 @@ def _project_gated(  # type: ignore[no-untyped-def]
                 active.append(i)
     else:
         x, y = v
-        for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=True)):
+        for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=False)):
             slack = ax * x + ay * y - b
             if not slack >= -tol:
                 return None

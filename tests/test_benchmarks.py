@@ -67,10 +67,22 @@ def test_json_shape(results):
     assert r["env"]["cpu"] and r["env"]["packages"]["numpy"]
     assert set(r["solvers"]["random"]) == {"1", "3"}
     for rows in r["solvers"]["random"].values():
-        for route in ("enumeration", "daqp (native)", "daqp (qpsolvers)"):
+        for route in (
+            "enumeration",
+            "daqp (native)",
+            "daqp (qpsolvers)",
+            "daqp (qpslide backend)",
+            "slide() lists",
+            "slide() arrays",
+            "solve()",
+            "solve() qp daqp",
+        ):
             entry = rows[route]
             assert entry["median_us"] > 0 and entry["p10_us"] <= entry["p90_us"]
             assert entry["max_error"] < 1e-6 and entry["failures"] == 0
+            low, high = entry["ratio_range"]  # to the raw daqp call, per repeat
+            assert 0 < low <= high
+        assert rows["daqp (native)"]["ratio_range"] == [1.0, 1.0]
     for k in (0, 10, 100):
         block = r["tick"][f"{k} obstacles"]
         assert set(block["stages"]) == {
@@ -86,8 +98,31 @@ def test_json_shape(results):
         assert block["fused"]["max_qdot_deviation"] <= 1e-12
         assert block["fused"]["uncovered_ticks"] == 0
     assert r["batch"]["status"] in ("ok", "skipped")
-    assert all(set(t) == {"target", "value", "holds"} for t in r["targets"])
-    assert len(r["targets"]) == 7
+    assert all(set(t) == {"target", "call", "value", "holds"} for t in r["targets"])
+    assert len(r["targets"]) == 15
+    assert {t["call"] for t in r["targets"]} == {
+        "kernel",
+        "slide()",
+        "solve()",
+        "tick",
+        "batch",
+    }
+
+
+def test_the_daqp_route_is_the_raw_call_on_prebuilt_arrays(bench):
+    # the floor: daqp.solve itself, its six arrays built before the timer
+    import daqp
+
+    problems = bench.random_problems(np.random.default_rng(0), 3, 4)
+    table = bench.routes()
+    assert table["daqp (native)"] == bench.RAW_DAQP
+    fn, args, pick = bench._calls(problems, table)["daqp (native)"]
+    assert fn is daqp.solve
+    for (p, v), a in zip(problems, args, strict=True):
+        assert len(a) == 6 and all(isinstance(x, np.ndarray) for x in a)
+        x = pick(fn(*a))
+        exact = qpslide.solve(p, v).velocity
+        np.testing.assert_allclose(x, exact, atol=1e-6)
 
 
 def test_failures_are_recorded_not_dropped(results):
