@@ -161,16 +161,22 @@ def plain_unit_rows(
             offsets = offsets.tolist()
         elif type(offsets) is not list and type(offsets) is not tuple:
             return None
-        elif not {type(b) for b in offsets} <= _PLAIN:  # type: ignore[attr-defined]
-            return None
         if len(offsets) != m:  # type: ignore[arg-type]
             return None
-        unit_offsets = [b / norm for b, norm in zip(offsets, norms, strict=True)]  # type: ignore[call-overload]
-        if not math.isfinite(sum(offsets)):  # type: ignore[arg-type]
-            return None  # NaN or inf (or finite offsets whose sum overflows)
+        unit_offsets, demand, homogeneous, i = [], 0.0, True, 0
+        for b in offsets:  # type: ignore[attr-defined]
+            if (type(b) is not float and type(b) is not int) or not math.isfinite(b):
+                return None
+            b = b / norms[i]
+            unit_offsets.append(b)
+            if b:
+                homogeneous = False
+                if b > demand:
+                    demand = b
+            i += 1
     except (TypeError, ValueError, OverflowError):
         return None
-    return units, unit_offsets, max(0.0, *unit_offsets), not any(unit_offsets)
+    return units, unit_offsets, demand, homogeneous
 
 
 class HalfSpaces:

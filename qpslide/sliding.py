@@ -372,12 +372,14 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     if answer is None:
         return None
     v, active = answer
-    labels = problem.labels
+    labels, names = problem.labels, []
+    for i in active:  # (a comprehension costs ~1 us more on CPython 3.11 here)
+        names.append(labels[i])
     return _result_of(
         np.array(v),
         np.array(vl),
         tuple(active),
-        tuple([labels[i] for i in active]),
+        tuple(names),
         "enumeration",
         None,
         v != tuple(vl),
@@ -426,7 +428,13 @@ def _project_gated(  # type: ignore[no-untyped-def]
         return None
     tol = FEAS_RTOL * scale
     far = -IRRELEVANT * scale
-    if not homogeneous and min(offsets) < far:  # set aside, as _solve_relevant
+    aside = False
+    if not homogeneous:
+        for b in offsets:
+            if b < far:
+                aside = True
+                break
+    if aside:  # set aside, as _solve_relevant does
         kept = [i for i, b in enumerate(offsets) if not b < far]
         kept_offsets = [offsets[i] for i in kept]
         v = project(
@@ -437,10 +445,13 @@ def _project_gated(  # type: ignore[no-untyped-def]
         v = project(rows, offsets, vl, tol, homogeneous)
     if v is None:
         return None
-    active_tol, active = ACTIVE_RTOL * scale, []
+    # The gate, on every row. Index loops: zip() and enumerate() objects cost
+    # 2.5 us of a 4.7 us loop over 3 rows on the benchmark's CPython 3.11.
+    active_tol, active, i = ACTIVE_RTOL * scale, [], 0
     if n == 3:
         x, y, z = v
-        for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=False)):
+        for ax, ay, az in rows:
+            b = offsets[i]
             slack = ax * x + ay * y + az * z - b
             if not slack >= -tol:  # (NaN too)
                 return None  # the general path's gate reports it
@@ -448,9 +459,11 @@ def _project_gated(  # type: ignore[no-untyped-def]
                 if b < far:  # a set-aside row binds: the general path's
                     return None
                 active.append(i)
+            i += 1
     else:
         x, y = v
-        for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=False)):
+        for ax, ay in rows:
+            b = offsets[i]
             slack = ax * x + ay * y - b
             if not slack >= -tol:
                 return None
@@ -458,6 +471,7 @@ def _project_gated(  # type: ignore[no-untyped-def]
                 if b < far:
                     return None
                 active.append(i)
+            i += 1
     return v, active
 
 

@@ -125,18 +125,19 @@ def project3(
         (the set is empty).
     """
     vx, vy, vz = v
-    if homogeneous:
-        if any(offsets):  # not what the flag promises: let the search judge
-            return project3_exhaustive(rows, offsets, v, tol, homogeneous)
-        res = [ax * vx + ay * vy + az * vz for ax, ay, az in rows]
-    else:
-        res = [
-            ax * vx + ay * vy + az * vz - b
-            for (ax, ay, az), b in zip(rows, offsets, strict=False)
-        ]
-    if not res:
-        return (vx, vy, vz)
-    sp = min(res)
+    if homogeneous and any(offsets):  # not what the flag promises
+        return project3_exhaustive(rows, offsets, v, tol, homogeneous)
+    # The residuals and the most violated row (the first of the smallest) in
+    # one loop: on the benchmark's CPython 3.11, a comprehension, min() and
+    # index() cost 2.5 us for 3 rows, this loop 1.9 (offsets of 0 subtracted
+    # change no float).
+    res, sp, p, i = [], _INF, -1, 0
+    for ax, ay, az in rows:
+        r = ax * vx + ay * vy + az * vz - offsets[i]
+        res.append(r)
+        if r < sp:
+            sp, p = r, i
+        i += 1
     if not sp < -tol:
         return (vx, vy, vz)
     if len(res) == 1:  # the plane's projection, when feasible, is the answer
@@ -148,13 +149,13 @@ def project3(
         if not slack < -tol:
             return (x, y, z)
     else:
-        out = _dual3(rows, offsets, v, tol, homogeneous, res, sp)
+        out = _dual3(rows, offsets, v, tol, homogeneous, res, sp, p)
         if out is not None:
             return out
     return project3_exhaustive(rows, offsets, v, tol, homogeneous)
 
 
-def _dual3(rows, offsets, v, tol, homogeneous, res, sp):  # type: ignore[no-untyped-def]
+def _dual3(rows, offsets, v, tol, homogeneous, res, sp, p):  # type: ignore[no-untyped-def]
     r"""Goldfarb-Idnani's dual active set with :math:`G = I`, then the acceptance.
 
     ``x`` starts at ``v`` with no active row. The most violated row ``p``
@@ -173,7 +174,6 @@ def _dual3(rows, offsets, v, tol, homogeneous, res, sp):  # type: ignore[no-unty
         degenerate active set, or a candidate the acceptance tests refuse.
     """
     lo = sp
-    p = res.index(sp)
     px, py, pz = rows[p]
     t = -sp / (px * px + py * py + pz * pz)  # the first step: S = {p}
     x, y, z = v[0] + t * px, v[1] + t * py, v[2] + t * pz
@@ -181,17 +181,15 @@ def _dual3(rows, offsets, v, tol, homogeneous, res, sp):  # type: ignore[no-unty
     cab = dab = None  # cached a.b, |a x b|^2 of the active pair
     budget = 3 * len(rows) + 10
     while True:
-        if homogeneous:
-            s = [ax * x + ay * y + az * z for ax, ay, az in rows]
-        else:
-            s = [
-                ax * x + ay * y + az * z - b
-                for (ax, ay, az), b in zip(rows, offsets, strict=False)
-            ]
-        sp = min(s)
+        s, sp, p, i = [], _INF, -1, 0  # slacks and the most violated row, as in
+        for ax, ay, az in rows:  # project3
+            r = ax * x + ay * y + az * z - offsets[i]
+            s.append(r)
+            if r < sp:
+                sp, p = r, i
+            i += 1
         if not sp < -tol:
             return _accept3(rows, offsets, v, tol, homogeneous, res, act, s, x, y, z)
-        p = s.index(sp)
         if p in act:
             return None
         px, py, pz = rows[p]
