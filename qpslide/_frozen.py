@@ -44,7 +44,8 @@ def positional_maker(cls: type[T]) -> Callable[..., T]:
         if len(values) != len(names):
             raise TypeError(f"{cls.__name__} needs {len(names)} values")
         record = new(cls)
-        record.__dict__.update(zip(names, values, strict=True))
+        # lengths checked above; zip(..., strict=True) costs ~1 us more here
+        record.__dict__.update(zip(names, values))  # noqa: B905
         return record
 
     return make

@@ -357,7 +357,7 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     zero-scale problem, an infeasible set, a large m.
     """
     rows, offsets, demand, homogeneous = problem.python_rows()
-    n = problem.n
+    n = len(rows[0]) if rows else problem.n  # (the property costs ~0.4 us here)
     if (n != 2 and n != 3) or len(rows) > FAST_MAX_ROWS:
         return None
     vl = _python_vector(v_user, n)
@@ -375,11 +375,13 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     labels, names = problem.labels, []
     for i in active:  # (a comprehension costs ~1 us more on CPython 3.11 here)
         names.append(labels[i])
+    # (an array's copy() costs half np.array() of a list, ~0.3 us here)
+    v_u = v_user.copy() if type(v_user) is np.ndarray else np.array(vl)  # type: ignore[attr-defined]
     return _result_of(
         np.array(v),
-        np.array(vl),
-        tuple(active),
-        tuple(names),
+        v_u,
+        tuple(active) if active else (),
+        tuple(names) if names else (),
         "enumeration",
         None,
         v != tuple(vl),

@@ -420,8 +420,10 @@ def _accept3(rows, offsets, v, tol, homogeneous, res, act, s, gx, gy, gz):  # ty
             return None
         s[i] = _INF
     rho = (2.0 * lam * mu + 1e-14 * sc * sc) ** 0.5 * 1.000001
-    if min(s) < rho + delta:
-        return None
+    bound = rho + delta
+    for si in s:  # (min(s) costs ~0.7 us on the benchmark's CPython 3.11)
+        if si < bound:
+            return None
     return (x, y, z)
 
 
@@ -461,8 +463,10 @@ def _accept_origin(rows, v, tol, res, act, g, dx, dy, dz, lo):  # type: ignore[n
     vv = vx * vx + vy * vy + vz * vz
     tau = tol + 4e-15 * sc
     w = tau * (l0 + l1 + l2 + 6.0 * err) + 1e-15 * vv
-    r = (w / min(l0, l1, l2) + 3.0 * tau) / ag
-    r2 = min(r * r, 2.0 * w) * 1.000001
+    least = l0 if l0 < l1 else l1  # (min() of floats costs ~0.7 us here)
+    least = least if least < l2 else l2
+    r = (w / least + 3.0 * tau) / ag
+    r2 = (r * r if r * r < 2.0 * w else 2.0 * w) * 1.000001
     if lo * lo > vv - r2 - 1e-14 * vv:  # a plane's projection within R
         return None
     if r2 <= SCAN_RTOL * SCAN_RTOL * vv:
