@@ -32,6 +32,9 @@ Sections:
    bounds. Beside it, the yardstick of ``fused_tick.py``: the same joint
    velocities (checked on every tick) from one function with no checks and no
    records, the floor of a Python tick on Pinocchio and coal.
+2b. Native floor: the tick's Pinocchio and coal calls alone, recorded from
+   ``step()`` and replayed from Python in a loop (``native_floor.py``), beside
+   ``step()``.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
 
 Ratios are measured in one run, side by side, the routes (and the tick's
@@ -64,7 +67,8 @@ from qpslide.robots import jaco3
 from qpslide.sliding import FEAS_RTOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fused_tick import FusedTick  # beside this script
+import native_floor  # beside this script
+from fused_tick import FusedTick
 
 SIZES = (1, 3, 6, 12, 30)
 OBSTACLE_COUNTS = (0, 10, 100)
@@ -571,6 +575,51 @@ def bench_ticks(
     return out
 
 
+def bench_floor(
+    robot: qpslide.Robot, ticks: int, repeats: int, seed: int
+) -> dict[str, Any]:
+    """``step()`` beside its native floor (``native_floor.py``), interleaved.
+
+    The configurations of the tick section's closed loop; at 10 and 100
+    obstacles, each tick's Pinocchio pass and coal calls are recorded from
+    ``step()``, then replayed alone, tick by tick, with ``step()`` timed in
+    the same repeats on its own controller.
+    """
+    scenes = tick_scenes(seed)
+    d = np.array((1.0, -1.0, -1.0))
+    v = SPEED * d / np.linalg.norm(d)
+    qs, _ = qpslide.SlidingController(robot, scenes[10]).rollout(
+        robot.home, v, DT, ticks
+    )
+    configurations = list(qs[:-1])
+    out: dict[str, Any] = {"ticks": len(configurations)}
+    for k in (10, 100):
+        recorded = native_floor.record(
+            robot, scenes[k].obstacles, configurations, v, DT
+        )
+        ctrl = qpslide.SlidingController(robot, scenes[k])
+        floor: list[float] = []
+        steps: list[float] = []
+        calls = 0.0
+        for _ in range(repeats):
+            t, calls = native_floor.time_floor(robot, recorded, 1)
+            floor += t
+            for q in configurations:
+                start = time.perf_counter()
+                ctrl.step(q, v, DT)
+                steps.append((time.perf_counter() - start) * 1e6)
+        f, st = stats(floor), stats(steps)
+        out[f"{k} obstacles"] = {
+            "floor": f,
+            "step": st,
+            "coal_calls_per_tick": calls,
+            "step_over_floor": st["median_us"] / f["median_us"]
+            if f["median_us"]
+            else None,
+        }
+    return out
+
+
 # --------------------------------------------------------------------------- #
 # 3. Batch
 # --------------------------------------------------------------------------- #
@@ -955,6 +1004,32 @@ def report(results: dict[str, Any]) -> str:
         + " | ".join(str(b["rows_per_tick"]) if b else "-" for b in blocks)
         + " |"
     )
+    floor = results.get("native_floor") or {}
+    lines += [
+        "",
+        "## 2b. The tick's native floor",
+        "",
+        "The same configurations; each tick's Pinocchio pass "
+        "(`computeJointJacobians`) and the coal distance calls `step()` made "
+        "there, recorded, then replayed alone from Python in a loop "
+        "(`benchmarks/native_floor.py`), interleaved with `step()`. Median us "
+        "(p10-p90).",
+        "",
+        "| scene | native calls alone | coal calls per tick | step() | "
+        "step() / floor |",
+        "|---|---|---|---|---|",
+    ]
+    for k in (10, 100):
+        b = floor.get(f"{k} obstacles")
+        if not b:
+            lines.append(f"| {k} obstacles | - | - | - | - |")
+            continue
+        ratio = b["step_over_floor"]
+        lines.append(
+            f"| {k} obstacles | {cell(b['floor'])} | "
+            f"{b['coal_calls_per_tick']:.1f} | {cell(b['step'])} | "
+            f"{'-' if ratio is None else f'{ratio:.1f}'} |"
+        )
     lines += ["", "## 3. Batch (`qpslide.batch.slide_batch`)", ""]
     batch = results["batch"]
     if batch.get("status") != "ok":
@@ -1119,6 +1194,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             or {}
         )
+    floor = (
+        _section(
+            "native floor",
+            failures,
+            skipped,
+            lambda: bench_floor(robot, ticks, 2 if quick else 5, args.seed),
+        )
+        if robot is not None
+        else None
+    ) or {}
     batch = _section(
         "batch",
         failures,
@@ -1141,6 +1226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         },
         "solvers": {"random": random_section, "recorded": recorded},
         "tick": tick,
+        "native_floor": floor,
         "batch": batch,
         "failures": failures.items,
         "skipped": skipped,

@@ -63,7 +63,15 @@ def test_files_are_written(results):
 
 def test_json_shape(results):
     _, r = results
-    assert set(r) >= {"env", "config", "solvers", "tick", "batch", "targets"}
+    assert set(r) >= {
+        "env",
+        "config",
+        "solvers",
+        "tick",
+        "native_floor",
+        "batch",
+        "targets",
+    }
     assert r["env"]["cpu"] and r["env"]["packages"]["numpy"]
     assert set(r["solvers"]["random"]) == {"1", "3"}
     for rows in r["solvers"]["random"].values():
@@ -97,6 +105,10 @@ def test_json_shape(results):
         assert block["fused"]["median_us"] > 0
         assert block["fused"]["max_qdot_deviation"] <= 1e-12
         assert block["fused"]["uncovered_ticks"] == 0
+    for k in (10, 100):  # the tick's Pinocchio and coal calls alone
+        block = r["native_floor"][f"{k} obstacles"]
+        assert 0 < block["floor"]["median_us"] < block["step"]["median_us"]
+        assert block["coal_calls_per_tick"] >= 0
     assert r["batch"]["status"] in ("ok", "skipped")
     assert all(set(t) == {"target", "call", "value", "holds"} for t in r["targets"])
     assert len(r["targets"]) == 15
