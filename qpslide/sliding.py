@@ -73,8 +73,11 @@ _result_of = positional_maker(SlidingResult)
 _FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64``: 0.1 us, ``==``: 0.4
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
-#: Largest m solved on Python floats end to end (beyond, numpy is cheaper).
-FAST_MAX_ROWS = 16
+#: Largest m solved on Python floats end to end. Measured on the benchmark's
+#: machine the float path is the cheaper one up to 64 rows at least (at m = 30:
+#: slide() 52 against 167 us through HalfSpaces, solve() 41 against 81 us);
+#: beyond, the kernel's own cost dominates either way.
+FAST_MAX_ROWS = 64
 #: Default backend of ``method="qp"``.
 DEFAULT_SOLVER = "daqp"
 #: Largest violation of a unit row an answer may have, relative to the scale.

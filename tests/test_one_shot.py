@@ -85,7 +85,7 @@ def test_integer_rows_and_offsets_are_read_as_floats():
 def test_slide_equals_the_general_path(monkeypatch):
     rng = np.random.default_rng(17)
     for k in range(400):
-        A, b, v_u = random_instance(rng, m_max=16)
+        A, b, v_u = random_instance(rng, m_max=30)
         form = k % 3  # arrays, lists, lists without offsets when b = 0
         if form == 0:
             args = (v_u, A, b)
@@ -171,7 +171,7 @@ UNUSUAL = [
     ([-1.0, 0.0, 0.0], [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], [0.5, 0.5]),  # empty
     ([-1.0, 0.0, 0.0], [[1.0, 0, 0], [0, 0, 1]], [0.0, -1e9]),  # set aside
     ([0.0, 0.0, 0.01], [[1, 0, 0], [-1, 1e-3, 0], [0, -1, 1]], [0.01, 0, -5]),
-    ([0.1] * 3, [[1.0, 0.0, 0.0]] * 17, None),  # beyond FAST_MAX_ROWS
+    ([0.1] * 3, [[1.0, 0.0, 0.0]] * 65, None),  # beyond FAST_MAX_ROWS
     (iter([1.0, 0.0, 0.0]), [[1.0, 0.0, 0.0]], None),
     ([1.0, 0.0, 0.0], iter([[1.0, 0.0, 0.0]]), None),
     ([1.0, 0.0, 0.0], [iter([1.0, 0.0, 0.0])], None),
