@@ -66,9 +66,9 @@ from qpslide.methods import certificate, enumeration, least_violation, paper, qp
 from qpslide.result import SlidingResult
 
 #: ``SlidingResult(*every field)`` without its ``__init__`` (the float path's).
-#: A trick kept for its measured worth: 2.0 us against 2.6 us for the frozen
-#: dataclass's ``__init__`` (11 fields), 0.6 us of a ~9 us ``solve()`` at
-#: m = 1 (this 2-core machine, busy; the raw daqp call there: ~6 us).
+#: A trick kept for its measured worth: 1.7 us against 2.8 us for the frozen
+#: dataclass's ``__init__`` (11 fields), 1.1 us of a ~7 us ``solve()`` at
+#: m = 1 (this 2-core machine, busy; the raw daqp call there: ~6.5 us).
 _result_of = positional_maker(SlidingResult)
 _FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64``: 0.1 us, ``==``: 0.4
 METHODS = ("enumeration", "qp", "paper")
