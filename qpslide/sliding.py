@@ -52,6 +52,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide._frozen import positional_maker
 from qpslide.errors import (
@@ -102,9 +103,9 @@ CONFLICT_RTOL = 1e-7
 
 
 def slide(
-    v_user: object,
-    normals: object,
-    offsets: object | None = None,
+    v_user: ArrayLike,
+    normals: ArrayLike,
+    offsets: ArrayLike | None = None,
     *,
     method: str = "enumeration",
     solver: str | None = None,
@@ -144,14 +145,23 @@ def slide(
             answer = _project_gated(*unit, vl)
             if answer is not None:
                 return np.array(answer[0])
+    n = _length(v_user)  # so that no rows ([]) means no limitation on v_user
     return solve(
-        HalfSpaces(normals, offsets), v_user, method=method, solver=solver
+        HalfSpaces(normals, offsets, n=n), v_user, method=method, solver=solver
     ).velocity
+
+
+def _length(value: ArrayLike) -> int | None:
+    """``len(value)`` of a vector-like ``value``; ``None`` when it has none."""
+    try:
+        return len(value)  # type: ignore[arg-type]
+    except TypeError:
+        return None
 
 
 def solve(
     problem: HalfSpaces,
-    v_user: object,
+    v_user: ArrayLike,
     *,
     method: str = "enumeration",
     solver: str | None = None,

@@ -557,3 +557,9 @@ def test_an_empty_list_of_rows_needs_a_dimension(n):
 def test_n_is_ignored_when_the_rows_say_the_dimension():
     assert qpslide.HalfSpaces(np.zeros((0, 2)), n=3).n == 2
     assert qpslide.HalfSpaces([[1.0, 0.0]], n=7).n == 2
+
+
+@pytest.mark.parametrize("v_user", [[1.0, 2.0, 3.0], np.array([0.5, -1.0])])
+def test_an_empty_list_of_rows_is_no_rows(v_user):
+    np.testing.assert_array_equal(qpslide.slide(v_user, []), v_user)
+    np.testing.assert_array_equal(qpslide.slide(v_user, [], []), v_user)
