@@ -1,0 +1,33 @@
+"""See it: a live 3-D view of the robot, its limitations and the sliding, in a browser.
+
+Needs the ``viewer`` extra (``pip install 'qpslide[viewer]'``: viser, and pycollada
+for the JACO's COLLADA meshes).
+
+* :class:`Viewer` (:mod:`qpslide.viewer.viewer`): serves the page; call
+  ``viewer.update(q, step)`` after each ``controller.step``.
+* :class:`LiveSession` (:mod:`qpslide.viewer.live`): the controller run at 100 Hz,
+  driven from the page's controls (``qpslide view``).
+* :func:`replay`, :func:`configurations_from_path` and :func:`replay_trial`
+  (:mod:`qpslide.viewer.replay`): play recorded configurations, e.g. a trial of
+  the simulated experiment (``qpslide experiment --view``).
+* :mod:`qpslide.viewer.shapes`: the meshes drawn (numpy only).
+"""
+
+from qpslide.viewer.live import LiveSession
+from qpslide.viewer.replay import (
+    PathNotReachedError,
+    configurations_from_path,
+    replay,
+    replay_trial,
+)
+from qpslide.viewer.viewer import Viewer, ViewerNotInstalledError
+
+__all__ = [
+    "LiveSession",
+    "PathNotReachedError",
+    "Viewer",
+    "ViewerNotInstalledError",
+    "configurations_from_path",
+    "replay",
+    "replay_trial",
+]

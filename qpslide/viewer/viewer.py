@@ -1,0 +1,494 @@
+r"""The 3-D view: the robot, its capsules, the scene, and what each tick decided.
+
+:class:`Viewer` serves a page (viser: a web server with a WebGL client and GUI
+widgets, no internet access needed) showing
+
+* the robot's visual meshes (the URDF's, through
+  ``pinocchio.visualize.ViserVisualizer``) and its collision capsules
+  (translucent blue, toggled by :meth:`Viewer.show_capsules` or the page's
+  *capsules* checkbox);
+* every obstacle (grey) and zone (half-space: a translucent square of its
+  boundary plane; box zone: its edges) of the scene, and optionally the
+  obstacles the controller does not know (``unprotected``, near black) and way
+  points (green);
+* after :meth:`Viewer.update` with a :class:`~qpslide.controller.ControllerStep`:
+  the user's velocity :math:`v_u` (blue) and the sliding velocity :math:`v_m`
+  (green) as arrows at the end-effector point, drawn as the displacement in
+  :data:`ARROW_SECONDS`; every active limitation (a row tight at :math:`v_m`)
+  highlighted: its obstacle or zone face turns orange, the limitation's normal
+  :math:`n` (unit, from the obstacle toward the link) is drawn in red at the
+  witness point on the link, and the row's normal :math:`a` (the
+  end-effector direction the limitation forbids to go against,
+  :math:`a = (J_P J^{-1})^T n`) in dark red at the end-effector; and the
+  minimum clearance and the active labels as text (in the page's panel and
+  next to the hand).
+
+All positions are in the robot's base frame (z up), in metres.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+
+import numpy as np
+
+from qpslide.controller import ControllerStep
+from qpslide.errors import InvalidInputError, QPSlideError
+from qpslide.geometry import (
+    Box,
+    BoxZone,
+    ConvexPolyhedron,
+    Cylinder,
+    HalfSpaceZone,
+    Obstacle,
+    Sphere,
+    frame_from_z,
+)
+from qpslide.limitations.contact import contact_label
+from qpslide.robot import EE_FRAME, Robot
+from qpslide.scene import Scene
+from qpslide.viewer import shapes
+
+#: Velocity arrows are drawn as the displacement in this time [s].
+ARROW_SECONDS = 2.0
+#: Length [m] of the drawn unit normals.
+NORMAL_LENGTH = 0.12
+
+ROBOT_CAPSULE = (90, 140, 230)
+OBSTACLE = (170, 170, 180)
+ZONE = (150, 170, 200)
+UNPROTECTED = (35, 35, 35)
+WAYPOINT = (40, 170, 60)
+ACTIVE = (245, 120, 30)
+USER = (31, 119, 180)
+SLIDING = (44, 160, 44)
+NORMAL = (214, 39, 40)
+ROW = (120, 20, 20)
+
+
+class ViewerNotInstalledError(QPSlideError, ImportError):
+    """viser (the viewer's web server) is not installed."""
+
+    def __init__(self, error: ImportError) -> None:
+        super().__init__(
+            f"the viewer needs viser ({error}); install it with "
+            "`python3 -m pip install 'qpslide[viewer]'`"
+        )
+
+
+def _viser():  # type: ignore[no-untyped-def]
+    try:
+        import viser
+    except ImportError as error:
+        raise ViewerNotInstalledError(error) from error
+    return viser
+
+
+def _port(port: object) -> int:
+    if isinstance(port, bool) or not isinstance(port, int | np.integer):
+        raise InvalidInputError("port", f"expected a whole number, got {port!r}")
+    if not 0 <= port <= 65535:
+        raise InvalidInputError(
+            "port", f"expected 0 (any free port) ... 65535, got {port}"
+        )
+    return int(port)
+
+
+class Viewer:
+    """A browser view of a robot in its scene, updated tick by tick.
+
+    Args:
+        robot: The robot (its URDF's visual meshes are shown when
+            ``robot.urdf_path`` is set; its capsules always can be).
+        scene: The obstacles and zones the controller knows.
+        port: TCP port of the page; 0 picks a free one (see :attr:`url`).
+            viser takes the next free port when this one is taken.
+        host: Interface to serve on; the default serves this machine only
+            (``"0.0.0.0"`` serves the network).
+        unprotected: Obstacles the controller does not know, drawn near black.
+        waypoints: Points to mark, shape (W, 3) [m].
+        capsules: Show the capsules at start (else the visual meshes only).
+
+    Raises:
+        ViewerNotInstalledError: viser is not installed.
+        InvalidInputError: ``port`` is not in 0 ... 65535, or a wrong argument.
+
+    Call :meth:`close` when done (or use the viewer as a context manager).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene: Scene,
+        *,
+        port: int = 8080,
+        host: str = "127.0.0.1",
+        unprotected: Scene | None = None,
+        waypoints: Sequence[Sequence[float]] | np.ndarray = (),
+        capsules: bool = False,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidInputError("robot", "expected a qpslide Robot")
+        if not isinstance(scene, Scene):
+            raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
+        viser = _viser()
+        self.robot, self.scene = robot, scene
+        self._lock = threading.RLock()
+        self.server = viser.ViserServer(host=host, port=_port(port), verbose=False)
+        self.server.scene.set_up_direction("+z")
+        camera = self.server.initial_camera
+        camera.position, camera.look_at = (1.35, 0.55, 1.15), (0.0, -0.35, 0.3)
+        self._visualizer = self._load_visuals()
+        self._model = self._visualizer.model
+        self._data = self._visualizer.data
+        self._ee_frame = self._model.getFrameId(EE_FRAME)
+        self._capsules = self._add_capsules(capsules)
+        self._nodes: dict[str, list] = {}  # item or face name -> scene handles
+        self._base_colour: dict[str, tuple[int, int, int]] = {}
+        for item in scene:
+            self._add_item(item)
+        for obstacle in (unprotected or Scene()).obstacles:
+            self._add_obstacle(obstacle, "unprotected", UNPROTECTED, 1.0)
+        for k, point in enumerate(np.asarray(waypoints, dtype=float).reshape(-1, 3)):
+            self.server.scene.add_icosphere(
+                f"/waypoints/W{k + 1}", radius=0.015, color=WAYPOINT, position=point
+            )
+            self.server.scene.add_label(
+                f"/waypoints/W{k + 1}/label", f"W{k + 1}", position=(0.0, 0.0, 0.03)
+            )
+        self._add_overlays()
+        self._highlighted: set[str] = set()
+        self.q = robot.home.copy()
+        self.update(self.q)
+
+    # --- building the scene -------------------------------------------------
+
+    def _load_visuals(self):  # type: ignore[no-untyped-def]
+        import pinocchio as pin
+        from pinocchio.visualize import ViserVisualizer
+
+        visual = pin.GeometryModel()
+        if self.robot.urdf_path is not None:
+            visual = pin.buildGeomFromUrdf(
+                self.robot.model,
+                str(self.robot.urdf_path),
+                pin.GeometryType.VISUAL,
+                package_dirs=self.robot.package_dirs,
+            )
+        visualizer = ViserVisualizer(self.robot.model, pin.GeometryModel(), visual)
+        visualizer.initViewer(viewer=self.server)
+        visualizer.loadViewerModel(rootNodeName="/robot")
+        return visualizer
+
+    def _add_capsules(self, visible: bool) -> list[tuple[int, object]]:
+        joints = {f.name: int(f.parentJoint) for f in self._model.frames}
+        joints.update({n: j for j, n in enumerate(self._model.names)})
+        self._capsule_root = self.server.scene.add_frame(
+            "/capsules", show_axes=False, visible=visible
+        )
+        nodes = []
+        for capsule in self.robot.capsules:
+            vertices, faces = shapes.capsule_mesh(
+                capsule.p0, capsule.p1, capsule.radius
+            )
+            handle = self.server.scene.add_mesh_simple(
+                f"/capsules/{capsule.name}",
+                vertices,
+                faces,
+                color=ROBOT_CAPSULE,
+                opacity=0.35,
+            )
+            nodes.append((joints[capsule.name], handle))
+        return nodes
+
+    def _add_item(self, item: Obstacle | object) -> None:
+        if isinstance(item, Obstacle):
+            self._add_obstacle(item, "scene", OBSTACLE, 0.6)
+        elif isinstance(item, HalfSpaceZone):
+            quaternion, centre = shapes.half_space_square(item)
+            side = 2.0 * shapes.HALF_SPACE_HALF_SIDE
+            handle = self.server.scene.add_box(
+                f"/scene/{item.name}",
+                dimensions=(side, side, 0.002),
+                color=ZONE,
+                opacity=0.3,
+                wxyz=quaternion,
+                position=centre,
+            )
+            self._register(item.face_names[0], handle, ZONE)
+        elif isinstance(item, BoxZone):
+            self.server.scene.add_line_segments(
+                f"/scene/{item.name}/edges",
+                shapes.box_edges(item.center, item.size, item.rotation),
+                colors=ZONE,
+                line_width=2.0,
+            )
+            for k, face in enumerate(item.face_names):
+                vertices, faces = shapes.box_face(
+                    item.center, item.size, item.rotation, k
+                )
+                handle = self.server.scene.add_mesh_simple(
+                    f"/scene/{item.name}/face{k}",
+                    vertices,
+                    faces,
+                    color=ACTIVE,
+                    opacity=0.3,
+                    side="double",
+                    visible=False,
+                )
+                self._register(face, handle, None)
+
+    def _add_obstacle(
+        self, item: Obstacle, root: str, colour: tuple[int, int, int], opacity: float
+    ) -> None:
+        add, name = self.server.scene, f"/{root}/{item.name}"
+        if isinstance(item, Box):
+            handle = add.add_box(
+                name,
+                dimensions=tuple(item.size),
+                color=colour,
+                opacity=opacity,
+                wxyz=shapes.wxyz(item.rotation),
+                position=item.center,
+            )
+        elif isinstance(item, Sphere):
+            handle = add.add_icosphere(
+                name, radius=item.radius, color=colour, position=item.center
+            )
+        elif isinstance(item, Cylinder):
+            handle = add.add_cylinder(
+                name,
+                radius=item.radius,
+                height=item.height,
+                color=colour,
+                opacity=opacity,
+                wxyz=shapes.wxyz(frame_from_z(item.axis)),
+                position=item.center,
+            )
+        elif isinstance(item, ConvexPolyhedron):
+            vertices, faces = shapes.hull_mesh(item.vertices)
+            handle = add.add_mesh_simple(
+                name, vertices, faces, color=colour, opacity=opacity, flat_shading=True
+            )
+        else:  # an Obstacle subclass this viewer does not know: its bounding ball
+            handle = add.add_icosphere(
+                name,
+                radius=item.bounding_radius,
+                color=colour,
+                opacity=0.3,
+                position=item.bounding_center,
+            )
+        if root == "scene":
+            self._register(item.name, handle, colour)
+
+    def _register(self, label: str, handle: object, colour: object) -> None:
+        self._nodes.setdefault(label, []).append(handle)
+        self._base_colour[label] = colour  # type: ignore[assignment]
+
+    def _add_overlays(self) -> None:
+        scene = self.server.scene
+        none = np.zeros((1, 2, 3))
+        none[0, 1, 2] = 1e-3
+        self._arrows = {
+            name: scene.add_arrows(
+                f"/tick/{name}",
+                none,
+                colors=colour,
+                shaft_radius=0.006,
+                head_radius=0.014,
+                head_length=0.03,
+                visible=False,
+            )
+            for name, colour in (("v_user", USER), ("v_sliding", SLIDING))
+        }
+        self._normals = {}
+        for name, colour in (("normals", NORMAL), ("rows", ROW)):
+            self._normals[name] = (colour, None)
+        self._label = scene.add_label(
+            "/tick/text", "", position=(0.0, 0.0, 0.0), anchor="bottom-left"
+        )
+        self.capsules_checkbox = self.server.gui.add_checkbox(
+            "capsules", initial_value=bool(self._capsule_root.visible)
+        )
+        self.capsules_checkbox.on_update(
+            lambda _: self.show_capsules(self.capsules_checkbox.value)
+        )
+        self.status = self.server.gui.add_markdown("")
+
+    # --- per tick -----------------------------------------------------------
+
+    @property
+    def url(self) -> str:
+        """Address of the page, ``http://host:port`` (the port actually bound)."""
+        host = self.server.get_host()
+        host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{host}:{self.server.get_port()}"
+
+    @property
+    def hand(self) -> np.ndarray:
+        """End-effector point of the configuration shown, world, shape (3,) [m]."""
+        with self._lock:
+            return self._data.oMf[self._ee_frame].translation.copy()
+
+    def show_capsules(self, visible: bool) -> None:
+        """Show or hide the robot's collision capsules."""
+        with self._lock:
+            self._capsule_root.visible = bool(visible)
+            if self.capsules_checkbox.value != bool(visible):
+                self.capsules_checkbox.value = bool(visible)
+
+    def show_path(self, path: np.ndarray, name: str = "path") -> None:
+        """Draw a polyline through ``path`` (shape (T, 3) [m], T >= 2), in green."""
+        points = np.asarray(path, dtype=float).reshape(-1, 3)
+        if len(points) < 2:
+            raise InvalidInputError("path", "expected at least 2 points")
+        with self._lock:
+            self.server.scene.add_line_segments(
+                f"/paths/{name}",
+                np.stack([points[:-1], points[1:]], axis=1),
+                colors=SLIDING,
+                line_width=2.0,
+            )
+
+    def show_robot(self, visible: bool) -> None:
+        """Show or hide the robot's visual meshes."""
+        with self._lock:
+            self._visualizer.displayVisuals(bool(visible))
+
+    def update(self, q: np.ndarray, step: ControllerStep | None = None) -> None:
+        """Show configuration ``q`` and, if given, what the tick ``step`` decided.
+
+        Args:
+            q: Configuration, shape (nq,) (the one ``step`` was computed at).
+            step: The :meth:`SlidingController.step
+                <qpslide.controller.SlidingController.step>` result at ``q``;
+                ``None`` hides the arrows, highlights and text.
+
+        Raises:
+            ConfigurationError: ``q`` is not a valid configuration of the robot.
+            InvalidInputError: ``step`` is not a ControllerStep.
+        """
+        q = self.robot.check_configuration(q)
+        if step is not None and not isinstance(step, ControllerStep):
+            raise InvalidInputError("step", "expected a ControllerStep or None")
+        import pinocchio as pin
+
+        with self._lock:
+            self.q = q.copy()
+            self._visualizer.display(q)
+            pin.updateFramePlacement(self._model, self._data, self._ee_frame)
+            for joint, handle in self._capsules:
+                placement = self._data.oMi[joint]
+                handle.position = placement.translation
+                handle.wxyz = shapes.wxyz(placement.rotation)
+            self._show_step(step)
+
+    def _show_step(self, step: ControllerStep | None) -> None:
+        hand = self._data.oMf[self._ee_frame].translation.copy()
+        active = () if step is None else step.active
+        self._set_arrow("v_user", hand, None if step is None else step.v_user)
+        self._set_arrow("v_sliding", hand, None if step is None else step.velocity)
+        witnesses, highlighted = [], set()
+        labels = set(active)
+        for p in () if step is None else step.proximities:
+            label = contact_label(p.kind, p.link, p.other)
+            if label in labels:
+                witnesses.append((p.point, p.normal, label))
+                if p.kind != "self":
+                    highlighted.add(p.other)
+        self._highlight(highlighted)
+        normals = [(w, w + NORMAL_LENGTH * n) for w, n, _ in witnesses]
+        rows = []
+        if step is not None:
+            problem = step.problem
+            for label in active:
+                a = problem.unit_normals[problem.labels.index(label)]
+                rows.append((hand, hand + NORMAL_LENGTH * a))
+        self._set_segments("normals", normals)
+        self._set_segments("rows", rows)
+        self._label.position = hand + np.array([0.03, 0.0, 0.03])
+        self._label.text = _short_status(step)
+        self.status.content = _status(step)
+
+    def _set_arrow(self, name: str, hand: np.ndarray, v: np.ndarray | None) -> None:
+        handle = self._arrows[name]
+        if v is None or float(np.linalg.norm(v)) < 1e-6:
+            handle.visible = False
+            return
+        handle.points = np.array([[hand, hand + ARROW_SECONDS * np.asarray(v)]])
+        handle.visible = True
+
+    def _set_segments(self, name: str, segments: list) -> None:
+        colour, handle = self._normals[name]
+        if not segments:
+            if handle is not None:
+                handle.visible = False
+            return
+        points = np.array(segments, dtype=float).reshape(-1, 2, 3)
+        if handle is None or len(handle.points) != len(points):
+            if handle is not None:
+                handle.remove()
+            handle = self.server.scene.add_arrows(
+                f"/tick/{name}",
+                points,
+                colors=colour,
+                shaft_radius=0.004,
+                head_radius=0.01,
+                head_length=0.025,
+            )
+            self._normals[name] = (colour, handle)
+        else:
+            handle.points = points
+            handle.visible = True
+
+    def _highlight(self, names: set[str]) -> None:
+        for name in self._highlighted ^ names:
+            on = name in names
+            for handle in self._nodes.get(name, ()):
+                base = self._base_colour[name]
+                if base is None:  # a box-zone face: shown only when active
+                    handle.visible = on
+                else:
+                    handle.color = ACTIVE if on else base
+        self._highlighted = set(names) & set(self._nodes)
+
+    def close(self) -> None:
+        """Stop the server (idempotent)."""
+        with self._lock:
+            if getattr(self, "_closed", False):
+                return
+            self._closed = True
+            self.server.stop()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+def _short_status(step: ControllerStep | None) -> str:
+    """The text next to the hand: min clearance and active labels, if any."""
+    if step is None or math.isinf(step.min_clearance):
+        return ""
+    return "\n".join([f"{1000.0 * step.min_clearance:.1f} mm", *step.active])
+
+
+def _status(step: ControllerStep | None) -> str:
+    """The text shown: min clearance, speeds and active labels (markdown)."""
+    if step is None:
+        return ""
+    clearance = (
+        "none within detection distance"
+        if math.isinf(step.min_clearance)
+        else f"{1000.0 * step.min_clearance:.1f} mm"
+    )
+    lines = [
+        f"**min clearance** {clearance}",
+        f"**|v_u|** {np.linalg.norm(step.v_user):.3f} m/s, "
+        f"**|v_m|** {np.linalg.norm(step.velocity):.3f} m/s",
+        "**active** " + (", ".join(step.active) if step.active else "none"),
+    ]
+    return "  \n".join(lines)
