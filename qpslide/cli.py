@@ -188,6 +188,8 @@ def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
     Returns:
         The exit status, 0.
     """
+    if args.view:
+        return view_trial(args, out)
     from qpslide.experiment import figures
     from qpslide.experiment.runner import run_experiment, summarise, table, write_json
     from qpslide.experiment.task import default_task
@@ -294,6 +296,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         help="also write every trial's metrics and the summary to this file",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_view_flag(parser)
     parser.set_defaults(run=experiment, check=lambda a: _check_experiment(parser, a))
 
 
@@ -365,6 +368,79 @@ def _whole_number(
     return parse
 
 
+# --- the 3-D viewer: `qpslide view` and `qpslide experiment --view` -----------
+
+
+def _add_view(sub: argparse._SubParsersAction) -> None:
+    from qpslide.viewer.app import SCENES, available_robots
+
+    parser = sub.add_parser(
+        "view",
+        help="a live 3-D view in the browser: drive the hand, watch it slide",
+        description=(
+            "Serve a page (the viewer extra: pip install 'qpslide[viewer]') showing\n"
+            "the robot, its capsules and the scene, with the controller running\n"
+            "live at 100 Hz: the page's direction buttons or drag handle, speed\n"
+            "slider, activation and reset drive the user's velocity. Ctrl-C stops."
+        ),
+        formatter_class=_Formatter,
+    )
+    parser.add_argument(
+        "--robot",
+        choices=tuple(available_robots()),
+        default="jaco3",
+        help="the robot (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--scene",
+        choices=tuple(SCENES),
+        default="experiment",
+        help="the experiment's task, the README's block, or nothing "
+        "(default: %(default)s)",
+    )
+    parser.add_argument(
+        "--port",
+        type=_whole_number("--port", 0, 65535),
+        default=8080,
+        metavar="N",
+        help="TCP port of the page, 0 for any free one (default: %(default)s)",
+    )
+    parser.set_defaults(run=view)
+
+
+def _add_view_flag(parser: argparse.ArgumentParser) -> None:
+    """``experiment``'s ``--view`` and ``--port``."""
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="instead, replay one trial in the 3-D viewer: the first --condition "
+        "(default slide), --operator full unless divided, --seed",
+    )
+    parser.add_argument(
+        "--port",
+        type=_whole_number("--port", 0, 65535),
+        default=8080,
+        metavar="N",
+        help="the viewer's TCP port with --view (default: %(default)s)",
+    )
+
+
+def view(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """Serve the live 3-D view until Ctrl-C."""
+    from qpslide.viewer.app import serve_live
+
+    return serve_live(args.robot, args.scene, args.port, out or sys.stdout)
+
+
+def view_trial(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """Replay one trial of the experiment in the 3-D viewer until Ctrl-C."""
+    from qpslide.viewer.app import serve_trial
+
+    condition = args.condition[0] if args.condition else "slide"
+    operator = "full" if args.operator == "all" else args.operator
+    return serve_trial(condition, operator, args.seed, args.port, out or sys.stdout)
+
+
 # --- the command --------------------------------------------------------------
 
 #: The subcommands, in the order of ``qpslide --help``.
@@ -372,6 +448,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     _add_experiment,
     _add_demo,
     _add_solvers,
+    _add_view,
 )
 
 

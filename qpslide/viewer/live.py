@@ -103,6 +103,7 @@ class LiveSession:
         self.last_step = None
         self._axis = np.zeros(3)  # unit direction of the buttons, or 0
         self._dragging = False
+        self._still = False
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._running = threading.Event()
@@ -133,8 +134,7 @@ class LiveSession:
             disable_rotations=True,
             position=self.viewer.hand,
         )
-        self.handle.on_drag_start(lambda _: self._drag(True))
-        self.handle.on_drag_end(lambda _: self._drag(False))
+        self.handle.on_update(self._on_handle)
 
     def set_direction(self, name: str | None) -> None:
         """Drive along a button's axis (``"+x"`` ...), or stop (``None``)."""
@@ -150,9 +150,15 @@ class LiveSession:
             self.q = self.start_q.copy()
             self._axis = np.zeros(3)
             self.last_step = None
+            self._still = False
             self.message.content = ""
         self.viewer.update(self.q)
         self.handle.position = self.viewer.hand
+
+    def _on_handle(self, event: object) -> None:
+        phase = getattr(event, "phase", None)
+        if phase in ("start", "end"):
+            self._drag(phase == "start")
 
     def _drag(self, on: bool) -> None:
         with self._lock:
@@ -187,13 +193,19 @@ class LiveSession:
             self.set_direction(None)
             self.message.content = f"**stopped**: {error}"
             return
-        q = robot.integrate(q, step.qdot, DT)
+        q_next = robot.integrate(q, step.qdot, DT)
         with self._lock:
-            self.q, self.last_step = q, step
+            if self.q is not q:  # reset while this tick ran: keep the reset
+                return
+            self.q, self.last_step = q_next, step
             self.ticks += 1
-            draw = self.ticks % RENDER_EVERY == 0
+            # a still arm with nothing commanded is drawn once, not every tick
+            still = not v_u.any() and np.array_equal(q, q_next)
+            draw = self.ticks % RENDER_EVERY == 0 and not (still and self._still)
+            if draw:
+                self._still = still  # True once the still arm has been drawn
         if draw:
-            self.viewer.update(q, step)
+            self.viewer.update(q, step)  # the configuration step was computed at
             if not self._dragging:
                 self.handle.position = self.viewer.hand
 

@@ -10,6 +10,7 @@ and :func:`replay_trial` runs one trial of the experiment and returns what
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
 
@@ -90,6 +91,7 @@ def replay(
     dt: float = 0.01,
     speed: float = 1.0,
     realtime: bool = True,
+    stop: threading.Event | None = None,
 ) -> int:
     """Show ``configurations`` one after the other, each ``dt / speed`` seconds.
 
@@ -101,9 +103,10 @@ def replay(
         dt: The recording's tick [s] > 0.
         speed: Playback speed factor > 0 (2 = twice as fast).
         realtime: ``False`` shows them as fast as possible (tests, recordings).
+        stop: Set it (from another thread) to end the replay early.
 
     Returns:
-        The number of configurations shown.
+        The number of configurations shown (fewer if ``stop`` was set).
 
     Raises:
         InvalidInputError: ``steps`` of another length, ``dt`` or ``speed`` not > 0.
@@ -121,6 +124,8 @@ def replay(
     period = dt / speed
     next_time = time.perf_counter()
     for k, q in enumerate(configurations):
+        if stop is not None and stop.is_set():
+            return k
         viewer.update(q, None if steps is None else steps[k])
         if realtime:
             next_time += period

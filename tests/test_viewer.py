@@ -1,0 +1,477 @@
+"""The 3-D viewer: its meshes, its page, the live controls, the replay, the CLI.
+
+viser is part of the ``test`` extra: without it these tests FAIL (they never
+skip). The browser test needs Debian's ``chromium``: without it, it is skipped
+locally and fails in CI (environment variable ``CI`` set), where ``.ci/run``
+installs it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import qpslide
+from qpslide.robots import jaco3
+from qpslide.viewer import shapes
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _require_viser() -> None:
+    try:
+        importlib.import_module("viser")
+    except ImportError as err:
+        pytest.fail(
+            f"viser is needed by the viewer ({err}); install the test extra: "
+            "python3 -m pip install '.[test]'",
+            pytrace=False,
+        )
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return jaco3()
+
+
+@pytest.fixture
+def viewer_factory(robot):
+    _require_viser()
+    from qpslide.viewer import Viewer
+
+    made = []
+
+    def make(scene=None, **kwargs):
+        viewer = Viewer(robot, scene or qpslide.Scene(), port=0, **kwargs)
+        made.append(viewer)
+        return viewer
+
+    yield make
+    for viewer in made:
+        viewer.close()
+
+
+def _block_scene():
+    return qpslide.Scene(
+        [
+            qpslide.Box(center=(0.2, -0.6, 0.25), size=(0.2, 0.3, 0.4), name="block"),
+            qpslide.HalfSpaceZone(point=(0, 0, 0.05), normal=(0, 0, 1), name="table"),
+        ]
+    )
+
+
+# --- meshes (numpy only) -------------------------------------------------------
+
+
+def _closest_on_segment(x, p0, p1):
+    t = np.clip((x - p0) @ (p1 - p0) / ((p1 - p0) @ (p1 - p0)), 0.0, 1.0)
+    return p0 + t[..., None] * (p1 - p0)
+
+
+def test_capsule_mesh_lies_on_the_capsule_and_faces_outward():
+    p0, p1, r = np.array([0.1, -0.2, 0.3]), np.array([0.3, 0.1, 0.2]), 0.05
+    vertices, faces = shapes.capsule_mesh(p0, p1, r)
+    distance = np.linalg.norm(vertices - _closest_on_segment(vertices, p0, p1), axis=1)
+    np.testing.assert_allclose(distance, r, atol=1e-12)
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    normals = np.cross(b - a, c - a)
+    centres = (a + b + c) / 3
+    outward = np.einsum(
+        "ij,ij->i", normals, centres - _closest_on_segment(centres, p0, p1)
+    )
+    assert (outward > 0).all()
+    # both ends are reached: the poles lie on the axis beyond p0 and p1
+    axis = (p1 - p0) / np.linalg.norm(p1 - p0)
+    reach = (vertices - p0) @ axis
+    assert reach.min() == pytest.approx(-r) and reach.max() == pytest.approx(
+        np.linalg.norm(p1 - p0) + r
+    )
+
+
+def test_hull_mesh_is_the_prism_with_outward_faces():
+    from qpslide.experiment.task import default_task
+
+    prism = default_task().protected["prism"]
+    vertices, faces = shapes.hull_mesh(prism.vertices)
+    assert len(vertices) == 6 and len(faces) == 8  # 2 triangles + 3 rectangles
+    centre = vertices.mean(axis=0)
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    normals = np.cross(b - a, c - a)
+    assert (np.einsum("ij,ij->i", normals, a - centre) > 0).all()
+
+
+def test_box_edges_and_faces_match_the_box():
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    centre, size = np.array([1.0, 2.0, 3.0]), np.array([0.2, 0.4, 0.6])
+    edges = shapes.box_edges(centre, size, rotation)
+    lengths = np.sort(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1))
+    np.testing.assert_allclose(lengths, np.repeat(np.sort(size), 4))
+    zone = qpslide.BoxZone(center=centre, size=size, rotation=rotation, name="room")
+    for k in range(6):
+        corners, _ = shapes.box_face(centre, size, rotation, k)
+        # the face lies in the zone's face plane k: n . x = o
+        np.testing.assert_allclose(corners @ zone.normals[k], zone.offsets[k])
+
+
+def test_half_space_square_lies_in_the_plane():
+    zone = qpslide.HalfSpaceZone(point=(0.3, 0.2, 0.05), normal=(0, 0, 1), name="t")
+    quaternion, centre = shapes.half_space_square(zone)
+    np.testing.assert_allclose(centre, (0.0, 0.0, 0.05))
+    np.testing.assert_allclose(np.abs(quaternion), (1.0, 0.0, 0.0, 0.0), atol=1e-12)
+
+
+# --- the page -----------------------------------------------------------------
+
+
+def test_port_zero_serves_the_page_on_a_free_port(viewer_factory):
+    viewer = viewer_factory()
+    port = int(viewer.url.rsplit(":", 1)[1])
+    assert port > 0
+    with urllib.request.urlopen(viewer.url, timeout=10) as response:
+        page = response.read().decode("utf-8", "replace")
+    assert "<html" in page.lower()
+
+
+def test_bad_port_is_refused(robot):
+    _require_viser()
+    from qpslide.viewer import Viewer
+
+    with pytest.raises(qpslide.InvalidInputError, match="port"):
+        Viewer(robot, qpslide.Scene(), port=70000)
+
+
+def test_update_draws_the_tick_and_highlights_the_active_limitation(
+    robot, viewer_factory
+):
+    from qpslide.viewer import viewer as module
+
+    scene = _block_scene()
+    viewer = viewer_factory(scene)
+    controller = qpslide.SlidingController(
+        robot, scene, activation="damper", ignore=[("j2s6s200_link_base", "*")]
+    )
+    q = robot.home
+    for _ in range(300):  # the README's run: down and sideways onto the block
+        step = controller.step(q, [0.05, 0.0, -0.1], dt=0.01)
+        q = robot.integrate(q, step.qdot, 0.01)
+    step = controller.step(q, [0.05, 0.0, -0.1], dt=0.01)
+    assert "obstacle block @ j2s6s200_link_6" in step.active
+    viewer.update(q, step)
+    hand = robot.end_effector_position(q)
+    np.testing.assert_allclose(viewer.hand, hand, atol=1e-12)
+    block = viewer._nodes["block"][0]
+    assert tuple(block.color) == module.ACTIVE
+    assert tuple(viewer._nodes["table"][0].color) == module.ZONE  # not active
+    user, sliding = viewer._arrows["v_user"], viewer._arrows["v_sliding"]
+    assert user.visible and sliding.visible
+    np.testing.assert_allclose(
+        sliding.points[0],
+        [hand, hand + module.ARROW_SECONDS * step.velocity],
+        atol=1e-6,
+    )
+    normals = viewer._normals["normals"][1].points
+    record = next(
+        p for p in step.proximities if p.other == "block" and p.link.endswith("link_6")
+    )
+    np.testing.assert_allclose(normals[0, 0], record.point, atol=1e-6)
+    np.testing.assert_allclose(
+        normals[0, 1] - normals[0, 0], module.NORMAL_LENGTH * record.normal, atol=1e-6
+    )
+    assert f"{1000 * step.min_clearance:.1f} mm" in viewer.status.content
+    assert "obstacle block @ j2s6s200_link_6" in viewer.status.content
+    viewer.update(q)  # no step: nothing highlighted, no arrows
+    assert tuple(block.color) == module.OBSTACLE
+    assert not user.visible and not sliding.visible
+    assert viewer.status.content == ""
+
+
+def test_capsules_toggle(viewer_factory):
+    viewer = viewer_factory()
+    assert not viewer._capsule_root.visible
+    viewer.capsules_checkbox.value = True  # what a click in the page does
+    assert viewer._capsule_root.visible
+    viewer.show_capsules(False)
+    assert not viewer._capsule_root.visible and not viewer.capsules_checkbox.value
+
+
+# --- driving the arm from the page's controls -----------------------------------
+
+
+def _ticks(session, n):
+    for _ in range(n):
+        session.tick()
+
+
+def test_gui_controls_drive_the_arm(robot, viewer_factory):
+    from qpslide.viewer import LiveSession
+
+    session = LiveSession(viewer_factory())
+    start = robot.end_effector_position(session.q)
+    session.direction.value = "+x"  # a click on the "+x" button
+    _ticks(session, 30)
+    moved = robot.end_effector_position(session.q) - start
+    np.testing.assert_allclose(moved, [30 * 0.01 * 0.1, 0.0, 0.0], atol=1e-4)
+    # the page shows the arm where the last tick was computed (one tick back)
+    np.testing.assert_allclose(session.viewer.hand, start + moved * 29 / 30, atol=1e-5)
+    session.speed.value = 0.2
+    session.direction.value = "-z"
+    before = robot.end_effector_position(session.q)
+    _ticks(session, 30)
+    moved = robot.end_effector_position(session.q) - before
+    np.testing.assert_allclose(moved, [0.0, 0.0, -30 * 0.01 * 0.2], atol=5e-4)  # Euler
+    session.stop_button.value = True  # a click on "stop"
+    still = session.q.copy()
+    _ticks(session, 5)
+    np.testing.assert_array_equal(session.q, still)
+    session.reset_button.value = True
+    np.testing.assert_array_equal(session.q, robot.home)
+    np.testing.assert_allclose(session.viewer.hand, start, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("activation", "low", "high"),
+    # paper: stops once within d_i = 0.05 m (one 2.5 mm tick late at most);
+    # damper: slows down to d_s = 0.01 m
+    [("paper", 0.0475, 0.05), ("damper", 0.009, 0.012)],
+)
+def test_activation_control_selects_the_controller(
+    robot, viewer_factory, activation, low, high
+):
+    """Down onto the table at 0.25 m/s: where the hand stops tells the mode."""
+    from qpslide.viewer import LiveSession
+
+    scene = qpslide.Scene(
+        [qpslide.HalfSpaceZone(point=(0, 0, 0.05), normal=(0, 0, 1), name="table")]
+    )
+    session = LiveSession(
+        viewer_factory(scene),
+        activation="paper" if activation == "damper" else "damper",
+        ignore=[("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table")],
+    )
+    session.activation.value = activation  # the page's dropdown
+    session.speed.value = 0.25
+    session.direction.value = "-z"
+    _ticks(session, 400)
+    clearance = session.last_step.min_clearance
+    assert low <= clearance <= high
+    assert "zone table" in " ".join(session.last_step.active)
+
+
+def test_live_loop_runs_in_the_background(viewer_factory):
+    from qpslide.viewer import LiveSession
+
+    session = LiveSession(viewer_factory())
+    session.direction.value = "+y"
+    session.start()
+    deadline = time.monotonic() + 30.0
+    try:
+        while session.ticks < 20 and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        session.stop()
+    assert session.ticks >= 20
+    ticks = session.ticks
+    time.sleep(0.1)
+    assert session.ticks == ticks  # stopped
+
+
+# --- replay --------------------------------------------------------------------
+
+
+def test_configurations_from_path_recover_a_rollout(robot):
+    from qpslide.viewer import configurations_from_path
+
+    controller = qpslide.SlidingController(robot, _block_scene())
+    qs, _ = controller.rollout(robot.home, [0.05, 0.03, -0.1], 0.01, 200)
+    path = np.array([robot.end_effector_position(q) for q in qs])
+    recovered = configurations_from_path(robot, path, qs[0])
+    np.testing.assert_allclose(
+        [robot.angles(q) for q in recovered], [robot.angles(q) for q in qs], atol=1e-5
+    )
+
+
+def test_configurations_from_path_refuses_a_jump(robot):
+    from qpslide.viewer import PathNotReachedError, configurations_from_path
+
+    path = np.array([robot.end_effector_position(robot.home), [5.0, 0.0, 0.0]])
+    with pytest.raises(PathNotReachedError, match="point 1"):
+        configurations_from_path(robot, path, robot.home)
+
+
+def test_replay_shows_every_configuration(robot, viewer_factory):
+    from qpslide.viewer import replay
+
+    scene = _block_scene()
+    viewer = viewer_factory(scene)
+    controller = qpslide.SlidingController(robot, scene)
+    qs, ticks = controller.rollout(robot.home, [0.05, 0.0, -0.1], 0.01, 50)
+    shown = []
+    original = viewer.update
+    viewer.update = lambda q, step=None: (shown.append(q), original(q, step))
+    assert replay(viewer, qs[:-1], ticks, dt=0.01, realtime=False) == 50
+    np.testing.assert_array_equal(np.array(shown), qs[:-1])
+    np.testing.assert_allclose(viewer.q, qs[-2])
+    with pytest.raises(qpslide.InvalidInputError, match="steps"):
+        replay(viewer, qs, ticks, realtime=False)
+    stop = threading.Event()
+    stop.set()
+    assert replay(viewer, qs, stop=stop) == 0
+
+
+# --- the command line ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["view", "--robot", "kuka"], "invalid choice: 'kuka'"),
+        (["view", "--scene", "kitchen"], "invalid choice: 'kitchen'"),
+        (["view", "--port", "70000"], "65535"),
+    ],
+)
+def test_view_refuses_what_does_not_exist(argv, message, capsys):
+    from qpslide.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_view_refuses_an_arm_the_controller_cannot_drive(capsys):
+    from qpslide.cli import main
+
+    assert main(["view", "--robot", "ur5", "--port", "0"]) == 1
+    assert "ur5 has 6 joints" in capsys.readouterr().err
+
+
+# --- in a real browser --------------------------------------------------------------
+
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1200,800",
+    "--virtual-time-budget=8000",
+)
+#: Where the arm is drawn at home by the viewer's initial camera, in pixels of
+#: the 1200 x 800 screenshot (x0, x1, y0, y1): clear of the page's panel (top
+#: right) and of the software-rendering notice (top left).
+ROBOT_REGION = (300, 850, 180, 780)
+#: Seconds one Chromium run may take, and how many runs a screenshot may need.
+SCREENSHOT_TIMEOUT = 90
+SCREENSHOT_ATTEMPTS = 3
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    path = shutil.which("chromium")
+    if path is None:
+        message = "Debian's chromium is not installed (apt-get install chromium)"
+        if os.environ.get("CI"):
+            pytest.fail(f"{message}: CI must run the browser test", pytrace=False)
+        pytest.skip(message)
+    return path
+
+
+def _screenshot(chromium, url, tmp_path, name):
+    """A screenshot of ``url`` in headless Chromium, RGB floats (800, 1200, 3).
+
+    Measured here (Chromium 156, software WebGL, a loaded 2-core machine): a
+    screenshot takes 12-35 s, and about one start in five never writes it (it
+    renders, then stalls); so each attempt gets ``SCREENSHOT_TIMEOUT`` and a
+    fresh profile, ``SCREENSHOT_ATTEMPTS`` times.
+    """
+    import matplotlib.image
+
+    out = tmp_path / f"{name}.png"
+    for attempt in range(SCREENSHOT_ATTEMPTS):
+        profile = tmp_path / f"profile-{name}-{attempt}"
+        command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}"]
+        try:
+            subprocess.run(
+                [*command, f"--screenshot={out}", url],
+                capture_output=True,
+                timeout=SCREENSHOT_TIMEOUT,
+                check=False,
+            )
+        except subprocess.TimeoutExpired:
+            continue
+        if out.is_file():
+            return matplotlib.image.imread(out)[:, :, :3]
+    pytest.fail(f"chromium took no screenshot of {url} in {SCREENSHOT_ATTEMPTS} tries")
+
+
+def _robot_pixels(image):
+    """Grey (unsaturated, not white) pixels of ROBOT_REGION: the JACO's meshes."""
+    x0, x1, y0, y1 = ROBOT_REGION
+    region = image[y0:y1, x0:x1]
+    grey = (region.max(axis=2) - region.min(axis=2) < 0.08) & (
+        region.mean(axis=2) < 0.8
+    )
+    return int(grey.sum())
+
+
+def _start_view(tmp_path):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        filter(None, [str(ROOT), env.get("PYTHONPATH")])
+    )
+    log = open(tmp_path / "view.log", "w+")  # closed by the caller
+    process = subprocess.Popen(
+        [sys.executable, "-m", "qpslide.cli", "view", "--scene", "none", "--port", "0"],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        env=env,
+        cwd=tmp_path,
+    )
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and process.poll() is None:
+        text = (tmp_path / "view.log").read_text()
+        for line in text.splitlines():
+            if line.startswith("qpslide view:") and "http://" in line:
+                url = line.split(" at ", 1)[1].split()[0]
+                return process, log, url
+        time.sleep(0.2)
+    process.kill()
+    pytest.fail(
+        "qpslide view did not report its address:\n"
+        + (tmp_path / "view.log").read_text()
+    )
+
+
+def test_qpslide_view_draws_the_robot_in_chromium(chromium, robot, tmp_path):
+    """``qpslide view`` in a real browser: the arm is drawn, not a blank page."""
+    _require_viser()
+    from qpslide.viewer import Viewer
+
+    process, log, url = _start_view(tmp_path)
+    try:
+        with_robot = _screenshot(chromium, url, tmp_path, "view")
+    finally:
+        process.terminate()
+        code = process.wait(timeout=30)
+        log.close()
+    assert code == 0, (tmp_path / "view.log").read_text()
+    # the same page and camera without the robot
+    with Viewer(robot, qpslide.Scene(), port=0) as empty:
+        empty.show_robot(False)
+        without_robot = _screenshot(chromium, empty.url, tmp_path, "empty")
+    drawn, background = _robot_pixels(with_robot), _robot_pixels(without_robot)
+    assert drawn > 3000, f"only {drawn} robot-coloured pixels: is the page blank?"
+    assert background < 0.05 * drawn, (drawn, background)
