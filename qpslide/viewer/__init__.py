@@ -7,7 +7,8 @@ for the JACO's COLLADA meshes).
   ``viewer.update(q, step)`` after each ``controller.step``.
 * :class:`LiveSession` (:mod:`qpslide.viewer.live`): the controller run at 100 Hz,
   driven from the page's controls (``qpslide view``).
-* :func:`replay`, :func:`configurations_from_path` and :func:`replay_trial`
+* :func:`replay`, :func:`record_replay` (an animation to embed in a
+  notebook), :func:`configurations_from_path` and :func:`replay_trial`
   (:mod:`qpslide.viewer.replay`): play recorded configurations, e.g. a trial of
   the simulated experiment (``qpslide experiment --view``).
 * :mod:`qpslide.viewer.shapes`: the meshes drawn (numpy only).
@@ -17,6 +18,7 @@ from qpslide.viewer.live import LiveSession
 from qpslide.viewer.replay import (
     PathNotReachedError,
     configurations_from_path,
+    record_replay,
     replay,
     replay_trial,
 )
@@ -28,6 +30,7 @@ __all__ = [
     "Viewer",
     "ViewerNotInstalledError",
     "configurations_from_path",
+    "record_replay",
     "replay",
     "replay_trial",
 ]

@@ -133,6 +133,51 @@ def replay(
     return len(configurations)
 
 
+def record_replay(
+    viewer: Viewer,
+    configurations: Sequence[np.ndarray] | np.ndarray,
+    steps: Sequence[ControllerStep] | None = None,
+    *,
+    dt: float = 0.01,
+    every: int = 1,
+):  # type: ignore[no-untyped-def]
+    """Record a replay as a self-contained animation (viser's scene serializer).
+
+    The scene as it is now, then every ``every``-th configuration (with its
+    step) ``every * dt`` seconds apart. The result's ``show(height=...)``
+    embeds it in a Jupyter notebook (an HTML page carrying the viewer's client
+    and the recording: it plays without the server, which may be closed);
+    ``serialize()`` gives the bytes of a ``.viser`` file.
+
+    Args:
+        viewer: The viewer the frames are drawn in (it shows the last one after).
+        configurations: Shape (T, nq).
+        steps: One step per configuration, or ``None``.
+        dt: The recording's tick [s] > 0.
+        every: Keep one frame in ``every`` (>= 1).
+
+    Returns:
+        A ``viser.infra.StateSerializer``.
+
+    Raises:
+        InvalidInputError: As :func:`replay`, or ``every`` < 1.
+    """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InvalidInputError("every", f"expected a whole number >= 1, got {every!r}")
+    configurations = list(configurations)
+    if steps is not None and len(steps) != len(configurations):
+        raise InvalidInputError(
+            "steps", f"expected {len(configurations)} steps, got {len(steps)}"
+        )
+    if not (np.isfinite(dt) and dt > 0):
+        raise InvalidInputError("dt", f"expected a number > 0, got {dt!r}")
+    serializer = viewer.server.get_scene_serializer()
+    for k in range(0, len(configurations), every):
+        viewer.update(configurations[k], None if steps is None else steps[k])
+        serializer.insert_sleep(every * dt)
+    return serializer
+
+
 def replay_trial(
     condition: str, operator: str = "full", seed: int = 0
 ) -> tuple[Robot, object, np.ndarray, np.ndarray, float]:
