@@ -296,9 +296,9 @@ class Viewer:
                 f"/tick/{name}",
                 none,
                 colors=colour,
-                shaft_radius=0.006,
-                head_radius=0.014,
-                head_length=0.03,
+                shaft_radius=0.009,
+                head_radius=0.022,
+                head_length=0.045,
                 visible=False,
             )
             for name, colour in (("v_user", USER), ("v_sliding", SLIDING))
@@ -408,7 +408,7 @@ class Viewer:
                 rows.append((hand, hand + NORMAL_LENGTH * a))
         self._set_segments("normals", normals)
         self._set_segments("rows", rows)
-        self._label.position = hand + np.array([0.03, 0.0, 0.03])
+        self._label.position = hand + np.array([0.0, 0.0, 0.12])
         self._label.text = _short_status(step)
         self.status.content = _status(step)
 
@@ -434,9 +434,9 @@ class Viewer:
                 f"/tick/{name}",
                 points,
                 colors=colour,
-                shaft_radius=0.004,
-                head_radius=0.01,
-                head_length=0.025,
+                shaft_radius=0.006,
+                head_radius=0.015,
+                head_length=0.03,
             )
             self._normals[name] = (colour, handle)
         else:
