@@ -469,8 +469,7 @@ def test_qpslide_view_draws_the_robot_in_chromium(chromium, robot, tmp_path):
         log.close()
     assert code == 0, (tmp_path / "view.log").read_text()
     # the same page and camera without the robot
-    with Viewer(robot, qpslide.Scene(), port=0) as empty:
-        empty.show_robot(False)
+    with Viewer(robot, qpslide.Scene(), port=0, visuals=False) as empty:
         without_robot = _screenshot(chromium, empty.url, tmp_path, "empty")
     drawn, background = _robot_pixels(with_robot), _robot_pixels(without_robot)
     assert drawn > 3000, f"only {drawn} robot-coloured pixels: is the page blank?"

@@ -1,7 +1,6 @@
 """See it: a live 3-D view of the robot, its limitations and the sliding, in a browser.
 
-Needs the ``viewer`` extra (``pip install 'qpslide[viewer]'``: viser, and pycollada
-for the JACO's COLLADA meshes).
+Needs the ``viewer`` extra (``pip install 'qpslide[viewer]'``: viser).
 
 * :class:`Viewer` (:mod:`qpslide.viewer.viewer`): serves the page; call
   ``viewer.update(q, step)`` after each ``controller.step``.

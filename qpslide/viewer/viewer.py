@@ -3,8 +3,8 @@ r"""The 3-D view: the robot, its capsules, the scene, and what each tick decided
 :class:`Viewer` serves a page (viser: a web server with a WebGL client and GUI
 widgets, no internet access needed) showing
 
-* the robot's visual meshes (the URDF's, through
-  ``pinocchio.visualize.ViserVisualizer``) and its collision capsules
+* the robot's visual meshes (the URDF's, as Pinocchio loads them) and its
+  collision capsules
   (translucent blue, toggled by :meth:`Viewer.show_capsules` or the page's
   *capsules* checkbox);
 * every obstacle (grey) and zone (half-space: a translucent square of its
@@ -110,6 +110,7 @@ class Viewer:
         unprotected: Obstacles the controller does not know, drawn near black.
         waypoints: Points to mark, shape (W, 3) [m].
         capsules: Show the capsules at start (else the visual meshes only).
+        visuals: Load the URDF's visual meshes (``False``: capsules only).
 
     Raises:
         ViewerNotInstalledError: viser is not installed.
@@ -128,6 +129,7 @@ class Viewer:
         unprotected: Scene | None = None,
         waypoints: Sequence[Sequence[float]] | np.ndarray = (),
         capsules: bool = False,
+        visuals: bool = True,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
@@ -140,10 +142,20 @@ class Viewer:
         self.server.scene.set_up_direction("+z")
         camera = self.server.initial_camera
         camera.position, camera.look_at = (1.35, 0.55, 1.15), (0.0, -0.35, 0.3)
-        self._visualizer = self._load_visuals()
-        self._model = self._visualizer.model
-        self._data = self._visualizer.data
+        import pinocchio as pin
+
+        self._model = robot.model
+        self._data = self._model.createData()  # the viewer's own: robot.data stays
         self._ee_frame = self._model.getFrameId(EE_FRAME)
+        pin.forwardKinematics(self._model, self._data, robot.home)
+        self._visual_model = (
+            self._load_visual_model() if visuals else pin.GeometryModel()
+        )
+        self._visual_data = pin.GeometryData(self._visual_model)
+        pin.updateGeometryPlacements(
+            self._model, self._data, self._visual_model, self._visual_data
+        )
+        self._visuals = self._add_visuals()
         self._capsules = self._add_capsules(capsules)
         self._nodes: dict[str, list] = {}  # item or face name -> scene handles
         self._base_colour: dict[str, tuple[int, int, int]] = {}
@@ -165,22 +177,50 @@ class Viewer:
 
     # --- building the scene -------------------------------------------------
 
-    def _load_visuals(self):  # type: ignore[no-untyped-def]
+    def _load_visual_model(self):  # type: ignore[no-untyped-def]
+        """The URDF's visual meshes on the robot's model (none without a URDF)."""
         import pinocchio as pin
-        from pinocchio.visualize import ViserVisualizer
 
-        visual = pin.GeometryModel()
-        if self.robot.urdf_path is not None:
-            visual = pin.buildGeomFromUrdf(
-                self.robot.model,
-                str(self.robot.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=self.robot.package_dirs,
+        if self.robot.urdf_path is None:
+            return pin.GeometryModel()
+        return pin.buildGeomFromUrdf(
+            self.robot.model,
+            str(self.robot.urdf_path),
+            pin.GeometryType.VISUAL,
+            package_dirs=self.robot.package_dirs,
+        )
+
+    def _add_visuals(self) -> list[object]:
+        """One mesh node per visual geometry, created at its home placement.
+
+        The triangles are the ones Pinocchio loaded (coal BVH models), in the
+        URDF's mesh colour. Each node is created with its pose, not created at
+        the origin and moved: a browser joining later then never shows a mesh
+        at the origin (seen with pinocchio's ViserVisualizer, which also needs
+        pycollada for COLLADA meshes).
+        """
+        self._visual_root = self.server.scene.add_frame("/robot", show_axes=False)
+        nodes = []
+        for k, item in enumerate(self._visual_model.geometryObjects):
+            mesh = _triangles(item.geometry)
+            if mesh is None:  # not a mesh (primitive shapes): not drawn
+                nodes.append(None)
+                continue
+            vertices, faces = mesh
+            colour = np.clip(np.asarray(item.meshColor, dtype=float), 0.0, 1.0)
+            placement = self._visual_data.oMg[k]
+            nodes.append(
+                self.server.scene.add_mesh_simple(
+                    f"/robot/{item.name}",
+                    vertices * np.asarray(item.meshScale, dtype=float),
+                    faces,
+                    color=tuple(round(255 * float(c)) for c in colour[:3]),
+                    opacity=None if colour[3] >= 1.0 else float(colour[3]),
+                    position=placement.translation,
+                    wxyz=shapes.wxyz(placement.rotation),
+                )
             )
-        visualizer = ViserVisualizer(self.robot.model, pin.GeometryModel(), visual)
-        visualizer.initViewer(viewer=self.server)
-        visualizer.loadViewerModel(rootNodeName="/robot")
-        return visualizer
+        return nodes
 
     def _add_capsules(self, visible: bool) -> list[tuple[int, object]]:
         joints = {f.name: int(f.parentJoint) for f in self._model.frames}
@@ -193,12 +233,15 @@ class Viewer:
             vertices, faces = shapes.capsule_mesh(
                 capsule.p0, capsule.p1, capsule.radius
             )
+            placement = self._data.oMi[joints[capsule.name]]
             handle = self.server.scene.add_mesh_simple(
                 f"/capsules/{capsule.name}",
                 vertices,
                 faces,
                 color=ROBOT_CAPSULE,
                 opacity=0.35,
+                position=placement.translation,
+                wxyz=shapes.wxyz(placement.rotation),
             )
             nodes.append((joints[capsule.name], handle))
         return nodes
@@ -355,7 +398,7 @@ class Viewer:
     def show_robot(self, visible: bool) -> None:
         """Show or hide the robot's visual meshes."""
         with self._lock:
-            self._visualizer.displayVisuals(bool(visible))
+            self._visual_root.visible = bool(visible)
 
     def update(self, q: np.ndarray, step: ControllerStep | None = None) -> None:
         """Show configuration ``q`` and, if given, what the tick ``step`` decided.
@@ -377,8 +420,16 @@ class Viewer:
 
         with self._lock:
             self.q = q.copy()
-            self._visualizer.display(q)
+            pin.forwardKinematics(self._model, self._data, q)
             pin.updateFramePlacement(self._model, self._data, self._ee_frame)
+            pin.updateGeometryPlacements(
+                self._model, self._data, self._visual_model, self._visual_data
+            )
+            for k, handle in enumerate(self._visuals):
+                if handle is not None:
+                    placement = self._visual_data.oMg[k]
+                    handle.position = placement.translation
+                    handle.wxyz = shapes.wxyz(placement.rotation)
             for joint, handle in self._capsules:
                 placement = self._data.oMi[joint]
                 handle.position = placement.translation
@@ -467,6 +518,20 @@ class Viewer:
 
     def __exit__(self, *_: object) -> None:
         self.close()
+
+
+def _triangles(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """Vertices (V, 3) [m] and faces (F, 3) of a coal BVH mesh; None otherwise."""
+    import coal
+
+    if not isinstance(geometry, coal.BVHModelBase) or geometry.num_tris == 0:
+        return None
+    vertices = np.array(geometry.vertices(), dtype=float).reshape(-1, 3)
+    faces = np.empty((geometry.num_tris, 3), dtype=np.int32)
+    for k in range(geometry.num_tris):
+        t = geometry.tri_indices(k)
+        faces[k] = (t[0], t[1], t[2])
+    return vertices, faces
 
 
 def _short_status(step: ControllerStep | None) -> str:
