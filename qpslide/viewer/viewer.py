@@ -32,7 +32,9 @@ import math
 import threading
 from collections.abc import Sequence
 
+import coal
 import numpy as np
+import pinocchio as pin
 
 from qpslide.controller import ControllerStep
 from qpslide.errors import InvalidInputError, QPSlideError
@@ -142,8 +144,6 @@ class Viewer:
         self.server.scene.set_up_direction("+z")
         camera = self.server.initial_camera
         camera.position, camera.look_at = (1.35, 0.55, 1.15), (0.0, -0.35, 0.3)
-        import pinocchio as pin
-
         self._model = robot.model
         self._data = self._model.createData()  # the viewer's own: robot.data stays
         self._ee_frame = self._model.getFrameId(EE_FRAME)
@@ -179,8 +179,6 @@ class Viewer:
 
     def _load_visual_model(self):  # type: ignore[no-untyped-def]
         """The URDF's visual meshes on the robot's model (none without a URDF)."""
-        import pinocchio as pin
-
         if self.robot.urdf_path is None:
             return pin.GeometryModel()
         return pin.buildGeomFromUrdf(
@@ -346,9 +344,8 @@ class Viewer:
             )
             for name, colour in (("v_user", USER), ("v_sliding", SLIDING))
         }
-        self._normals = {}
-        for name, colour in (("normals", NORMAL), ("rows", ROW)):
-            self._normals[name] = (colour, None)
+        # name -> (colour, arrows handle or None until there is something to draw)
+        self._normals = {"normals": (NORMAL, None), "rows": (ROW, None)}
         self._label = scene.add_label(
             "/tick/text", "", position=(0.0, 0.0, 0.0), anchor="bottom-left"
         )
@@ -416,8 +413,6 @@ class Viewer:
         q = self.robot.check_configuration(q)
         if step is not None and not isinstance(step, ControllerStep):
             raise InvalidInputError("step", "expected a ControllerStep or None")
-        import pinocchio as pin
-
         with self._lock:
             self.q = q.copy()
             pin.forwardKinematics(self._model, self._data, q)
@@ -522,8 +517,6 @@ class Viewer:
 
 def _triangles(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
     """Vertices (V, 3) [m] and faces (F, 3) of a coal BVH mesh; None otherwise."""
-    import coal
-
     if not isinstance(geometry, coal.BVHModelBase) or geometry.num_tris == 0:
         return None
     vertices = np.array(geometry.vertices(), dtype=float).reshape(-1, 3)
