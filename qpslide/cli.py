@@ -371,9 +371,15 @@ def _whole_number(
 # --- the 3-D viewer: `qpslide view` and `qpslide experiment --view` -----------
 
 
-def _add_view(sub: argparse._SubParsersAction) -> None:
-    from qpslide.viewer.app import SCENES, available_robots
+#: ``qpslide view --robot`` names (those of :mod:`qpslide.robots`; the ones with
+#: other than 3 joints are refused at run time: the controller needs 3) and
+#: ``--scene`` names (:data:`qpslide.viewer.app.SCENES`). Listed here so that
+#: building the parser imports no Pinocchio (the tests hold them to the modules).
+VIEW_ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
+VIEW_SCENES = ("experiment", "demo", "none")
 
+
+def _add_view(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "view",
         help="a live 3-D view in the browser: drive the hand, watch it slide",
@@ -387,13 +393,13 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--robot",
-        choices=tuple(available_robots()),
+        choices=VIEW_ROBOTS,
         default="jaco3",
         help="the robot (default: %(default)s)",
     )
     parser.add_argument(
         "--scene",
-        choices=tuple(SCENES),
+        choices=VIEW_SCENES,
         default="experiment",
         help="the experiment's task, the README's block, or nothing "
         "(default: %(default)s)",

@@ -335,6 +335,7 @@ def test_replay_shows_every_configuration(robot, viewer_factory):
     ("argv", "message"),
     [
         (["view", "--robot", "kuka"], "invalid choice: 'kuka'"),
+        (["view", "--robot", "jaco4"], "invalid choice: 'jaco4'"),
         (["view", "--scene", "kitchen"], "invalid choice: 'kitchen'"),
         (["view", "--port", "70000"], "65535"),
     ],
@@ -346,6 +347,16 @@ def test_view_refuses_what_does_not_exist(argv, message, capsys):
         main(argv)
     assert exit_.value.code == 2
     assert message in capsys.readouterr().err
+
+
+def test_view_offers_the_robots_and_scenes_that_exist():
+    from qpslide import robots
+    from qpslide.cli import VIEW_ROBOTS, VIEW_SCENES
+    from qpslide.viewer.app import SCENES, available_robots
+
+    assert set(VIEW_ROBOTS) == set(available_robots())
+    assert all(callable(getattr(robots, name)) for name in VIEW_ROBOTS)
+    assert VIEW_SCENES == tuple(SCENES)
 
 
 def test_view_refuses_an_arm_the_controller_cannot_drive(capsys):

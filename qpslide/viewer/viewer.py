@@ -28,6 +28,8 @@ All positions are in the robot's base frame (z up), in metres.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import threading
 from collections.abc import Sequence
@@ -88,6 +90,20 @@ def _viser():  # type: ignore[no-untyped-def]
     return viser
 
 
+@contextlib.contextmanager
+def _silent():  # type: ignore[no-untyped-def]
+    """Mute what viser prints (through rich, also in Jupyter) while it runs."""
+    import rich
+
+    console = rich.get_console()
+    quiet, console.quiet = console.quiet, True
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            yield
+    finally:
+        console.quiet = quiet
+
+
 def _port(port: object) -> int:
     if isinstance(port, bool) or not isinstance(port, int | np.integer):
         raise InvalidInputError("port", f"expected a whole number, got {port!r}")
@@ -140,7 +156,9 @@ class Viewer:
         viser = _viser()
         self.robot, self.scene = robot, scene
         self._lock = threading.RLock()
-        self.server = viser.ViserServer(host=host, port=_port(port), verbose=False)
+        port = _port(port)
+        with _silent():  # viser's banner: the address is self.url
+            self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.scene.set_up_direction("+z")
         camera = self.server.initial_camera
         camera.position, camera.look_at = (1.35, 0.55, 1.15), (0.0, -0.35, 0.3)
@@ -506,7 +524,8 @@ class Viewer:
             if getattr(self, "_closed", False):
                 return
             self._closed = True
-            self.server.stop()
+            with _silent():  # viser's "Server stopped"
+                self.server.stop()
 
     def __enter__(self) -> Viewer:
         return self
