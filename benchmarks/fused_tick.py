@@ -105,16 +105,17 @@ class FusedTick:
         self.plain, self.continuous = plain, continuous
         joint_limits, speeds, elbow, shoulder = ctrl.limitations[1:]
         self.d_s = ctrl.activation.safety_distance
-        self.max_speed, self.max_ee_speed = ctrl.max_speed, ctrl._max_ee_speed
+        bounds = ctrl.bounds
+        self.max_speed, self.max_ee_speed = bounds.max_speed, bounds.max_ee_speed
         #: (w_k, (w_k / V)^2, R_k) per joint
         self.speeds = [
             (w, reachable, reach)
             for w, reachable, (_, reach, _) in zip(
-                speeds.limits, speeds._reachable, ctrl._bounds, strict=True
+                speeds.limits, speeds._reachable, bounds.joints, strict=True
             )
         ]
-        self.max_displacement = ctrl._max_displacement
-        self.max_rotation = ctrl._max_rotation
+        self.max_displacement = bounds.max_displacement
+        self.max_rotation = bounds.max_rotation
         self.watch = [
             (k, lo, hi, joint_limits.activation.detection_distance)
             for k, lo, hi in joint_limits._watch

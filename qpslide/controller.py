@@ -81,6 +81,7 @@ from qpslide.robots import (
 )
 from qpslide.scene import DETECTION_DISTANCE, Scene
 from qpslide.sliding import check_options, solve
+from qpslide.tick_bounds import TickBounds
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
@@ -329,17 +330,13 @@ class SlidingController:
             (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
             A tick is scaled so that this stays below :math:`E`.
 
-    Every tick also obeys, after the solve, three bounds, by scaling its
-    sliding velocity by one factor :math:`\alpha \le 1` (which keeps every row
-    with :math:`b \le 0` satisfied, and slows a recovery without reversing
-    it): the end-effector speed at most ``max(max_speed,
-    max_recovery_speed)`` (only a recovery can ask for more than the user's
-    speed); each :math:`|\dot q_k| \le w_k`; no point of any capsule moves more
-    than :math:`d_i - d_s` in the tick (:math:`dt \sum_k |\dot q_k| R_k`,
-    ``robot.reach_radii``), nor any joint more than ``joint_margin``, so that
-    no limitation is met that proximity had not looked at; and the
-    second-order error bound above. On an ordinary 100 Hz tick none of them
-    binds; a big tick is slowed (``step.scale``, ``step.limited``).
+    After the solve every tick is scaled by one factor :math:`\alpha \le 1`
+    into four bounds (:mod:`qpslide.tick_bounds`, ``controller.bounds``): the
+    end-effector speed, each joint's speed limit, a displacement of at most
+    :math:`d_i - d_s` for every capsule point (so that no limitation is met
+    that proximity had not looked at), and the second-order error bound above.
+    On an ordinary 100 Hz tick none of them binds; a big tick is slowed
+    (``step.scale``, ``step.limited``).
 
     Thread safety: a controller keeps per-tick state; use one per thread.
 
@@ -430,9 +427,8 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
-        self._max_ee_speed = max(self.max_speed, self.max_recovery_speed)
         self._speeds = JointVelocityLimits(
-            robot, velocity_limit_scale, self._max_ee_speed
+            robot, velocity_limit_scale, max(self.max_speed, self.max_recovery_speed)
         )
         self.limitations: list[Limitation] = [
             self._contact,
@@ -465,26 +461,15 @@ class SlidingController:
             )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
-        error = _positive("max_tick_error", max_tick_error, "m")
-        reach = robot.reach_radii.tolist()
-        if not all(math.isfinite(r) for r in reach):
-            raise InvalidInputError(
-                "robot",
-                f"a prismatic joint without finite limits leaves the reach of the "
-                f"links unbounded ({reach}): give it limits",
-            )
-        #: (w_k, R_k, label) per joint; the displacement a tick may make [m];
-        #: the joint rotation sum_k |q̇_k| dt it may make [rad].
-        self._bounds = tuple(
-            zip(
-                self._speeds.limits,
-                reach,
-                [f"joint {k + 1} velocity limit" for k in range(robot.nv)],
-                strict=True,
-            )
+        self.bounds = TickBounds(
+            self._speeds.limits,
+            robot.reach_radii.tolist(),
+            max_speed=self.max_speed,
+            max_recovery_speed=self.max_recovery_speed,
+            max_displacement=metric.detection_distance - metric.safety_distance,
+            joint_margin=margin,
+            max_tick_error=_positive("max_tick_error", max_tick_error, "m"),
         )
-        self._max_displacement = metric.detection_distance - metric.safety_distance
-        self._max_rotation = min(margin, math.sqrt(2.0 * error / max(reach)))
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
@@ -581,14 +566,6 @@ class SlidingController:
         rows = rows.capped(self.max_recovery_speed)
         return rows, rows.halfspaces()
 
-    def _command(self, v_u: np.ndarray) -> tuple[np.ndarray, bool]:
-        """``v_u`` clamped to ``max_speed`` (stage 0), and whether it was."""
-        x, y, z = v_u.tolist()
-        speed = math.hypot(x, y, z)  # no overflow for huge components
-        if speed <= self.max_speed:
-            return v_u, False
-        return v_u * (self.max_speed / speed), True
-
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
         """The exact projection, least violation if infeasible (stage 4)."""
         return solve(
@@ -598,51 +575,6 @@ class SlidingController:
             solver=self.solver,
             on_infeasible="least_violation",
         )
-
-    def _scaled(
-        self, qdot: list[float], speed: float, dt: float, clamped: bool
-    ) -> tuple[list[float], float, tuple[str, ...]]:
-        r"""``(q̇, α, limited)``: the joint velocities scaled into the tick's bounds.
-
-        :math:`\alpha` is the largest factor <= 1 with :math:`\alpha \|v_m\|
-        \le \max(` ``max_speed, max_recovery_speed`` :math:`)`, :math:`\alpha
-        |\dot q_k| \le w_k`, :math:`\alpha\, dt \sum_k |\dot q_k| R_k \le d_i -
-        d_s` and :math:`\alpha\, dt \sum_k |\dot q_k| \le \theta_{max}` (see
-        the class docstring); each :math:`\dot q_k` is then clipped to
-        :math:`\pm w_k` (rounding of the product).
-
-        Args:
-            qdot: :math:`J^{-1} v_m`, nv floats [rad/s].
-            speed: :math:`\|v_m\|` [m/s].
-            dt: The tick [s].
-            clamped: Whether the user's velocity was clamped to ``max_speed``.
-        """
-        alpha, limited = 1.0, ["user speed"] if clamped else []
-        if speed > self._max_ee_speed:  # only a recovery can ask for that
-            alpha = self._max_ee_speed / speed
-            limited.append("end-effector speed")
-        displacement = rotation = 0.0
-        for rate, (w, reach, label) in zip(qdot, self._bounds, strict=True):
-            speed = abs(rate)
-            if speed * alpha > w:
-                alpha = w / speed
-                limited.append(label)
-            displacement += speed * reach
-            rotation += speed
-        for size, bound, label in (
-            (displacement * dt, self._max_displacement, "tick displacement"),
-            (rotation * dt, self._max_rotation, "tick rotation"),
-        ):
-            if size * alpha > bound:
-                alpha = bound / size
-                limited.append(label)
-        if alpha == 1.0:
-            return qdot, 1.0, tuple(limited)
-        out = []
-        for rate, (w, _, _) in zip(qdot, self._bounds, strict=True):
-            rate *= alpha
-            out.append(w if rate > w else -w if rate < -w else rate)
-        return out, alpha, tuple(limited)
 
     def _output(
         self,
@@ -658,7 +590,7 @@ class SlidingController:
         vx, vy, vz = velocity.tolist()
         rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        rates, alpha, limited = self._scaled(rates, speed, tick.dt, clamped)
+        rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         if alpha != 1.0:
             velocity = velocity * alpha
         records = tick.proximities
@@ -705,7 +637,7 @@ class SlidingController:
                 controller.
         """
         q, v_u, dt = self._check(q, v_user, dt)
-        command, clamped = self._command(v_u)
+        command, clamped = self.bounds.command(v_u)
         tick = self.tick_input(q, dt)
         rows, problem = self.build(tick)
         result = self._solve(problem, command)

@@ -157,7 +157,7 @@ def test_a_big_tick_is_scaled_to_what_proximity_looked_at():
     )
     d = ctrl.activation
     assert moved.max() <= d.detection_distance - d.safety_distance
-    assert np.abs(step.qdot).max() * dt <= ctrl._max_rotation + 1e-15
+    assert np.abs(step.qdot).max() * dt <= ctrl.bounds.max_rotation + 1e-15
     np.testing.assert_allclose(
         step.velocity, step.scale * step.result.velocity, rtol=1e-15
     )
