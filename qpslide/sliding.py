@@ -49,8 +49,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qpslide._frozen import positional_maker
 from qpslide.errors import (
@@ -60,16 +62,23 @@ from qpslide.errors import (
     SolverFailedError,
     UnknownMethodError,
 )
-from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.halfspaces import HalfSpaces, as_vector, plain_unit_rows
 from qpslide.methods import certificate, enumeration, least_violation, paper, qp
 from qpslide.result import SlidingResult
 
-#: ``SlidingResult(*every field)`` without its ``__init__`` (the fast path's).
+#: ``SlidingResult(*every field)`` without its ``__init__`` (the float path's).
+#: A trick kept for its measured worth: 1.7 us against 2.8 us for the frozen
+#: dataclass's ``__init__`` (11 fields), 1.1 us of a ~7 us ``solve()`` at
+#: m = 1 (this 2-core machine, busy; the raw daqp call there: ~6.5 us).
 _result_of = positional_maker(SlidingResult)
+_FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64``: 0.1 us, ``==``: 0.4
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
-#: Largest m solved on Python floats end to end (beyond, numpy is cheaper).
-FAST_MAX_ROWS = 16
+#: Largest m solved on Python floats end to end. Measured on the benchmark's
+#: machine the float path is the cheaper one up to 64 rows at least (at m = 30:
+#: slide() 52 against 167 us through HalfSpaces, solve() 41 against 81 us);
+#: beyond, the kernel's own cost dominates either way.
+FAST_MAX_ROWS = 64
 #: Default backend of ``method="qp"``.
 DEFAULT_SOLVER = "daqp"
 #: Largest violation of a unit row an answer may have, relative to the scale.
@@ -94,14 +103,23 @@ CONFLICT_RTOL = 1e-7
 
 
 def slide(
-    v_user: object,
-    normals: object,
-    offsets: object | None = None,
+    v_user: ArrayLike,
+    normals: ArrayLike,
+    offsets: ArrayLike | None = None,
     *,
     method: str = "enumeration",
     solver: str | None = None,
 ) -> np.ndarray:
     """The sliding velocity: ``v_user`` projected onto ``{v : normals v >= offsets}``.
+
+    With the enumeration, small problems (n = 2 or 3, at most
+    :data:`FAST_MAX_ROWS` rows, lists or tuples of floats and ints, or float64
+    arrays) are read, projected and gated on Python floats
+    (:func:`~qpslide.halfspaces.plain_unit_rows`, :func:`_project_gated`): no
+    :class:`HalfSpaces` is built, as its numpy checks of tiny arrays cost ~8x
+    the whole call at m = 1. Anything else, bad input included, goes through
+    ``solve(HalfSpaces(normals, offsets), v_user)``: the same answer, gate and
+    errors either way.
 
     Args:
         v_user: The velocity the user commands, shape (n,) (for the end-effector,
@@ -120,14 +138,30 @@ def slide(
         UnknownMethodError, UnknownSolverError, SolverNotInstalledError,
         SolverFailedError, InfeasibleLimitationsError: see :func:`solve`.
     """
+    if method == "enumeration" and solver is None:  # on floats when it can
+        vl = _python_vector(v_user)
+        unit = None if vl is None else plain_unit_rows(normals, offsets, len(vl))
+        if unit is not None and len(unit[0]) <= FAST_MAX_ROWS:
+            answer = _project_gated(*unit, vl)
+            if answer is not None:
+                return np.array(answer[0])
+    n = _length(v_user)  # so that no rows ([]) means no limitation on v_user
     return solve(
-        HalfSpaces(normals, offsets), v_user, method=method, solver=solver
+        HalfSpaces(normals, offsets, n=n), v_user, method=method, solver=solver
     ).velocity
+
+
+def _length(value: ArrayLike) -> int | None:
+    """``len(value)`` of a vector-like ``value``; ``None`` when it has none."""
+    try:
+        return len(value)  # type: ignore[arg-type]
+    except TypeError:
+        return None
 
 
 def solve(
     problem: HalfSpaces,
-    v_user: object,
+    v_user: ArrayLike,
     *,
     method: str = "enumeration",
     solver: str | None = None,
@@ -266,31 +300,40 @@ def _solve_relevant(  # type: ignore[no-untyped-def]
     """
     b = problem.unit_offsets
     far = b < -IRRELEVANT * scale
-    inner = solve(
-        problem.subset(np.flatnonzero(~far).tolist()),
-        v_u,
-        method=method,
-        solver=solver,
-        fallback=fallback,
-        on_infeasible=on_infeasible,
-    )
+    kept = np.flatnonzero(~far)
+    try:
+        inner = solve(
+            problem.subset(kept.tolist()),
+            v_u,
+            method=method,
+            solver=solver,
+            fallback=fallback,
+            on_infeasible=on_infeasible,
+        )
+    except InfeasibleLimitationsError as err:  # its rows index the subset
+        rows = kept[list(err.rows)].tolist()
+        raise InfeasibleLimitationsError(rows, err.labels, err.violation) from None
     velocity = inner.velocity
     slack = problem.unit_normals @ velocity - b
     if not (slack[far] > ACTIVE_RTOL * scale).all():  # (NaN too) one may bind
         return _solve_whole(
             problem, v_u, scale, method, solver, fallback, on_infeasible
         )
-    kept = np.flatnonzero(~far)
     active = tuple(kept[list(inner.active)].tolist())
-    relaxation = None
+    relaxation = cert = None
     if inner.relaxation is not None:
         relaxation = np.zeros(problem.m)
         relaxation[kept] = inner.relaxation
+    if inner.certificate is not None:  # one multiplier per row of the problem
+        multipliers = np.zeros(problem.m)
+        multipliers[kept] = inner.certificate.multipliers
+        cert = dataclasses.replace(inner.certificate, multipliers=multipliers)
     return dataclasses.replace(
         inner,
         active=active,
         active_labels=tuple(problem.labels[i] for i in active),
         relaxation=relaxation,
+        certificate=cert,
     )
 
 
@@ -328,38 +371,94 @@ def _solve_rescaled(  # type: ignore[no-untyped-def]
 
 
 def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None:
-    """The enumeration on Python floats end to end, for small feasible problems.
+    """:func:`solve` by the enumeration on Python floats, for small problems.
 
-    The same answer, gate and active set as the general path, without numpy calls
-    on the way (their overhead dominates at the paper's sizes). Returns ``None``
-    whenever the general path has something to say: bad input, a zero-scale
-    problem, an infeasible set, a large m.
+    The same answer, gate and active set as the general path, without numpy
+    calls on the way (their overhead dominates at the paper's sizes). Returns
+    ``None`` whenever the general path has something to say: bad input, a
+    zero-scale problem, an infeasible set, a large m.
     """
-    n, m = problem.n, problem.m
-    if n not in (2, 3) or m > FAST_MAX_ROWS:
+    rows, offsets, demand, homogeneous = problem.python_rows()
+    n = len(rows[0]) if rows else problem.n  # (the property costs ~0.4 us here)
+    if (n != 2 and n != 3) or len(rows) > FAST_MAX_ROWS:
         return None
     vl = _python_vector(v_user, n)
     if vl is None:
         return None
-    if m == 0:  # nothing limits the user
+    if not rows:  # nothing limits the user
         v = np.array(vl)
         return _result_of(
             v, v.copy(), (), (), "enumeration", None, False, None, False, "", None
         )
-    rows, offsets, demand, homogeneous = problem.python_rows()
+    answer = _project_gated(rows, offsets, demand, homogeneous, vl)
+    if answer is None:
+        return None
+    v, active = answer
+    labels, names = problem.labels, []
+    for i in active:  # (a comprehension costs ~1 us more on CPython 3.11 here)
+        names.append(labels[i])
+    # (an array's copy() costs half np.array() of a list, ~0.3 us here)
+    v_u = v_user.copy() if type(v_user) is np.ndarray else np.array(vl)  # type: ignore[attr-defined]
+    return _result_of(
+        np.array(v),
+        v_u,
+        tuple(active) if active else (),
+        tuple(names) if names else (),
+        "enumeration",
+        None,
+        v != tuple(vl),
+        None,
+        False,
+        "",
+        None,
+    )
+
+
+def _project_gated(  # type: ignore[no-untyped-def]
+    rows, offsets, demand, homogeneous, vl
+) -> tuple[tuple[float, ...], list[int]] | None:
+    r"""The enumeration's answer on Python floats, gated, and its active rows.
+
+    Args:
+        rows: The unit normals, m >= 1 sequences of n floats.
+        offsets: The unit offsets, m floats.
+        demand: :math:`\max(0, \max_i \hat b_i)`.
+        homogeneous: Whether every offset is zero.
+        vl: The user's velocity, n = 2 or 3 finite floats.
+
+    (The first four as :meth:`HalfSpaces.python_rows` gives them.)
+
+    Returns:
+        ``(velocity, active)``, the answer as a tuple of floats and the rows
+        within ``ACTIVE_RTOL * s`` of tight, after the gate of the module's
+        tolerance contract (every slack ``>= -FEAS_RTOL * s`` on unit rows,
+        ``s = max(|v_u|, demand)``; rows with :math:`\hat b_i < -2 s` set aside,
+        and kept only if they stay loose, as :func:`_solve_relevant` does); or
+        ``None`` when the general path must answer: a scale outside
+        ``[MIN_SCALE, MAX_SCALE)`` (0 included), an infeasible set, a
+        failed gate, a set-aside row that binds.
+    """
+    n = len(vl)
     if n == 3:
         x, y, z = vl
         speed = math.sqrt(x * x + y * y + z * z)
+        project = enumeration.project3
     else:
         x, y = vl
         speed = math.sqrt(x * x + y * y)
+        project = enumeration.project2
     scale = speed if speed > demand else demand
     if not MIN_SCALE <= scale < MAX_SCALE:  # (0 included) the general path's
         return None
     tol = FEAS_RTOL * scale
-    project = enumeration.project3 if n == 3 else enumeration.project2
-    if min(offsets) < -IRRELEVANT * scale:  # set aside, as _solve_relevant does
-        far = -IRRELEVANT * scale
+    far = -IRRELEVANT * scale
+    aside = False
+    if not homogeneous:
+        for b in offsets:
+            if b < far:
+                aside = True
+                break
+    if aside:  # set aside, as _solve_relevant does
         kept = [i for i, b in enumerate(offsets) if not b < far]
         kept_offsets = [offsets[i] for i in kept]
         v = project(
@@ -370,10 +469,13 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
         v = project(rows, offsets, vl, tol, homogeneous)
     if v is None:
         return None
-    active_tol, active = ACTIVE_RTOL * scale, []
+    # The gate, on every row. Index loops: zip() and enumerate() objects cost
+    # 2.5 us of a 4.7 us loop over 3 rows on the benchmark's CPython 3.11.
+    active_tol, active, i = ACTIVE_RTOL * scale, [], 0
     if n == 3:
         x, y, z = v
-        for i, ((ax, ay, az), b) in enumerate(zip(rows, offsets, strict=True)):
+        for ax, ay, az in rows:
+            b = offsets[i]
             slack = ax * x + ay * y + az * z - b
             if not slack >= -tol:  # (NaN too)
                 return None  # the general path's gate reports it
@@ -381,9 +483,11 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
                 if b < far:  # a set-aside row binds: the general path's
                     return None
                 active.append(i)
+            i += 1
     else:
         x, y = v
-        for i, ((ax, ay), b) in enumerate(zip(rows, offsets, strict=True)):
+        for ax, ay in rows:
+            b = offsets[i]
             slack = ax * x + ay * y - b
             if not slack >= -tol:
                 return None
@@ -391,35 +495,41 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
                 if b < far:
                     return None
                 active.append(i)
-    labels = problem.labels
-    return _result_of(
-        np.array(v),
-        np.array(vl),
-        tuple(active),
-        tuple([labels[i] for i in active]),
-        "enumeration",
-        None,
-        tuple(v) != tuple(vl),
-        None,
-        False,
-        "",
-        None,
-    )
+            i += 1
+    return v, active
 
 
-def _python_vector(value: object, n: int) -> list[float] | None:
-    """``value`` as n finite Python floats, or ``None`` (let the general path judge)."""
-    if isinstance(value, np.ndarray):
-        if value.dtype != np.float64 or value.shape != (n,):
+def _python_vector(value: object, n: int | None = None) -> Sequence[float] | None:
+    """``value`` as finite Python floats, or ``None`` (the general path judges).
+
+    ``n`` of them; 2 or 3 when ``n`` is None. A list or tuple of floats is
+    returned as it is (it is only read); 3-vectors are checked unrolled (a
+    loop or a builtin call per element costs more than the test).
+    """
+    kind = type(value)
+    if kind is np.ndarray:
+        if value.dtype is not _FLOAT64 or value.ndim != 1:  # type: ignore[attr-defined]
             return None
-        out = value.tolist()
-    elif isinstance(value, (list, tuple)) and len(value) == n:
-        if not all(type(x) in (float, int) for x in value):
-            return None
-        out = [float(x) for x in value]
+        out = value.tolist()  # type: ignore[attr-defined]
+    elif kind is list or kind is tuple:
+        out = value
     else:
         return None
-    return out if all(map(math.isfinite, out)) else None
+    size = len(out)  # type: ignore[arg-type]
+    if size != n if n is not None else size != 3 and size != 2:
+        return None
+    if size == 3:
+        x, y, z = out  # type: ignore[misc]
+        if type(x) is float and type(y) is float and type(z) is float:
+            return out if math.isfinite(x + y + z) else None  # type: ignore[return-value]
+    if not {type(x) for x in out} <= {float, int}:  # type: ignore[attr-defined]
+        return None
+    try:
+        out = [float(x) for x in out]  # type: ignore[attr-defined]
+    except OverflowError:  # an int beyond the floats
+        return None
+    # (finite input whose sum overflows goes the general way too)
+    return out if math.isfinite(sum(out)) else None
 
 
 def check_options(
@@ -458,8 +568,7 @@ def check_options(
         if n not in (2, 3):
             raise InvalidInputError(
                 "normals",
-                f"method {method!r} works in R^2 and R^3, got n = {n}; use "
-                "method='qp'",
+                f"method {method!r} works in R^2 and R^3, got n = {n}; use method='qp'",
             )
         if method == "paper" and not homogeneous:
             raise InvalidInputError(

@@ -114,6 +114,23 @@ class OperatorModel:
     wrong: float = 0.0
 
 
+#: A median participant (:mod:`qpslide.experiment.participants`) of each
+#: attention level, escaping at random, for a single replay (``qpslide view``);
+#: the experiment draws its own participants.
+FULL_ATTENTION = OperatorModel("full")
+DIVIDED_ATTENTION = OperatorModel(
+    "divided",
+    reaction_time=0.4,
+    direction_noise=0.255,
+    lapse_rate=0.25,
+    colour_period=2.0,
+    omit_free=0.0175,
+    omit_while_stuck=0.10,
+    wrong=0.05,
+)
+OPERATORS = {"full": FULL_ATTENTION, "divided": DIVIDED_ATTENTION}
+
+
 @dataclass(frozen=True)
 class CylinderView:
     """What the operator sees of an unprotected cylinder (vertical axis).
