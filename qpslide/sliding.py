@@ -97,6 +97,11 @@ IRRELEVANT = 2.0
 #: Below this scale, whose square could underflow, the problem is solved
 #: multiplied by a power of two (exactly).
 MIN_SCALE = 1e-140
+#: Longest answer accepted, relative to the scale s: the slacks of an answer of
+#: length L are computed with a rounding error of a few eps L, which must stay
+#: below FEAS_RTOL s (eps 1e5 s ~ 2e-11 s). Only nearly opposite rows with
+#: positive offsets ask for such answers.
+MAX_ANSWER = 1e5
 #: Rows relaxed by more than this (relative) in phase 1 are the conflicting ones;
 #: phase 1's regularisation relaxes consistent rows by ~1e-10 relative at most.
 CONFLICT_RTOL = 1e-7
@@ -262,11 +267,29 @@ def _solve_whole(  # type: ignore[no-untyped-def]
         b = relaxed
         relaxation = (problem.unit_offsets - relaxed) * problem.norms
     velocity, cert, why = answer
+    _check_length(velocity, scale, solver or method)
     slack = A @ velocity - b
     _gate(slack, feas_tol, solver or method)
     return _result(
         problem, v_u, velocity, method, solver, scale, slack, cert, why, relaxation
     )
+
+
+def _check_length(velocity: np.ndarray, scale: float, route: str) -> None:
+    """Refuse an answer longer than ``MAX_ANSWER * scale`` (see :data:`MAX_ANSWER`).
+
+    Raises:
+        SolverFailedError: ``|v_m| > MAX_ANSWER * s`` (or NaN).
+    """
+    length = math.hypot(*velocity.tolist())
+    if not length <= MAX_ANSWER * scale:
+        raise SolverFailedError(
+            str(route),
+            f"the answer is {length / scale:.3g} times the problem's velocity scale "
+            f"(> {MAX_ANSWER:.0e}): nearly opposite rows with positive offsets ask "
+            "for it, and its rows cannot be checked to the tolerance contract in "
+            "floating point; lower the positive offsets",
+        )
 
 
 def _gate(slack: np.ndarray, tol: float, route: str) -> None:
@@ -468,6 +491,9 @@ def _project_gated(  # type: ignore[no-untyped-def]
         far = -math.inf
         v = project(rows, offsets, vl, tol, homogeneous)
     if v is None:
+        return None
+    limit = MAX_ANSWER * scale
+    if not sum([c * c for c in v]) <= limit * limit:  # the general path refuses
         return None
     # The gate, on every row. Index loops: zip() and enumerate() objects cost
     # 2.5 us of a 4.7 us loop over 3 rows on the benchmark's CPython 3.11.

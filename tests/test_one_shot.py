@@ -181,17 +181,13 @@ UNUSUAL = [
 
 
 @pytest.mark.parametrize(("v_u", "A", "b"), UNUSUAL)
-def test_unusual_input_gives_the_general_paths_error_or_answer(
-    monkeypatch, v_u, A, b
-):
+def test_unusual_input_gives_the_general_paths_error_or_answer(monkeypatch, v_u, A, b):
     fast, general = both_paths(monkeypatch, lambda: qpslide.slide(v_u, A, b))
     assert_same(fast, general)
 
 
 @pytest.mark.parametrize(("v_u", "A", "b"), UNUSUAL)
-def test_solve_on_unusual_input_gives_the_general_paths_outcome(
-    monkeypatch, v_u, A, b
-):
+def test_solve_on_unusual_input_gives_the_general_paths_outcome(monkeypatch, v_u, A, b):
     try:
         problem = HalfSpaces(A, b)
     except qpslide.QPSlideError:
