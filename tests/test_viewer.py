@@ -378,7 +378,7 @@ CHROMIUM_FLAGS = (
     "--disable-component-update",
     "--disable-sync",
     "--window-size=1200,800",
-    "--virtual-time-budget=8000",
+    "--virtual-time-budget=15000",
 )
 #: Where the arm is drawn at home by the viewer's initial camera, in pixels of
 #: the 1200 x 800 screenshot (x0, x1, y0, y1): clear of the page's panel (top
@@ -387,6 +387,9 @@ ROBOT_REGION = (300, 850, 180, 780)
 #: Seconds one Chromium run may take, and how many runs a screenshot may need.
 SCREENSHOT_TIMEOUT = 90
 SCREENSHOT_ATTEMPTS = 3
+#: Robot-coloured pixels in ROBOT_REGION that say the arm was drawn (about
+#: 7,000 when it is; the page without the robot has almost none).
+DRAWN = 3000
 
 
 @pytest.fixture(scope="module")
@@ -400,18 +403,23 @@ def chromium():
     return path
 
 
-def _screenshot(chromium, url, tmp_path, name):
+def _screenshot(chromium, url, tmp_path, name, ready=None):
     """A screenshot of ``url`` in headless Chromium, RGB floats (800, 1200, 3).
 
     Measured here (Chromium 156, software WebGL, a loaded 2-core machine): a
-    screenshot takes 12-35 s, and about one start in five never writes it (it
-    renders, then stalls); so each attempt gets ``SCREENSHOT_TIMEOUT`` and a
-    fresh profile, ``SCREENSHOT_ATTEMPTS`` times.
+    screenshot takes 12-35 s, about one start in five never writes it (it
+    renders, then stalls), and on a loaded CI machine the page may be captured
+    before the server's meshes reached it (CI saw 411 robot pixels once, 3000+
+    on every rerun). So each attempt gets ``SCREENSHOT_TIMEOUT`` and a fresh
+    profile, ``SCREENSHOT_ATTEMPTS`` times, until ``ready(image)`` holds; the
+    last image is returned if it never does, for the caller's assertion to
+    say what it saw.
     """
     import matplotlib.image
 
-    out = tmp_path / f"{name}.png"
+    image = None
     for attempt in range(SCREENSHOT_ATTEMPTS):
+        out = tmp_path / f"{name}-{attempt}.png"
         profile = tmp_path / f"profile-{name}-{attempt}"
         command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}"]
         try:
@@ -424,8 +432,14 @@ def _screenshot(chromium, url, tmp_path, name):
         except subprocess.TimeoutExpired:
             continue
         if out.is_file():
-            return matplotlib.image.imread(out)[:, :, :3]
-    pytest.fail(f"chromium took no screenshot of {url} in {SCREENSHOT_ATTEMPTS} tries")
+            image = matplotlib.image.imread(out)[:, :, :3]
+            if ready is None or ready(image):
+                return image
+    if image is None:
+        pytest.fail(
+            f"chromium took no screenshot of {url} in {SCREENSHOT_ATTEMPTS} tries"
+        )
+    return image
 
 
 def _robot_pixels(image):
@@ -473,7 +487,9 @@ def test_qpslide_view_draws_the_robot_in_chromium(chromium, robot, tmp_path):
 
     process, log, url = _start_view(tmp_path)
     try:
-        with_robot = _screenshot(chromium, url, tmp_path, "view")
+        with_robot = _screenshot(
+            chromium, url, tmp_path, "view", lambda im: _robot_pixels(im) > DRAWN
+        )
     finally:
         process.terminate()
         code = process.wait(timeout=30)
@@ -483,5 +499,5 @@ def test_qpslide_view_draws_the_robot_in_chromium(chromium, robot, tmp_path):
     with Viewer(robot, qpslide.Scene(), port=0, visuals=False) as empty:
         without_robot = _screenshot(chromium, empty.url, tmp_path, "empty")
     drawn, background = _robot_pixels(with_robot), _robot_pixels(without_robot)
-    assert drawn > 3000, f"only {drawn} robot-coloured pixels: is the page blank?"
+    assert drawn > DRAWN, f"only {drawn} robot-coloured pixels: is the page blank?"
     assert background < 0.05 * drawn, (drawn, background)
