@@ -360,6 +360,22 @@ class KinematicState:
         return self._array("ee_jacobian", lambda: self.ee_jacobian_rows).reshape(3, -1)
 
     @property
+    def ee_angular_jacobian(self) -> np.ndarray:
+        """Angular Jacobian of the end-effector frame, world-aligned [rad/rad].
+
+        ``ω_ee = ee_angular_jacobian @ q̇`` [rad/s]: the ω parts of ``data.J``
+        on the joints that move the end-effector. Shape (3, nv), read-only.
+        """
+        mask = self._layout.ee_mask
+        return self._array(
+            "ee_angular",
+            lambda: [
+                [c[axis] * k for c, k in zip(self.columns, mask, strict=True)]
+                for axis in (3, 4, 5)
+            ],
+        )
+
+    @property
     def capsule_segments_world(self) -> np.ndarray:
         """Capsule axis ends, world, ``[k, 0] = p0``, ``[k, 1] = p1`` [m].
 

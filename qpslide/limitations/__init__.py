@@ -73,14 +73,23 @@ class TickInput:
 
     The constructor copies its arrays (read-only copies of its own).
 
+    Velocity coordinates. Rows are written over the solve's variable
+    :math:`u`, with :math:`\dot q = M u`, :math:`M` = ``jacobian_inverse``:
+    a limitation that knows its joint-space row :math:`g^T \dot q \ge h`
+    returns :math:`a = M^T g`, :math:`b = h`. For a 3-joint arm driven in
+    end-effector velocities (``jaco3``), :math:`u = v` and :math:`M = J^{-1}`
+    (3 x 3); for any other arm the controller works in joint space,
+    :math:`u = \dot q` and :math:`M = I_{nv}` (``joint_space`` is then true).
+
     Args:
         state: The kinematics of the tick's configuration.
         angles: Joint angles, shape (nv,) [rad] (``robot.angles(q)``).
-        jacobian: End-effector Jacobian :math:`J`, shape (3, nv) [m/rad],
-            base frame (3 x 3 for the controller's arms).
-        jacobian_inverse: :math:`J^{-1}` (or a right inverse), shape (nv, 3)
-            [rad/m].
-        det_jacobian: :math:`\det J` [m^3].
+        jacobian: Task Jacobian :math:`J`, shape (k, nv), base frame: the
+            end-effector point's (k = 3, [m/rad]) or the twist's (k = 6,
+            linear rows then angular rows [rad/rad]).
+        jacobian_inverse: :math:`M`, shape (nv, n): :math:`J^{-1}` (n = 3) or
+            the identity (n = nv, joint space).
+        det_jacobian: :math:`\det J` [m^3] (square J; NaN in joint space).
         proximities: The proximity records of the tick (distance < d_i).
         dt: The tick's duration [s], > 0.
 
@@ -88,7 +97,9 @@ class TickInput:
         state, angles, jacobian, jacobian_inverse, det_jacobian, proximities,
             dt: As above; the arrays are read-only.
         angle_values: ``angles`` as nv Python floats (a tuple).
-        jacobian_inverse_rows: :math:`J^{-1}` as nv rows of 3 Python floats.
+        jacobian_inverse_rows: :math:`M` as nv rows of n Python floats.
+        joint_space: Whether :math:`M` is the identity (rows over
+            :math:`\dot q`).
 
     Raises:
         InvalidInputError: An array that is not finite or of the wrong shape, a
@@ -104,6 +115,7 @@ class TickInput:
         "_jacobian_inverse_rows",
         "det_jacobian",
         "dt",
+        "joint_space",
         "proximities",
         "state",
     )
@@ -112,6 +124,7 @@ class TickInput:
     det_jacobian: float
     proximities: tuple[Proximity, ...]
     dt: float
+    joint_space: bool
 
     def __init__(
         self,
@@ -129,12 +142,20 @@ class TickInput:
         nv = angles.shape[0]
         jacobian = _finite_array(jacobian, "jacobian", 2)
         inverse = _finite_array(jacobian_inverse, "jacobian_inverse", 2)
-        if jacobian.shape != (3, nv) or inverse.shape != (nv, 3):
+        if (
+            jacobian.shape[1] != nv
+            or inverse.shape[0] != nv
+            or inverse.shape[1] not in (jacobian.shape[0], nv)
+        ):
             raise InvalidInputError(
                 "jacobian",
-                f"expected J of shape (3, {nv}) and J^-1 of shape ({nv}, 3) for "
-                f"{nv} angles, got {jacobian.shape} and {inverse.shape}",
+                f"expected J of shape (k, {nv}) and M = J^-1 (shape ({nv}, k)) or "
+                f"the identity (shape ({nv}, {nv})) for {nv} angles, got "
+                f"{jacobian.shape} and {inverse.shape}",
             )
+        joint_space = inverse.shape == (nv, nv) and bool(
+            (inverse == np.eye(nv)).all()
+        )
         try:
             det, step = float(det_jacobian), float(dt)
         except (TypeError, ValueError):
@@ -143,7 +164,9 @@ class TickInput:
             records = tuple(proximities)
         except TypeError:
             records = (None,)
-        if not math.isfinite(det) or not (math.isfinite(step) and step > 0.0):
+        if not (math.isfinite(det) or joint_space) or not (
+            math.isfinite(step) and step > 0.0
+        ):
             raise InvalidInputError(
                 "dt",
                 f"expected a finite det_jacobian and a finite dt > 0 [s], got "
@@ -154,7 +177,17 @@ class TickInput:
                 "proximities", "expected a sequence of qpslide Proximity records"
             )
         _fill_tick(
-            self, angles, jacobian, inverse, None, None, det, step, records, state
+            self,
+            angles,
+            jacobian,
+            inverse,
+            None,
+            None,
+            det,
+            step,
+            joint_space,
+            records,
+            state,
         )
 
     @classmethod
@@ -162,25 +195,29 @@ class TickInput:
         cls,
         state: KinematicState,
         angle_values: tuple[float, ...],
-        jacobian_inverse_rows: tuple[tuple[float, float, float], ...],
+        jacobian_inverse_rows: tuple[tuple[float, ...], ...],
         det_jacobian: float,
         proximities: tuple[Proximity, ...],
         dt: float,
+        jacobian: np.ndarray | None = None,
+        joint_space: bool = False,
     ) -> TickInput:
         """The control tick's input from floats (hot path, unchecked).
 
-        ``jacobian`` is then ``state.ee_jacobian``.
+        ``jacobian`` defaults to ``state.ee_jacobian``; ``joint_space`` says
+        that ``jacobian_inverse_rows`` are the identity's.
         """
         tick = cls.__new__(cls)
         _fill_tick(
             tick,
             None,
-            None,
+            jacobian,
             None,
             jacobian_inverse_rows,
             angle_values,
             det_jacobian,
             dt,
+            joint_space,
             proximities,
             state,
         )
@@ -206,22 +243,22 @@ class TickInput:
 
     @property
     def jacobian(self) -> np.ndarray:
-        """:math:`J` [m/rad], shape (3, 3), base frame."""
+        """:math:`J`, shape (k, nv), base frame (module docstring)."""
         if self._jacobian is None:
             self._keep("_jacobian", self.state.ee_jacobian)
         return self._jacobian  # type: ignore[return-value]
 
     @property
     def jacobian_inverse(self) -> np.ndarray:
-        """:math:`J^{-1}` [rad/m], shape (3, 3)."""
+        """:math:`M` (:math:`J^{-1}` [rad/m] or the identity), shape (nv, n)."""
         if self._jacobian_inverse is None:
             array = np.array(self._jacobian_inverse_rows, dtype=float)
             self._keep("_jacobian_inverse", _readonly(array))
         return self._jacobian_inverse  # type: ignore[return-value]
 
     @property
-    def jacobian_inverse_rows(self) -> tuple[tuple[float, float, float], ...]:
-        """:math:`J^{-1}` [rad/m] as nv rows of 3 Python floats."""
+    def jacobian_inverse_rows(self) -> tuple[tuple[float, ...], ...]:
+        """:math:`M` as nv rows of n Python floats."""
         if self._jacobian_inverse_rows is None:
             rows = np.asarray(self._jacobian_inverse, dtype=float).tolist()
             self._keep("_jacobian_inverse_rows", tuple(map(tuple, rows)))
@@ -246,7 +283,7 @@ class TickInput:
                 self.proximities,
                 self.dt,
             ),
-        )
+        )  # joint_space is read off the identity again
 
     def __repr__(self) -> str:
         return (
@@ -293,7 +330,10 @@ class Rows:
         labels: Sequence[str],
         unavoidable: Sequence[str] = (),
     ) -> None:
-        a = _readonly(np.array(normals, dtype=float).reshape(-1, 3))
+        a = np.array(normals, dtype=float)
+        if a.ndim != 2:  # one row, or no row given as []: of dimension 3
+            a = a.reshape(-1, 3)
+        a = _readonly(a)
         b = _readonly(np.array(offsets, dtype=float).reshape(-1))
         _fill(self, None, a, b, tuple(labels), tuple(unavoidable), ())
 
@@ -323,9 +363,10 @@ class Rows:
 
     @property
     def normals(self) -> np.ndarray:
-        """:math:`a_i`, shape (m, 3), read-only."""
+        """:math:`a_i`, shape (m, n), read-only (no row: shape (0, 3))."""
         if self._normals is None:
-            array = np.array(self._floats[0], dtype=float).reshape(-1, 3)  # type: ignore[index]
+            rows = self._floats[0]  # type: ignore[index]
+            array = np.array(rows, dtype=float).reshape(len(rows), -1 if rows else 3)
             object.__setattr__(self, "_normals", _readonly(array))
         return self._normals  # type: ignore[return-value]
 
@@ -337,8 +378,14 @@ class Rows:
             object.__setattr__(self, "_offsets", _readonly(array))
         return self._offsets  # type: ignore[return-value]
 
+    @property
+    def dimension(self) -> int | None:
+        """n, the length of every normal; ``None`` when there is no row."""
+        normals = self.floats()[0]
+        return len(normals[0]) if normals else None
+
     def floats(self) -> tuple[tuple, tuple]:
-        """``(normals, offsets)`` as Python floats: m triples, m floats (tuples)."""
+        """``(normals, offsets)`` as Python floats: m n-tuples, m floats (tuples)."""
         if self._floats is None:
             normals = tuple(map(tuple, self.normals.tolist()))
             object.__setattr__(self, "_floats", (normals, tuple(self.offsets.tolist())))
@@ -359,11 +406,13 @@ class Rows:
         """Rows from arrays, dropping the rows with a zero normal (see module doc).
 
         Args:
-            normals: Shape (m, 3).
+            normals: Shape (m, n) (a single row of 3 may be given flat).
             offsets: Shape (m,).
             labels: Length m.
         """
-        normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+        normals = np.asarray(normals, dtype=float)
+        if normals.ndim != 2:
+            normals = normals.reshape(-1, 3)
         offsets = np.asarray(offsets, dtype=float).reshape(-1)
         return cls.of_floats(normals.tolist(), offsets.tolist(), labels)
 
@@ -380,7 +429,8 @@ class Rows:
         is not finite, is kept (see the module docstring).
 
         Args:
-            normals: m triples of floats.
+            normals: m sequences of n floats (n = 3 in end-effector
+                coordinates, nv in joint space).
             offsets: m floats.
             labels: m labels.
         """
@@ -388,11 +438,11 @@ class Rows:
         offsets = tuple(offsets)
         rows, keep, dropped = [], [], False
         for a in normals:
-            x, y, z = a
-            rows.append((x, y, z))
+            row = tuple(a)
+            rows.append(row)
             # a NaN normal is kept: HalfSpaces refuses it (a broken limitation
             # must not vanish as if its normal were zero)
-            ok = not x * x + y * y + z * z <= _ZERO_SQUARE
+            ok = not _square(row) <= _ZERO_SQUARE
             keep.append(ok)
             dropped = dropped or not ok
         if not dropped:
@@ -450,9 +500,9 @@ class Rows:
         if not offsets or not max(offsets) > 0.0:
             return self
         lowered, slowed = [], []
-        for (x, y, z), b, label in zip(normals, offsets, self.labels, strict=True):
+        for a, b, label in zip(normals, offsets, self.labels, strict=True):
             if b > 0.0:
-                limit = speed * math.sqrt(x * x + y * y + z * z)
+                limit = speed * math.sqrt(_square(a))
                 if b > limit:  # (False for NaN: HalfSpaces refuses those)
                     b = limit
                     slowed.append(label)
@@ -466,16 +516,42 @@ class Rows:
             self.slowed + tuple(slowed),
         )
 
-    def halfspaces(self) -> HalfSpaces:
-        """The rows as a validated :class:`~qpslide.halfspaces.HalfSpaces`."""
+    def halfspaces(self, n: int = 3) -> HalfSpaces:
+        """The rows as a validated :class:`~qpslide.halfspaces.HalfSpaces`.
+
+        Args:
+            n: The dimension of the velocity (3 for end-effector rows, nv for
+                joint-space rows), used when there is no row; rows of another
+                dimension are refused.
+
+        Raises:
+            InvalidInputError: A normal or offset that is not finite, rows of
+                a dimension other than ``n``.
+        """
         normals, offsets = self.floats()
-        return HalfSpaces.of_floats(normals, offsets, self.labels, 3)
+        if normals and any(len(a) != n for a in normals):
+            raise InvalidInputError(
+                "rows",
+                f"expected rows of dimension {n}, got "
+                f"{sorted({len(a) for a in normals})}: a limitation returned rows "
+                "in other velocity coordinates than the tick's (TickInput."
+                "jacobian_inverse maps them)",
+            )
+        return HalfSpaces.of_floats(normals, offsets, self.labels, n)
 
     def __len__(self) -> int:
         return len(self.labels)
 
     def __repr__(self) -> str:
         return f"Rows(m={len(self)}, labels={list(self.labels)!r})"
+
+
+def _square(row: tuple[float, ...]) -> float:
+    r""":math:`\|a\|^2` of a tuple of floats (three unpacked: the common case)."""
+    if len(row) == 3:
+        x, y, z = row
+        return x * x + y * y + z * z
+    return sum(x * x for x in row)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -512,6 +588,7 @@ _fill_tick = slot_filler(
         "_angle_values",
         "det_jacobian",
         "dt",
+        "joint_space",
         "proximities",
         "state",
     ),

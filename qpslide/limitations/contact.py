@@ -145,8 +145,12 @@ class ContactLimitation:
     def rows(self, tick: TickInput) -> Rows:
         """One row per record with ``distance < detection_distance`` (eq. 8).
 
+        The row is :math:`a = M^T J_P^T n` (:math:`M` = ``tick.
+        jacobian_inverse``): :math:`(J_P J^{-1})^T n` in end-effector
+        velocities, :math:`J_P^T n` in joint space.
+
         Args:
-            tick: The tick's kinematics, :math:`J^{-1}` and proximity records.
+            tick: The tick's kinematics, :math:`M` and proximity records.
 
         Returns:
             The rows, in the order of the records.
@@ -169,9 +173,10 @@ class ContactLimitation:
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         if isinstance(state, KinematicState):
-            # Python floats: a = (n^T J_P) J^{-1}, J_P from data.J (the numpy
-            # calls would cost more than the arithmetic at these sizes).
-            inverse = tick.jacobian_inverse_rows  # nv rows of 3
+            # Python floats: a = (n^T J_P) M, J_P from data.J (the numpy calls
+            # would cost more than the arithmetic at these sizes).
+            inverse = tick.jacobian_inverse_rows  # nv rows of 3 (M = J^-1)
+            joint_space = tick.joint_space  # M = I: a = n^T J_P
             jacobian = state.normal_jacobian
             normals, offsets = [], []
             for c, c_other, _, coords, distance in items:
@@ -180,6 +185,10 @@ class ContactLimitation:
                 if c_other is not None:  # minus the other capsule's point velocity
                     other = jacobian(c_other, coords[3:6], n)
                     w = [x - y for x, y in zip(w, other, strict=True)]
+                if joint_space:
+                    normals.append(tuple(w))
+                    offsets.append(offset(distance, dt))
+                    continue
                 ax = ay = az = 0.0
                 for wk, (r0, r1, r2) in zip(w, inverse, strict=True):
                     ax += wk * r0

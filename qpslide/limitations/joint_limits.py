@@ -33,6 +33,9 @@ margin; ``"damper"``: it may approach at most at :math:`\xi (d - d_s)/(d_i -
 d_s)` and never crosses :math:`d_s` in one tick. A joint angle is linear in
 :math:`\dot\theta` over a tick, so these hold exactly, not only to first order.
 Continuous joints (infinite limits) give no rows.
+
+In joint space (any number of joints, ``TickInput.joint_space``) the same rows
+are simply :math:`\pm \dot q_k \ge b(d)`: no Jacobian is inverted.
 """
 
 from __future__ import annotations
@@ -74,18 +77,28 @@ def locked_joint_normal(jacobian: np.ndarray, k: int) -> np.ndarray:
 def angular_row(
     tick: TickInput, k: int, sign: float, offset: float, label: str
 ) -> tuple[np.ndarray, float, str]:
-    r"""The row :math:`s\,\dot\theta_k \ge b` in end-effector form.
+    r"""The row :math:`s\,\dot\theta_k \ge b` in the tick's velocity coordinates.
+
+    In joint space (``tick.joint_space``) it is :math:`s\, e_k^T \dot q \ge
+    b`; in end-effector velocities (3 joints) :math:`s\,|\det J|\, r_k^T v
+    \ge |\det J|\, b` (eq. 9, scaled by :math:`|\det J|`).
 
     Args:
         tick: The tick (its Jacobian and determinant are used).
-        k: Joint index (0, 1, 2).
+        k: Joint index.
         sign: :math:`s`, +1 (a lower bound on the joint rate) or -1 (upper).
         offset: :math:`b` [rad/s].
         label: The row's label.
 
     Returns:
-        ``(a, b, label)`` with ``a`` shape (3,) [m²], ``b`` [m³/s].
+        ``(a, b, label)`` with ``a`` shape (nv,) [1] and ``b`` [rad/s] in
+        joint space; ``a`` shape (3,) [m²] and ``b`` [m³/s] in end-effector
+        velocities.
     """
+    if tick.joint_space:
+        normal = np.zeros(len(tick.angle_values))
+        normal[k] = sign
+        return normal, offset, label
     normal = locked_joint_normal(tick.jacobian, k)
     return sign * normal, abs(tick.det_jacobian) * offset, label
 
@@ -101,7 +114,7 @@ class JointLimits:
         joints: Joint indices to watch; ``None``: every joint with finite limits.
 
     Raises:
-        InvalidInputError: The robot does not have 3 joints, or a bad index.
+        InvalidInputError: A bad joint index.
     """
 
     def __init__(
@@ -110,16 +123,15 @@ class JointLimits:
         activation: Activation,
         joints: Sequence[int] | None = None,
     ) -> None:
-        if robot.nv != 3:
-            raise InvalidInputError(
-                "robot", f"joint-limit rows need 3 joints (3x3 J), got nv = {robot.nv}"
-            )
         lower, upper = robot.lower.tolist(), robot.upper.tolist()
+        nv = robot.nv
         if joints is None:
-            joints = [k for k in range(3) if math.isfinite(lower[k] + upper[k])]
+            joints = [k for k in range(nv) if math.isfinite(lower[k] + upper[k])]
         for k in joints:
-            if k not in (0, 1, 2):
-                raise InvalidInputError("joints", f"joint index {k!r} not in 0, 1, 2")
+            if isinstance(k, bool) or k not in range(nv):
+                raise InvalidInputError(
+                    "joints", f"joint index {k!r} not in 0 .. {nv - 1}"
+                )
         self.activation = activation
         self._watch = [
             (k, lower[k], upper[k])

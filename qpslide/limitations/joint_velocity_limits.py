@@ -1,4 +1,4 @@
-r"""Joint velocity limits as end-effector rows.
+r"""Joint velocity limits as end-effector rows (or joint-space rows).
 
 With the square end-effector Jacobian the joint velocities of an end-effector
 velocity :math:`v` [m/s] are :math:`\dot\theta = J^{-1} v`, so the speed limit
@@ -73,9 +73,18 @@ class JointVelocityLimits:
             (f"joint {k + 1} velocity limit (-)", f"joint {k + 1} velocity limit (+)")
             for k in range(robot.nv)
         )
+        self._box = self._joint_box(robot.nv)
 
     def rows(self, tick: TickInput) -> Rows:
-        r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them."""
+        r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them.
+
+        In joint space (``tick.joint_space``) the rows are :math:`\pm \dot
+        q_k \ge -w_k`, every joint's, always: a joint speed there is not
+        bounded by the end-effector's (the null space moves joints without
+        moving the hand).
+        """
+        if tick.joint_space:
+            return self._box
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
@@ -91,6 +100,16 @@ class JointVelocityLimits:
             labels += [down, up]
         if not labels:
             return Rows.empty()
+        return Rows.of_floats(normals, offsets, labels)
+
+    def _joint_box(self, nv: int) -> Rows:
+        r"""The joint-space rows :math:`\pm e_k^T \dot q \ge -w_k` (immutable)."""
+        normals, offsets, labels = [], [], []
+        for k, (w, pair) in enumerate(zip(self.limits, self._labels, strict=True)):
+            e = tuple(1.0 if j == k else 0.0 for j in range(nv))
+            normals += [e, tuple(-x for x in e)]
+            offsets += [-w, -w]
+            labels += list(pair)
         return Rows.of_floats(normals, offsets, labels)
 
 

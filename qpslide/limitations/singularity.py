@@ -167,6 +167,9 @@ class ShoulderSingularity:
         if d >= self.activation.detection_distance:
             return Rows.empty()
         b = self.activation.offset(d, tick.dt)
+        if tick.joint_space:  # n^T v = n^T J q̇: the row over q̇ is J^T n
+            jacobian = tick.jacobian[:3]
+            n = tuple((np.asarray(n) @ jacobian).tolist())
         return Rows.build(np.array([n]), np.array([b]), (SHOULDER_LABEL,))
 
 
