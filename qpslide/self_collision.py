@@ -19,9 +19,11 @@ for the capsules of a (possibly reduced) model, in this order:
    A sweep can miss a pair that only meets in a sliver of the joint space: on
    the 6-joint JACO, 3000 samples give the same 29 pairs as 30000, and one of
    five other seeds misses one of them (``link_3``, ``link_finger_2``).
-4. *Apart at home*: a pair whose capsules overlap at home (gap <= 0) is left
-   out (reason ``"home"``): a limitation violated from the start could only
-   push the arm around. The capsules are inflated meshes, so this can drop a
+4. *Apart at home*: a pair whose capsules are closer than :data:`HOME_GAP` at
+   home is left out (reason ``"home"``): with the controller's default safety
+   distance (0.01 m) its limitation would be violated from the start and could
+   only push the arm around (the UR5's ``wrist_2_link`` and ``ee_link``
+   capsules are 0.3 mm apart at home). The capsules are inflated meshes, so this can drop a
    pair the SRDF keeps; :class:`PairSelection` lists every pair left out and why.
 
 The distance of two capsules is the distance of their axis segments minus the
@@ -48,6 +50,10 @@ SWEEP_SEED = 0
 """Seed of the sweep's random generator (the pairs are reproducible)."""
 SWEEP_CLEARANCE = 0.01
 """[m] A swept pair is kept if its capsules come closer than this somewhere."""
+HOME_GAP = 0.02
+"""[m] A pair closer than this at home is left out: twice the controller's
+default safety distance, so that no kept pair starts violated or at once
+within it."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +64,7 @@ class PairSelection:
         pairs: Capsule name pairs to check, in capsule order.
         dropped: Each pair left out → why: ``"same body"``, ``"srdf"``,
             ``"adjacent"``, ``"never"`` (never within the clearance in the
-            sweep) or ``"home"`` (overlapping at home).
+            sweep) or ``"home"`` (closer than :data:`HOME_GAP` at home).
         source: ``"srdf"`` or ``"sweep"``.
     """
 
@@ -138,7 +144,7 @@ def self_collision_pairs(
     pairs = []
     for (i, j), gap, meets in zip(candidates, at_home, near, strict=True):
         key = (capsules[i].name, capsules[j].name)
-        if gap <= 0.0:
+        if gap < HOME_GAP:
             dropped[key] = "home"
         elif not meets:
             dropped[key] = "never"

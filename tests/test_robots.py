@@ -33,6 +33,7 @@ from qpslide.robots import (
     example_robot_data,
 )
 from qpslide.self_collision import (
+    HOME_GAP,
     capsule_gaps,
     joint_placements,
     segment_distance,
@@ -269,9 +270,20 @@ def test_home_is_inside_the_limits_and_not_singular(arm) -> None:
     # the hand in front of the base, above it
     p = arm.end_effector_position(arm.home)
     assert np.hypot(p[0], p[1]) > 0.3 and p[2] > 0.2
-    # no self-collision pair overlaps at home
+    # every kept self-collision pair starts HOME_GAP apart (none violated at
+    # once); the full UR5's wrist_2/ee_link capsules, 0.3 mm apart, are left
+    # out (locked, the two ride on one body)
     sel = arm.pair_selection
-    assert sel is not None and "home" not in sel.dropped.values()
+    assert sel is not None
+    caps = {c.name: c for c in arm.kinematics(arm.home).capsules_world}
+    for a, b in sel.pairs:
+        ca, cb = caps[a], caps[b]
+        gap = segment_distance(ca.p0, ca.p1, cb.p0, cb.p1) - ca.radius - cb.radius
+        assert gap >= HOME_GAP, (a, b, gap)
+    home_drops = {pair for pair, why in sel.dropped.items() if why == "home"}
+    assert home_drops == (
+        {("wrist_2_link", "ee_link")} if (arm.name, arm.nv) == ("ur5", 6) else set()
+    ), home_drops
 
 
 def test_full_arms_home_twist_jacobian_is_not_singular(full_arms) -> None:
