@@ -28,6 +28,7 @@ from qpslide.limitations.singular_value import (
     recommended_activation,
     row_label,
     singular_values,
+    smallest_singular_value,
     task_jacobian,
     task_jacobian_derivatives,
 )
@@ -108,6 +109,8 @@ def test_gradient_matches_central_differences(arm, task):
     for q in random_configurations(arm, 4, 2):
         found = singular_values(arm.kinematics(q), task, L)
         assert np.allclose(found.values, sigmas(arm, q, task), atol=1e-12)
+        smallest = smallest_singular_value(arm.kinematics(q), task, L)
+        assert smallest == pytest.approx(found.smallest, abs=1e-14)
         fd = np.empty_like(found.gradients)
         for m in range(arm.nv):
             e = np.zeros(arm.nv)

@@ -95,16 +95,19 @@ vanishes: both are constrained before and after. Where two are exactly equal
 their singular vectors are only defined up to a rotation of the pair, and
 :math:`u_i^T dJ\, w_i` is then a diagonal entry of the symmetric 2 x 2 matrix
 whose eigenvalues are the pair's true first-order rates, so the rows bound the
-pair's mean rate, not its smaller one. Equal values are a set of measure zero
-(codimension 2 in configuration space) that a moving arm crosses in one tick;
-the test suite drives an arm through a near-coincidence and checks that it still
-stops at :math:`\sigma_s`.
+pair's mean rate, not its smaller one. Equal values are a set of codimension 2
+in configuration space, which a moving arm generically passes beside, not
+through; beside it the values are simple and each row exact to first order
+(over a span that shrinks with the gap between them). The test suite starts
+arms 0.1-0.35 mm/rad from a coincidence, pushes both values down, and checks
+that both stop at :math:`\sigma_s`.
 
 At :math:`\sigma_r = 0` (only reachable when already violated) the sign of the
-pair :math:`(u_r, w_r)` is arbitrary, but every velocity with
-:math:`g_r^T \dot q > 0` then increases :math:`\sigma_r` (it is the norm of
-:math:`U^T dJ\, W` on the lost directions), so the recovery row still points
-the right way.
+pair :math:`(u_r, w_r)` is arbitrary, but :math:`\sigma_r` then grows at
+least at the rate :math:`g_r^T \dot q` to first order (it is the norm of
+:math:`u_r^T dJ` on the lost right directions, :math:`w_r` one of them), so
+every velocity the recovery row allows increases it (tested on jaco6's straight
+wrist).
 
 Cost. Far from every singularity (the common tick) no SVD runs:
 :func:`clear_of` decides on Python floats that every :math:`\sigma_i` is above
@@ -425,6 +428,25 @@ def singular_values(
     return SingularValues(s, gradients)
 
 
+def smallest_singular_value(
+    state: KinematicState,
+    task: str = "position",
+    characteristic_length: float = DEFAULT_CHARACTERISTIC_LENGTH,
+) -> float:
+    r""":math:`\sigma_r` of the task Jacobian [m/rad], e.g. to report in a step.
+
+    Args:
+        state: The kinematics of a configuration.
+        task: ``"position"`` or ``"pose"``.
+        characteristic_length: :math:`L` [m], > 0 (pose task only).
+
+    Raises:
+        InvalidInputError: As :func:`task_jacobian`.
+    """
+    jacobian = task_jacobian(state, task, characteristic_length)
+    return float(np.linalg.svd(jacobian, compute_uv=False)[-1])
+
+
 def _task_rows(state: KinematicState, task: str, length: float) -> list[Sequence]:
     """The task Jacobian's rows as Python floats (3 or 6 sequences of nv)."""
     rows: list[Sequence] = list(state.ee_jacobian_rows)
@@ -618,6 +640,7 @@ __all__ = [
     "recommended_activation",
     "row_label",
     "singular_values",
+    "smallest_singular_value",
     "task_jacobian",
     "task_jacobian_derivatives",
 ]
