@@ -45,6 +45,9 @@ _EXPORTS = {
     "HalfSpaceZone": "qpslide.geometry",
     "Sphere": "qpslide.geometry",
     "HalfSpaces": "qpslide.halfspaces",
+    "JointProblem": "qpslide.joint_problem",
+    "JointResult": "qpslide.joint_result",
+    "solve_joint": "qpslide.joint_sliding",
     "installed_solvers": "qpslide.methods.qp",
     "known_solvers": "qpslide.methods.qp",
     "SlidingResult": "qpslide.result",
@@ -69,6 +72,8 @@ __all__ = [
     "HalfSpaces",
     "InfeasibleLimitationsError",
     "InvalidInputError",
+    "JointProblem",
+    "JointResult",
     "ModelError",
     "QPSlideError",
     "Robot",
@@ -88,6 +93,7 @@ __all__ = [
     "slide",
     "slide_batch",
     "solve",
+    "solve_joint",
 ]
 
 
@@ -133,6 +139,9 @@ if TYPE_CHECKING:  # what static tools see: the same names, eagerly
         Sphere,
     )
     from qpslide.halfspaces import HalfSpaces
+    from qpslide.joint_problem import JointProblem
+    from qpslide.joint_result import JointResult
+    from qpslide.joint_sliding import solve_joint
     from qpslide.methods.qp import installed_solvers, known_solvers
     from qpslide.result import SlidingResult
     from qpslide.robot import Robot, load_robot

@@ -90,6 +90,8 @@ class SolverFailedError(QPSlideError, RuntimeError):
         fallback: Whether the exact fallback was enabled; ``None`` when it does
             not apply (or is not known).
         n: The problem's dimension, if known.
+        advice: What to do, when the caller knows better than the defaults
+            (the joint-space routes: their exact method is ``"active_set"``).
 
     Attributes:
         solver: The backend's name.
@@ -105,9 +107,12 @@ class SolverFailedError(QPSlideError, RuntimeError):
         *,
         fallback: bool | None = None,
         n: int | None = None,
+        advice: str | None = None,
     ) -> None:
         exact = n is None or n in (2, 3)  # can the enumeration answer?
-        if solver in ("enumeration", "paper"):  # not a backend: the gate refused it
+        if advice is not None:  # the caller knows its routes (joint space)
+            pass
+        elif solver in ("enumeration", "paper", "active_set"):  # the gate refused it
             advice = (
                 "this is a bug (or rounding on the edge of the floats' range): "
                 "please report the problem"
@@ -126,7 +131,8 @@ class SolverFailedError(QPSlideError, RuntimeError):
             advice = f"Use another solver (no exact route for n = {n})"
         else:
             advice = "Use method='enumeration' (n = 2 or 3) or another solver"
-        kind = "method" if solver in ("enumeration", "paper") else "QP solver"
+        methods = ("enumeration", "paper", "active_set")
+        kind = "method" if solver in methods else "QP solver"
         super().__init__(f"{kind} {solver!r} failed: {reason}. {advice}")
         self.solver = solver
         self.reason = reason

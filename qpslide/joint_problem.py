@@ -1,0 +1,213 @@
+r"""The sliding problem in joint space, for arms of any number of joints.
+
+A controller of an arm with ``nv`` joints writes every limitation as a row over
+the joint velocity :math:`\dot q \in \mathbb{R}^{n_v}`, :math:`G \dot q \ge h`
+(a :class:`~qpslide.halfspaces.HalfSpaces` with ``n = nv``), and the user's
+command as a task velocity :math:`v_u \in \mathbb{R}^k` (``k = 3``: the linear
+velocity of a point [m/s]; ``k = 6``: a twist, linear [m/s] then angular
+[rad/s]) reached through the task Jacobian :math:`J \in \mathbb{R}^{k \times
+n_v}`, :math:`v = J \dot q`. The sliding answer is lexicographic:
+
+.. math::
+
+    \text{level 1:}\quad v_m = J \dot q^*, \quad
+        \dot q^* \in \arg\min_{\dot q} \|J \dot q - v_u\|_W^2
+        \quad \text{s.t.} \quad G \dot q \ge h,
+
+    \text{level 2:}\quad \dot q^* = \arg\min_{\dot q} \|\dot q - \dot q_p\|^2
+        \quad \text{s.t.} \quad J \dot q = v_m,\ G \dot q \ge h,
+
+with :math:`\|e\|_W^2 = e^T W e`, :math:`W = \mathrm{diag}(w)`, :math:`w > 0`
+(for a twist, e.g. :math:`w = (1, 1, 1, L^2, L^2, L^2)` with a characteristic
+length :math:`L` [m], so that an angular speed counts as the linear speed of a
+point at distance :math:`L`). The task velocity :math:`v_m` is unique (the
+W-projection of :math:`v_u` onto the convex set of reachable task velocities
+:math:`\{J \dot q : G \dot q \ge h\}`); the joint velocity is not when
+:math:`n_v > \mathrm{rank}\, J`, and level 2 picks the one nearest the posture
+target :math:`\dot q_p` (default 0: the least joint speed) among those giving
+exactly :math:`v_m` -- a strictly lower priority, never traded against
+:math:`v_m`. Level 2 always has a unique answer (a projection onto a non-empty
+polyhedron).
+
+**Rank-deficient J** (at a singularity, or ``k > nv``) is allowed: level 1 is
+then the W-projection onto the reachable set inside the range of ``J``, the
+directions ``J`` cannot produce are left out, as a pseudo-inverse does.
+Singular values below :data:`RANK_RTOL` times the largest are treated as zero
+(see :meth:`JointProblem.decomposition`).
+
+Example::
+
+    problem = JointProblem(J, HalfSpaces(G, h, labels), v_u)
+    result = qpslide.solve_joint(problem)        # result.qdot, result.velocity
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qpslide.errors import InvalidInputError
+from qpslide.halfspaces import HalfSpaces, as_vector
+
+#: Singular values of :math:`W^{1/2} J` below this times the largest count as 0.
+RANK_RTOL = 1e-12
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def _jacobian(value: ArrayLike) -> np.ndarray:
+    try:
+        J = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise InvalidInputError(
+            "jacobian", f"not an array of real numbers ({err})"
+        ) from err
+    if J.ndim != 2 or 0 in J.shape:
+        raise InvalidInputError(
+            "jacobian", f"expected a 2-D array of shape (k, nv), got shape {J.shape}"
+        )
+    if not np.isfinite(J).all():
+        raise InvalidInputError("jacobian", "contains NaN or inf")
+    return J
+
+
+class JointProblem:
+    r"""One joint-space sliding problem, validated once and immutable.
+
+    Args:
+        jacobian: The task Jacobian :math:`J`, shape (k, nv): [m/rad] rows for a
+            linear velocity, [1] rows for an angular one. Any rank (see the
+            module docstring).
+        rows: The limitations :math:`G \dot q \ge h` over the joint velocity, a
+            :class:`~qpslide.halfspaces.HalfSpaces` with ``n = nv`` (offsets in
+            the unit of :math:`g_i^T \dot q`).
+        v_user: The user's task velocity :math:`v_u`, shape (k,).
+        weights: :math:`w`, shape (k,), every entry finite and > 0; ``None`` for
+            ones (the Euclidean metric).
+        qdot_target: The posture target :math:`\dot q_p` [rad/s], shape (nv,);
+            ``None`` for zeros (the least joint speed).
+
+    Raises:
+        InvalidInputError: Naming the argument: a Jacobian that is not a finite
+            2-D array, rows that are not a ``HalfSpaces`` of dimension ``nv``,
+            vectors of the wrong length or not finite, weights that are not > 0.
+    """
+
+    __slots__ = ("_J", "_decomposition", "_qp", "_rows", "_v_u", "_w")
+
+    def __init__(
+        self,
+        jacobian: ArrayLike,
+        rows: HalfSpaces,
+        v_user: ArrayLike,
+        *,
+        weights: ArrayLike | None = None,
+        qdot_target: ArrayLike | None = None,
+    ) -> None:
+        J = _jacobian(jacobian)
+        k, nv = J.shape
+        if not isinstance(rows, HalfSpaces):
+            raise InvalidInputError(
+                "rows", "expected a qpslide.HalfSpaces over the joint velocity"
+            )
+        if rows.n != nv:
+            raise InvalidInputError(
+                "rows",
+                f"rows over {rows.n} joint velocities, but the Jacobian has nv = {nv} "
+                "columns",
+            )
+        v_u = as_vector(v_user, "v_user", k)
+        if weights is None:
+            w = np.ones(k)
+        else:
+            w = as_vector(weights, "weights", k)
+            if not (w > 0.0).all():
+                raise InvalidInputError(
+                    "weights", "every weight must be > 0 (W = diag(w) is a metric)"
+                )
+        q_p = (
+            np.zeros(nv)
+            if qdot_target is None
+            else as_vector(qdot_target, "qdot_target", nv)
+        )
+        self._J, self._rows, self._v_u = _frozen(J), rows, _frozen(v_u)
+        self._w, self._qp = _frozen(w), _frozen(q_p)
+        self._decomposition: tuple[np.ndarray, ...] | None = None
+
+    @property
+    def jacobian(self) -> np.ndarray:
+        """:math:`J`, read-only, shape (k, nv)."""
+        return self._J
+
+    @property
+    def rows(self) -> HalfSpaces:
+        r"""The limitations :math:`G \dot q \ge h` (``n = nv``)."""
+        return self._rows
+
+    @property
+    def v_user(self) -> np.ndarray:
+        """:math:`v_u`, read-only, shape (k,)."""
+        return self._v_u
+
+    @property
+    def weights(self) -> np.ndarray:
+        """:math:`w`, read-only, shape (k,)."""
+        return self._w
+
+    @property
+    def qdot_target(self) -> np.ndarray:
+        r""":math:`\dot q_p`, read-only, shape (nv,)."""
+        return self._qp
+
+    @property
+    def k(self) -> int:
+        """Dimension of the task velocity."""
+        return int(self._J.shape[0])
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities."""
+        return int(self._J.shape[1])
+
+    @property
+    def m(self) -> int:
+        """Number of rows."""
+        return self._rows.m
+
+    def decomposition(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""The weighted Jacobian's SVD, :math:`W^{1/2} J = U_1 \Sigma_1 V_1^T`.
+
+        Computed once and kept. With ``r`` the numerical rank (singular values
+        above :data:`RANK_RTOL` times the largest), :math:`V = [V_1\ V_2]` is an
+        orthonormal basis of joint-velocity space whose last ``nv - r`` columns
+        span the null space of :math:`J` (the motions that leave the task
+        velocity unchanged).
+
+        Returns:
+            ``(U1, sigma, V)``: shapes (k, r), (r,) and (nv, nv), read-only.
+        """
+        if self._decomposition is None:
+            Jw = np.sqrt(self._w)[:, None] * self._J
+            U, sigma, Vt = np.linalg.svd(Jw, full_matrices=True)
+            top = float(sigma[0]) if sigma.size else 0.0
+            r = int(np.count_nonzero(sigma > RANK_RTOL * top)) if top > 0 else 0
+            self._decomposition = (
+                _frozen(np.ascontiguousarray(U[:, :r])),
+                _frozen(sigma[:r].copy()),
+                _frozen(np.ascontiguousarray(Vt.T)),
+            )
+        return self._decomposition  # type: ignore[return-value]
+
+    @property
+    def rank(self) -> int:
+        """Numerical rank of :math:`J` (see :meth:`decomposition`)."""
+        return int(self.decomposition()[1].shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"JointProblem(k={self.k}, nv={self.nv}, m={self.m}, rank={self.rank}, "
+            f"labels={list(self._rows.labels)!r})"
+        )

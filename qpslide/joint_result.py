@@ -1,0 +1,66 @@
+"""The result of one joint-space sliding computation: the joint velocity and why."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpslide.methods.joint_certificate import JointCertificate
+
+
+@dataclass(frozen=True)
+class JointResult:
+    r"""The joint velocity sent on and what shaped it.
+
+    Attributes:
+        qdot: :math:`\dot q^*` [rad/s], shape (nv,): level 2's answer (see
+            :mod:`qpslide.joint_problem`).
+        velocity: The task velocity it produces, :math:`v_m = J \dot q^*`,
+            shape (k,), unit of ``v_user``.
+        v_user: The task velocity asked for, shape (k,).
+        active: Indices of the rows tight at ``qdot`` (slack within
+            ``ACTIVE_RTOL * s``), increasing.
+        active_labels: Their labels.
+        method: ``"active_set"`` or ``"qp"`` (the method asked for).
+        solver: The QP backend asked for (``None`` with ``"active_set"``).
+        certificate: The check the answer passed
+            (:class:`~qpslide.methods.joint_certificate.JointCertificate`).
+        relaxation: How much each row's offset was lowered, shape (m,), unit of
+            the offsets: zeros unless the rows were infeasible and
+            ``on_infeasible="least_violation"`` (only positive offsets are ever
+            lowered).
+        fallback: True when the QP route's answer was rejected (or its backend
+            failed) and the exact active-set method answered instead.
+        fallback_reason: Why, when ``fallback`` is True.
+        scale: The problem's velocity scale ``s`` [rad/s] of the tolerance
+            contract (:mod:`qpslide.joint_sliding`).
+    """
+
+    qdot: np.ndarray
+    velocity: np.ndarray
+    v_user: np.ndarray
+    active: tuple[int, ...]
+    active_labels: tuple[str, ...]
+    method: str
+    solver: str | None
+    certificate: JointCertificate | None
+    relaxation: np.ndarray
+    fallback: bool = False
+    fallback_reason: str = ""
+    scale: float = 0.0
+
+    @property
+    def modified(self) -> bool:
+        """True when the task velocity differs from the user's."""
+        return bool(np.any(self.velocity != self.v_user))
+
+    def __repr__(self) -> str:
+        q = np.array2string(self.qdot, precision=6)
+        v = np.array2string(self.velocity, precision=6)
+        return (
+            f"JointResult(qdot={q}, velocity={v}, active={list(self.active_labels)}, "
+            f"method={self.method!r}, solver={self.solver!r}"
+            + (", fallback=True" if self.fallback else "")
+            + ")"
+        )

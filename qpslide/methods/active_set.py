@@ -1,0 +1,178 @@
+r"""An exact primal active-set method for least squares under linear inequalities.
+
+The problem, in any dimension ``n`` (numpy only),
+
+.. math::  \min_x \|D x - c\|^2 \quad \text{s.t.} \quad \hat A x \ge \hat b,
+
+with :math:`D` of any rank (so the objective may be only convex: the joint-space
+sliding problem's level 1, :mod:`qpslide.joint_sliding`), unit rows
+:math:`\hat a_i`, and a start :math:`x_0` that meets every row (to rounding).
+
+**The method** (the textbook primal active-set method, J. Nocedal and S.
+Wright, *Numerical Optimization*, 2nd ed., Sec. 16.5, specialised to least
+squares). A working set ``W`` of linearly independent rows tight at :math:`x`
+is kept. Each step solves the equality-constrained problem on ``W``: with
+:math:`Z` an orthonormal basis of :math:`\{p : \hat A_W p = 0\}`, the step is
+:math:`p = Z u`, :math:`u` the *minimum-norm* minimiser of
+:math:`\|D Z u - (c - D x)\|`. The minimum norm matters when :math:`D` is
+singular: then :math:`u` lies in the row space of :math:`D Z`, so :math:`p \ne
+0` implies :math:`D p \ne 0` and the objective strictly decreases along
+:math:`p` (a least-squares objective has no descent direction of zero
+curvature: its gradient :math:`D^T(Dx - c)` is orthogonal to :math:`\ker D`).
+
+* :math:`p \ne 0`: the longest step :math:`\alpha \le 1` keeping every row
+  (ratio test on the rows with :math:`\hat a_i^T p < 0`) is taken; a row that
+  blocks it joins ``W`` (it is independent of ``W``: :math:`\hat a_i^T p \ne 0`
+  while :math:`\hat A_W p = 0`).
+* :math:`p = 0`: :math:`x` minimises on the face of ``W``, and the gradient is
+  :math:`D^T(Dx - c) = \hat A_W^T \lambda` (unique :math:`\lambda`, ``W``
+  independent). If :math:`\lambda \ge 0`, :math:`x` satisfies the KKT
+  conditions of the convex problem: it is optimal, and the method stops.
+  Otherwise the row of the most negative multiplier leaves ``W``.
+
+It is finite: the objective never increases, strictly decreases on every step
+with :math:`\alpha > 0`, and a face's minimum is never visited twice; steps of
+length 0 (degenerate vertices, e.g. many rows through the origin) are bounded by
+:data:`MAX_STEPS_PER_ROW` and refused past it (:class:`ActiveSetError`), never
+answered wrongly. Its result is then **polished** (:func:`polish`): the KKT
+equalities of the final working set are solved again from scratch, so that the
+rounding of the steps does not accumulate, and the caller certifies the
+polished point independently.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Steps allowed per row and variable (plus a constant) before the method gives up.
+MAX_STEPS_PER_ROW = 10
+#: A row blocks a step only when :math:`\hat a_i^T p < -` this times ``|p|``.
+DIRECTION_RTOL = 1e-12
+#: A step shorter than this times ``1 + |x|`` is a zero step (the face's minimum).
+STEP_RTOL = 1e-13
+#: Multipliers below ``-DUAL_RTOL`` times the gradient's scale are negative.
+DUAL_RTOL = 1e-11
+#: ``rcond`` of the least-squares solves (relative singular-value cut-off).
+RCOND = 1e-12
+
+
+class ActiveSetError(Exception):
+    """The method spent its step budget (cycling at a degenerate vertex)."""
+
+
+def null_basis(A: np.ndarray, n: int) -> np.ndarray:
+    r"""An orthonormal basis of :math:`\{p : A p = 0\}` for independent rows ``A``.
+
+    Args:
+        A: Shape (w, n), ``w <= n`` linearly independent rows.
+        n: The dimension (read when ``w = 0``).
+
+    Returns:
+        Shape (n, n - w).
+    """
+    w = A.shape[0]
+    if w == 0:
+        return np.eye(n)
+    Q = np.linalg.qr(A.T, mode="complete")[0]
+    return Q[:, w:]
+
+
+def minimise(
+    D: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    x0: np.ndarray,
+) -> tuple[np.ndarray, list[int]]:
+    r"""The primal active-set method of the module docstring.
+
+    Args:
+        D: Shape (p, n), any rank.
+        c: Shape (p,).
+        A: Unit rows, shape (m, n).
+        b: Offsets, shape (m,).
+        x0: A start meeting every row to rounding, shape (n,).
+
+    Returns:
+        ``(x, W)``: an optimal point and its final working set (independent
+        rows tight at ``x`` whose multipliers are >= 0), in the order they
+        entered.
+
+    Raises:
+        ActiveSetError: The step budget ``MAX_STEPS_PER_ROW * (m + n) + 20``
+            was spent.
+    """
+    m, n = A.shape
+    x = np.array(x0, dtype=np.float64)
+    working: list[int] = []
+    in_working = np.zeros(m, dtype=bool)
+    gradient_scale = float(np.linalg.norm(D.T @ c)) + 1e-300
+    for _ in range(MAX_STEPS_PER_ROW * (m + n) + 20):
+        Z = null_basis(A[working], n)
+        p = np.zeros(n)
+        if Z.shape[1]:
+            u = np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+            p = Z @ u
+        size = float(np.linalg.norm(p))
+        if size <= STEP_RTOL * (1.0 + float(np.linalg.norm(x))):
+            if not working:
+                return x, working
+            gradient = D.T @ (D @ x - c)
+            lam = np.linalg.lstsq(A[working].T, gradient, rcond=None)[0]
+            j = int(np.argmin(lam))
+            tol = DUAL_RTOL * (gradient_scale + float(np.linalg.norm(D.T @ (D @ x))))
+            if lam[j] >= -tol:
+                return x, working
+            in_working[working.pop(j)] = False
+            continue
+        Ap = A @ p
+        blocking = np.flatnonzero(~in_working & (Ap < -DIRECTION_RTOL * size))
+        alpha, enter = 1.0, -1
+        if blocking.size:
+            slack = np.maximum(A[blocking] @ x - b[blocking], 0.0)
+            ratios = slack / -Ap[blocking]
+            i = int(np.argmin(ratios))  # (the first of equal ratios: lowest index)
+            if ratios[i] < 1.0:
+                alpha, enter = float(ratios[i]), int(blocking[i])
+        x = x + alpha * p
+        if enter >= 0:
+            working.append(enter)
+            in_working[enter] = True
+    raise ActiveSetError(
+        f"no optimum after {MAX_STEPS_PER_ROW * (m + n) + 20} steps (cycling?)"
+    )
+
+
+def polish(
+    D: np.ndarray,
+    c: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    face: list[int] | np.ndarray,
+    near: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The minimiser on the affine hull of a face, recomputed from its equalities.
+
+    Among the minimisers of :math:`\|D x - c\|` on :math:`\{\hat A_F x = \hat
+    b_F\}` (``F = face``, independent rows), the one nearest ``near``:
+    :math:`x = \text{near} + \Delta_0 + Z u`, :math:`\Delta_0 = \hat A_F^+
+    (\hat b_F - \hat A_F\,\text{near})`, :math:`u` the minimum-norm
+    least-squares solution.
+
+    Returns:
+        ``(x, lam)``: the point and the face's multipliers, :math:`D^T(Dx - c) =
+        \hat A_F^T \lambda` in the least-squares sense, shape (|F|,).
+    """
+    F = list(face)
+    n = near.shape[0]
+    AF = A[F]
+    x = np.array(near, dtype=np.float64)
+    if F:
+        x = x + np.linalg.lstsq(AF, b[F] - AF @ x, rcond=RCOND)[0]
+    Z = null_basis(AF, n) if F else np.eye(n)
+    if Z.shape[1]:
+        x = x + Z @ np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+    lam = np.zeros(0)
+    if F:
+        lam = np.linalg.lstsq(AF.T, D.T @ (D @ x - c), rcond=None)[0]
+    return x, lam

@@ -1,0 +1,174 @@
+r"""The check every joint-space sliding answer passes before it may leave.
+
+For an answer :math:`\dot q` to the lexicographic problem of
+:mod:`qpslide.joint_problem` (unit rows :math:`\hat g_i^T \dot q \ge \hat h_i`,
+:math:`\hat g_i = g_i/\|g_i\|`, :math:`\hat h_i = h_i/\|g_i\|` [rad/s]), the
+check measures, from the problem's own :math:`J`, :math:`W`, :math:`G`, :math:`h`
+(not from the coordinates the solvers worked in):
+
+1. **feasibility**: :math:`\max_i (\hat h_i - \hat g_i^T \dot q)`, in each row's
+   own units, against ``feas_tol`` (the safety gate's tolerance);
+2. **level-1 KKT**: the rows within a tolerance of tight form ``T`` (``1e-3
+   feas_tol``, ``feas_tol``, then ``active_tol``: the first that certifies); the
+   multipliers :math:`\lambda \ge 0` of
+   :math:`J^T W (J \dot q - v_u) = \hat G_T^T \lambda` (non-negative least
+   squares, :func:`qpslide.methods.certificate.nnls`) leave a residual,
+   relative to :math:`\sigma_{max}(W^{1/2}J)\,(\|W^{1/2}J \dot q\| +
+   \|W^{1/2} v_u\|)`. A zero residual with :math:`\lambda \ge 0` and a feasible
+   :math:`\dot q` is the KKT system of the convex level 1: :math:`J \dot q` is
+   then :math:`v_m`;
+3. **level-2 KKT** on the optimal face: with :math:`N` an orthonormal basis of
+   :math:`\ker J`, :math:`N^T(\dot q - \dot q_p) = N^T \hat G_T^T \beta`,
+   :math:`\beta \ge 0` (the KKT system of :math:`\min \|\dot q - \dot q_p\|^2`
+   s.t. :math:`J \dot q = v_m`, :math:`G \dot q \ge h`, whose multiplier of the
+   equality is eliminated by :math:`N^T`); residual relative to
+   :math:`\max(\|\dot q\|, \|\dot q_p\|, s)`.
+
+The answer is accepted when the violation is within ``feas_tol`` and both
+residuals within ``kkt_rtol``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpslide.methods.certificate import nnls
+
+
+@dataclass(frozen=True)
+class JointCertificate:
+    r"""What the check measured on one joint-space answer.
+
+    Attributes:
+        primal_violation: :math:`\max(0, \max_i \hat h_i - \hat g_i^T \dot q)`
+            [rad/s, each row's own units].
+        level1_residual: Relative level-1 KKT residual (dimensionless).
+        level2_residual: Relative level-2 KKT residual (dimensionless); 0 when
+            ``J`` has full column rank (level 2 has nothing to choose).
+        multipliers: :math:`\lambda` of level 1, shape (m,), zero off ``T``.
+        level2_multipliers: :math:`\beta` of level 2, shape (m,), zero off ``T``.
+        error: Distance, in the task metric :math:`\|J(\dot q_{route} - \dot
+            q)\|_W`, from the route's raw answer to the polished one that was
+            certified (0 for the exact method's own iterate when they agree).
+        accepted: True when every test passed.
+        reason: Why not (empty when accepted).
+    """
+
+    primal_violation: float
+    level1_residual: float
+    level2_residual: float
+    multipliers: np.ndarray
+    level2_multipliers: np.ndarray
+    error: float
+    accepted: bool
+    reason: str
+
+
+def certify(
+    jacobian: np.ndarray,
+    weights: np.ndarray,
+    v_user: np.ndarray,
+    qdot_target: np.ndarray,
+    null_space: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    qdot: np.ndarray,
+    *,
+    scale: float,
+    feas_tol: float,
+    active_tol: float,
+    kkt_rtol: float,
+    error: float = 0.0,
+) -> JointCertificate:
+    r"""Check ``qdot`` against the KKT systems of both levels (module docstring).
+
+    Args:
+        jacobian: :math:`J`, shape (k, nv).
+        weights: :math:`w`, shape (k,).
+        v_user: :math:`v_u`, shape (k,).
+        qdot_target: :math:`\dot q_p`, shape (nv,).
+        null_space: Orthonormal basis of :math:`\ker J`, shape (nv, nv - r).
+        G: Unit rows, shape (m, nv).
+        h: Unit offsets, shape (m,) (relaxed ones, if the problem was).
+        qdot: The answer, shape (nv,).
+        scale: The problem's velocity scale ``s`` [rad/s].
+        feas_tol: Largest accepted violation [rad/s].
+        active_tol: Slack under which a row counts as tight [rad/s].
+        kkt_rtol: Largest accepted relative KKT residual.
+        error: Reported as it is (see :class:`JointCertificate`).
+
+    Returns:
+        The :class:`JointCertificate`.
+    """
+    m = h.shape[0]
+    lam, beta = np.zeros(m), np.zeros(m)
+    if not np.isfinite(qdot).all():
+        return JointCertificate(
+            np.inf, np.inf, np.inf, lam, beta, np.inf, False, "answer not finite"
+        )
+    slack = G @ qdot - h
+    violation = float(max(0.0, -slack.min())) if m else 0.0
+    # Candidate tight sets, each a valid certificate, narrowest first: the
+    # Lawson-Hanson NNLS loses accuracy (~1e-8) on nearly parallel columns,
+    # which a wider set may take in (a row parallel to a tight one, 1e-11 off).
+    sets = [
+        np.flatnonzero(slack <= tol) for tol in (feas_tol * 1e-3, feas_tol, active_tol)
+    ]
+    root = np.sqrt(weights)
+    Jw = root[:, None] * jacobian
+    y = root * v_user
+    task = Jw @ qdot
+    top = float(np.linalg.norm(Jw, 2))
+    size1 = top * (float(np.linalg.norm(task)) + float(np.linalg.norm(y)))
+    size1 = size1 if size1 > 0.0 else 1.0
+    gradient = Jw.T @ (task - y) / size1  # (NNLS's tolerance is absolute)
+    level1, lam = _kkt([G[T].T for T in sets], gradient, sets, m, kkt_rtol)
+    lam *= size1
+    level2 = 0.0
+    if null_space.shape[1]:
+        size2 = max(
+            float(np.linalg.norm(qdot)), float(np.linalg.norm(qdot_target)), scale
+        )
+        size2 = size2 if size2 > 0.0 else 1.0
+        g2 = null_space.T @ (qdot - qdot_target) / size2
+        matrices = [(G[T] @ null_space).T for T in sets]
+        level2, beta = _kkt(matrices, g2, sets, m, kkt_rtol)
+        beta *= size2
+    reason = ""
+    if violation > feas_tol:
+        reason = f"violates a row by {violation:.3g} > {feas_tol:.3g}"
+    elif not level1 <= kkt_rtol:
+        reason = f"level-1 KKT residual {level1:.3g} > {kkt_rtol:.3g} (not optimal)"
+    elif not level2 <= kkt_rtol:
+        reason = f"level-2 KKT residual {level2:.3g} > {kkt_rtol:.3g} (not optimal)"
+    return JointCertificate(
+        violation, level1, level2, lam, beta, float(error), not reason, reason
+    )
+
+
+def _kkt(
+    matrices: list[np.ndarray],
+    gradient: np.ndarray,
+    sets: list[np.ndarray],
+    m: int,
+    rtol: float,
+) -> tuple[float, np.ndarray]:
+    """The smallest NNLS residual of ``gradient`` over the candidate tight sets.
+
+    Returns:
+        ``(residual, multipliers)``: the first set whose residual is within
+        ``rtol``, else the smallest; multipliers shape (m,), zero off the set.
+    """
+    best = (np.inf, np.zeros(m))
+    for M, T in zip(matrices, sets, strict=True):
+        x = nnls(M, gradient)
+        residual = float(np.linalg.norm(gradient - M @ x))
+        if residual < best[0]:
+            multipliers = np.zeros(m)
+            multipliers[T] = x
+            best = (residual, multipliers)
+        if residual <= rtol:
+            break
+    return best
