@@ -6,9 +6,26 @@ One :meth:`SlidingController.step` runs the data's way once::
       ──limitations──> rows a_i^T v >= b_i ──> HalfSpaces ──solve──> v_m
       ──J^{-1}──> joint velocities  q̇ = J^{-1} v_m
 
+That is the paper's 3-D case, kept for a 3-joint arm driven by its point's
+velocity (``jaco3``, ``task="position"``). Any other arm (6 or 7 joints) or a
+``task="pose"`` works in joint space (:mod:`qpslide.task` for the tasks and
+their metric :math:`W`)::
+
+    q ──kinematics──> ... ──limitations──> rows g_i^T q̇ >= h_i ──> HalfSpaces
+      ──solve_joint──> q̇:  v_m = J q̇ = argmin ||J q̇ - v_u||_W  s.t.  G q̇ >= h,
+
+and among the joint velocities giving :math:`v_m` (many, for a redundant arm)
+the one of a strictly lower priority (``secondary``): the closest to the
+posture velocity :math:`\dot q_p = k_p (\theta_{home} - \theta)` or the
+least joint speed (:math:`\dot q_p = 0`). :math:`v_m` is unique; the second
+choice never bends it. When :math:`J` is square and invertible the two
+formulations are the same problem (:math:`g_i = J^T a_i`): ``step.joint_rows``
+and ``step.jacobian`` give the joint-space form of every tick.
+
 * Velocities :math:`v` are end-effector (reference point) velocities [m/s] in the
-  robot's base frame, z up; :math:`J` is its 3×3 translational Jacobian
-  [m/rad], the only matrix inverted.
+  robot's base frame, z up (with angular velocities [rad/s] for the pose
+  task); in the 3-D case :math:`J` is the 3×3 translational Jacobian [m/rad],
+  the only matrix inverted.
 * Limitations (see :mod:`qpslide.limitations`): obstacles, zones and
   self-collision pairs (eq. 8), joint limits (eq. 9), the elbow singularity
   (articular, joint 3 must not cross π) and the shoulder singularity (the point
@@ -58,12 +75,20 @@ from numpy.typing import ArrayLike
 from qpslide._frozen import positional_maker
 from qpslide.errors import ConcurrentUseError, ConfigurationError, InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.joint_problem import JointProblem
+from qpslide.joint_result import JointResult
+from qpslide.joint_sliding import solve_joint
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import Limitation, Rows, TickInput
 from qpslide.limitations.activation import MODES, Activation
 from qpslide.limitations.contact import ContactLimitation
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.limitations.joint_velocity_limits import JointVelocityLimits
+from qpslide.limitations.singular_value import (
+    RECOMMENDED,
+    SingularValueLimitation,
+    recommended_activation,
+)
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
 from qpslide.proximity import (
     Proximity,
@@ -75,12 +100,12 @@ from qpslide.result import SlidingResult
 from qpslide.robot import Robot
 from qpslide.robots import (
     JACO3_ELBOW_SINGULAR_ANGLES,
-    JACO3_SELF_COLLISION_PAIRS,
     JACO3_SHOULDER_AXIS_DIRECTION,
     JACO3_SHOULDER_AXIS_POINT,
 )
 from qpslide.scene import DETECTION_DISTANCE, Scene
 from qpslide.sliding import check_options, solve
+from qpslide.task import CHARACTERISTIC_LENGTH, Task
 from qpslide.tick_bounds import TickBounds
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
@@ -89,6 +114,8 @@ MAX_CONDITION = 1e6
 #: Longest accepted tick [s]: a controller ticking more slowly than 1 Hz is not
 #: in control of anything.
 MAX_DT = 1.0
+#: The lower-priority choices of joint velocities among those giving v_m.
+SECONDARIES = ("posture", "least speed")
 
 
 class SingularJacobianError(ConfigurationError):
@@ -119,11 +146,13 @@ class ControllerStep:
     r"""What one tick decided.
 
     Attributes:
-        qdot: Joint velocities :math:`\alpha J^{-1} v_m`, shape (nv,) [rad/s],
-            each within its speed limit.
-        velocity: Commanded end-effector velocity :math:`\alpha v_m`, shape
-            (3,) [m/s], base frame (``scale`` is :math:`\alpha`).
-        v_user: The user's velocity :math:`v_u` as given, shape (3,) [m/s].
+        qdot: Joint velocities :math:`\alpha \dot q^*`, shape (nv,) [rad/s],
+            each within its speed limit (:math:`\dot q^* = J^{-1} v_m` in the
+            3-D case).
+        velocity: Commanded task velocity :math:`\alpha v_m = J\,` ``qdot``,
+            shape (k,): (3,) [m/s] for ``task="position"``, (6,) [m/s, rad/s]
+            for ``"pose"``, base frame (``scale`` is :math:`\alpha`).
+        v_user: The user's velocity :math:`v_u` as given, shape (k,).
         active: Labels of the rows tight at :math:`v_m`.
         min_clearance: Smallest signed distance among the tick's proximity
             records [m], the ``ignore``-d pairs left out (``inf`` if none was
@@ -149,6 +178,10 @@ class ControllerStep:
             ``max(max_speed, max_recovery_speed)``), ``"joint k velocity
             limit"``, ``"tick displacement"``, ``"tick rotation"`` (see
             :class:`SlidingController`).
+        jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
+        joint_space: Whether the tick was solved in joint space (``problem``
+            is then over :math:`\dot q`; else over the end-effector velocity).
+        result: In joint space a :class:`~qpslide.joint_sliding.JointResult`.
     """
 
     qdot: np.ndarray
@@ -164,6 +197,22 @@ class ControllerStep:
     slowed: tuple[str, ...] = ()
     scale: float = 1.0
     limited: tuple[str, ...] = ()
+    jacobian: np.ndarray | None = None
+    joint_space: bool = False
+
+    @functools.cached_property
+    def joint_rows(self) -> HalfSpaces:
+        r"""The tick's rows over joint velocities, :math:`g_i^T \dot q \ge h_i`.
+
+        Normals shape (m, nv), offsets (m,), labels: ``problem`` itself in
+        joint space; in the 3-D case :math:`g_i = J^T a_i`, :math:`h_i = b_i`
+        (:math:`a_i^T v = a_i^T J \dot q`). Built when read.
+        """
+        problem = self.problem
+        if self.joint_space or self.jacobian is None:
+            return problem
+        normals = problem.normals @ self.jacobian
+        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
 
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
@@ -179,6 +228,20 @@ def _positive(name: str, value: object, unit: str) -> float:
         raise InvalidInputError(name, f"expected a number [{unit}]") from None
     if not (math.isfinite(x) and x > 0.0):
         raise InvalidInputError(name, f"expected a finite number > 0 [{unit}], got {x}")
+    return x
+
+
+def _positive_or_zero(name: str, value: object, unit: str) -> float:
+    if isinstance(value, bool):
+        raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, f"expected a number [{unit}]") from None
+    if not (math.isfinite(x) and x >= 0.0):
+        raise InvalidInputError(
+            name, f"expected a finite number >= 0 [{unit}], got {x}"
+        )
     return x
 
 
@@ -264,7 +327,7 @@ def _exclusive(
 
 
 class SlidingController:
-    r"""Shared control of a 3-dof arm: the user's velocity slides on every limitation.
+    r"""Shared control of any arm: the user's velocity slides on every limitation.
 
     What is safe to share: the ``robot`` and the ``scene`` (only read; a robot
     runs each thread's kinematics in that thread's own ``pin.Data``) may serve
@@ -277,11 +340,24 @@ class SlidingController:
     two ticks). Use one controller per arm and thread.
 
     Args:
-        robot: The arm; it must have 3 joints (``nv = 3``).
+        robot: The arm, any number of joints.
         scene: Obstacles and zones (may be empty: ``Scene()``).
-        method: ``qpslide.solve`` method, ``"enumeration"`` or ``"qp"`` (the
-            paper's literal rule, ``"paper"``, needs every offset to be 0, which
-            the joints' speed limits never are: it is refused).
+        task: ``"position"`` (the user commands the end-effector point's
+            velocity [m/s], shape (3,)) or ``"pose"`` (a twist, linear [m/s]
+            then angular [rad/s], shape (6,)); see :mod:`qpslide.task`.
+        characteristic_length: :math:`L` [m] > 0 of the pose metric
+            :math:`\|v\|^2 + L^2 \|\omega\|^2`.
+        secondary: How the joint velocities are chosen among those giving
+            :math:`v_m` (a redundant arm, or a position task on 6 joints):
+            ``"posture"`` (closest to :math:`k_p (\theta_{home} - \theta)`,
+            ``robot.home``'s angles, continuous joints the short way round) or
+            ``"least speed"`` (the least :math:`\|\dot q\|`).
+        posture_gain: :math:`k_p` [1/s] >= 0.
+        method: ``"enumeration"`` (the exact finite method: the 3-D
+            enumeration, or in joint space :func:`~qpslide.joint_sliding.
+            solve_joint`'s active set) or ``"qp"`` (the paper's literal rule,
+            ``"paper"``, needs every offset to be 0, which the joints' speed
+            limits never are: it is refused).
         solver: QP backend for ``method="qp"``.
         detection_distance: :math:`d_i` [m] > 0 for obstacles, zones, self pairs
             and the shoulder cylinder.
@@ -311,8 +387,20 @@ class SlidingController:
             ``jaco3`` only, like ``elbow_margin`` (else use a
             :class:`~qpslide.limitations.singularity.ShoulderSingularity` in
             ``extra``).
+        singular_value: The singularity limitation of any arm solved in joint
+            space (:class:`~qpslide.limitations.singular_value.
+            SingularValueLimitation`: the task Jacobian's smallest singular
+            value stays above a threshold [m/rad], so the arm slows and slides
+            before it loses a direction): ``"recommended"`` (the thresholds
+            measured on qpslide's arms, ``RECOMMENDED``; the position-task
+            values for an arm without a measurement: stop at 0.03 m/rad,
+            detect at 0.10), an ``Activation`` of its own, or ``None`` (off).
+            Not used by ``jaco3``'s end-effector ticks, which keep the elbow
+            and shoulder rows.
         self_pairs: Capsule pairs checked for self-collision; ``None``:
-            ``JACO3_SELF_COLLISION_PAIRS`` for ``jaco3``, else none.
+            ``robot.self_collision_pairs`` (for ``jaco3``
+            ``JACO3_SELF_COLLISION_PAIRS``; for a loaded URDF, from its SRDF or
+            adjacency and a sweep, :mod:`qpslide.self_collision`).
         ignore: ``(link, other)`` proximity pairs to skip (``other`` may be
             ``"*"``), see :class:`~qpslide.limitations.contact.ContactLimitation`.
         extra: More limitations (anything with ``rows(tick) -> Rows``).
@@ -352,6 +440,10 @@ class SlidingController:
         robot: Robot,
         scene: Scene,
         *,
+        task: str = "position",
+        characteristic_length: float = CHARACTERISTIC_LENGTH,
+        secondary: str = "posture",
+        posture_gain: float = 1.0,
         method: str = "enumeration",
         solver: str | None = None,
         detection_distance: float = DETECTION_DISTANCE,
@@ -365,6 +457,7 @@ class SlidingController:
         max_recovery_speed: float = 0.25,
         elbow_margin: float | None = 0.15,
         shoulder_radius: float | None = 0.1,
+        singular_value: Activation | str | None = "recommended",
         self_pairs: Sequence[tuple[str, str]] | None = None,
         ignore: Iterable[tuple[str, str]] = (),
         extra: Sequence[Limitation] = (),
@@ -374,12 +467,15 @@ class SlidingController:
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
-        if robot.nv != 3:
+        self.task = Task(task, characteristic_length)
+        #: Whether ticks are solved over q̇ (any arm but a 3-joint position task).
+        self.joint_space = not (robot.nv == 3 and self.task.size == 3)
+        if secondary not in SECONDARIES:
             raise InvalidInputError(
-                "robot",
-                f"the controller inverts the 3x3 end-effector Jacobian: it needs "
-                f"nv = 3 joints, {robot.name!r} has {robot.nv}",
+                "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
+        self.secondary = secondary
+        self.posture_gain = _positive_or_zero("posture_gain", posture_gain, "1/s")
         if not isinstance(scene, Scene):
             raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
         if activation not in MODES:
@@ -412,9 +508,7 @@ class SlidingController:
         )
         self.activation = metric
         self.self_pairs = tuple(
-            (JACO3_SELF_COLLISION_PAIRS if is_jaco else ())
-            if self_pairs is None
-            else self_pairs
+            robot.self_collision_pairs if self_pairs is None else self_pairs
         )
         names = {c.name for c in robot.capsules}
         for pair in self.self_pairs:
@@ -459,6 +553,14 @@ class SlidingController:
                     JACO3_SHOULDER_AXIS_DIRECTION,
                 )
             )
+        if self.joint_space and singular_value is not None:
+            self.limitations.append(
+                SingularValueLimitation(
+                    self._singular_activation(singular_value, activation),
+                    task=self.task.kind,
+                    characteristic_length=self.task.length,
+                )
+            )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
         self.bounds = TickBounds(
@@ -474,8 +576,33 @@ class SlidingController:
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
         )
+        self._identity = tuple(
+            tuple(1.0 if j == k else 0.0 for j in range(robot.nv))
+            for k in range(robot.nv)
+        )
+        #: sqrt(sum w_k^2): the largest |q̇| within the joints' speed limits.
+        self._joint_speed = math.sqrt(sum(w * w for w in self._speeds.limits))
+        self._home = robot.angle_values(robot.home)
+        self._wraps = tuple(
+            not (math.isfinite(lo) or math.isfinite(hi))
+            for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
+        )
         # What proximity keeps between ticks (thread safety: _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+
+    def _singular_activation(self, given: object, mode: str) -> Activation:
+        """The singular-value limitation's thresholds (``singular_value``)."""
+        if isinstance(given, Activation):
+            return given
+        if given != "recommended":
+            raise InvalidInputError(
+                "singular_value",
+                f"expected 'recommended', an Activation or None, got {given!r}",
+            )
+        name = self.robot.name if self.robot.name in RECOMMENDED else "jaco6"
+        if self.task.kind not in RECOMMENDED[name]:
+            name = "jaco6"
+        return recommended_activation(name, self.task.kind, mode)
 
     @property
     def contact(self) -> ContactLimitation:
@@ -491,8 +618,21 @@ class SlidingController:
             dt: Tick duration [s], > 0 (checked by the caller).
 
         Raises:
-            SingularJacobianError: :math:`J` singular or ill-conditioned.
+            SingularJacobianError: :math:`J` singular or ill-conditioned (the
+                3-D case only: in joint space nothing is inverted).
         """
+        if self.joint_space:
+            state = self.robot.kinematics(q)
+            return TickInput._of(
+                state,
+                self.robot.angle_values(q),
+                self._identity,
+                math.nan,
+                self._proximities(state),
+                dt,
+                self.task.jacobian(state),
+                True,
+            )
         state, J_inv, det = self._kinematics(q)
         return self._tick(q, state, J_inv, det, self._proximities(state), dt)
 
@@ -512,7 +652,7 @@ class SlidingController:
             )
         return (
             self.robot.check_configuration(q),
-            as_vector(v_user, "v_user", 3),
+            as_vector(v_user, "v_user", self.task.size),
             step,
         )
 
@@ -563,6 +703,9 @@ class SlidingController:
         (:meth:`Rows.capped <qpslide.limitations.Rows.capped>`).
         """
         rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
+        if tick.joint_space:  # a recovery asks at most the joints' whole speed
+            rows = rows.capped(self._joint_speed)
+            return rows, rows.halfspaces(self.robot.nv)
         rows = rows.capped(self.max_recovery_speed)
         return rows, rows.halfspaces()
 
@@ -575,6 +718,82 @@ class SlidingController:
             solver=self.solver,
             on_infeasible="least_violation",
         )
+
+    def _solve_joint(
+        self, tick: TickInput, problem: HalfSpaces, v_u: np.ndarray
+    ) -> JointResult:
+        """The lexicographic joint-space answer, least violation if infeasible."""
+        if self.secondary == "posture" and self.posture_gain > 0.0:
+            target = self._posture(tick.angle_values)
+        else:
+            target = None
+        joint_problem = JointProblem(
+            tick.jacobian,
+            problem,
+            v_u,
+            weights=self.task.weights,
+            qdot_target=target,
+        )
+        return solve_joint(
+            joint_problem,
+            method="active_set" if self.method == "enumeration" else "qp",
+            solver=self.solver,
+            on_infeasible="least_violation",
+        )
+
+    def _posture(self, angles: tuple[float, ...]) -> np.ndarray:
+        r""":math:`\dot q_p = k_p (\theta_{home} - \theta)` [rad/s], shape (nv,).
+
+        Continuous joints (no limits) turn the short way round.
+        """
+        gain, out = self.posture_gain, []
+        for theta, home, wraps in zip(angles, self._home, self._wraps, strict=True):
+            error = home - theta
+            if wraps:
+                error = math.remainder(error, math.tau)
+            out.append(gain * error)
+        return np.array(out)
+
+    def _output_joint(
+        self,
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        result: JointResult,
+        v_u: np.ndarray,
+        clamped: bool,
+    ) -> ControllerStep:
+        """The step record of a joint-space tick (stage 5)."""
+        velocity = result.velocity
+        rates, alpha, limited = self.bounds.scaled(
+            result.qdot.tolist(), self.task.norm(velocity), tick.dt, clamped
+        )
+        if alpha != 1.0:
+            velocity = velocity * alpha
+        return _step_of(
+            np.array(rates),
+            velocity,
+            v_u,
+            result.active_labels,
+            self._clearance(tick.proximities),
+            result,
+            problem,
+            tick.proximities,
+            rows.unavoidable,
+            math.nan,
+            rows.slowed,
+            alpha,
+            limited,
+            tick.jacobian,
+            True,
+        )
+
+    def _clearance(self, records: Sequence[Proximity]) -> float:
+        """Smallest distance of the records the contact limitation does not skip."""
+        if self._contact.ignore:
+            skipped = self._contact.skips
+            records = [p for p in records if not skipped(p.link, p.other, p.kind)]
+        return float(min([p.distance for p in records], default=math.inf))
 
     def _output(
         self,
@@ -593,17 +812,12 @@ class SlidingController:
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         if alpha != 1.0:
             velocity = velocity * alpha
-        records = tick.proximities
-        if self._contact.ignore:
-            skipped = self._contact.skips
-            records = [p for p in records if not skipped(p.link, p.other, p.kind)]
-        clearance = min([p.distance for p in records], default=math.inf)
         return _step_of(
             np.array(rates),
             velocity,
             v_u,
             result.active_labels,
-            float(clearance),
+            self._clearance(tick.proximities),
             result,
             problem,
             tick.proximities,
@@ -612,6 +826,8 @@ class SlidingController:
             rows.slowed,
             alpha,
             limited,
+            tick.jacobian,
+            False,
         )
 
     @_exclusive
@@ -637,6 +853,12 @@ class SlidingController:
                 controller.
         """
         q, v_u, dt = self._check(q, v_user, dt)
+        if self.joint_space:
+            command, clamped = self.task.clamp(v_u, self.max_speed)
+            tick = self.tick_input(q, dt)
+            rows, problem = self.build(tick)
+            result = self._solve_joint(tick, problem, command)
+            return self._output_joint(tick, rows, problem, result, v_u, clamped)
         command, clamped = self.bounds.command(v_u)
         tick = self.tick_input(q, dt)
         rows, problem = self.build(tick)

@@ -23,8 +23,9 @@ for the capsules of a (possibly reduced) model, in this order:
    home is left out (reason ``"home"``): with the controller's default safety
    distance (0.01 m) its limitation would be violated from the start and could
    only push the arm around (the UR5's ``wrist_2_link`` and ``ee_link``
-   capsules are 0.3 mm apart at home). The capsules are inflated meshes, so this can drop a
-   pair the SRDF keeps; :class:`PairSelection` lists every pair left out and why.
+   capsules are 0.3 mm apart at home). The capsules are inflated meshes, so
+   this can drop a pair the SRDF keeps; :class:`PairSelection` lists every
+   pair left out and why.
 
 The distance of two capsules is the distance of their axis segments minus the
 two radii (:func:`capsule_gaps`, exact, vectorised over samples).

@@ -43,3 +43,17 @@ def test_the_any_urdf_example_gives_what_it_says():
     assert [c.name for c in arm.capsules][-2:] == ["wrist_3_link", "ee_link"]
     assert arm.nv == 3
     np.testing.assert_allclose(env["ur5"]().velocity_limits, [3.15] * 3 + [3.2] * 3)
+
+
+def test_the_any_arm_example_gives_what_it_says():
+    env: dict = {}
+    exec(_blocks()[3], env)
+    step, robot = env["step"], env["robot"]
+    np.testing.assert_allclose(env["hand"], [0.307, 0.0, 0.487], atol=1e-3)
+    np.testing.assert_allclose(step.velocity, [0.0, 0.07, 0.0], atol=2e-3)
+    assert step.qdot.shape == (7,)
+    assert np.all(np.abs(step.qdot) <= robot.velocity_limits)
+    assert step.jacobian.shape == (3, 7)
+    np.testing.assert_allclose(step.jacobian @ step.qdot, step.velocity, atol=1e-12)
+    assert step.joint_rows.normals.shape[1] == 7
+    assert any("wall" in label for label in step.active)
