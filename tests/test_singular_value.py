@@ -266,11 +266,11 @@ def test_pushing_out_to_full_stretch_slows_and_stops_before_it(name):
         p = tick.state.ee_position
         v_user = 0.2 * (p - shoulder) / np.linalg.norm(p - shoulder)
         rows = limitation.rows(tick)
+        # a row exactly when sigma (Pinocchio's) is below the detection value
+        below = sigmas(robot, q, "position")[-1] < activation.detection_distance
+        assert bool(len(rows)) == below
         v = slide(v_user, rows.normals, rows.offsets) if len(rows) else v_user
-        if not len(rows):
-            assert not detected or lowest >= activation.detection_distance
-            assert np.array_equal(v, v_user)  # free motion: exactly the user's
-        detected = detected or bool(len(rows))
+        detected = detected or below
         q = robot.integrate(q, tick.jacobian_inverse @ v, dt)
         lowest = min(lowest, sigmas(robot, q, "position")[-1])
     s = sigmas(robot, q, "position")
