@@ -173,8 +173,8 @@ class Thresholds:
 #          0 at 604 mm
 #   jaco3  0.271 at home; 0.10 (cond 11) at 250 mm, 0.03 (cond 44) at 277 mm
 #          (theta3 = pi - 0.13 rad)
-# The same numbers fit all four: stop at 0.03 (cond 36-44, 2-6 mm before the
-# stretch), start at 0.10 (cond ~11, 25-42 mm before). Gain 0.1 m/(rad s): a
+# The same numbers fit all four: stop at 0.03 (cond 36-44; 2-4 mm before the
+# full arms' stretch), start at 0.10 (cond ~11; 27-46 mm before). Gain 0.1 m/(rad s): a
 # 0.2 m/s push is detected, slowed, and settles at sigma = 0.0300-0.0308 within
 # 6 s on each arm (tests/test_singular_value.py drives it).
 _POSITION = Thresholds(0.03, 0.10, 0.1, 0.02)
@@ -184,7 +184,8 @@ _POSITION = Thresholds(0.03, 0.10, 0.1, 0.02)
 # singularity of jaco6 (joint 5 -> pi) and ur5 (wrist 2 -> -pi), and for the
 # Panda a singular elbow/wrist posture (joint 4 -0.48, joint 6 1.86 rad):
 #   sigma_min 0.02 at cond 48-50, 0.01 at cond 95-103, 0.005 at cond 187-209
-#   (jaco6: 0.01 at 0.27 rad of joint 5 from pi; ur5: 0.01 at 0.2 rad).
+#   (sweeping one joint from home: jaco6 0.01 with joint 5 0.26 rad from pi,
+#   ur5 0.01 with wrist 2 0.17 rad from 0).
 # Stop at 0.01 (cond ~100), start at 0.02 (cond ~50, below jaco6's home value).
 # The wrist's singular values scale about like L (x1.8-1.9 from L = 0.1 to
 # 0.2): these numbers hold for L = 0.1 only.
