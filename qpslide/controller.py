@@ -162,7 +162,8 @@ class ControllerStep:
         proximities: The proximity records of the tick.
         unavoidable: Labels of violated limitations no end-effector velocity can
             reduce (zero-normal rows with b > 0, dropped).
-        det_jacobian: :math:`\det J` at ``q`` [m³].
+        det_jacobian: :math:`\det J` at ``q`` [m³] (the 3-D case; NaN in
+            joint space, where nothing is inverted).
         slowed: Labels of violated limitations left more slowly than their
             recovery speed asks, which would have needed an end-effector speed
             above ``max_recovery_speed`` (:meth:`Rows.capped
@@ -836,8 +837,9 @@ class SlidingController:
 
         Args:
             q: Configuration, shape (nq,) (``robot.configuration(angles)``).
-            v_user: User's end-effector velocity :math:`v_u`, shape (3,) [m/s],
-                base frame.
+            v_user: User's task velocity :math:`v_u`, base frame: the
+                end-effector point's, shape (3,) [m/s] (``task="position"``),
+                or a twist, shape (6,) [m/s, rad/s] (``"pose"``).
             dt: Tick duration [s] > 0 (bounds the damper's approach per tick).
 
         Returns:
@@ -846,7 +848,7 @@ class SlidingController:
         Raises:
             ConfigurationError: ``q`` of the wrong size, NaN, outside the limits.
             SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``.
-            InvalidInputError: ``v_user`` not 3 finite numbers; ``dt`` not finite
+            InvalidInputError: ``v_user`` not k finite numbers; ``dt`` not finite
                 and > 0.
             SolverFailedError: The QP backend failed and no fallback applied.
             ConcurrentUseError: Another thread is inside ``step`` of this
@@ -872,7 +874,8 @@ class SlidingController:
 
         Args:
             q0: Start configuration, shape (nq,).
-            v_user: Constant :math:`v_u` [m/s], shape (3,).
+            v_user: Constant :math:`v_u`, shape (k,) (the task's: (3,) [m/s]
+                or a twist (6,)).
             dt: Tick [s].
             steps: Number of ticks.
 
