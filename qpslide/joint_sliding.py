@@ -43,10 +43,13 @@ met at level 1).
   only semi-definite) and on level 2 (a projection:
   :func:`qpslide.methods.qp.get_backend`). Each answer is polished on the face
   of the non-negative least-squares multipliers of its tight rows, the face's
-  equality multipliers must be >= 0 and the point feasible, and the raw answer
-  must lie within :data:`~qpslide.sliding.ACCURACY_RTOL` of it; then the
-  certificate. A failure, a rejection or an infeasible phase 1 answer by
-  ``"active_set"`` when ``fallback=True`` (``result.fallback``), else
+  equality multipliers must be >= 0 and the point feasible; the polished point
+  is the answer (the backend's only role is to find the face: DAQP's proximal
+  iterations on a singular Hessian stop up to ~1e-5 away from the optimum,
+  measured), certified like the exact method's; ``certificate.error`` reports
+  how far the backend's own answer was from it, in the task metric. A
+  failure or a rejection is answered by ``"active_set"`` when
+  ``fallback=True`` (``result.fallback``), else
   :class:`~qpslide.errors.SolverFailedError`.
 
 **The tolerance contract (the safety gate)**. Joint rows are measured in their
@@ -71,9 +74,13 @@ motion), so every row is solved.
 **Infeasible rows** (possible only when some :math:`h_i > 0`):
 :class:`~qpslide.errors.InfeasibleLimitationsError` naming the conflicting rows,
 or, with ``on_infeasible="least_violation"``, the positive offsets are lowered by
-the least amounts that make the rows consistent (phase 1 above, or
-:func:`qpslide.methods.least_violation.relaxed_offsets` on the QP route), and the
-relaxed problem is answered; ``result.relaxation`` reports the amounts.
+the least amounts that make the rows consistent, and the relaxed problem is
+answered; ``result.relaxation`` reports the amounts. Both methods decide by the
+exact phase 1 above (numpy): :func:`qpslide.methods.least_violation.relaxed_offsets`
+(DAQP, a regularisation of 1e-10 on the velocity) is not used, as it relaxes
+consistent rows when they need a joint velocity much longer than ``s`` (a
+redundant arm's null-space motion; measured: 1 problem in 1000 of the tests'
+kind reported infeasible).
 """
 
 from __future__ import annotations
@@ -90,11 +97,10 @@ from qpslide.errors import (
 )
 from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
-from qpslide.methods import active_set, joint_certificate, joint_qp, least_violation
+from qpslide.methods import active_set, joint_certificate, joint_qp
 from qpslide.methods import qp as qp_backends
-from qpslide.methods.certificate import nnls
+from qpslide.methods.active_set import nnls
 from qpslide.sliding import (
-    ACCURACY_RTOL,
     ACTIVE_RTOL,
     CONFLICT_RTOL,
     DEFAULT_SOLVER,
@@ -116,6 +122,13 @@ FACE_DUAL_RTOL = 1e-9
 POLISH_TIGHT = (1e-12, 1e-10, 1e-9, ACTIVE_RTOL)
 #: A polished point violating no row by more than this (scaled) is taken at once.
 POLISH_CLEAN = 1e-12
+#: A polished point's KKT residual on its face, relative, that is rounding.
+POLISH_KKT = 1e-12
+#: Level-1 multipliers above this (relative) pin their rows at level 2.
+PIN_RTOL = 1e-9
+#: Singular values of the pinned rows' null-space parts below this (relative)
+#: are 0 (the rows are dependent there).
+PIN_RANK_RTOL = 1e-12
 #: Least violations at most this (relative) are rounding: the rows are consistent.
 HAIR_RTOL = FEAS_RTOL / 10
 #: Offsets below ``-FAR`` (scaled) are clipped there (no overflow; never binding).
@@ -181,7 +194,8 @@ def solve_joint(
     r, nv, m = sigma.shape[0], problem.nv, rows.m
     cu = U1.T @ (np.sqrt(problem.weights) * problem.v_user)
     speed = float(np.linalg.norm(cu / sigma)) if r else 0.0
-    scale = max(speed, float(np.linalg.norm(problem.qdot_target)), rows.demand())
+    level1_scale = max(speed, rows.demand())
+    scale = max(level1_scale, float(np.linalg.norm(problem.qdot_target)))
     if scale == 0.0:  # J^T W v_u = 0, q_p = 0, h <= 0: q = 0 is the answer
         return _finish(problem, np.zeros(nv), 0.0, np.zeros(m), method, solver, "")
     if not scale < MAX_SCALE:
@@ -190,23 +204,26 @@ def solve_joint(
             f"the velocity scale {scale:.3g} reaches {MAX_SCALE:.0e}: the solvers "
             "square it; use other units",
         )
+    # the unit of xi: level 1's own scale, so that q_p (level 2 only) changes
+    # nothing in level 1, not even its tolerances
+    unit = level1_scale if level1_scale > 0.0 else scale
     D = np.zeros((r, nv))
     D[:, :r] = np.diag(sigma)
     data = _Scaled(
         A=rows.unit_normals @ V,
         sigma=sigma,
-        c=cu / scale,
-        xi_p=V.T @ problem.qdot_target / scale,
+        c=cu / unit,
+        xi_p=V.T @ problem.qdot_target / unit,
         D=D,
     )
-    b = np.maximum(rows.unit_offsets / scale, -FAR)
-    b, start, relaxation = _feasibility(problem, data, b, scale, method, on_infeasible)
+    b = np.maximum(rows.unit_offsets / unit, -FAR)
+    b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
     why = ""
     if method == "qp":
         try:
             xi, error = _qp_route(data, b, solver)  # type: ignore[arg-type]
-            q = V @ xi * scale
-            cert = _certify(problem, q, relaxation, scale, error)
+            q = V @ xi * unit
+            cert = _certify(problem, q, relaxation, scale, error * unit)
             if not cert.accepted:
                 raise _RejectedError(f"answer {cert.reason}")
         except _RejectedError as err:
@@ -227,7 +244,7 @@ def solve_joint(
         xi = _active_set_route(data, b, start)
     except active_set.ActiveSetError as err:
         raise SolverFailedError("active_set", str(err)) from None
-    q = V @ xi * scale
+    q = V @ xi * unit
     cert = _certify(problem, q, relaxation, scale, 0.0)
     if not cert.accepted:
         raise SolverFailedError("active_set", f"answer {cert.reason}")
@@ -267,25 +284,10 @@ def _feasibility(  # type: ignore[no-untyped-def]
     m = b.shape[0]
     if not (b > 0).any():
         return b, None, np.zeros(m)
-    relaxed, start = None, None
-    if method == "qp":  # the QP route's own phase 1 (DAQP), independent
-        try:
-            relaxed = least_violation.relaxed_offsets(
-                data.A, b, np.zeros(data.A.shape[1])
-            )
-        except SolverFailedError:
-            pass  # the exact phase 1 decides
-        if relaxed is not None and not (b - relaxed > CONFLICT_RTOL).any():
-            relaxed = None  # DAQP's regularisation relaxes by ~1e-10: undecided
-    if relaxed is None:
-        relaxed, start = _phase1(data.A, b)
+    relaxed, start = _phase1(data.A, b)
     lowered = b - relaxed
     if not (lowered > HAIR_RTOL).any():  # consistent to rounding
-        return (
-            (b if start is None else np.minimum(b, data.A @ start)),
-            start,
-            np.zeros(m),
-        )
+        return np.minimum(b, data.A @ start), start, np.zeros(m)
     norms = problem.rows.norms
     if on_infeasible == "raise":
         conflict = np.flatnonzero(lowered > CONFLICT_RTOL)
@@ -321,7 +323,8 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     D1 = np.hstack([np.zeros((k, nv)), np.eye(k)])
     x0 = np.concatenate([np.zeros(nv), b[P]])
     try:
-        x, _ = active_set.minimise(D1, np.zeros(k), A1, b, x0)
+        x, working = active_set.minimise(D1, np.zeros(k), A1, b, x0)
+        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x)
     except active_set.ActiveSetError as err:
         raise SolverFailedError("active_set", f"phase 1: {err}") from None
     xi = x[:nv]
@@ -333,45 +336,89 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _active_set_route(data: _Scaled, b: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Both levels by the exact active-set method, each polished (``xi``)."""
     xi, working = active_set.minimise(data.D, data.c, data.A, b, start)
-    xi, _ = active_set.polish(data.D, data.c, data.A, b, working, xi)
-    return _level2(data, b, xi, None)
+    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi)
+    return _level2(data, b, xi, None, _pinned(data.D, data.c, xi, working, lam))
+
+
+def _gradient_size(D: np.ndarray, c: np.ndarray, x: np.ndarray, size_x: float) -> float:
+    """Scale of :math:`D^T(Dx - c)`: at least ``|D|^2 size_x`` (``|x| <~ size_x``)."""
+    size = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D.T @ (D @ x)))
+    return max(size, float(np.linalg.norm(D, 2)) ** 2 * size_x, 1e-300)
+
+
+def _pinned(  # type: ignore[no-untyped-def]
+    D, c, x, face, lam
+) -> list[int]:
+    """The rows of level 1's face with a clearly positive multiplier.
+
+    Complementary slackness holds between every primal and every dual optimum
+    of a convex QP, so such a row is tight at *every* level-1 optimum: an
+    equality of level 2. Solving level 2 on it as one keeps level 2's set
+    from being thin (two rows of a slab, both tight), where the QP backends
+    answer "infeasible" (DAQP, OSQP) or violate it (ProxQP), measured on a
+    jaco6 tick.
+    """
+    size = _gradient_size(D, c, x, 1.0)
+    return [int(i) for i, mu in zip(face, lam, strict=True) if mu > PIN_RTOL * size]
 
 
 def _level2(
-    data: _Scaled, b: np.ndarray, xi: np.ndarray, solver: str | None
+    data: _Scaled,
+    b: np.ndarray,
+    xi: np.ndarray,
+    solver: str | None,
+    pinned: list[int],
 ) -> np.ndarray:
-    """Level 2 from level 1's ``xi``: ``x`` kept, ``z`` projected.
+    r"""Level 2 from level 1's ``xi``: ``x`` kept, ``z`` projected.
 
-    ``solver``: a QP backend; ``None``: the active-set method.
+    ``solver``: a QP backend; ``None``: the active-set method. The ``pinned``
+    rows (:func:`_pinned`) are equalities: ``z`` lies on
+    :math:`\{z : \hat A_{E,z} z = \hat A_{E,z} z_1\}` (through level 1's
+    point), :math:`z = z_0 + N y` with :math:`N` an orthonormal basis of its
+    directions and :math:`z_0` its point nearest :math:`z_p`, so that level 2
+    is the projection of :math:`y_p = 0` onto the other rows in ``y``.
     """
     r, nv = data.r, xi.shape[0]
     if r == nv:
         return xi
-    x_m = xi[:r]
+    x_m, z1, z_p = xi[:r], xi[r:], data.xi_p[r:]
     Az = data.A[:, r:]
     bz = b - data.A[:, :r] @ x_m
-    norms = np.linalg.norm(Az, axis=1)
+    z0, N = z_p, np.eye(nv - r)
+    if pinned:
+        _, S, Vt = np.linalg.svd(Az[pinned])
+        rank = int(np.count_nonzero(S > PIN_RANK_RTOL * max(float(S[0]), 1e-300)))
+        if rank:
+            Vr = Vt[:rank].T
+            z0 = z_p - Vr @ (Vr.T @ (z_p - z1))
+            N = Vt[rank:].T
+    if N.shape[1] == 0:
+        return np.concatenate([x_m, z0])
+    Ay, by = Az @ N, bz - Az @ z0
+    norms = np.linalg.norm(Ay, axis=1)
     keep = norms > NULL_ROW_MIN
-    A2 = Az[keep] / norms[keep, None]
-    # level 1's point meets level 2's rows but for rounding: lowered by that
-    # much (<= FEAS_RTOL), level 2 is consistent by construction even where
-    # its set is thin (rows tight on the whole optimal face)
-    b2 = np.minimum(bz[keep] / norms[keep], A2 @ xi[r:])
-    z_p = data.xi_p[r:]
-    eye = np.eye(nv - r)
+    keep[pinned] = False
     if not keep.any():
-        return np.concatenate([x_m, z_p])
+        return np.concatenate([x_m, z0])
+    A2 = Ay[keep] / norms[keep, None]
+    y1 = N.T @ (z1 - z0)
+    # level 1's point meets level 2's rows but for rounding: lowered by that
+    # much (<= FEAS_RTOL), level 2 is consistent by construction
+    b2 = np.minimum(by[keep] / norms[keep], A2 @ y1)
+    y_p, eye = np.zeros(N.shape[1]), np.eye(N.shape[1])
     if solver is None:
-        z, working = active_set.minimise(eye, z_p, A2, b2, xi[r:])
-        z, _ = active_set.polish(eye, z_p, A2, b2, working, z)
-        return np.concatenate([x_m, z])
+        y, working = active_set.minimise(eye, y_p, A2, b2, y1)
+        y, _ = active_set.polish(eye, y_p, A2, b2, working, y)
+        return np.concatenate([x_m, z0 + N @ y])
     backend = qp_backends.get_backend(solver)
     try:
-        raw = backend(np.array(A2), b2, z_p)
+        raw = backend(np.array(A2), b2, y_p)
     except qp_backends.BackendError as err:
         raise _RejectedError(f"level 2: {err}") from None
-    z = _polished(eye, z_p, A2, b2, raw, "level 2")
-    return np.concatenate([x_m, z])
+    size = max(1.0, float(np.linalg.norm(z_p)), float(np.linalg.norm(z1)))
+    _check_raw(A2, b2, raw, "level 2", size)
+    y = _polished(eye, y_p, A2, b2, raw, "level 2", size)[0]
+    return np.concatenate([x_m, z0 + N @ y])
 
 
 def _qp_route(data: _Scaled, b: np.ndarray, solver: str) -> tuple[np.ndarray, float]:
@@ -385,37 +432,61 @@ def _qp_route(data: _Scaled, b: np.ndarray, solver: str) -> tuple[np.ndarray, fl
         raw = joint_qp.solve_level1(solver, H, f, data.A, b)
     except qp_backends.BackendError as err:
         raise _RejectedError(str(err)) from None
-    if raw.shape != (nv,) or not np.isfinite(raw).all():
-        raise _RejectedError("level 1: no finite answer")
-    xi = _polished(data.D, data.c, data.A, b, raw, "level 1")
-    task = float(np.linalg.norm(data.D @ xi)) + float(np.linalg.norm(data.c))
-    error = float(np.linalg.norm(data.D @ (raw - xi)))
-    if not error <= ACCURACY_RTOL * max(task, 1e-300):
-        raise _RejectedError(f"level 1: {error:.3g} from the polished optimum")
-    return _level2(data, b, xi, solver), error
+    _check_raw(data.A, b, raw, "level 1", 1.0)
+    xi, face, lam = _polished(data.D, data.c, data.A, b, raw, "level 1")
+    error = float(np.linalg.norm(data.D @ (raw - xi)))  # reported, not judged
+    pinned = _pinned(data.D, data.c, xi, face, lam)
+    return _level2(data, b, xi, solver, pinned), error
+
+
+def _check_raw(
+    A: np.ndarray, b: np.ndarray, raw: np.ndarray, level: str, size_x: float
+) -> None:
+    """Refuse a backend's answer that is not finite or violates a row grossly.
+
+    Polishing corrects an answer near its face; one that violates a row by
+    more than ``ACTIVE_RTOL * size_x`` is wrong, whatever its face gives.
+    """
+    if raw.shape != (A.shape[1],) or not np.isfinite(raw).all():
+        raise _RejectedError(f"{level}: no finite answer")
+    if b.size:
+        violation = float(-(A @ raw - b).min())
+        if not violation <= ACTIVE_RTOL * size_x:
+            raise _RejectedError(
+                f"{level}: the backend's answer violates a row by "
+                f"{violation:.3g} (scaled)"
+            )
 
 
 def _polished(  # type: ignore[no-untyped-def]
-    D, c, A, b, raw, level
-) -> np.ndarray:
-    """A route's ``raw`` answer polished on its face, or :class:`_RejectedError`.
+    D, c, A, b, raw, level, size_x=1.0
+) -> tuple[np.ndarray, list[int], np.ndarray]:
+    """A backend's ``raw`` answer made the exact optimum, or :class:`_RejectedError`.
 
-    The face: the support of the NNLS multipliers of the rows tight at ``raw``
-    (linearly independent), for the tightness thresholds of
-    :data:`POLISH_TIGHT` in turn: a wide threshold can take in a row that is
-    only nearly tight (a nearly parallel row 1e-9 off), whose face is then the
-    wrong one. A polished point must have face multipliers >= 0 and be
-    feasible (then it is a KKT point: optimal); the first one feasible to
-    :data:`POLISH_CLEAN` is taken, else the least violating within
-    ``FEAS_RTOL``.
+    First on its own face: the support of the NNLS multipliers of the rows
+    tight at ``raw`` (linearly independent), for the tightness thresholds of
+    :data:`POLISH_TIGHT` in turn (a wide threshold can take in a row that is
+    only nearly tight, a nearly parallel row 1e-9 off, whose face is then the
+    wrong one). A polished point is taken when its face multipliers are >= 0,
+    its KKT residual on the face is at rounding level (:data:`POLISH_KKT`) and
+    it violates no row by more than :data:`POLISH_CLEAN`: it is then the
+    optimum. Otherwise (an iterative backend's answer too far from its face
+    to tell which it is: DAQP's proximal iterations on a singular Hessian
+    stop ~1e-5 away, measured) the exact active-set method finishes from
+    ``raw`` (:func:`qpslide.methods.active_set.minimise`, then its polish).
+    Thresholds are relative to ``size_x``, the size of the variable (1 at
+    level 1, in its own scale; level 2's ``|z_p|`` may be larger).
+
+    Returns:
+        ``(x, face, multipliers)``: the optimum, the independent rows it was
+        solved on and their multipliers.
     """
     slack = A @ raw - b
     gradient = D.T @ (D @ raw - c)
-    size = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D.T @ (D @ raw)))
-    size = size if size > 0.0 else 1.0
-    best, best_violation, faces = None, FEAS_RTOL, set()
+    size = _gradient_size(D, c, raw, size_x)
+    faces: set[tuple[int, ...]] = set()
     for threshold in POLISH_TIGHT:
-        tight = np.flatnonzero(slack <= threshold)
+        tight = np.flatnonzero(slack <= threshold * size_x)
         lam = nnls(A[tight].T, gradient / size)
         face = tuple(tight[lam > 0].tolist())
         if face in faces:
@@ -424,14 +495,21 @@ def _polished(  # type: ignore[no-untyped-def]
         x, mu = active_set.polish(D, c, A, b, list(face), raw)
         if mu.size and not mu.min() >= -FACE_DUAL_RTOL * size:
             continue
+        residual = D.T @ (D @ x - c) - A[list(face)].T @ mu
         violation = float(max(0.0, -(A @ x - b).min())) if b.size else 0.0
-        if violation <= POLISH_CLEAN:
-            return x
-        if violation <= best_violation:
-            best, best_violation = x, violation
-    if best is None:
-        raise _RejectedError(f"{level}: its active set does not give a KKT point")
-    return best
+        if (
+            violation <= POLISH_CLEAN * size_x
+            and float(np.linalg.norm(residual)) <= POLISH_KKT * size
+        ):
+            return x, list(face), mu
+    try:
+        x, working = active_set.minimise(D, c, A, b, raw)
+    except active_set.ActiveSetError as err:
+        raise _RejectedError(f"{level}: no face certified, then {err}") from None
+    x, mu = active_set.polish(D, c, A, b, working, x)
+    if b.size and not (A @ x - b).min() >= -FEAS_RTOL * size_x:
+        raise _RejectedError(f"{level}: the refined answer violates a row")
+    return x, working, mu
 
 
 def _offsets(problem: JointProblem, relaxation: np.ndarray) -> np.ndarray:
@@ -476,7 +554,7 @@ def _certify(  # type: ignore[no-untyped-def]
         feas_tol=FEAS_RTOL * scale,
         active_tol=ACTIVE_RTOL * scale,
         kkt_rtol=KKT_RTOL,
-        error=error * scale,
+        error=error,
     )
 
 

@@ -24,7 +24,12 @@ curvature: its gradient :math:`D^T(Dx - c)` is orthogonal to :math:`\ker D`).
   (ratio test on the rows with :math:`\hat a_i^T p < 0`) is taken; a row that
   blocks it joins ``W`` (it is independent of ``W``: :math:`\hat a_i^T p \ne 0`
   while :math:`\hat A_W p = 0`).
-* :math:`p = 0`: :math:`x` minimises on the face of ``W``, and the gradient is
+* :math:`p = 0` -- or the previous step was a full one (:math:`\alpha = 1`,
+  nothing blocked: its end is the face's minimum, and recomputing the step
+  there returns rounding noise on a working set of nearly parallel rows,
+  steps of 1e-10 that never end, measured), or a step that no longer
+  decreases the objective beyond rounding (:data:`DECREASE_RTOL`):
+  :math:`x` minimises on the face of ``W``, and the gradient is
   :math:`D^T(Dx - c) = \hat A_W^T \lambda` (unique :math:`\lambda`, ``W``
   independent). If :math:`\lambda \ge 0`, :math:`x` satisfies the KKT
   conditions of the convex problem: it is optimal, and the method stops.
@@ -50,6 +55,10 @@ MAX_STEPS_PER_ROW = 10
 DIRECTION_RTOL = 1e-12
 #: A step shorter than this times ``1 + |x|`` is a zero step (the face's minimum).
 STEP_RTOL = 1e-13
+#: A step whose objective decrease :math:`\|D p\|` (the decrease of a full
+#: step is :math:`\|Dp\|^2`) is below this times :math:`\|D\|(1 + |x|) +
+#: |c|` is a zero step too (rounding).
+DECREASE_RTOL = 1e-13
 #: Multipliers below ``-DUAL_RTOL`` times the gradient's scale are negative.
 DUAL_RTOL = 1e-11
 #: ``rcond`` of the least-squares solves (relative singular-value cut-off).
@@ -106,15 +115,26 @@ def minimise(
     x = np.array(x0, dtype=np.float64)
     working: list[int] = []
     in_working = np.zeros(m, dtype=bool)
-    gradient_scale = float(np.linalg.norm(D.T @ c)) + 1e-300
+    top, c_size = float(np.linalg.norm(D, 2)), float(np.linalg.norm(c))
+    # (|D|^2: a gradient's size at |x| ~ 1, where the callers scale x)
+    gradient_scale = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D, 2)) ** 2
+    gradient_scale = max(gradient_scale, 1e-300)
+    full_step = False  # the last step reached its face's minimum
     for _ in range(MAX_STEPS_PER_ROW * (m + n) + 20):
-        Z = null_basis(A[working], n)
-        p = np.zeros(n)
-        if Z.shape[1]:
-            u = np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
-            p = Z @ u
-        size = float(np.linalg.norm(p))
-        if size <= STEP_RTOL * (1.0 + float(np.linalg.norm(x))):
+        p, size = np.zeros(n), 0.0
+        if not full_step:
+            Z = null_basis(A[working], n)
+            if Z.shape[1]:
+                u = np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+                p = Z @ u
+            size = float(np.linalg.norm(p))
+        reference = top * (1.0 + float(np.linalg.norm(x))) + c_size
+        if (
+            full_step
+            or size <= STEP_RTOL * (1.0 + float(np.linalg.norm(x)))
+            or float(np.linalg.norm(D @ p)) <= DECREASE_RTOL * reference
+        ):
+            full_step = False
             if not working:
                 return x, working
             gradient = D.T @ (D @ x - c)
@@ -135,6 +155,7 @@ def minimise(
             if ratios[i] < 1.0:
                 alpha, enter = float(ratios[i]), int(blocking[i])
         x = x + alpha * p
+        full_step = enter < 0
         if enter >= 0:
             working.append(enter)
             in_working[enter] = True
@@ -176,3 +197,38 @@ def polish(
     if F:
         lam = np.linalg.lstsq(AF.T, D.T @ (D @ x - c), rcond=None)[0]
     return x, lam
+
+
+def nnls(M: np.ndarray, y: np.ndarray) -> np.ndarray:
+    r"""Non-negative least squares, :math:`\min_{x \ge 0} \|M x - y\|`, robustly.
+
+    :func:`qpslide.methods.certificate.nnls` (Lawson-Hanson) first; when its
+    residual is not at rounding level, this module's method on the same
+    problem (:math:`D = M`, rows :math:`x \ge 0`, from 0, polished), and the
+    better of the two. Lawson-Hanson can stall on a column that re-enters with
+    a zero coefficient (more columns than rows, or nearly parallel ones): on a
+    jaco6 controller problem its residual stayed at 4e-8 where 0 is exact.
+
+    Args:
+        M: Shape (n, k).
+        y: Shape (n,).
+
+    Returns:
+        ``x >= 0``, shape (k,).
+    """
+    from qpslide.methods.certificate import nnls as lawson_hanson
+
+    k = M.shape[1]
+    x = lawson_hanson(M, y)
+    residual = float(np.linalg.norm(M @ x - y))
+    size = float(np.linalg.norm(y)) + 1e-300
+    if k == 0 or residual <= 1e-13 * size:
+        return x
+    eye, zeros = np.eye(k), np.zeros(k)
+    try:
+        z, working = minimise(M, y, eye, zeros, zeros)
+        z, _ = polish(M, y, eye, zeros, working, z)
+    except ActiveSetError:
+        return x
+    z = np.maximum(z, 0.0)
+    return z if float(np.linalg.norm(M @ z - y)) < residual else x

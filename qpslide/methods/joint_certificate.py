@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from qpslide.methods.certificate import nnls
+from qpslide.methods.active_set import nnls
 
 
 @dataclass(frozen=True)
