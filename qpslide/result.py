@@ -2,16 +2,36 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 
 import numpy as np
 
 from qpslide.methods.certificate import Certificate
 
 
-@dataclass(frozen=True)
 class SlidingResult:
-    """The sliding velocity and how it was obtained.
+    """The sliding velocity and how it was obtained (immutable).
+
+    The answer (``velocity``) is built with the result; what describes it
+    (``v_user`` as an array, ``active_labels``, ``modified``) is derived from
+    what the solve already had, when it is first read: most callers of the
+    one-shot calls read the velocity only, and at the paper's sizes building
+    those diagnostics cost as much as the projection itself.
+
+    Args:
+        velocity: The velocity sent on, shape (n,).
+        v_user: The velocity asked for, shape (n,) (an array, or a sequence of
+            floats that is copied into one when first read; it is not kept
+            by reference when it is a list).
+        active: Indices of the rows tight at ``velocity``, in increasing order.
+        labels: The labels of every row of the problem (``active_labels``
+            names the active ones among them).
+        method: ``"enumeration"``, ``"qp"``, ``"paper"`` or ``"sequential"``.
+        solver: The QP backend asked for (``None`` for other methods).
+        certificate: For ``method="qp"``, the check of the backend's answer.
+        fallback_reason: Why the exact enumeration answered instead of the
+            backend; empty when it did not.
+        relaxation: See the attribute.
 
     Attributes:
         velocity: The velocity sent on, shape (n,), unit of ``v_user``.
@@ -32,17 +52,106 @@ class SlidingResult:
             offsets (the rows' own scale); ``None`` when no relaxation was needed.
     """
 
-    velocity: np.ndarray
-    v_user: np.ndarray
-    active: tuple[int, ...]
-    active_labels: tuple[str, ...]
-    method: str
-    solver: str | None
-    modified: bool
-    certificate: Certificate | None = None
-    fallback: bool = False
-    fallback_reason: str = ""
-    relaxation: np.ndarray | None = field(default=None)
+    __slots__ = (
+        "_active",
+        "_active_labels",
+        "_certificate",
+        "_fallback_reason",
+        "_labels",
+        "_method",
+        "_relaxation",
+        "_solver",
+        "_v_user",
+        "_velocity",
+    )
+
+    def __init__(
+        self,
+        velocity: np.ndarray,
+        v_user: np.ndarray | Sequence[float],
+        active: Sequence[int],
+        labels: Sequence[str],
+        method: str,
+        solver: str | None = None,
+        certificate: Certificate | None = None,
+        fallback_reason: str = "",
+        relaxation: np.ndarray | None = None,
+    ) -> None:
+        self._velocity = velocity
+        self._v_user = v_user if type(v_user) is not list else tuple(v_user)
+        self._active = active
+        self._labels = labels
+        self._active_labels: tuple[str, ...] | None = None
+        self._method = method
+        self._solver = solver
+        self._certificate = certificate
+        self._fallback_reason = fallback_reason
+        self._relaxation = relaxation
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The velocity sent on, shape (n,)."""
+        return self._velocity
+
+    @property
+    def v_user(self) -> np.ndarray:
+        """The velocity asked for, shape (n,)."""
+        v = self._v_user
+        if type(v) is not np.ndarray:
+            v = self._v_user = np.array(v, dtype=np.float64)
+        return v
+
+    @property
+    def active(self) -> tuple[int, ...]:
+        """Indices of the rows tight at ``velocity``, in increasing order."""
+        active = self._active
+        if type(active) is not tuple:
+            active = self._active = tuple(active)
+        return active
+
+    @property
+    def active_labels(self) -> tuple[str, ...]:
+        """The labels of the active rows."""
+        names = self._active_labels
+        if names is None:
+            labels = self._labels
+            names = self._active_labels = tuple([labels[i] for i in self.active])
+        return names
+
+    @property
+    def method(self) -> str:
+        """``"enumeration"``, ``"qp"``, ``"paper"`` or ``"sequential"``."""
+        return self._method
+
+    @property
+    def solver(self) -> str | None:
+        """The QP backend asked for (``None`` for other methods)."""
+        return self._solver
+
+    @property
+    def modified(self) -> bool:
+        """True when ``velocity`` differs from ``v_user``."""
+        return bool(np.any(self._velocity != self.v_user))
+
+    @property
+    def certificate(self) -> Certificate | None:
+        """The certificate of a QP backend's answer (``method="qp"``), or None."""
+        return self._certificate
+
+    @property
+    def fallback(self) -> bool:
+        """True when the exact enumeration answered instead of the backend."""
+        return bool(self._fallback_reason)
+
+    @property
+    def fallback_reason(self) -> str:
+        """Why the backend's answer was replaced (empty when it was not)."""
+        return self._fallback_reason
+
+    @property
+    def relaxation(self) -> np.ndarray | None:
+        """How much each row's offset was lowered (least violation), or None."""
+        return self._relaxation
 
     @property
     def removed(self) -> np.ndarray:

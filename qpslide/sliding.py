@@ -54,7 +54,6 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide._frozen import positional_maker
 from qpslide.errors import (
     InfeasibleLimitationsError,
     InvalidInputError,
@@ -66,11 +65,6 @@ from qpslide.halfspaces import HalfSpaces, as_vector, plain_unit_rows
 from qpslide.methods import certificate, enumeration, least_violation, paper, qp
 from qpslide.result import SlidingResult
 
-#: ``SlidingResult(*every field)`` without its ``__init__`` (the float path's).
-#: A trick kept for its measured worth: 1.7 us against 2.8 us for the frozen
-#: dataclass's ``__init__`` (11 fields), 1.1 us of a ~7 us ``solve()`` at
-#: m = 1 (this 2-core machine, busy; the raw daqp call there: ~6.5 us).
-_result_of = positional_maker(SlidingResult)
 _FLOAT64 = np.dtype(np.float64)  # ``dtype is _FLOAT64``: 0.1 us, ``==``: 0.4
 METHODS = ("enumeration", "qp", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
@@ -147,7 +141,7 @@ def slide(
         vl = _python_vector(v_user)
         unit = None if vl is None else plain_unit_rows(normals, offsets, len(vl))
         if unit is not None and len(unit[0]) <= FAST_MAX_ROWS:
-            answer = _project_gated(*unit, vl)
+            answer = _project_gated(*unit, vl, False)
             if answer is not None:
                 return np.array(answer[0])
     n = _length(v_user)  # so that no rows ([]) means no limitation on v_user
@@ -351,12 +345,16 @@ def _solve_relevant(  # type: ignore[no-untyped-def]
         multipliers = np.zeros(problem.m)
         multipliers[kept] = inner.certificate.multipliers
         cert = dataclasses.replace(inner.certificate, multipliers=multipliers)
-    return dataclasses.replace(
-        inner,
-        active=active,
-        active_labels=tuple(problem.labels[i] for i in active),
-        relaxation=relaxation,
-        certificate=cert,
+    return SlidingResult(
+        velocity,
+        v_u,
+        active,
+        problem.labels,
+        inner.method,
+        inner.solver,
+        cert,
+        inner.fallback_reason,
+        relaxation,
     )
 
 
@@ -384,12 +382,16 @@ def _solve_rescaled(  # type: ignore[no-untyped-def]
     if inner.relaxation is not None:
         b = b - inner.relaxation / factor / problem.norms
     _gate(problem.unit_normals @ velocity - b, FEAS_RTOL * scale, solver or method)
-    return dataclasses.replace(
-        inner,
-        velocity=velocity,
-        v_user=v_u,
-        modified=bool(np.any(velocity != v_u)),
-        relaxation=None if inner.relaxation is None else inner.relaxation / factor,
+    return SlidingResult(
+        velocity,
+        v_u,
+        inner.active,
+        problem.labels,
+        inner.method,
+        inner.solver,
+        inner.certificate,
+        inner.fallback_reason,
+        None if inner.relaxation is None else inner.relaxation / factor,
     )
 
 
@@ -397,9 +399,11 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     """:func:`solve` by the enumeration on Python floats, for small problems.
 
     The same answer, gate and active set as the general path, without numpy
-    calls on the way (their overhead dominates at the paper's sizes). Returns
-    ``None`` whenever the general path has something to say: bad input, a
-    zero-scale problem, an infeasible set, a large m.
+    calls on the way (their overhead dominates at the paper's sizes); the
+    result's diagnostics (``v_user`` as an array, ``active_labels``,
+    ``modified``) are built when read. Returns ``None`` whenever the general
+    path has something to say: bad input, a zero-scale problem, an
+    infeasible set, a large m.
     """
     rows, offsets, demand, homogeneous = problem.python_rows()
     n = len(rows[0]) if rows else problem.n  # (the property costs ~0.4 us here)
@@ -409,37 +413,17 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     if vl is None:
         return None
     if not rows:  # nothing limits the user
-        v = np.array(vl)
-        return _result_of(
-            v, v.copy(), (), (), "enumeration", None, False, None, False, "", None
-        )
-    answer = _project_gated(rows, offsets, demand, homogeneous, vl)
+        return SlidingResult(np.array(vl), vl, (), (), "enumeration")
+    answer = _project_gated(rows, offsets, demand, homogeneous, vl, True)
     if answer is None:
         return None
     v, active = answer
-    labels, names = problem.labels, []
-    for i in active:  # (a comprehension costs ~1 us more on CPython 3.11 here)
-        names.append(labels[i])
-    # (an array's copy() costs half np.array() of a list, ~0.3 us here)
-    v_u = v_user.copy() if type(v_user) is np.ndarray else np.array(vl)  # type: ignore[attr-defined]
-    return _result_of(
-        np.array(v),
-        v_u,
-        tuple(active) if active else (),
-        tuple(names) if names else (),
-        "enumeration",
-        None,
-        v != tuple(vl),
-        None,
-        False,
-        "",
-        None,
-    )
+    return SlidingResult(np.array(v), vl, active, problem.labels, "enumeration")
 
 
 def _project_gated(  # type: ignore[no-untyped-def]
-    rows, offsets, demand, homogeneous, vl
-) -> tuple[tuple[float, ...], list[int]] | None:
+    rows, offsets, demand, homogeneous, vl, with_active
+) -> tuple[tuple[float, ...], list[int] | None] | None:
     r"""The enumeration's answer on Python floats, gated, and its active rows.
 
     Args:
@@ -448,18 +432,20 @@ def _project_gated(  # type: ignore[no-untyped-def]
         demand: :math:`\max(0, \max_i \hat b_i)`.
         homogeneous: Whether every offset is zero.
         vl: The user's velocity, n = 2 or 3 finite floats.
+        with_active: Whether to list the active rows (:func:`solve` does,
+            :func:`slide` does not: it returns the velocity only).
 
     (The first four as :meth:`HalfSpaces.python_rows` gives them.)
 
     Returns:
         ``(velocity, active)``, the answer as a tuple of floats and the rows
-        within ``ACTIVE_RTOL * s`` of tight, after the gate of the module's
-        tolerance contract (every slack ``>= -FEAS_RTOL * s`` on unit rows,
-        ``s = max(|v_u|, demand)``; rows with :math:`\hat b_i < -2 s` set aside,
-        and kept only if they stay loose, as :func:`_solve_relevant` does); or
-        ``None`` when the general path must answer: a scale outside
-        ``[MIN_SCALE, MAX_SCALE)`` (0 included), an infeasible set, a
-        failed gate, a set-aside row that binds.
+        within ``ACTIVE_RTOL * s`` of tight (``None`` unless ``with_active``),
+        after the gate of the module's tolerance contract (every slack ``>=
+        -FEAS_RTOL * s`` on unit rows, ``s = max(|v_u|, demand)``; rows with
+        :math:`\hat b_i < -2 s` set aside, and kept only if they stay loose,
+        as :func:`_solve_relevant` does); or ``None`` when the general path
+        must answer: a scale outside ``[MIN_SCALE, MAX_SCALE)`` (0 included),
+        an infeasible set, a failed gate, a set-aside row that binds.
     """
     n = len(vl)
     if n == 3:
@@ -488,18 +474,36 @@ def _project_gated(  # type: ignore[no-untyped-def]
             [rows[i] for i in kept], kept_offsets, vl, tol, not any(kept_offsets)
         )
     else:
-        far = -math.inf
         v = project(rows, offsets, vl, tol, homogeneous)
     if v is None:
         return None
-    limit = MAX_ANSWER * scale
-    if not sum([c * c for c in v]) <= limit * limit:  # the general path refuses
-        return None
+    limit = MAX_ANSWER * scale  # (< 1e146: its square is finite)
     # The gate, on every row. Index loops: zip() and enumerate() objects cost
     # 2.5 us of a 4.7 us loop over 3 rows on the benchmark's CPython 3.11.
-    active_tol, active, i = ACTIVE_RTOL * scale, [], 0
     if n == 3:
         x, y, z = v
+        if not x * x + y * y + z * z <= limit * limit:  # the general path refuses
+            return None
+        if not (with_active or aside):  # slide(): the slacks only
+            if homogeneous:
+                for ax, ay, az in rows:
+                    if not ax * x + ay * y + az * z >= -tol:  # (NaN too)
+                        return None
+            else:
+                i = 0
+                for ax, ay, az in rows:
+                    if not ax * x + ay * y + az * z - offsets[i] >= -tol:
+                        return None
+                    i += 1
+            return v, None
+    else:
+        x, y = v
+        if not x * x + y * y <= limit * limit:
+            return None
+    if not aside:
+        far = -math.inf
+    active_tol, active, i = ACTIVE_RTOL * scale, [], 0
+    if n == 3:
         for ax, ay, az in rows:
             b = offsets[i]
             slack = ax * x + ay * y + az * z - b
@@ -511,7 +515,6 @@ def _project_gated(  # type: ignore[no-untyped-def]
                 active.append(i)
             i += 1
     else:
-        x, y = v
         for ax, ay in rows:
             b = offsets[i]
             slack = ax * x + ay * y - b
@@ -684,15 +687,5 @@ def _result(  # type: ignore[no-untyped-def]
         slack = problem.slack(velocity)
     active = tuple(np.flatnonzero(slack <= ACTIVE_RTOL * scale).tolist())
     return SlidingResult(
-        velocity=velocity,
-        v_user=v_u,
-        active=active,
-        active_labels=tuple(problem.labels[i] for i in active),
-        method=method,
-        solver=solver,
-        modified=bool(np.any(velocity != v_u)),
-        certificate=cert,
-        fallback=bool(why),
-        fallback_reason=why,
-        relaxation=relaxation,
+        velocity, v_u, active, problem.labels, method, solver, cert, why, relaxation
     )

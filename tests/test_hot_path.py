@@ -505,13 +505,19 @@ def test_positional_maker_builds_the_constructors_record():
     import dataclasses
 
     from qpslide._frozen import positional_maker
-    from qpslide.result import SlidingResult
 
-    make = positional_maker(SlidingResult)
-    values = (np.ones(3), np.zeros(3), (0,), ("a",), "qp", "daqp", True)
-    values += (None, False, "", None)
-    fast, slow = make(*values), SlidingResult(*values)
-    for f in dataclasses.fields(SlidingResult):
+    @dataclasses.dataclass(frozen=True)
+    class Record:  # as ControllerStep: fields, some with defaults
+        velocity: np.ndarray
+        active: tuple[int, ...]
+        method: str
+        certificate: object = None
+        reason: str = ""
+
+    make = positional_maker(Record)
+    values = (np.ones(3), (0,), "qp", None, "")
+    fast, slow = make(*values), Record(*values)
+    for f in dataclasses.fields(Record):
         assert getattr(fast, f.name) is getattr(slow, f.name)
     with pytest.raises(dataclasses.FrozenInstanceError):
         fast.method = "enumeration"
