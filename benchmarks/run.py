@@ -4,7 +4,8 @@ Run (from the repository root)::
 
     PYTHONPATH=. python benchmarks/run.py [--quick] [--out DIR]
 
-``--quick`` (for CI) uses few problems and ticks. Writes ``DIR/report.md``,
+``--quick`` (for CI) uses few problems and ticks; ``--solvers-only`` runs
+section 1a alone (the one-shot calls' targets). Writes ``DIR/report.md``,
 ``DIR/results.json`` and ``DIR/benchmark.png`` (default ``DIR`` =
 ``benchmark-results``). The JSON holds the CPU and package versions, every
 median with its p10-p90 spread (microseconds), the largest deviation from the
@@ -62,6 +63,7 @@ import numpy as np
 
 import qpslide
 from qpslide.geometry import Box, Sphere
+from qpslide.halfspaces import plain_unit_rows
 from qpslide.methods import enumeration, qp
 from qpslide.robots import jaco3
 from qpslide.sliding import FEAS_RTOL
@@ -195,6 +197,11 @@ ROUTE_KINDS = {
     "slide() lists": "public call: `qpslide.slide(v, A[, b])` from lists",
     "slide() arrays": "public call: `qpslide.slide(v, A[, b])` from float64 arrays",
     "solve()": "public call: `qpslide.solve(problem, v)` on a built `HalfSpaces`",
+    "solve() read all": "`solve()` and its result's `velocity`, `v_user`, "
+    "`active_labels`, `modified` read (the diagnostics are built when read)",
+    "floor: read rows": "`plain_unit_rows` alone: the user's lists read into unit "
+    "rows on Python floats, as `slide()` does",
+    "floor: gate": "the gate alone: every row's slack at the answer, on Python floats",
     "solve() qp daqp": "public call: `qpslide.solve(problem, v, method='qp')`, "
     "daqp, certified",
 }
@@ -218,13 +225,21 @@ def routes() -> dict[str, Route | str | None]:
 
 
 def random_problems(
-    rng: np.random.Generator, m: int, count: int
+    rng: np.random.Generator, m: int, count: int, offsets: bool = False
 ) -> list[tuple[qpslide.HalfSpaces, np.ndarray]]:
-    """Random cones in R^3 (b = 0) and users' velocities, most violating rows."""
-    return [
-        (qpslide.HalfSpaces(rng.standard_normal((m, 3))), rng.standard_normal(3))
-        for _ in range(count)
-    ]
+    r"""Random cones in R^3 (b = 0) and users' velocities, most violating rows.
+
+    With ``offsets``, rows of the velocity damper's kind: :math:`b_i \le 0`,
+    :math:`b_i / \|a_i\|` exponential of mean 0.3 (the user's speed is ~1.6),
+    so that a row may be approached at a bounded rate (``slide(v, A, b)``).
+    """
+    out = []
+    for _ in range(count):
+        A = rng.standard_normal((m, 3))
+        v = rng.standard_normal(3)
+        b = -rng.exponential(0.3, m) * np.linalg.norm(A, axis=1) if offsets else None
+        out.append((qpslide.HalfSpaces(A, b), v))
+    return out
 
 
 def _scale(problem: qpslide.HalfSpaces, v: np.ndarray) -> float:
@@ -245,6 +260,48 @@ def _daqp_answer(answer: tuple) -> Any:
 
 def _velocity(answer: Any) -> Any:
     return getattr(answer, "velocity", answer)
+
+
+#: The floor routes (:func:`_calls`): slide()'s reading of the rows, its gate.
+READ_ROWS = "floor: read rows"
+GATE = "floor: gate"
+
+
+class _ReadRows:
+    """The answer of the rows ``plain_unit_rows`` read (the kernel, untimed).
+
+    Its calls come in the problems' order, chunk by chunk, repeat by repeat.
+    """
+
+    def __init__(self, users: list[tuple[list[float], float]]) -> None:
+        self.users, self.k = users, 0
+
+    def __call__(self, rows: Any) -> Any:
+        v, tol = self.users[self.k % len(self.users)]
+        self.k += 1
+        if rows is None:
+            return RuntimeError("plain_unit_rows refused the rows")
+        return enumeration.project3(rows[0], rows[1], v, tol, rows[3])
+
+
+def _solve_read_all(p: qpslide.HalfSpaces, v: np.ndarray) -> Any:
+    """``solve()`` and every diagnostic of its result read (built when read)."""
+    result = qpslide.solve(p, v)
+    _ = result.velocity, result.v_user, result.active_labels, result.modified
+    return result
+
+
+def _gate_floats(
+    rows: list[list[float]], offsets: list[float], v: tuple[float, ...], tol: float
+) -> tuple[float, ...]:
+    """The gate of ``slide()`` on Python floats: every slack at ``v`` >= -tol."""
+    x, y, z = v
+    i = 0
+    for ax, ay, az in rows:
+        if not ax * x + ay * y + az * z - offsets[i] >= -tol:
+            raise RuntimeError(f"row {i} violated")
+        i += 1
+    return v
 
 
 def _calls(
@@ -323,6 +380,32 @@ def _calls(
         _velocity,
     )
     calls["solve()"] = (qpslide.solve, [(p, v.copy()) for p, v in problems], _velocity)
+    calls["solve() read all"] = (
+        _solve_read_all,
+        [(p, v.copy()) for p, v in problems],
+        _velocity,
+    )
+    # The floors of a certified answer on Python floats (what slide() cannot
+    # do without): reading the user's rows into unit rows, and the gate (every
+    # row's slack at the answer). slide() >= read rows + kernel + gate.
+    calls[READ_ROWS] = (
+        plain_unit_rows,
+        [(p.normals.tolist(), offsets(p, True), 3) for p, _ in problems],
+        _ReadRows([(v.tolist(), FEAS_RTOL * _scale(p, v)) for p, v in problems]),
+    )
+    calls[GATE] = (
+        _gate_floats,
+        [
+            (
+                p.unit_normals.tolist(),
+                p.unit_offsets.tolist(),
+                tuple(qpslide.solve(p, v).velocity.tolist()),
+                FEAS_RTOL * _scale(p, v),
+            )
+            for p, v in problems
+        ],
+        _same,
+    )
     if "daqp" in qp.installed_solvers():
 
         def solve_qp(p: qpslide.HalfSpaces, v: np.ndarray) -> Any:
@@ -719,6 +802,44 @@ def _ratio_text(row: dict[str, Any], ref: float) -> str:
     return f"{row['median_us']:.1f} us, {r:.2f}x{rng}"
 
 
+def _verdict(rows: dict[str, Any], route: str, bound: float) -> tuple[str, bool | None]:
+    """``(measured value, holds)`` of ``route`` against the raw daqp call."""
+    dq = _median(rows, "daqp (native)")
+    row = rows.get(route)
+    if dq is None or row is None or row["median_us"] is None:
+        return "not measured", None
+    ok = _meets(row["median_us"] / dq, bound)
+    return f"{_ratio_text(row, dq)}; daqp raw {dq:.1f} us", ok
+
+
+def floors(rows: dict[str, Any]) -> dict[str, float] | None:
+    """What a certified answer on Python floats cannot cost less than, [us].
+
+    ``read rows + kernel + gate``: reading the user's rows into unit rows
+    (``plain_unit_rows``), the enumeration kernel on them, the gate (every
+    row's slack at the answer), each timed alone; with the raw daqp call and
+    the public calls beside them.
+    """
+    parts = [_median(rows, r) for r in (READ_ROWS, "enumeration", GATE)]
+    dq = _median(rows, "daqp (native)")
+    if dq is None or any(x is None for x in parts):
+        return None
+    floor = float(sum(parts))  # type: ignore[arg-type]
+    return {
+        "read_us": parts[0],
+        "kernel_us": parts[1],
+        "gate_us": parts[2],
+        "floor_us": floor,
+        "daqp_us": dq,
+        "floor_over_daqp": floor / dq,
+        **{
+            f"{r}_over_floor": v / floor
+            for r in ("slide() lists", "solve()")
+            if (v := _median(rows, r)) is not None
+        },
+    }
+
+
 def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target: its statement, the call it times, the measured value, verdict.
 
@@ -732,31 +853,31 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
     def add(target: str, call: str, value: str, holds: bool | None) -> None:
         out.append({"target": target, "call": call, "value": value, "holds": holds})
 
-    sizes = results["solvers"]["random"]
-    for call, routes_, table in (
-        ("kernel", ("enumeration",), KERNEL_TARGETS),
-        ("slide()", ("slide() lists", "slide() arrays"), SOLVER_TARGETS),
-        ("solve()", ("solve()",), SOLVER_TARGETS),
-    ):
-        for m, bound, word in table:
-            rows = sizes.get(str(m), {})
-            what = {
-                "kernel": "enumeration kernel",
-                "slide()": "slide(v, A) from lists and from arrays",
-                "solve()": "solve() on a built HalfSpaces",
-            }[call]
-            target = f"{what} {word} the raw daqp call at m = {m}"
-            dq = _median(rows, "daqp (native)")
-            mine = [rows.get(r) for r in routes_]
-            if dq is None or any(r is None or r["median_us"] is None for r in mine):
-                add(target, call, "not measured", None)
-                continue
-            value = "; ".join(
-                (f"{r}: " if len(routes_) > 1 else "") + _ratio_text(row, dq)
-                for r, row in zip(routes_, mine, strict=True)
-            )
-            holds = all(_meets(row["median_us"] / dq, bound) for row in mine)
-            add(target, call, f"{value}; daqp raw {dq:.1f} us", holds)
+    families = (
+        ("random", "v, A", "b = 0"),
+        ("random_offsets", "v, A, b", "b <= 0"),
+    )
+    for m, bound, word in KERNEL_TARGETS:  # the kernel: on the cones
+        add(
+            f"enumeration kernel {word} the raw daqp call at m = {m} (b = 0)",
+            "kernel",
+            *_verdict(
+                results["solvers"]["random"].get(str(m), {}), "enumeration", bound
+            ),
+        )
+    for family, args, kind in families:
+        sizes = results["solvers"].get(family, {})
+        for route, call, what in (
+            ("slide() lists", "slide()", f"slide({args}) from lists"),
+            ("slide() arrays", "slide()", f"slide({args}) from float64 arrays"),
+            ("solve()", "solve()", f"solve() on a built HalfSpaces ({kind})"),
+        ):
+            for m, bound, word in SOLVER_TARGETS:
+                add(
+                    f"{what} {word} the raw daqp call at m = {m}",
+                    call,
+                    *_verdict(sizes.get(str(m), {}), route, bound),
+                )
     tick = results["tick"]
     t10 = _median(tick.get("10 obstacles"), "step")
     t100 = _median(tick.get("100 obstacles"), "step")
@@ -875,6 +996,36 @@ def _legend() -> list[str]:
     ]
 
 
+def _floor_lines(results: dict[str, Any]) -> list[str]:
+    """The floor of a certified answer on Python floats, beside daqp and slide()."""
+    lines = [
+        "",
+        "### The floor of a certified answer on Python floats",
+        "",
+        "`slide()` cannot cost less than reading the user's rows into unit rows, "
+        "the kernel and the gate, each timed alone in this run (medians, us); "
+        "where that sum exceeds the raw daqp call, the target cannot hold in "
+        "Python with this kernel.",
+        "",
+        "| rows | m | read rows | kernel | gate | floor | daqp raw | floor / daqp "
+        "| slide() lists / floor | solve() / floor |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for family, kind in (("random", "b = 0"), ("random_offsets", "b <= 0")):
+        for m, f in results.get("floors", {}).get(family, {}).items():
+            if f is None:
+                lines.append(f"| {kind} | {m} | - | - | - | - | - | - | - | - |")
+                continue
+            lines.append(
+                f"| {kind} | {m} | {f['read_us']:.1f} | {f['kernel_us']:.1f} | "
+                f"{f['gate_us']:.1f} | {f['floor_us']:.1f} | {f['daqp_us']:.1f} | "
+                f"{f['floor_over_daqp']:.2f} | "
+                f"{f.get('slide() lists_over_floor', math.nan):.2f} | "
+                f"{f.get('solve()_over_floor', math.nan):.2f} |"
+            )
+    return lines
+
+
 def report(results: dict[str, Any]) -> str:
     """The Markdown report."""
     env = results["env"]
@@ -919,9 +1070,18 @@ def report(results: dict[str, Any]) -> str:
             t["holds"]
         ]
         lines.append(f"| {t['target']} | {t['call']} | {t['value']} | **{verdict}** |")
+    lines += _floor_lines(results)
     lines += ["", "## 1a. Solvers on random cones (b = 0)", "", *_legend()]
     for m, rows in results["solvers"]["random"].items():
         lines += [f"### m = {m}", "", *_route_table(rows), ""]
+    lines += [
+        "## 1a'. Solvers on random rows with offsets (b <= 0, a damper's rows)",
+        "",
+        "`slide(v, A, b)`: b_i / |a_i| exponential of mean 0.3, |v_u| ~ 1.6.",
+        "",
+    ]
+    for m, rows in results["solvers"].get("random_offsets", {}).items():
+        lines += [f"### m = {m}, b <= 0", "", *_route_table(rows), ""]
     lines += [
         "## 1b. Solvers on row sets recorded from closed-loop runs",
         "",
@@ -1144,6 +1304,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--ticks", type=int, help="ticks per closed-loop run")
     parser.add_argument("--batch", type=int, help="problems of the batch")
     parser.add_argument("--sizes", type=int, nargs="+", help="row counts m")
+    parser.add_argument(
+        "--solvers-only",
+        action="store_true",
+        help="only section 1a (random problems): the one-shot calls' targets",
+    )
     args = parser.parse_args(argv)
     quick = args.quick
     count = args.count or (50 if quick else 400)
@@ -1161,7 +1326,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         for m in sizes
     }
-    robot = _section("robot", failures, skipped, jaco3)
+    offsets_section = {
+        str(m): compare_routes(
+            f"solvers m = {m}, b <= 0",
+            random_problems(rng, m, count, offsets=True),
+            table,
+            repeats,
+            failures,
+        )
+        for m in sizes
+    }
+    robot = None if args.solvers_only else _section("robot", failures, skipped, jaco3)
     recorded: dict[str, Any] = {}
     tick: dict[str, Any] = {}
     if robot is not None:
@@ -1212,12 +1387,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if robot is not None
         else None
     ) or {}
-    batch = _section(
-        "batch",
-        failures,
-        skipped,
-        lambda: bench_batch(batch_n, 2 if quick else 5, args.seed, failures),
-    ) or {"status": "skipped", "reason": "the section crashed (see failures)"}
+    batch = (
+        {"status": "skipped", "reason": "--solvers-only"}
+        if args.solvers_only
+        else _section(
+            "batch",
+            failures,
+            skipped,
+            lambda: bench_batch(batch_n, 2 if quick else 5, args.seed, failures),
+        )
+        or {"status": "skipped", "reason": "the section crashed (see failures)"}
+    )
     given = list(argv) if argv is not None else sys.argv[1:]
     command = " ".join(["PYTHONPATH=. python benchmarks/run.py", *given])
     results: dict[str, Any] = {
@@ -1232,7 +1412,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             "batch_n": batch_n,
             "sizes": list(sizes),
         },
-        "solvers": {"random": random_section, "recorded": recorded},
+        "solvers": {
+            "random": random_section,
+            "random_offsets": offsets_section,
+            "recorded": recorded,
+        },
         "tick": tick,
         "native_floor": floor,
         "batch": batch,
@@ -1241,6 +1425,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         "plot": None,
     }
     results["targets"] = targets(results)
+    results["floors"] = {
+        family: {m: floors(rows) for m, rows in results["solvers"][family].items()}
+        for family in ("random", "random_offsets")
+    }
     args.out.mkdir(parents=True, exist_ok=True)
     try:
         plot(results, args.out / "benchmark.png")

@@ -112,7 +112,17 @@ def test_json_shape(results):
         assert block["coal_calls_per_tick"] >= 0
     assert r["batch"]["status"] in ("ok", "skipped")
     assert all(set(t) == {"target", "call", "value", "holds"} for t in r["targets"])
-    assert len(r["targets"]) == 15
+    # the kernel's 4; slide() from lists, from arrays and solve(), at 4 sizes,
+    # on cones and on rows with offsets; the tick's 2; the batch's
+    assert len(r["targets"]) == 4 + 3 * 4 * 2 + 2 + 1
+    assert set(r["solvers"]["random_offsets"]) == {"1", "3"}
+    for family in ("random", "random_offsets"):
+        for rows in r["solvers"][family].values():
+            for route in ("floor: read rows", "floor: gate", "solve() read all"):
+                assert rows[route]["failures"] == 0
+                assert rows[route]["max_error"] < 1e-6
+        for floor in r["floors"][family].values():
+            assert floor["floor_us"] > floor["kernel_us"] > 0
     assert {t["call"] for t in r["targets"]} == {
         "kernel",
         "slide()",
