@@ -24,14 +24,19 @@ class SlidingResult:
             floats that is copied into one when first read; it is not kept
             by reference when it is a list).
         active: Indices of the rows tight at ``velocity``, in increasing order.
-        labels: The labels of every row of the problem (``active_labels``
-            names the active ones among them).
+        active_labels: Their labels; ``None`` to name them from ``labels``
+            when read.
         method: ``"enumeration"``, ``"qp"``, ``"paper"`` or ``"sequential"``.
         solver: The QP backend asked for (``None`` for other methods).
+        modified: Whether ``velocity`` differs from ``v_user``; ``None`` to
+            compare them when read.
         certificate: For ``method="qp"``, the check of the backend's answer.
-        fallback_reason: Why the exact enumeration answered instead of the
-            backend; empty when it did not.
+        fallback: Whether the enumeration answered instead of the backend;
+            ``None`` for "when ``fallback_reason`` is not empty".
+        fallback_reason: Why, when it did.
         relaxation: See the attribute.
+        labels: The labels of every row of the problem, indexed by
+            ``active`` (with ``active_labels=None``).
 
     Attributes:
         velocity: The velocity sent on, shape (n,), unit of ``v_user``.
@@ -56,9 +61,11 @@ class SlidingResult:
         "_active",
         "_active_labels",
         "_certificate",
+        "_fallback",
         "_fallback_reason",
         "_labels",
         "_method",
+        "_modified",
         "_relaxation",
         "_solver",
         "_v_user",
@@ -70,21 +77,27 @@ class SlidingResult:
         velocity: np.ndarray,
         v_user: np.ndarray | Sequence[float],
         active: Sequence[int],
-        labels: Sequence[str],
+        active_labels: Sequence[str] | None,
         method: str,
         solver: str | None = None,
+        modified: bool | None = None,
         certificate: Certificate | None = None,
+        fallback: bool | None = None,
         fallback_reason: str = "",
         relaxation: np.ndarray | None = None,
+        *,
+        labels: Sequence[str] = (),
     ) -> None:
         self._velocity = velocity
         self._v_user = v_user if type(v_user) is not list else tuple(v_user)
         self._active = active
+        self._active_labels = None if active_labels is None else tuple(active_labels)
         self._labels = labels
-        self._active_labels: tuple[str, ...] | None = None
         self._method = method
         self._solver = solver
+        self._modified = modified
         self._certificate = certificate
+        self._fallback = fallback
         self._fallback_reason = fallback_reason
         self._relaxation = relaxation
 
@@ -131,7 +144,10 @@ class SlidingResult:
     @property
     def modified(self) -> bool:
         """True when ``velocity`` differs from ``v_user``."""
-        return bool(np.any(self._velocity != self.v_user))
+        modified = self._modified
+        if modified is None:
+            modified = self._modified = bool(np.any(self._velocity != self.v_user))
+        return modified
 
     @property
     def certificate(self) -> Certificate | None:
@@ -141,7 +157,8 @@ class SlidingResult:
     @property
     def fallback(self) -> bool:
         """True when the exact enumeration answered instead of the backend."""
-        return bool(self._fallback_reason)
+        fallback = self._fallback
+        return bool(self._fallback_reason) if fallback is None else fallback
 
     @property
     def fallback_reason(self) -> str:

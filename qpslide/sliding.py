@@ -349,12 +349,13 @@ def _solve_relevant(  # type: ignore[no-untyped-def]
         velocity,
         v_u,
         active,
-        problem.labels,
+        None,
         inner.method,
         inner.solver,
-        cert,
-        inner.fallback_reason,
-        relaxation,
+        certificate=cert,
+        fallback_reason=inner.fallback_reason,
+        relaxation=relaxation,
+        labels=problem.labels,
     )
 
 
@@ -386,12 +387,12 @@ def _solve_rescaled(  # type: ignore[no-untyped-def]
         velocity,
         v_u,
         inner.active,
-        problem.labels,
+        inner.active_labels,
         inner.method,
         inner.solver,
-        inner.certificate,
-        inner.fallback_reason,
-        None if inner.relaxation is None else inner.relaxation / factor,
+        certificate=inner.certificate,
+        fallback_reason=inner.fallback_reason,
+        relaxation=None if inner.relaxation is None else inner.relaxation / factor,
     )
 
 
@@ -418,7 +419,9 @@ def _enumerate_fast(problem: HalfSpaces, v_user: object) -> SlidingResult | None
     if answer is None:
         return None
     v, active = answer
-    return SlidingResult(np.array(v), vl, active, problem.labels, "enumeration")
+    return SlidingResult(
+        np.array(v), vl, active, None, "enumeration", labels=problem.labels
+    )
 
 
 def _project_gated(  # type: ignore[no-untyped-def]
@@ -687,5 +690,14 @@ def _result(  # type: ignore[no-untyped-def]
         slack = problem.slack(velocity)
     active = tuple(np.flatnonzero(slack <= ACTIVE_RTOL * scale).tolist())
     return SlidingResult(
-        velocity, v_u, active, problem.labels, method, solver, cert, why, relaxation
+        velocity,
+        v_u,
+        active,
+        None,
+        method,
+        solver,
+        certificate=cert,
+        fallback_reason=why,
+        relaxation=relaxation,
+        labels=problem.labels,
     )
