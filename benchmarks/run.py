@@ -17,12 +17,15 @@ Sections:
 
 1. Solvers: the exact enumeration kernel against every installed QP backend,
    native and through qpsolvers, and against the public calls ``slide()`` and
-   ``solve()``, (a) on random cones with m = 1, 3, 6, 12, 30 rows and (b) on
-   the row sets recorded, tick by tick, from closed-loop runs of the jaco3
-   controller sliding on a wall, along an edge and into a corner. Kernels are
-   given what they read, built before the timer; the public calls what a user
-   passes. Every ratio is to the raw daqp call (``daqp.solve`` on arrays
-   allocated once per call site, :data:`RAW_DAQP`).
+   ``solve()``, (a) on random cones with m = 1, 3, 6, 12, 30 rows, (a') on
+   random rows with offsets b <= 0 (``slide(v, A, b)``) and (b) on the row
+   sets recorded, tick by tick, from closed-loop runs of the jaco3 controller
+   sliding on a wall, along an edge and into a corner. Kernels are given what
+   they read, built before the timer; the public calls what a user passes.
+   Every ratio is to the raw daqp call (``daqp.solve`` on arrays allocated
+   once per call site, :data:`RAW_DAQP`). Beside them, the floor of a
+   certified answer on Python floats: reading the rows, the kernel and the
+   gate, each timed alone (:func:`floors`).
 2. Control tick: jaco3 with 0, 10 and 100 obstacles (two near, the rest far),
    joint limits and both singularities, over the configurations of one
    closed-loop run; each stage of :meth:`SlidingController.step` (the same
