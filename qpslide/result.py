@@ -146,7 +146,10 @@ class SlidingResult:
         """True when ``velocity`` differs from ``v_user``."""
         modified = self._modified
         if modified is None:
-            modified = self._modified = bool(np.any(self._velocity != self.v_user))
+            # on Python floats: np.any(velocity != v_user) cost ~4 us more
+            v = self._v_user
+            user = v.tolist() if type(v) is np.ndarray else list(v)
+            modified = self._modified = self._velocity.tolist() != user
         return modified
 
     @property
