@@ -99,7 +99,7 @@ from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
 from qpslide.methods import active_set, joint_certificate, joint_qp
 from qpslide.methods import qp as qp_backends
-from qpslide.methods.active_set import nnls
+from qpslide.methods.active_set import nnls, norm
 from qpslide.sliding import (
     ACTIVE_RTOL,
     CONFLICT_RTOL,
@@ -124,6 +124,8 @@ POLISH_TIGHT = (1e-12, 1e-10, 1e-9, ACTIVE_RTOL)
 POLISH_CLEAN = 1e-12
 #: A polished point's KKT residual on its face, relative, that is rounding.
 POLISH_KKT = 1e-12
+#: The longest move of a polish after the active-set method's own iterations.
+MOVE = active_set.POLISH_MOVE_RTOL
 #: Level-1 multipliers above this (relative) pin their rows at level 2.
 PIN_RTOL = 1e-9
 #: Singular values of the pinned rows' null-space parts below this (relative)
@@ -324,7 +326,7 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x0 = np.concatenate([np.zeros(nv), b[P]])
     try:
         x, working = active_set.minimise(D1, np.zeros(k), A1, b, x0)
-        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x)
+        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x, MOVE)
     except active_set.ActiveSetError as err:
         raise SolverFailedError("active_set", f"phase 1: {err}") from None
     xi = x[:nv]
@@ -336,14 +338,14 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _active_set_route(data: _Scaled, b: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Both levels by the exact active-set method, each polished (``xi``)."""
     xi, working = active_set.minimise(data.D, data.c, data.A, b, start)
-    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi)
+    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi, MOVE)
     return _level2(data, b, xi, None, _pinned(data.D, data.c, xi, working, lam))
 
 
 def _gradient_size(D: np.ndarray, c: np.ndarray, x: np.ndarray, size_x: float) -> float:
     """Scale of :math:`D^T(Dx - c)`: at least ``|D|^2 size_x`` (``|x| <~ size_x``)."""
-    size = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D.T @ (D @ x)))
-    return max(size, float(np.linalg.norm(D, 2)) ** 2 * size_x, 1e-300)
+    size = norm(D.T @ c) + norm(D.T @ (D @ x))
+    return max(size, norm(D) ** 2 * size_x, 1e-300)
 
 
 def _pinned(  # type: ignore[no-untyped-def]
@@ -408,14 +410,14 @@ def _level2(
     y_p, eye = np.zeros(N.shape[1]), np.eye(N.shape[1])
     if solver is None:
         y, working = active_set.minimise(eye, y_p, A2, b2, y1)
-        y, _ = active_set.polish(eye, y_p, A2, b2, working, y)
+        y, _ = active_set.polish(eye, y_p, A2, b2, working, y, MOVE)
         return np.concatenate([x_m, z0 + N @ y])
     backend = qp_backends.get_backend(solver)
     try:
         raw = backend(np.array(A2), b2, y_p)
     except qp_backends.BackendError as err:
         raise _RejectedError(f"level 2: {err}") from None
-    size = max(1.0, float(np.linalg.norm(z_p)), float(np.linalg.norm(z1)))
+    size = max(1.0, norm(z_p), norm(z1))
     _check_raw(A2, b2, raw, "level 2", size)
     y = _polished(eye, y_p, A2, b2, raw, "level 2", size)[0]
     return np.concatenate([x_m, z0 + N @ y])
@@ -434,7 +436,7 @@ def _qp_route(data: _Scaled, b: np.ndarray, solver: str) -> tuple[np.ndarray, fl
         raise _RejectedError(str(err)) from None
     _check_raw(data.A, b, raw, "level 1", 1.0)
     xi, face, lam = _polished(data.D, data.c, data.A, b, raw, "level 1")
-    error = float(np.linalg.norm(data.D @ (raw - xi)))  # reported, not judged
+    error = norm(data.D @ (raw - xi))  # reported, not judged
     pinned = _pinned(data.D, data.c, xi, face, lam)
     return _level2(data, b, xi, solver, pinned), error
 
@@ -497,16 +499,13 @@ def _polished(  # type: ignore[no-untyped-def]
             continue
         residual = D.T @ (D @ x - c) - A[list(face)].T @ mu
         violation = float(max(0.0, -(A @ x - b).min())) if b.size else 0.0
-        if (
-            violation <= POLISH_CLEAN * size_x
-            and float(np.linalg.norm(residual)) <= POLISH_KKT * size
-        ):
+        if violation <= POLISH_CLEAN * size_x and norm(residual) <= POLISH_KKT * size:
             return x, list(face), mu
     try:
         x, working = active_set.minimise(D, c, A, b, raw)
     except active_set.ActiveSetError as err:
         raise _RejectedError(f"{level}: no face certified, then {err}") from None
-    x, mu = active_set.polish(D, c, A, b, working, x)
+    x, mu = active_set.polish(D, c, A, b, working, x, MOVE)
     if b.size and not (A @ x - b).min() >= -FEAS_RTOL * size_x:
         raise _RejectedError(f"{level}: the refined answer violates a row")
     return x, working, mu

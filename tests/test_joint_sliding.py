@@ -70,6 +70,8 @@ def random_problem(rng: np.random.Generator, k: int, nv: int, m_max: int = 30):
     if extra_G:
         G = np.vstack([G, extra_G])
         h = np.concatenate([h, extra_h])
+        if kind == "positive":  # a near-parallel copy of a tight row: still q0
+            h = np.minimum(h, G @ q0)
     order = rng.permutation(h.shape[0])
     v_u = rng.standard_normal(k) * v_scale * 3
     w = np.ones(k) if rng.random() < 0.5 else 10.0 ** rng.uniform(-1, 1, k)

@@ -47,6 +47,8 @@ polished point independently.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Steps allowed per row and variable (plus a constant) before the method gives up.
@@ -59,10 +61,20 @@ STEP_RTOL = 1e-13
 #: step is :math:`\|Dp\|^2`) is below this times :math:`\|D\|(1 + |x|) +
 #: |c|` is a zero step too (rounding).
 DECREASE_RTOL = 1e-13
-#: Multipliers below ``-DUAL_RTOL`` times the gradient's scale are negative.
+#: Multipliers below ``-DUAL_RTOL`` times the gradient's size are negative.
 DUAL_RTOL = 1e-11
+#: Multipliers below ``-DUAL_FLOOR`` times the problem's gradient scale are
+#: negative whatever the gradient (rounding).
+DUAL_FLOOR = 1e-15
+#: Longest move (relative) of a polish after this method's own iterations.
+POLISH_MOVE_RTOL = 1e-6
 #: ``rcond`` of the least-squares solves (relative singular-value cut-off).
 RCOND = 1e-12
+
+
+def norm(v: np.ndarray) -> float:
+    """Euclidean norm of a vector, or Frobenius norm of a matrix (cheap)."""
+    return math.sqrt(float(np.vdot(v, v)))
 
 
 class ActiveSetError(Exception):
@@ -115,9 +127,9 @@ def minimise(
     x = np.array(x0, dtype=np.float64)
     working: list[int] = []
     in_working = np.zeros(m, dtype=bool)
-    top, c_size = float(np.linalg.norm(D, 2)), float(np.linalg.norm(c))
+    top, c_size = norm(D), norm(c)  # (Frobenius: a scale, cheaper than |D|_2)
     # (|D|^2: a gradient's size at |x| ~ 1, where the callers scale x)
-    gradient_scale = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D, 2)) ** 2
+    gradient_scale = norm(D.T @ c) + top * top
     gradient_scale = max(gradient_scale, 1e-300)
     full_step = False  # the last step reached its face's minimum
     for _ in range(MAX_STEPS_PER_ROW * (m + n) + 20):
@@ -127,12 +139,13 @@ def minimise(
             if Z.shape[1]:
                 u = np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
                 p = Z @ u
-            size = float(np.linalg.norm(p))
-        reference = top * (1.0 + float(np.linalg.norm(x))) + c_size
+            size = norm(p)
+        x_size = norm(x)
+        reference = top * (1.0 + x_size) + c_size
         if (
             full_step
-            or size <= STEP_RTOL * (1.0 + float(np.linalg.norm(x)))
-            or float(np.linalg.norm(D @ p)) <= DECREASE_RTOL * reference
+            or size <= STEP_RTOL * (1.0 + x_size)
+            or norm(D @ p) <= DECREASE_RTOL * reference
         ):
             full_step = False
             if not working:
@@ -140,7 +153,9 @@ def minimise(
             gradient = D.T @ (D @ x - c)
             lam = np.linalg.lstsq(A[working].T, gradient, rcond=None)[0]
             j = int(np.argmin(lam))
-            tol = DUAL_RTOL * (gradient_scale + float(np.linalg.norm(D.T @ (D @ x))))
+            # relative to the gradient itself (phase 1 ends where it tends to
+            # 0) and to the problem's scale for rounding
+            tol = DUAL_RTOL * norm(gradient) + DUAL_FLOOR * gradient_scale
             if lam[j] >= -tol:
                 return x, working
             in_working[working.pop(j)] = False
@@ -171,6 +186,7 @@ def polish(
     b: np.ndarray,
     face: list[int] | np.ndarray,
     near: np.ndarray,
+    max_move: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""The minimiser on the affine hull of a face, recomputed from its equalities.
 
@@ -179,6 +195,13 @@ def polish(
     :math:`x = \text{near} + \Delta_0 + Z u`, :math:`\Delta_0 = \hat A_F^+
     (\hat b_F - \hat A_F\,\text{near})`, :math:`u` the minimum-norm
     least-squares solution.
+
+    With ``max_move``, a point farther than ``max_move (1 + |near|)`` from
+    ``near`` is not taken and ``near`` is returned: ``near`` is then the
+    method's own (near-optimal) iterate, and so long a move means a face of
+    nearly dependent rows, whose exact solution is far off (two nearly
+    parallel planes meet far away; measured: 0.24 from the optimum, on twin
+    rows 1e-6 apart).
 
     Returns:
         ``(x, lam)``: the point and the face's multipliers, :math:`D^T(Dx - c) =
@@ -193,6 +216,8 @@ def polish(
     Z = null_basis(AF, n) if F else np.eye(n)
     if Z.shape[1]:
         x = x + Z @ np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+    if max_move is not None and not norm(x - near) <= max_move * (1.0 + norm(near)):
+        x = np.array(near, dtype=np.float64)  # an ill-conditioned face: keep near
     lam = np.zeros(0)
     if F:
         lam = np.linalg.lstsq(AF.T, D.T @ (D @ x - c), rcond=None)[0]
@@ -220,8 +245,8 @@ def nnls(M: np.ndarray, y: np.ndarray) -> np.ndarray:
 
     k = M.shape[1]
     x = lawson_hanson(M, y)
-    residual = float(np.linalg.norm(M @ x - y))
-    size = float(np.linalg.norm(y)) + 1e-300
+    residual = norm(M @ x - y)
+    size = norm(y) + 1e-300
     if k == 0 or residual <= 1e-13 * size:
         return x
     eye, zeros = np.eye(k), np.zeros(k)
@@ -231,4 +256,4 @@ def nnls(M: np.ndarray, y: np.ndarray) -> np.ndarray:
     except ActiveSetError:
         return x
     z = np.maximum(z, 0.0)
-    return z if float(np.linalg.norm(M @ z - y)) < residual else x
+    return z if norm(M @ z - y) < residual else x

@@ -163,8 +163,13 @@ def _kkt(
     """
     best = (np.inf, np.zeros(m))
     for M, T in zip(matrices, sets, strict=True):
-        x = nnls(M, gradient)
+        # plain least squares first: any x >= 0 with a small residual is a
+        # certificate, and it usually is one (NNLS costs ~10x more)
+        x = np.linalg.lstsq(M, gradient, rcond=None)[0] if T.size else np.zeros(0)
         residual = float(np.linalg.norm(gradient - M @ x))
+        if not (x.min(initial=0.0) >= 0.0 and residual <= rtol):
+            x = nnls(M, gradient)
+            residual = float(np.linalg.norm(gradient - M @ x))
         if residual < best[0]:
             multipliers = np.zeros(m)
             multipliers[T] = x
