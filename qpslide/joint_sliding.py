@@ -14,20 +14,26 @@ added with a weight).
 
 **Coordinates.** With the weighted Jacobian's SVD :math:`W^{1/2} J = U_1 \Sigma_1
 V_1^T` (rank ``r``, :math:`V = [V_1\ V_2]` orthonormal, :math:`V_2` spanning
-:math:`\ker J`) and :math:`\dot q = s\,V \xi`, :math:`\xi = (x, z)`:
+:math:`\ker J`) and :math:`\dot q = u\,V \xi`, :math:`\xi = (x, z)`, with the
+unit :math:`u = \max(\|J_W^+ v_u\|, \max_i \hat h_i^+)` (level 1's own scale,
+which :math:`\dot q_p` does not enter: the posture target changes nothing in
+level 1, not even its tolerances):
 
-.. math::  \|J \dot q - v_u\|_W^2 = s^2 \|\Sigma_1 x - c\|^2 + \text{const},
-           \quad c = U_1^T W^{1/2} v_u / s, \qquad
-           \|\dot q - \dot q_p\|^2 = s^2(\|x - x_p\|^2 + \|z - z_p\|^2),
+.. math::  \|J \dot q - v_u\|_W^2 = u^2 \|\Sigma_1 x - c\|^2 + \text{const},
+           \quad c = U_1^T W^{1/2} v_u / u, \qquad
+           \|\dot q - \dot q_p\|^2 = u^2(\|x - x_p\|^2 + \|z - z_p\|^2),
 
 so level 1 is a least-squares problem in :math:`\xi` whose objective reads only
-``x`` (:math:`v_m` fixes :math:`x_m = \Sigma_1^{-1} U_1^T W^{1/2} v_m / s`
+``x`` (:math:`v_m` fixes :math:`x_m = \Sigma_1^{-1} U_1^T W^{1/2} v_m / u`
 uniquely), and level 2 is the Euclidean projection of :math:`z_p = V_2^T \dot
-q_p / s` onto :math:`\{z : \hat G V_2 z \ge \hat h / s - \hat G V_1 x_m\}`, a
+q_p / u` onto :math:`\{z : \hat G V_2 z \ge \hat h / u - \hat G V_1 x_m\}`, a
 strictly convex problem in ``nv - r`` dimensions. The rows keep unit normals
 (:math:`V` is orthogonal); level 2's rows are normalised again, and a row whose
 null-space part is below :data:`NULL_ROW_MIN` does not constrain ``z`` (it was
-met at level 1).
+met at level 1). A row with a positive level-1 multiplier is tight at every
+level-1 optimum (complementary slackness holds for every primal-dual pair of
+optima), so level 2 solves it as an equality (:func:`_pinned`): its set is
+then not thin where two rows of a slab are both tight.
 
 **Methods.**
 
@@ -41,10 +47,12 @@ met at level 1).
 * ``"qp"``: a QP backend on level 1 (:mod:`qpslide.methods.joint_qp`: daqp,
   proxqp, osqp, or any qpsolvers name; its Hessian :math:`\Sigma_1^2 \oplus 0` is
   only semi-definite) and on level 2 (a projection:
-  :func:`qpslide.methods.qp.get_backend`). Each answer is polished on the face
-  of the non-negative least-squares multipliers of its tight rows, the face's
-  equality multipliers must be >= 0 and the point feasible; the polished point
-  is the answer (the backend's only role is to find the face: DAQP's proximal
+  :func:`qpslide.methods.qp.get_backend`). An answer violating a row by more
+  than ``ACTIVE_RTOL`` is refused; otherwise it is polished on the face of
+  the non-negative least-squares multipliers of its tight rows (the face's
+  equality multipliers >= 0, its KKT residual at rounding level, the point
+  feasible), or, when no face passes, finished by the exact method from it
+  (:func:`_polished`). The polished point is the answer (DAQP's proximal
   iterations on a singular Hessian stop up to ~1e-5 away from the optimum,
   measured), certified like the exact method's; ``certificate.error`` reports
   how far the backend's own answer was from it, in the task metric. A

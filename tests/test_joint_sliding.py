@@ -350,6 +350,68 @@ def test_a_zero_jacobian_projects_the_posture_target_onto_the_rows():
     np.testing.assert_allclose(result.velocity, 0.0)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_more_task_rows_than_joints(seed):
+    # a pose task (k = 6) on a 3-joint arm: J has rank 3, level 1 is a
+    # W-projection inside its range; the enumeration of faces agrees
+    rng = np.random.default_rng(seed)
+    J, G, h, v_u, w, q_p = random_problem(rng, 6, 3, m_max=6)
+    problem = qpslide.JointProblem(
+        J, qpslide.HalfSpaces(G, h, n=3), v_u, weights=w, qdot_target=q_p
+    )
+    assert problem.rank == 3
+    expected = reference_answer(J, G, h, v_u, w, q_p)
+    s = velocity_scale(J, G, h, v_u, w, q_p)
+    for method in ("active_set", "qp"):
+        result = qpslide.solve_joint(problem, method=method)
+        assert np.linalg.norm(result.qdot - expected) <= 1e-7 * s, method
+
+
+# -- scale -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("factor", [1e-120, 1e-30, 1e30, 1e120])
+def test_the_answer_scales_with_the_problem(factor):
+    rng = np.random.default_rng(11)
+    J, G, h, v_u, w, q_p = random_problem(rng, 3, 7, m_max=15)
+    base = qpslide.solve_joint(
+        qpslide.JointProblem(
+            J, qpslide.HalfSpaces(G, h, n=7), v_u, weights=w, qdot_target=q_p
+        )
+    )
+    scaled = qpslide.JointProblem(
+        J,
+        qpslide.HalfSpaces(G, h * factor, n=7),
+        v_u * factor,
+        weights=w,
+        qdot_target=q_p * factor,
+    )
+    for method in ("active_set", "qp"):
+        result = qpslide.solve_joint(scaled, method=method)
+        np.testing.assert_allclose(
+            result.qdot / factor, base.qdot, rtol=0, atol=1e-9 * base.scale
+        )
+        assert result.scale == pytest.approx(base.scale * factor, rel=1e-12)
+
+
+def test_a_scale_the_solvers_cannot_square_is_refused():
+    problem = qpslide.JointProblem(
+        np.eye(3), qpslide.HalfSpaces.empty(3), [1e150, 0, 0]
+    )
+    with pytest.raises(qpslide.InvalidInputError) as err:
+        qpslide.solve_joint(problem)
+    assert err.value.argument == "v_user"
+
+
+def test_no_motion_asked_gives_zero():
+    rows = qpslide.HalfSpaces([[1.0, 0.0, 0.0, 0.0]], [-1.0])
+    J = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    problem = qpslide.JointProblem(J, rows, [0.0, 0.0, 5.0])  # out of J's range
+    result = qpslide.solve_joint(problem)
+    assert result.scale == 0.0
+    np.testing.assert_array_equal(result.qdot, np.zeros(4))
+
+
 # -- infeasible rows ---------------------------------------------------------------
 
 
