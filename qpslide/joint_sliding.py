@@ -14,20 +14,26 @@ added with a weight).
 
 **Coordinates.** With the weighted Jacobian's SVD :math:`W^{1/2} J = U_1 \Sigma_1
 V_1^T` (rank ``r``, :math:`V = [V_1\ V_2]` orthonormal, :math:`V_2` spanning
-:math:`\ker J`) and :math:`\dot q = s\,V \xi`, :math:`\xi = (x, z)`:
+:math:`\ker J`) and :math:`\dot q = u\,V \xi`, :math:`\xi = (x, z)`, with the
+unit :math:`u = \max(\|J_W^+ v_u\|, \max_i \hat h_i^+)` (level 1's own scale,
+which :math:`\dot q_p` does not enter: the posture target changes nothing in
+level 1, not even its tolerances):
 
-.. math::  \|J \dot q - v_u\|_W^2 = s^2 \|\Sigma_1 x - c\|^2 + \text{const},
-           \quad c = U_1^T W^{1/2} v_u / s, \qquad
-           \|\dot q - \dot q_p\|^2 = s^2(\|x - x_p\|^2 + \|z - z_p\|^2),
+.. math::  \|J \dot q - v_u\|_W^2 = u^2 \|\Sigma_1 x - c\|^2 + \text{const},
+           \quad c = U_1^T W^{1/2} v_u / u, \qquad
+           \|\dot q - \dot q_p\|^2 = u^2(\|x - x_p\|^2 + \|z - z_p\|^2),
 
 so level 1 is a least-squares problem in :math:`\xi` whose objective reads only
-``x`` (:math:`v_m` fixes :math:`x_m = \Sigma_1^{-1} U_1^T W^{1/2} v_m / s`
+``x`` (:math:`v_m` fixes :math:`x_m = \Sigma_1^{-1} U_1^T W^{1/2} v_m / u`
 uniquely), and level 2 is the Euclidean projection of :math:`z_p = V_2^T \dot
-q_p / s` onto :math:`\{z : \hat G V_2 z \ge \hat h / s - \hat G V_1 x_m\}`, a
+q_p / u` onto :math:`\{z : \hat G V_2 z \ge \hat h / u - \hat G V_1 x_m\}`, a
 strictly convex problem in ``nv - r`` dimensions. The rows keep unit normals
 (:math:`V` is orthogonal); level 2's rows are normalised again, and a row whose
 null-space part is below :data:`NULL_ROW_MIN` does not constrain ``z`` (it was
-met at level 1).
+met at level 1). A row with a positive level-1 multiplier is tight at every
+level-1 optimum (complementary slackness holds for every primal-dual pair of
+optima), so level 2 solves it as an equality (:func:`_pinned`): its set is
+then not thin where two rows of a slab are both tight.
 
 **Methods.**
 
@@ -41,10 +47,12 @@ met at level 1).
 * ``"qp"``: a QP backend on level 1 (:mod:`qpslide.methods.joint_qp`: daqp,
   proxqp, osqp, or any qpsolvers name; its Hessian :math:`\Sigma_1^2 \oplus 0` is
   only semi-definite) and on level 2 (a projection:
-  :func:`qpslide.methods.qp.get_backend`). Each answer is polished on the face
-  of the non-negative least-squares multipliers of its tight rows, the face's
-  equality multipliers must be >= 0 and the point feasible; the polished point
-  is the answer (the backend's only role is to find the face: DAQP's proximal
+  :func:`qpslide.methods.qp.get_backend`). An answer violating a row by more
+  than ``ACTIVE_RTOL`` is refused; otherwise it is polished on the face of
+  the non-negative least-squares multipliers of its tight rows (the face's
+  equality multipliers >= 0, its KKT residual at rounding level, the point
+  feasible), or, when no face passes, finished by the exact method from it
+  (:func:`_polished`). The polished point is the answer (DAQP's proximal
   iterations on a singular Hessian stop up to ~1e-5 away from the optimum,
   measured), certified like the exact method's; ``certificate.error`` reports
   how far the backend's own answer was from it, in the task metric. A
@@ -99,7 +107,7 @@ from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
 from qpslide.methods import active_set, joint_certificate, joint_qp
 from qpslide.methods import qp as qp_backends
-from qpslide.methods.active_set import nnls
+from qpslide.methods.active_set import nnls, norm
 from qpslide.sliding import (
     ACTIVE_RTOL,
     CONFLICT_RTOL,
@@ -124,6 +132,8 @@ POLISH_TIGHT = (1e-12, 1e-10, 1e-9, ACTIVE_RTOL)
 POLISH_CLEAN = 1e-12
 #: A polished point's KKT residual on its face, relative, that is rounding.
 POLISH_KKT = 1e-12
+#: The longest move of a polish after the active-set method's own iterations.
+MOVE = active_set.POLISH_MOVE_RTOL
 #: Level-1 multipliers above this (relative) pin their rows at level 2.
 PIN_RTOL = 1e-9
 #: Singular values of the pinned rows' null-space parts below this (relative)
@@ -324,7 +334,7 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x0 = np.concatenate([np.zeros(nv), b[P]])
     try:
         x, working = active_set.minimise(D1, np.zeros(k), A1, b, x0)
-        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x)
+        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x, MOVE)
     except active_set.ActiveSetError as err:
         raise SolverFailedError("active_set", f"phase 1: {err}") from None
     xi = x[:nv]
@@ -336,14 +346,14 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _active_set_route(data: _Scaled, b: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Both levels by the exact active-set method, each polished (``xi``)."""
     xi, working = active_set.minimise(data.D, data.c, data.A, b, start)
-    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi)
+    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi, MOVE)
     return _level2(data, b, xi, None, _pinned(data.D, data.c, xi, working, lam))
 
 
 def _gradient_size(D: np.ndarray, c: np.ndarray, x: np.ndarray, size_x: float) -> float:
     """Scale of :math:`D^T(Dx - c)`: at least ``|D|^2 size_x`` (``|x| <~ size_x``)."""
-    size = float(np.linalg.norm(D.T @ c)) + float(np.linalg.norm(D.T @ (D @ x)))
-    return max(size, float(np.linalg.norm(D, 2)) ** 2 * size_x, 1e-300)
+    size = norm(D.T @ c) + norm(D.T @ (D @ x))
+    return max(size, norm(D) ** 2 * size_x, 1e-300)
 
 
 def _pinned(  # type: ignore[no-untyped-def]
@@ -408,14 +418,14 @@ def _level2(
     y_p, eye = np.zeros(N.shape[1]), np.eye(N.shape[1])
     if solver is None:
         y, working = active_set.minimise(eye, y_p, A2, b2, y1)
-        y, _ = active_set.polish(eye, y_p, A2, b2, working, y)
+        y, _ = active_set.polish(eye, y_p, A2, b2, working, y, MOVE)
         return np.concatenate([x_m, z0 + N @ y])
     backend = qp_backends.get_backend(solver)
     try:
         raw = backend(np.array(A2), b2, y_p)
     except qp_backends.BackendError as err:
         raise _RejectedError(f"level 2: {err}") from None
-    size = max(1.0, float(np.linalg.norm(z_p)), float(np.linalg.norm(z1)))
+    size = max(1.0, norm(z_p), norm(z1))
     _check_raw(A2, b2, raw, "level 2", size)
     y = _polished(eye, y_p, A2, b2, raw, "level 2", size)[0]
     return np.concatenate([x_m, z0 + N @ y])
@@ -434,7 +444,7 @@ def _qp_route(data: _Scaled, b: np.ndarray, solver: str) -> tuple[np.ndarray, fl
         raise _RejectedError(str(err)) from None
     _check_raw(data.A, b, raw, "level 1", 1.0)
     xi, face, lam = _polished(data.D, data.c, data.A, b, raw, "level 1")
-    error = float(np.linalg.norm(data.D @ (raw - xi)))  # reported, not judged
+    error = norm(data.D @ (raw - xi))  # reported, not judged
     pinned = _pinned(data.D, data.c, xi, face, lam)
     return _level2(data, b, xi, solver, pinned), error
 
@@ -497,16 +507,13 @@ def _polished(  # type: ignore[no-untyped-def]
             continue
         residual = D.T @ (D @ x - c) - A[list(face)].T @ mu
         violation = float(max(0.0, -(A @ x - b).min())) if b.size else 0.0
-        if (
-            violation <= POLISH_CLEAN * size_x
-            and float(np.linalg.norm(residual)) <= POLISH_KKT * size
-        ):
+        if violation <= POLISH_CLEAN * size_x and norm(residual) <= POLISH_KKT * size:
             return x, list(face), mu
     try:
         x, working = active_set.minimise(D, c, A, b, raw)
     except active_set.ActiveSetError as err:
         raise _RejectedError(f"{level}: no face certified, then {err}") from None
-    x, mu = active_set.polish(D, c, A, b, working, x)
+    x, mu = active_set.polish(D, c, A, b, working, x, MOVE)
     if b.size and not (A @ x - b).min() >= -FEAS_RTOL * size_x:
         raise _RejectedError(f"{level}: the refined answer violates a row")
     return x, working, mu
