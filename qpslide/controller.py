@@ -554,14 +554,16 @@ class SlidingController:
                     JACO3_SHOULDER_AXIS_DIRECTION,
                 )
             )
-        if self.joint_space and singular_value is not None:
-            self.limitations.append(
-                SingularValueLimitation(
-                    self._singular_activation(singular_value, activation),
-                    task=self.task.kind,
-                    characteristic_length=self.task.length,
+        if singular_value is not None:
+            singular = self._singular_activation(singular_value, activation)
+            if self.joint_space:
+                self.limitations.append(
+                    SingularValueLimitation(
+                        singular,
+                        task=self.task.kind,
+                        characteristic_length=self.task.length,
+                    )
                 )
-            )
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
         self.bounds = TickBounds(

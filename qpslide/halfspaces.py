@@ -84,6 +84,14 @@ def _dimension(n: object) -> int:
 
 def _as_real_array(value: ArrayLike, argument: str) -> np.ndarray:
     try:
+        kind = np.asarray(value).dtype.kind
+    except (TypeError, ValueError, OverflowError):
+        kind = "f"  # (ragged input: numpy's own error below words it)
+    if kind not in "fiu":  # bools, strings, complex, objects: not quantities
+        raise InvalidInputError(
+            argument, f"expected real numbers, got {value!r} ({np.asarray(value).dtype})"
+        )
+    try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError, OverflowError) as err:  # (ints beyond floats)
         raise InvalidInputError(

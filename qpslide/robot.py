@@ -435,6 +435,12 @@ class Robot:
         return self.kinematics(q).point_jacobian(link, point_world)
 
     def _as_q(self, q: np.ndarray) -> np.ndarray:
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            kind = np.asarray(q).dtype.kind  # "b" bools, "U" strings, "c" complex
+            if kind not in "fiu":
+                raise ConfigurationError(
+                    "q", f"expected real numbers [rad or m], got {q!r}"
+                )
         try:
             q = np.asarray(q, dtype=float)
         except (TypeError, ValueError):

@@ -244,3 +244,42 @@ def test_pushing_out_to_full_stretch_stops_before_the_singularity(arm):
     assert lowest >= stop - 1e-3, lowest
     assert any("singular value" in label for label in step.active), step.active
     assert step.velocity @ out < 0.1 * 0.2, step.velocity
+
+
+@pytest.mark.parametrize(
+    ("options", "argument"),
+    [
+        ({"task": "twist"}, "task"),
+        ({"task": "pose", "characteristic_length": 0.0}, "characteristic_length"),
+        ({"task": "pose", "characteristic_length": True}, "characteristic_length"),
+        ({"secondary": "fastest"}, "secondary"),
+        ({"posture_gain": -1.0}, "posture_gain"),
+        ({"posture_gain": True}, "posture_gain"),
+        ({"singular_value": "bogus"}, "singular_value"),
+        ({"velocity_limit_scale": True}, "velocity_limit_scale"),
+    ],
+)
+@pytest.mark.parametrize("name", ["jaco3", "panda"])
+def test_bad_options_are_refused_naming_them(name, options, argument):
+    robot = jaco3() if name == "jaco3" else ARMS[name]()
+    with pytest.raises(qpslide.InvalidInputError) as err:
+        qpslide.SlidingController(robot, qpslide.Scene(), **options)
+    assert err.value.argument == argument
+
+
+@pytest.mark.parametrize(
+    "v_user", [[True, False, True], ["0.1", "0", "0"], [0.1j, 0, 0], [0.1, 0.0]]
+)
+def test_a_command_that_is_not_three_real_numbers_is_refused(v_user):
+    robot = ARMS["panda"]()
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    with pytest.raises(qpslide.InvalidInputError, match="v_user"):
+        controller.step(robot.home, v_user, DT)
+
+
+def test_a_configuration_of_bools_or_strings_is_refused():
+    robot = ARMS["ur5"]()
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    for q in ([True] * robot.nq, ["0.1"] * robot.nq):
+        with pytest.raises(qpslide.ConfigurationError, match="real numbers"):
+            controller.step(q, [0.0, 0.0, 0.0], DT)

@@ -53,7 +53,7 @@ class JointVelocityLimits:
         self, robot: Robot, scale: float = 1.0, speed: float = math.inf
     ) -> None:
         try:
-            fraction = float(scale)
+            fraction = math.nan if isinstance(scale, bool) else float(scale)
         except (TypeError, ValueError):
             fraction = math.nan
         if not 0.0 < fraction <= 1.0:
