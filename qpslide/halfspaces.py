@@ -88,8 +88,9 @@ def _as_real_array(value: ArrayLike, argument: str) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):
         kind = "f"  # (ragged input: numpy's own error below words it)
     if kind not in "fiu":  # bools, strings, complex, objects: not quantities
+        dtype = np.asarray(value).dtype
         raise InvalidInputError(
-            argument, f"expected real numbers, got {value!r} ({np.asarray(value).dtype})"
+            argument, f"expected real numbers, got {value!r} ({dtype})"
         )
     try:
         array = np.array(value, dtype=np.float64)
