@@ -36,6 +36,9 @@ Sections:
    ``step()`` and replayed from Python in a loop (``native_floor.py``), beside
    ``step()``.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
+4. With ``--peers``: qpslide beside pink and mink on the same arm, scenes and
+   behaviour, tick by tick, judged by a library-independent judge
+   (``peers.py``; needs the ``peers`` extra, else a marked skip).
 
 Ratios are measured in one run, side by side, the routes (and the tick's
 scenes) interleaved repeat by repeat so that a slow spell hits all of them:
@@ -68,6 +71,7 @@ from qpslide.sliding import FEAS_RTOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import native_floor  # beside this script
+import peers
 from fused_tick import FusedTick
 
 SIZES = (1, 3, 6, 12, 30)
@@ -84,6 +88,9 @@ PACKAGES = (
     "coal",
     "example-robot-data",
     "matplotlib",
+    "pin-pink",
+    "mink",
+    "mujoco",
 )
 DT = 0.01
 SPEED = 0.1
@@ -1050,6 +1057,13 @@ def report(results: dict[str, Any]) -> str:
                 f"{c['us_per_problem']:.2f} | {c['max_error']:.1e} "
                 f"({c['max_error_first']}) |"
             )
+    if results.get("peers", {}).get("status") != "not run (no --peers)":
+        lines += [
+            "",
+            "## 4. Beside pink and mink (`benchmarks/peers.py`)",
+            "",
+            *peers.report(results["peers"]),
+        ]
     lines += ["", "## Failures", ""]
     if not results["failures"]:
         lines.append("None.")
@@ -1144,6 +1158,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--ticks", type=int, help="ticks per closed-loop run")
     parser.add_argument("--batch", type=int, help="problems of the batch")
     parser.add_argument("--sizes", type=int, nargs="+", help="row counts m")
+    parser.add_argument(
+        "--peers",
+        action="store_true",
+        help="also qpslide beside pink and mink (peers.py; pip install -e .[peers])",
+    )
     args = parser.parse_args(argv)
     quick = args.quick
     count = args.count or (50 if quick else 400)
@@ -1218,6 +1237,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         skipped,
         lambda: bench_batch(batch_n, 2 if quick else 5, args.seed, failures),
     ) or {"status": "skipped", "reason": "the section crashed (see failures)"}
+    peer_results: dict[str, Any] = {"status": "not run (no --peers)", "targets": []}
+    if args.peers:
+        peer_results = _section(
+            "peers", failures, skipped, lambda: peers.bench(quick, seed=args.seed)
+        ) or {"status": "failed", "reason": "the section crashed (see failures)"}
+        for f in peer_results.get("failures", []):
+            failures.add("peers", f.get("library", "section"), 1, f["error"][:200])
+        if peer_results.get("status") == "skipped":
+            skipped.append(f"peers: {peer_results['reason']}")
     given = list(argv) if argv is not None else sys.argv[1:]
     command = " ".join(["PYTHONPATH=. python benchmarks/run.py", *given])
     results: dict[str, Any] = {
@@ -1236,11 +1264,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "tick": tick,
         "native_floor": floor,
         "batch": batch,
+        "peers": peer_results,
         "failures": failures.items,
         "skipped": skipped,
         "plot": None,
     }
-    results["targets"] = targets(results)
+    results["targets"] = targets(results) + peer_results.get("targets", [])
     args.out.mkdir(parents=True, exist_ok=True)
     try:
         plot(results, args.out / "benchmark.png")

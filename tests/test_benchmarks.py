@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -199,3 +200,141 @@ def test_the_yardstick_computes_the_step_q_dot(bench):
     ):
         with pytest.raises(ValueError):
             bench.FusedTick(other)
+
+
+# --------------------------------------------------------------------------- #
+# qpslide beside pink and mink (benchmarks/peers.py) and its judge
+# --------------------------------------------------------------------------- #
+
+
+@pytest.fixture(scope="module")
+def peers():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import judge
+        import peers
+
+        yield peers, judge
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+
+
+def _free_run(robot, commands):
+    """The user's velocity followed blindly, q_dot = J^-1 v: it goes through walls."""
+    q, qs, qdots = robot.home, [robot.home], []
+    for v in commands:
+        qdot = np.linalg.solve(robot.end_effector_jacobian(q), v)
+        q = robot.integrate(q, qdot, 0.01)
+        qs.append(q)
+        qdots.append(qdot)
+    return qs, qdots
+
+
+def test_the_judge_flags_a_trajectory_that_enters_an_obstacle(peers):
+    _, judge = peers
+    robot = qpslide.robots.jaco3()
+    wall = qpslide.Box(center=(0, -0.9, 0.7), size=(2, 0.5, 2), name="wall")
+    commands = [np.array([0.0, -0.1, 0.0])] * 150  # 15 cm into a wall 7 cm away
+    qs, qdots = _free_run(robot, commands)
+    ref = judge.Judge(robot, [wall])
+    verdict = ref.judge(qs, [robot.angles(q) for q in qs], qdots, commands)
+    assert verdict["min_clearance"] < 0
+    assert any("inside wall" in f for f in verdict["flags"])
+    assert verdict["sliding_error_max"] > 0.05  # it did not slide: 0.1 m/s into it
+    # the same command through qpslide's damper: not flagged, slides (stops)
+    ctrl = qpslide.SlidingController(
+        robot, qpslide.Scene([wall]), activation="damper", detection_distance=0.05,
+        safety_distance=0.01, damper_gain=0.1,
+    )
+    q_all, steps = ctrl.rollout(robot.home, commands[0], 0.01, len(commands))
+    safe = ref.judge(
+        list(q_all), [robot.angles(q) for q in q_all], [s.qdot for s in steps], commands
+    )
+    assert safe["flags"] == [] and 0.0095 < safe["min_clearance"] < 0.015
+    assert safe["sliding_error_max"] < 1e-6  # one witness row: the judge's own
+
+
+def test_the_judge_flags_joint_speeds_over_their_limits(peers):
+    _, judge = peers
+    robot = qpslide.robots.jaco3()
+    commands = [np.array([0.0, 0.0, 0.8])] * 3  # 0.8 m/s: faster than the joints
+    qs, qdots = _free_run(robot, commands)
+    verdict = judge.Judge(robot, []).judge(
+        qs, [robot.angles(q) for q in qs], qdots, commands
+    )
+    assert any("over its limit" in f for f in verdict["flags"])
+
+
+def test_the_judge_measures_what_qpslide_measures(peers):
+    # Its clearances (coal on the same capsules, its own placements) are
+    # qpslide's; its projection (a raw daqp call) is qpslide's exact one.
+    _, judge = peers
+    robot = qpslide.robots.jaco3()
+    obstacles = [
+        qpslide.Box(center=(0, -0.9, 0.7), size=(2, 0.5, 2), name="wall"),
+        qpslide.Box(center=(0, -0.6, 0.3), size=(2, 0.6, 0.5), name="table"),
+    ]
+    ref = judge.Judge(robot, obstacles)
+    ctrl = qpslide.SlidingController(robot, qpslide.Scene(obstacles))
+    q = robot.home
+    for _ in range(60):
+        step = ctrl.step(q, [0.06, -0.06, -0.06], 0.01)
+        near = [p["distance"] for p in ref.pairs(q) if p["joints"] is not None]
+        if math.isfinite(step.min_clearance):
+            assert min(near) == pytest.approx(step.min_clearance, abs=1e-9)
+        q = robot.integrate(q, step.qdot, 0.01)
+    rng = np.random.default_rng(1)
+    J = robot.end_effector_jacobian(robot.home)
+    for _ in range(50):
+        G, v = rng.standard_normal((4, 3)), rng.standard_normal(3)
+        h = -np.abs(rng.standard_normal(4))
+        exact = qpslide.solve(qpslide.HalfSpaces(G @ np.linalg.inv(J), h), v).velocity
+        np.testing.assert_allclose(judge.project(G, h, J, v), exact, atol=1e-7)
+
+
+def test_lines_of_user_code_leave_out_docstrings_and_comments(peers):
+    bench, _ = peers
+
+    def example(x):
+        """A docstring
+        over two lines."""
+        # a comment
+        y = (
+            x + 1
+        )
+
+        return y
+
+    assert bench.code_lines(example) == 5  # def, the three lines of y, return
+    counts = bench.user_code()
+    assert counts["qpslide"] < counts["pink"] < counts["mink"]
+
+
+def test_peers_are_a_marked_skip_when_not_installed(peers, monkeypatch):
+    bench, _ = peers
+    monkeypatch.setattr(bench, "missing_peers", lambda: ["pin-pink"])
+    result = bench.bench(quick=True)
+    assert result["status"] == "skipped" and "pin-pink" in result["reason"]
+    assert "[peers]" in result["reason"] and result["targets"] == []
+
+
+def test_peers_quick_run(peers, tmp_path):
+    pytest.importorskip("pink")
+    pytest.importorskip("mink")
+    pytest.importorskip("mujoco")
+    bench, _ = peers
+    assert bench.main(["--quick", "--repeats", "1", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "peers.json").read_text())
+    assert r["status"] == "ok" and r["failures"] == []
+    for blocks in r["scenarios"].values():
+        assert set(blocks) == {"10 obstacles", "100 obstacles"}
+        for block in blocks.values():
+            for name in ("qpslide", "pink", "mink"):
+                entry = block[name]
+                assert entry["median_us"] > 0 and entry["error"] is None
+                assert entry["judge"]["flags"] == []
+                # the same behaviour: the peers' paths are qpslide's
+                assert entry["judge"]["path_deviation_m"] <= bench.SAME_PATH
+    assert len(r["targets"]) == 2 * 2 * len(r["scenarios"])
+    assert all(t["holds"] is not None for t in r["targets"])
+    assert (tmp_path / "peers.md").read_text().startswith("# qpslide beside pink")
