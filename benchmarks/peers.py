@@ -246,6 +246,122 @@ def lockstep(
     return out
 
 
+def _stages(
+    name: str, arm: Any, twin: Any
+) -> list[tuple[str, Callable[[Any, Any], Any]]]:
+    """A library's tick cut into its parts, each ``f(q, v)`` on the arm's own
+    objects, in the order the tick runs them (the first sets the state).
+
+    ``twin`` is a second arm of the library: qpslide's whole ``step()`` runs on
+    it, so that each controller sees each configuration once (its proximity
+    step carries bounds from tick to tick).
+    """
+    if name == "qpslide":
+        ctrl, dt = arm.ctrl, arm.dt
+        state: dict[str, Any] = {}
+
+        def kinematics(q: Any, v: Any) -> None:
+            state["tick"] = ctrl.tick_input(ctrl.robot.check_configuration(q), dt)
+
+        def rows(q: Any, v: Any) -> None:
+            state["problem"] = ctrl.build(state["tick"])[1]
+
+        def whole(q: Any, v: Any) -> None:
+            twin.q = q
+            twin.tick(v)
+
+        return [
+            ("kinematics + proximity (tick_input)", kinematics),
+            ("rows (build)", rows),
+            ("solve", lambda q, v: ctrl._solve(state["problem"], v)),
+            ("whole step() (another controller)", whole),
+        ]
+    import qpsolvers
+
+    lib = arm.pink if name == "pink" else arm.mink
+    cfg, held = arm.configuration, {}
+
+    def update(q: Any, v: Any) -> None:
+        cfg.update(q)
+        if name == "pink":
+            pose = cfg.get_transform_frame_to_world(arm.frame).copy()
+            pose.translation += v * arm.dt
+        else:
+            now = cfg.get_transform_frame_to_world("end_effector", "site")
+            pose = arm.mink.SE3.from_rotation_and_translation(
+                now.rotation(), now.translation() + v * arm.dt
+            )
+        arm.task.set_target(pose)
+
+    def build(q: Any, v: Any) -> None:
+        extra = {"barriers": arm.barriers} if name == "pink" else {}
+        held["problem"] = lib.build_ik(
+            cfg, [arm.task], arm.dt, limits=arm.limits, **extra
+        )
+
+    if name == "pink":
+        barrier = arm.barriers[0]
+        part = (
+            "of which the barrier",
+            lambda q, v: (barrier.compute_jacobian(cfg), barrier.compute_barrier(cfg)),
+        )
+        first = "update (FK, every pair's distance)"
+    else:
+        collision = arm.limits[-1]
+        part = (
+            "of which CollisionAvoidanceLimit",
+            lambda q, v: collision.compute_qp_inequalities(cfg, arm.dt),
+        )
+        first = "update (mj_kinematics, mj_comPos)"
+    return [
+        (first, update),
+        ("build_ik (task, limits)", build),
+        part,
+        (
+            "solve (qpsolvers daqp)",
+            lambda q, v: qpsolvers.solve_problem(held["problem"], "daqp"),
+        ),
+    ]
+
+
+def breakdown(
+    robot: qpslide.Robot,
+    obstacles: Sequence[Box | Sphere],
+    angles: Sequence[np.ndarray],
+    commands: Sequence[np.ndarray],
+    repeats: int,
+) -> dict[str, dict[str, Any]]:
+    """Where each library's tick goes, on the configurations of qpslide's run.
+
+    The libraries take turns tick by tick; each part is timed (CPU) on its own.
+    """
+    parts = {
+        name: _stages(name, make(robot, obstacles, DT), make(robot, obstacles, DT))
+        for name, make in peer_arms.ARMS.items()
+    }
+    qs = {
+        "qpslide": [robot.configuration(a) for a in angles],
+        "pink": [robot.configuration(a) for a in angles],
+        "mink": [np.asarray(a, dtype=float) for a in angles],
+    }
+    times: dict[str, dict[str, list[float]]] = {
+        name: {label: [] for label, _ in stages} for name, stages in parts.items()
+    }
+    clock = time.process_time
+    for _ in range(repeats):
+        for k, v in enumerate(commands):
+            for name, stages in parts.items():
+                q = qs[name][k]
+                for label, fn in stages:
+                    start = clock()
+                    fn(q, v)
+                    times[name][label].append((clock() - start) * 1e6)
+    return {
+        name: {label: stats(t) for label, t in stages.items()}
+        for name, stages in times.items()
+    }
+
+
 def judged(
     robot: qpslide.Robot,
     obstacles: Sequence[Box | Sphere],
@@ -350,7 +466,27 @@ def bench(
                         }
                     )
             verdicts = judged(robot, obstacles, commands, runs)
-            block: dict[str, Any] = {"obstacles": count, "ticks": len(commands)}
+            most = verdicts["qpslide"]["most_pairs_within_detection"]
+            if most > peer_arms.PINK_PAIRS:
+                failures.append(
+                    {
+                        "section": f"{robot_name} {count}",
+                        "library": "pink",
+                        "error": f"{most} pairs within the detection distance at "
+                        f"once, pink's barrier keeps {peer_arms.PINK_PAIRS}",
+                    }
+                )
+            block: dict[str, Any] = {
+                "obstacles": count,
+                "ticks": len(commands),
+                "breakdown": breakdown(
+                    robot,
+                    obstacles,
+                    runs["qpslide"]["angles"][:-1],
+                    commands,
+                    max(repeats // 2, 1),
+                ),
+            }
             for name in libraries:
                 ratios = [
                     mine / ref
@@ -511,6 +647,21 @@ def report(result: dict[str, Any]) -> list[str]:
                 )
                 if b["error"]:
                     lines.append(f"| | stopped: {b['error']} |" + " |" * 9)
+            lines += [
+                "",
+                "Where each tick goes: CPU us, median (p10-p90), each part timed "
+                "on its own on the configurations of qpslide's run, the "
+                "libraries taking turns tick by tick.",
+                "",
+                "| library | part | us |",
+                "|---|---|---|",
+            ]
+            for name, parts in block.get("breakdown", {}).items():
+                for label, st in parts.items():
+                    lines.append(
+                        f"| {name} | {label} | {st['median_us']:.0f} "
+                        f"({st['p10_us']:.0f}-{st['p90_us']:.0f}) |"
+                    )
             lines.append("")
     lines += ["| target | measured | verdict |", "|---|---|---|"]
     for t in result["targets"]:
@@ -518,7 +669,48 @@ def report(result: dict[str, Any]) -> list[str]:
             t["holds"]
         ]
         lines.append(f"| {t['target']} | {t['value']} | **{verdict}** |")
+    failing = [t["target"] for t in result["targets"] if t["holds"] is False]
+    if failing:
+        lines += ["", "Not holding: " + "; ".join(failing) + ".", "", why(result)]
     return lines
+
+
+def why(result: dict[str, Any]) -> str:
+    """Why the targets that fail do, from the breakdown's medians [us]."""
+    parts = []
+    for robot_name, blocks in result["scenarios"].items():
+        for key, block in blocks.items():
+            b = block.get("breakdown")
+            if not b:
+                continue
+            m = {n: {k: v["median_us"] for k, v in p.items()} for n, p in b.items()}
+            q, k = m["qpslide"], m["mink"]
+            step = q["whole step() (another controller)"]
+            kin = q["kinematics + proximity (tick_input)"]
+            parts.append(
+                f"{robot_name}, {key}: qpslide's step() {step:.0f} us, its parts "
+                f"kinematics + proximity {kin:.0f}, rows {q['rows (build)']:.0f}, "
+                f"solve {q['solve']:.0f}; mink's parts "
+                f"{k['update (mj_kinematics, mj_comPos)']:.0f} (update) + "
+                f"{k['build_ik (task, limits)']:.0f} (build_ik, of which "
+                f"{k['of which CollisionAvoidanceLimit']:.0f} its collision limit) + "
+                f"{k['solve (qpsolvers daqp)']:.0f} (solve)"
+            )
+    return (
+        "Where the time goes (each part timed on its own: the parts' sum "
+        "exceeds the whole): "
+        + "; ".join(parts)
+        + ". mink's distances are MuJoCo's, native, behind a vectorised "
+        "broadphase, its tasks and limits a few numpy calls each; qpslide's "
+        "kinematics and proximity are Python around Pinocchio and coal. "
+        "Halving qpslide's tick against mink's needs the library's own tick "
+        "to shrink (issue 13's target 3: `step()` near the fused yardstick of "
+        "run.py, section 2); this benchmark does not change the library. Tried "
+        "here: CPU time rather than wall time (the machine is shared), the three "
+        "in lockstep with their order rotating tick by tick, pink's barrier on 2 "
+        "to 8 closest pairs (4 or more give qpslide's path; 6 is used, the most "
+        "within the detection distance at once; with 4, pink's tick is cheaper)."
+    )
 
 
 def _json_default(value: object) -> object:

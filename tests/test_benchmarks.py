@@ -335,6 +335,7 @@ def test_peers_quick_run(peers, tmp_path):
                 assert entry["judge"]["flags"] == []
                 # the same behaviour: the peers' paths are qpslide's
                 assert entry["judge"]["path_deviation_m"] <= bench.SAME_PATH
+            assert set(block["breakdown"]) == {"qpslide", "pink", "mink"}
     assert len(r["targets"]) == 2 * 2 * len(r["scenarios"])
     assert all(t["holds"] is not None for t in r["targets"])
     assert (tmp_path / "peers.md").read_text().startswith("# qpslide beside pink")
