@@ -10,7 +10,8 @@ call, none of qpslide's, pink's or mink's code:
   whose exact lower bound (centre distance minus the bounding radii) is beyond
   ``detection`` is not queried, its bound counts instead;
 * the exact sliding velocity: the Euclidean projection of the user's velocity
-  onto the damper's half-spaces at each tick's configuration, solved by daqp.
+  onto the damper's half-spaces at each tick's configuration, solved by daqp
+  (:func:`project`; for a redundant arm, the closest reachable velocity).
   The rows are the first-order model of every clearance: for a pair within
   ``detection`` with distance d, witness points w (capsule) and normal n,
   ``n^T J_w J^-1 v >= b(d)`` with ``b = max(-gain (d - safety), -(d - safety)
@@ -325,23 +326,31 @@ def damper(excess: float, gain: float, dt: float) -> float:
 def project(
     G: np.ndarray, h: np.ndarray, J: np.ndarray, v_user: np.ndarray
 ) -> np.ndarray:
-    """``argmin |v - v_u|^2`` subject to ``G J^-1 v >= h``, by a raw daqp call.
+    """The reachable velocity closest to ``v_u`` that the rows allow, by daqp.
+
+    ``v = J qdot`` with ``min |J qdot - v_u|^2`` subject to ``G qdot >= h``: for
+    a square ``J`` (nv = 3) solved in end-effector space (``min |v - v_u|^2``,
+    ``G J^-1 v >= h``, unit rows); for a redundant arm in joint space, with a
+    1e-9 regularisation that only picks the joint velocity, not ``v``.
 
     Args:
-        G: Joint-space rows, shape (m, 3).
+        G: Joint-space rows, shape (m, nv).
         h: Their bounds, shape (m,).
-        J: The end-effector Jacobian, 3 x 3.
+        J: The end-effector Jacobian, shape (3, nv).
         v_user: The user's velocity [m/s], shape (3,).
 
     Raises:
         RuntimeError: daqp found no solution.
     """
-    A = G @ np.linalg.inv(J)
+    v_user = np.asarray(v_user, dtype=float)
+    square = J.shape[1] == 3
+    A = G @ np.linalg.inv(J) if square else G
     scale = np.linalg.norm(A, axis=1)
     A, lower = np.ascontiguousarray(A / scale[:, None]), h / scale
+    H = np.eye(3) if square else J.T @ J + 1e-9 * np.eye(J.shape[1])
     x, _, flag, _ = daqp.solve(
-        np.eye(3),
-        -np.asarray(v_user, dtype=float),
+        np.ascontiguousarray(H),
+        -v_user if square else -(J.T @ v_user),
         A,
         np.full(len(lower), 1e30),
         lower,
@@ -349,4 +358,4 @@ def project(
     )
     if flag < 1:
         raise RuntimeError(f"daqp exit flag {flag}")
-    return np.asarray(x)
+    return np.asarray(x) if square else J @ np.asarray(x)

@@ -61,15 +61,24 @@ def moving_capsules(robot: qpslide.Robot) -> list[int]:
 
 
 class QpslideArm:
-    """qpslide: the robot, the scene and the damper, then ``step``."""
+    """qpslide: the robot, the scene and the damper, then ``step``.
+
+    ``options`` go to the controller as they are (a scenario's, e.g. the
+    any-arm controller's ``task``).
+    """
 
     def __init__(
-        self, robot: qpslide.Robot, obstacles: Sequence[Obstacle], dt: float
+        self,
+        robot: qpslide.Robot,
+        obstacles: Sequence[Obstacle],
+        dt: float,
+        **options: object,
     ) -> None:
         self.robot, self.dt, self.q = robot, dt, robot.home
         self.ctrl = qpslide.SlidingController(
             robot,
             qpslide.Scene(list(obstacles)),
+            **options,
             activation="damper",
             detection_distance=D_I,
             safety_distance=D_S,
@@ -109,7 +118,7 @@ class PinkArm:
         from pink.barriers import SelfCollisionBarrier
         from pink.limits import ConfigurationLimit, VelocityLimit
 
-        self.pin, self.pink, self.dt = pin, pink, dt
+        self.pin, self.pink, self.dt, self.robot = pin, pink, dt, robot
         self.model = model = pin.Model(robot.model)
         geometry = pin.GeometryModel()
         for c in robot.capsules:
@@ -164,9 +173,7 @@ class PinkArm:
         self.q = self.pin.integrate(self.model, self.q, qdot * self.dt)
 
     def angles(self) -> np.ndarray:
-        return np.array(
-            [np.arctan2(self.q[1], self.q[0]), *self.q[2:]]
-        )  # jaco3: (cos, sin) of joint 1, then joints 2, 3
+        return self.robot.angles(self.q)  # the same Pinocchio model as qpslide's
 
 
 def _nums(values: Sequence[float] | np.ndarray) -> str:

@@ -72,11 +72,20 @@ class Scenario:
         robot: The qpslide robot factory.
         near: The obstacles the arm meets.
         phases: ``(direction, ticks, speed [m/s])`` of the user's command.
+        options: More arguments of qpslide's controller, ``(name, value)``.
     """
 
     robot: Callable[[], qpslide.Robot]
     near: tuple[Box | Sphere, ...]
     phases: tuple[tuple[tuple[float, float, float], int, float], ...]
+    options: tuple[tuple[str, Any], ...] = ()
+
+    def arm(
+        self, library: str, robot: qpslide.Robot, obstacles: Sequence[Box | Sphere]
+    ) -> Any:
+        """The library's arm for this scenario (``peer_arms.ARMS``)."""
+        extra = dict(self.options) if library == "qpslide" else {}
+        return peer_arms.ARMS[library](robot, obstacles, DT, **extra)
 
     def commands(self, quick: bool) -> list[np.ndarray]:
         """The user's velocity of every tick (``quick``: a fifth of each phase)."""
@@ -90,7 +99,8 @@ class Scenario:
 
 #: The scenarios, by robot. A robot that the any-arm controller accepts
 #: (``SlidingController(robot, scene, task="position")``) is one more entry
-#: here (and its ``task`` in ``QpslideArm``).
+#: here, with ``options=(("task", "position"),)``, its near obstacles and its
+#: phases.
 SCENARIOS = {
     "jaco3": Scenario(
         robot=jaco3,
@@ -210,6 +220,7 @@ def stats(t: Sequence[float]) -> dict[str, float | None]:
 
 
 def lockstep(
+    scenario: Scenario,
     robot: qpslide.Robot,
     obstacles: Sequence[Box | Sphere],
     commands: Sequence[np.ndarray],
@@ -220,7 +231,7 @@ def lockstep(
     Returns, by library: ``times_us`` per tick, ``angles`` (ticks + 1, nv),
     ``qdots`` (ticks, nv), or ``error`` if its tick raised.
     """
-    arms = {name: peer_arms.ARMS[name](robot, obstacles, DT) for name in libraries}
+    arms = {name: scenario.arm(name, robot, obstacles) for name in libraries}
     out = {
         name: {"times_us": [], "angles": [arm.angles()], "qdots": [], "error": None}
         for name, arm in arms.items()
@@ -325,6 +336,7 @@ def _stages(
 
 
 def breakdown(
+    scenario: Scenario,
     robot: qpslide.Robot,
     obstacles: Sequence[Box | Sphere],
     angles: Sequence[np.ndarray],
@@ -336,13 +348,17 @@ def breakdown(
     The libraries take turns tick by tick; each part is timed (CPU) on its own.
     """
     parts = {
-        name: _stages(name, make(robot, obstacles, DT), make(robot, obstacles, DT))
-        for name, make in peer_arms.ARMS.items()
+        name: _stages(
+            name,
+            scenario.arm(name, robot, obstacles),
+            scenario.arm(name, robot, obstacles),
+        )
+        for name in peer_arms.ARMS
     }
     qs = {
         "qpslide": [robot.configuration(a) for a in angles],
         "pink": [robot.configuration(a) for a in angles],
-        "mink": [np.asarray(a, dtype=float) for a in angles],
+        "mink": [np.asarray(a, dtype=float) for a in angles],  # hinge angles
     }
     times: dict[str, dict[str, list[float]]] = {
         name: {label: [] for label, _ in stages} for name, stages in parts.items()
@@ -448,7 +464,7 @@ def bench(
             per_repeat: dict[str, list[float]] = {name: [] for name in libraries}
             runs: dict[str, dict[str, Any]] = {}
             for _ in range(repeats):
-                runs = lockstep(robot, obstacles, commands, libraries)
+                runs = lockstep(scenario, robot, obstacles, commands, libraries)
                 for name, run in runs.items():
                     times[name] += run["times_us"]
                     per_repeat[name].append(
@@ -480,6 +496,7 @@ def bench(
                 "obstacles": count,
                 "ticks": len(commands),
                 "breakdown": breakdown(
+                    scenario,
                     robot,
                     obstacles,
                     runs["qpslide"]["angles"][:-1],
