@@ -339,3 +339,25 @@ def test_peers_quick_run(peers, tmp_path):
     assert len(r["targets"]) == 2 * 2 * len(r["scenarios"])
     assert all(t["holds"] is not None for t in r["targets"])
     assert (tmp_path / "peers.md").read_text().startswith("# qpslide beside pink")
+
+
+def test_the_judges_projection_for_a_redundant_arm(peers):
+    # 5 joints, 3 end-effector coordinates: the closest velocity the rows allow
+    from scipy.optimize import minimize
+
+    _, judge = peers
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        J, G = rng.standard_normal((3, 5)), rng.standard_normal((4, 5))
+        h, v = -np.abs(rng.standard_normal(4)), 3 * rng.standard_normal(3)
+        mine = judge.project(G, h, J, v)
+        ref = minimize(
+            lambda x, J=J, v=v: np.sum((J @ x - v) ** 2),
+            np.zeros(5),
+            constraints=[{"type": "ineq", "fun": lambda x, G=G, h=h: G @ x - h}],
+            method="SLSQP",
+            options={"ftol": 1e-12, "maxiter": 500},
+        )
+        np.testing.assert_allclose(mine, J @ ref.x, atol=1e-4)
+    free = judge.project(G[:0], h[:0], J, v)  # no rows: reachable exactly
+    np.testing.assert_allclose(free, v, atol=1e-9)
