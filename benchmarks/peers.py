@@ -203,6 +203,10 @@ def user_code() -> dict[str, int]:
             arms._tag,
             arms.moving_capsules,
         ),
+        # the same with an MJCF at hand (no generator)
+        "mink, MJCF given": code_lines(
+            *(getattr(arms.MinkArm, m) for m in methods), arms.moving_capsules
+        ),
     }
 
 
@@ -628,7 +632,8 @@ def report(result: dict[str, Any]) -> list[str]:
         "",
         f"Lines of user code (setup, tick, integration and helpers; "
         f"`peers.code_lines`): qpslide {code['qpslide']}, pink {code['pink']}, "
-        f"mink {code['mink']}.",
+        f"mink {code['mink']} (of which the MJCF generator "
+        f"{code['mink'] - code['mink, MJCF given']}: no JACO MJCF ships).",
         "",
     ]
     for robot_name, blocks in result["scenarios"].items():
