@@ -41,8 +41,7 @@ GAIN = 2.5  # damper gain [1/s]: approach speed <= GAIN (d - D_S)
 JOINT_MARGIN = 0.1  # qpslide's joint-limit detection band [rad]
 JOINT_GAIN = 5.0  # joint-limit damper [1/s]: approach speed <= JOINT_GAIN d
 #: pink's barrier keeps the closest pairs only: as many as the scenario has
-#: within D_I at once (the judge's ``most_pairs_within_detection``: 6, the
-#: hand, fingers and forearm on the table's edge and the elbow on its box;
+#: within D_I at once (the judge's ``most_pairs_within_detection``: 6;
 #: ``peers.py`` reports a failure if a run has more). Measured: 4 or more give
 #: the same path (0.94 mm from qpslide's), 3 and 2 stray (2.9, 3.4 mm).
 PINK_PAIRS = 6

@@ -83,7 +83,14 @@ class Scenario:
     def arm(
         self, library: str, robot: qpslide.Robot, obstacles: Sequence[Box | Sphere]
     ) -> Any:
-        """The library's arm for this scenario (``peer_arms.ARMS``)."""
+        """The library's arm for this scenario (``peer_arms.ARMS``).
+
+        Raises:
+            ValueError: The robot's end-effector point is offset from its frame
+                (the peers' tasks are written on the frame itself).
+        """
+        if np.any(np.asarray(robot.end_effector_offset) != 0):
+            raise ValueError("peer_arms tracks the end-effector frame's origin")
         extra = dict(self.options) if library == "qpslide" else {}
         return peer_arms.ARMS[library](robot, obstacles, DT, **extra)
 
