@@ -46,7 +46,7 @@ import numpy as np
 
 import qpslide
 from qpslide.geometry import Box, Sphere
-from qpslide.robots import jaco3
+from qpslide.robots import jaco3, panda, ur5
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import peer_arms  # beside this script
@@ -104,10 +104,18 @@ class Scenario:
         return out
 
 
-#: The scenarios, by robot. A robot that the any-arm controller accepts
-#: (``SlidingController(robot, scene, task="position")``) is one more entry
-#: here, with ``options=(("task", "position"),)``, its near obstacles and its
-#: phases.
+#: The any-arm controller's options the peers' behaviour needs: position
+#: task, among the joint velocities giving the sliding velocity the least
+#: joint speed (pink's and mink's tiny damping picks the same), no
+#: singular-value limitation (the peers have none).
+ANY_ARM = (
+    ("task", "position"),
+    ("secondary", "least speed"),
+    ("singular_value", None),
+)
+#: The scenarios, by robot; ``DEFAULT_ROBOTS`` run unless ``--robots`` says
+#: otherwise. A robot is one entry: its factory, near obstacles, phases and
+#: the controller's options.
 SCENARIOS = {
     "jaco3": Scenario(
         robot=jaco3,
@@ -121,8 +129,38 @@ SCENARIOS = {
             ((0.0, 1.0, -0.2), 250, 0.1),  # back along the table
             ((0.0, 1.0, -1.0), 400, 0.1),  # elbow on its box, joint 3's limit
         ),
-    )
+    ),
+    # The any-arm controller's arms (issue 12), not run by default: on the
+    # code of December 2026 their step() raises SolverFailedError in contact
+    # (see benchmarks/README.md).
+    "ur5": Scenario(
+        robot=ur5,
+        near=(
+            Box(center=(0.95, 0, 0.5), size=(0.6, 2, 2), name="wall"),
+            Box(center=(0.5, 0, 0.15), size=(0.6, 2, 0.4), name="table"),
+        ),
+        phases=(
+            ((1.0, 0.0, -1.0), 150, 0.1),  # into the wall/table edge
+            ((0.0, 1.0, 0.0), 200, 0.1),  # along it
+            ((-1.0, 0.0, -0.3), 150, 0.1),  # back along the table
+        ),
+        options=ANY_ARM,
+    ),
+    "panda": Scenario(
+        robot=panda,
+        near=(
+            Box(center=(0.8, 0, 0.5), size=(0.6, 2, 2), name="wall"),
+            Box(center=(0.5, 0, 0.2), size=(0.6, 2, 0.4), name="table"),
+        ),
+        phases=(
+            ((1.0, 0.0, -1.0), 150, 0.1),
+            ((0.0, 1.0, 0.0), 200, 0.1),
+            ((-1.0, 0.0, -0.3), 150, 0.1),
+        ),
+        options=ANY_ARM,
+    ),
 }
+DEFAULT_ROBOTS = ("jaco3",)
 
 
 def far_obstacles(count: int, seed: int) -> list[Box | Sphere]:
@@ -292,6 +330,8 @@ def _stages(
             twin.q = q
             twin.tick(v)
 
+        if getattr(ctrl, "joint_space", False):  # another tick: the whole only
+            return [("whole step() (another controller)", whole)]
         return [
             ("kinematics + proximity (tick_input)", kinematics),
             ("rows (build)", rows),
@@ -436,9 +476,12 @@ def judged(
 
 
 def bench(
-    quick: bool = False, repeats: int | None = None, seed: int = 0
+    quick: bool = False,
+    repeats: int | None = None,
+    seed: int = 0,
+    robots: Sequence[str] = DEFAULT_ROBOTS,
 ) -> dict[str, Any]:
-    """Every scenario at 10 and 100 obstacles: times, ratios, the judge's metrics.
+    """The robots' scenarios at 10 and 100 obstacles: times, ratios, the judge.
 
     Returns a dict with ``status`` ``"ok"`` or ``"skipped"`` (peers missing:
     ``reason``), ``scenarios`` (by robot, then ``"10 obstacles"`` ...),
@@ -465,7 +508,8 @@ def bench(
         "user_code": user_code(),
         "failures": failures,
     }
-    for robot_name, scenario in SCENARIOS.items():
+    for robot_name in robots:
+        scenario = SCENARIOS[robot_name]
         robot = scenario.robot()
         commands = scenario.commands(quick)
         blocks: dict[str, Any] = {}
@@ -612,7 +656,7 @@ def _mm(x: float | None) -> str:
 def report(result: dict[str, Any]) -> list[str]:
     """The Markdown section (a list of lines)."""
     if result.get("status") != "ok":
-        return [f"**SKIPPED**: {result.get('reason')}"]
+        return [f"**{result.get('status', 'failed').upper()}**: {result.get('reason')}"]
     code = result["user_code"]
     lines = [
         "The same arm (jaco3, its capsules), scene and behaviour in qpslide, pink "
@@ -714,6 +758,8 @@ def why(result: dict[str, Any]) -> str:
                 continue
             m = {n: {k: v["median_us"] for k, v in p.items()} for n, p in b.items()}
             q, k = m["qpslide"], m["mink"]
+            if "solve" not in q:  # a joint-space tick: not cut into parts
+                continue
             step = q["whole step() (another controller)"]
             kin = q["kinematics + proximity (tick_input)"]
             parts.append(
@@ -757,9 +803,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("benchmark-results"))
     parser.add_argument("--repeats", type=int)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        choices=sorted(SCENARIOS),
+        default=list(DEFAULT_ROBOTS),
+        help="the scenarios to run (default: %(default)s)",
+    )
     args = parser.parse_args(argv)
     try:
-        result = bench(args.quick, args.repeats, args.seed)
+        result = bench(args.quick, args.repeats, args.seed, args.robots)
     except Exception as err:  # recorded in the report, not hidden
         result = {
             "status": "failed",
