@@ -361,3 +361,15 @@ def test_the_judges_projection_for_a_redundant_arm(peers):
         np.testing.assert_allclose(mine, J @ ref.x, atol=1e-4)
     free = judge.project(G[:0], h[:0], J, v)  # no rows: reachable exactly
     np.testing.assert_allclose(free, v, atol=1e-9)
+
+
+def test_every_scenario_runs_a_qpslide_tick(peers):
+    # the scenarios not run by default (--robots) must not rot: each one's
+    # qpslide arm is built with its options and ticks at home
+    bench, _ = peers
+    for name, scenario in bench.SCENARIOS.items():
+        robot = scenario.robot()
+        arm = scenario.arm("qpslide", robot, bench.scene(scenario, 10, 0))
+        qdot = arm.tick(scenario.commands(quick=True)[0])
+        assert qdot.shape == (robot.nv,) and np.isfinite(qdot).all(), name
+    assert set(bench.DEFAULT_ROBOTS) <= set(bench.SCENARIOS)
