@@ -416,12 +416,15 @@ def breakdown(
     }
     clock = time.process_time
     for _ in range(repeats):
-        for k, v in enumerate(commands):
+        for k, v in enumerate(commands[: len(angles)]):  # (a run may stop early)
             for name, stages in parts.items():
                 q = qs[name][k]
                 for label, fn in stages:
                     start = clock()
-                    fn(q, v)
+                    try:
+                        fn(q, v)
+                    except Exception:  # the lockstep records the failures
+                        break
                     times[name][label].append((clock() - start) * 1e6)
     return {
         name: {label: stats(t) for label, t in stages.items()}
