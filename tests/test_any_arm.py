@@ -44,11 +44,19 @@ def _outward(robot):
 
 
 def _wall(robot, gap=0.08, thickness=0.05):
-    """A wall 1.2 m x 1.2 m facing the hand, ``gap`` [m] in front of its point."""
+    """A wall 1.2 m x 1.2 m facing the hand, ``gap`` [m] in front of the arm.
+
+    The gap is measured from the capsule that reaches farthest along ``out``
+    at home (the Panda's link 6 reaches past its hand's point).
+    """
     point, out = _outward(robot)
     side = np.cross([0.0, 0.0, 1.0], out)
     rotation = np.column_stack([out, side, [0.0, 0.0, 1.0]])
-    center = point + out * (gap + thickness / 2)
+    front = max(
+        max((c.p0 - point) @ out, (c.p1 - point) @ out) + c.radius
+        for c in robot.kinematics(robot.home).capsules_world
+    )
+    center = point + out * (max(front, 0.0) + gap + thickness / 2)
     box = qpslide.Box(
         center=center, size=(thickness, 1.2, 1.2), rotation=rotation, name="wall"
     )

@@ -57,3 +57,4 @@ def test_the_any_arm_example_gives_what_it_says():
     np.testing.assert_allclose(step.jacobian @ step.qdot, step.velocity, atol=1e-12)
     assert step.joint_rows.normals.shape[1] == 7
     assert any("wall" in label for label in step.active)
+    assert step.min_clearance >= 0.01 - 5e-4
