@@ -136,9 +136,11 @@ POLISH_KKT = 1e-12
 MOVE = active_set.POLISH_MOVE_RTOL
 #: Level-1 multipliers above this (relative) pin their rows at level 2.
 PIN_RTOL = 1e-9
-#: Singular values of the pinned rows' null-space parts below this (relative)
-#: are 0 (the rows are dependent there).
-PIN_RANK_RTOL = 1e-12
+#: Singular values of the pinned rows' null-space parts below this are 0 (the
+#: rows are unit: absolute; a row in the range of J^T has a null-space part of
+#: rounding size, 4e-16 on a Panda pose tick, which a relative cut-off took
+#: for a direction and so froze z).
+PIN_RANK_MIN = 1e-12
 #: Least violations at most this (relative) are rounding: the rows are consistent.
 HAIR_RTOL = FEAS_RTOL / 10
 #: Offsets below ``-FAR`` (scaled) are clipped there (no overflow; never binding).
@@ -397,7 +399,7 @@ def _level2(
     z0, N = z_p, np.eye(nv - r)
     if pinned:
         _, S, Vt = np.linalg.svd(Az[pinned])
-        rank = int(np.count_nonzero(S > PIN_RANK_RTOL * max(float(S[0]), 1e-300)))
+        rank = int(np.count_nonzero(S > PIN_RANK_MIN))
         if rank:
             Vr = Vt[:rank].T
             z0 = z_p - Vr @ (Vr.T @ (z_p - z1))

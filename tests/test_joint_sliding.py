@@ -290,14 +290,16 @@ def test_level_two_picks_the_least_joint_speed_among_equal_task_velocities():
 
 # -- degenerate working sets from a real controller tick ----------------------------
 
-TICK = json.loads(
-    (Path(__file__).parent / "data" / "jaco6_degenerate_tick.json").read_text()
-)
+TICKS = ["jaco6_degenerate_tick.json", "panda_pose_tick.json"]
 
 
-def test_a_jaco6_tick_with_nearly_parallel_twins_is_answered_and_certified():
-    J, G, h = (np.array(TICK[key]) for key in ("jacobian", "normals", "offsets"))
-    v_u, w, q_p = (np.array(TICK[key]) for key in ("v_user", "weights", "qdot_target"))
+@pytest.mark.parametrize("name", TICKS)
+def test_a_controller_tick_is_answered_and_certified_by_every_route(name):
+    # jaco6: wall rows and their nearly parallel capsule-end twins; panda pose:
+    # rows in the range of J^T (null-space parts of rounding size)
+    tick = json.loads((Path(__file__).parent / "data" / name).read_text())
+    J, G, h = (np.array(tick[key]) for key in ("jacobian", "normals", "offsets"))
+    v_u, w, q_p = (np.array(tick[key]) for key in ("v_user", "weights", "qdot_target"))
     problem = qpslide.JointProblem(
         J, qpslide.HalfSpaces(G, h), v_u, weights=w, qdot_target=q_p
     )
@@ -308,8 +310,9 @@ def test_a_jaco6_tick_with_nearly_parallel_twins_is_answered_and_certified():
     # the answer meets both levels' KKT conditions (scipy's NNLS, tight rows)
     Gh = G / np.linalg.norm(G, axis=1)[:, None]
     T = list(exact.active)
-    assert nnls(Gh[T].T, J.T @ (J @ exact.qdot - v_u))[1] <= 1e-12
-    N = np.linalg.svd(J)[2][3:].T
+    g1 = J.T @ (w * (J @ exact.qdot - v_u))
+    assert nnls(Gh[T].T, g1)[1] <= 1e-12 * max(1.0, np.linalg.norm(v_u))
+    N = np.linalg.svd(np.sqrt(w)[:, None] * J)[2][J.shape[0] :].T
     assert nnls((Gh[T] @ N).T, N.T @ (exact.qdot - q_p))[1] <= 1e-9 * s
     for name, result in answers(problem)[1:]:
         if isinstance(result, Exception):

@@ -14,9 +14,9 @@ check measures, from the problem's own :math:`J`, :math:`W`, :math:`G`, :math:`h
    :math:`J^T W (J \dot q - v_u) = \hat G_T^T \lambda` (non-negative least
    squares, :func:`qpslide.methods.certificate.nnls`) leave a residual,
    relative to :math:`\sigma_{max}(W^{1/2}J)\,(\|W^{1/2}J \dot q\| +
-   \|W^{1/2} v_u\|)`. A zero residual with :math:`\lambda \ge 0` and a feasible
-   :math:`\dot q` is the KKT system of the convex level 1: :math:`J \dot q` is
-   then :math:`v_m`;
+   \|W^{1/2} v_u\| + \sigma_{max} s)`. A zero residual with :math:`\lambda
+   \ge 0` and a feasible :math:`\dot q` is the KKT system of the convex
+   level 1: :math:`J \dot q` is then :math:`v_m`;
 3. **level-2 KKT** on the optimal face: with :math:`N` an orthonormal basis of
    :math:`\ker J`, :math:`N^T(\dot q - \dot q_p) = N^T \hat G_T^T \beta`,
    :math:`\beta \ge 0` (the KKT system of :math:`\min \|\dot q - \dot q_p\|^2`
@@ -121,7 +121,9 @@ def certify(
     y = root * v_user
     task = Jw @ qdot
     top = float(np.linalg.norm(Jw, 2))
-    size1 = top * (float(np.linalg.norm(task)) + float(np.linalg.norm(y)))
+    # + top^2 s: the gradient's size for joint speeds of the problem's scale s
+    # (with v_u = 0 and a task velocity of rounding size, the first term is ~0)
+    size1 = top * (float(np.linalg.norm(task)) + float(np.linalg.norm(y)) + top * scale)
     size1 = size1 if size1 > 0.0 else 1.0
     gradient = Jw.T @ (task - y) / size1  # (NNLS's tolerance is absolute)
     level1, lam = _kkt([G[T].T for T in sets], gradient, sets, m, kkt_rtol)
