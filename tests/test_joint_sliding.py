@@ -93,7 +93,7 @@ def worst_violation(G, h, q) -> float:
     return float(((h - G @ q) / np.linalg.norm(G, axis=1)).max())
 
 
-def answers(problem):
+def answers(problem, on_infeasible="raise"):
     out = []
     for method, solver, fallback in ROUTES:
         name = f"{method} {solver} fallback={fallback}"
@@ -102,7 +102,11 @@ def answers(problem):
                 (
                     name,
                     qpslide.solve_joint(
-                        problem, method=method, solver=solver, fallback=fallback
+                        problem,
+                        method=method,
+                        solver=solver,
+                        fallback=fallback,
+                        on_infeasible=on_infeasible,
                     ),
                 )
             )
@@ -290,13 +294,19 @@ def test_level_two_picks_the_least_joint_speed_among_equal_task_velocities():
 
 # -- degenerate working sets from a real controller tick ----------------------------
 
-TICKS = ["jaco6_degenerate_tick.json", "panda_pose_tick.json"]
+TICKS = [
+    "jaco6_degenerate_tick.json",
+    "panda_pose_tick.json",
+    "ur5_zero_command_tick.json",
+    "ur5_pose_zero_command_tick.json",
+]
 
 
 @pytest.mark.parametrize("name", TICKS)
 def test_a_controller_tick_is_answered_and_certified_by_every_route(name):
     # jaco6: wall rows and their nearly parallel capsule-end twins; panda pose:
-    # rows in the range of J^T (null-space parts of rounding size)
+    # rows in the range of J^T (null-space parts of rounding size); ur5 zero
+    # commands: level-2 multipliers of 1e11, a polish onto a row's wrong side
     tick = json.loads((Path(__file__).parent / "data" / name).read_text())
     J, G, h = (np.array(tick[key]) for key in ("jacobian", "normals", "offsets"))
     v_u, w, q_p = (np.array(tick[key]) for key in ("v_user", "weights", "qdot_target"))
@@ -304,17 +314,22 @@ def test_a_controller_tick_is_answered_and_certified_by_every_route(name):
         J, qpslide.HalfSpaces(G, h), v_u, weights=w, qdot_target=q_p
     )
     s = velocity_scale(J, G, h, v_u, w, q_p)
-    exact = qpslide.solve_joint(problem)
+    on_infeasible = tick.get("on_infeasible", "raise")  # the controller's
+    exact = qpslide.solve_joint(problem, on_infeasible=on_infeasible)
     assert exact.certificate.accepted
+    h = h - exact.relaxation  # (zeros unless the rows conflicted)
     assert worst_violation(G, h, exact.qdot) <= FEAS_RTOL * s
     # the answer meets both levels' KKT conditions (scipy's NNLS, tight rows)
     Gh = G / np.linalg.norm(G, axis=1)[:, None]
     T = list(exact.active)
     g1 = J.T @ (w * (J @ exact.qdot - v_u))
-    assert nnls(Gh[T].T, g1)[1] <= 1e-12 * max(1.0, np.linalg.norm(v_u))
+    g1_size = np.linalg.norm(J, 2) * (np.linalg.norm(v_u) + np.linalg.norm(J, 2) * s)
+    lam, residual = nnls(Gh[T].T, g1)
+    assert residual <= 1e-10 * (g1_size + np.linalg.norm(lam))  # backward error
     N = np.linalg.svd(np.sqrt(w)[:, None] * J)[2][J.shape[0] :].T
-    assert nnls((Gh[T] @ N).T, N.T @ (exact.qdot - q_p))[1] <= 1e-9 * s
-    for name, result in answers(problem)[1:]:
+    if N.shape[1]:  # (scipy's NNLS is exact here; the multipliers may be 1e11)
+        assert nnls((Gh[T] @ N).T, N.T @ (exact.qdot - q_p))[1] <= 1e-9 * s
+    for name, result in answers(problem, on_infeasible)[1:]:
         if isinstance(result, Exception):
             assert "fallback=False" in name, (name, result)
             continue

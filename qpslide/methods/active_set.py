@@ -197,7 +197,9 @@ def polish(
     least-squares solution.
 
     With ``max_move``, a point farther than ``max_move (1 + |near|)`` from
-    ``near`` is not taken and ``near`` is returned: ``near`` is then the
+    ``near``, or violating a row by more than ``near`` does (beyond rounding;
+    measured: 1.6e-5 on a UR5 pose tick with sigma_min(J) = 6e-3), is not
+    taken and ``near`` is returned: ``near`` is then the
     method's own (near-optimal) iterate, and so long a move means a face of
     nearly dependent rows, whose exact solution is far off (two nearly
     parallel planes meet far away; measured: 0.24 from the optimum, on twin
@@ -216,12 +218,20 @@ def polish(
     Z = null_basis(AF, n) if F else np.eye(n)
     if Z.shape[1]:
         x = x + Z @ np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
-    if max_move is not None and not norm(x - near) <= max_move * (1.0 + norm(near)):
+    if max_move is not None and (
+        not norm(x - near) <= max_move * (1.0 + norm(near))
+        or _violation(A, b, x) > max(_violation(A, b, near), 1e-13 * (1 + norm(near)))
+    ):
         x = np.array(near, dtype=np.float64)  # an ill-conditioned face: keep near
     lam = np.zeros(0)
     if F:
         lam = np.linalg.lstsq(AF.T, D.T @ (D @ x - c), rcond=None)[0]
     return x, lam
+
+
+def _violation(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
+    """Largest violation of a row at ``x`` (0 when none or no rows)."""
+    return float(max(0.0, (b - A @ x).max())) if b.size else 0.0
 
 
 def nnls(M: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -24,8 +24,10 @@ check measures, from the problem's own :math:`J`, :math:`W`, :math:`G`, :math:`h
    equality is eliminated by :math:`N^T`); residual relative to
    :math:`\max(\|\dot q\|, \|\dot q_p\|, s)`.
 
-The answer is accepted when the violation is within ``feas_tol`` and both
-residuals within ``kkt_rtol``.
+The residuals are backward errors: divided by ``max(1, |M| |lambda|)`` too, so
+that the rounding of huge multipliers (a level-2 set that is nearly a point)
+is not taken for a defect. The answer is accepted when the violation is within
+``feas_tol`` and both residuals within ``kkt_rtol``.
 """
 
 from __future__ import annotations
@@ -168,10 +170,10 @@ def _kkt(
         # plain least squares first: any x >= 0 with a small residual is a
         # certificate, and it usually is one (NNLS costs ~10x more)
         x = np.linalg.lstsq(M, gradient, rcond=None)[0] if T.size else np.zeros(0)
-        residual = float(np.linalg.norm(gradient - M @ x))
+        residual = _backward(M, x, gradient)
         if not (x.min(initial=0.0) >= 0.0 and residual <= rtol):
             x = nnls(M, gradient)
-            residual = float(np.linalg.norm(gradient - M @ x))
+            residual = _backward(M, x, gradient)
         if residual < best[0]:
             multipliers = np.zeros(m)
             multipliers[T] = x
@@ -179,3 +181,15 @@ def _kkt(
         if residual <= rtol:
             break
     return best
+
+
+def _backward(M: np.ndarray, x: np.ndarray, gradient: np.ndarray) -> float:
+    """The residual of ``M x = gradient`` relative to its terms' size.
+
+    ``|gradient - M x| / max(1, |M| |x|)`` (``gradient`` is scaled to ~1): a
+    backward error. Huge multipliers (1e11 on a zero-command UR5 tick, whose
+    level-2 set is nearly a point: the rows' null-space parts nearly
+    positively dependent) leave a rounding residual of ~1e-6 in absolute terms.
+    """
+    size = max(1.0, float(np.sqrt(np.vdot(M, M))) * float(np.sqrt(np.vdot(x, x))))
+    return float(np.linalg.norm(gradient - M @ x)) / size
