@@ -20,6 +20,35 @@ All in ``jaco3``'s base frame (z up, the robot faces -y at home), metres.
   the singularities almost never do (a way point counts as crossed within 4 cm,
   and the stretched-arm band is only millimetres thick in reach).
 
+**Other robots** (``qpslide experiment --robot jaco6|panda``, :data:`ROBOTS`).
+The same scene is placed in each robot's base frame by one rigid motion of the
+whole task (:class:`Placement`, :data:`PLACEMENTS`): every obstacle, zone,
+cylinder and way point moved together, so the structure above is kept (the
+slide on the block top, along the block/table edge, the post behind the elbow,
+the reach along the wall); nothing is moved on its own and no way point needed
+adapting (each is reachable within the joint limits, checked by a test):
+
+=======  ===============================  ===================================
+robot    placement (x_robot = R x + t)    start angles [rad]
+=======  ===============================  ===================================
+jaco3    identity                         (0, π, π/2)
+jaco6    identity (jaco3's base frame:    (0, π, π/2, 0, π, 0): jaco3's start,
+         the same URDF)                   the wrist straight as jaco3 locks it
+panda    R = R_z(+π/2) (jaco3's front,    PANDA_START_ANGLES: the hand at the
+         -y, becomes the Panda's +x),     placed jaco3 start point, 1 cm off,
+         t = 0                            the elbow 6.7 cm in front of the post
+=======  ===============================  ===================================
+
+The Panda does not start at its home: there its elbow (links 3-4, behind the
+shoulder) is where the placed post stands. Its start keeps the elbow forward of
+the post (6.7 cm: outside the 5 cm detection), the hand tilted 0.3 rad from
+pointing down, every joint 0.3 rad or more inside its limits. jaco3's elbow and
+shoulder singularity rows have no equivalent to carry over: the other arms get
+the controller's own singularity limitation (the smallest singular value of the
+task Jacobian). The proximity pairs skipped are each robot's base link with
+everything, and its first link with the table (it turns about the vertical
+axis: its height above the table never changes), as for jaco3.
+
 The second task, :func:`singularity_task` (``qpslide experiment --task
 singularities``), is laid out for them: a way point over the base on the far
 side (the straight path crosses the shoulder singularity's band around joint
@@ -30,15 +59,117 @@ shows both shaping the paths.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from qpslide.errors import InvalidInputError
 from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, HalfSpaceZone
 from qpslide.scene import Scene
 
 #: A way point counts as crossed within this distance of the end-effector [m].
 WAYPOINT_RADIUS = 0.04
+#: The robots of ``qpslide experiment --robot`` (:mod:`qpslide.robots` factories).
+ROBOTS = ("jaco3", "jaco6", "panda")
+#: The Panda's start [rad] (joints 1-7), see the module docstring.
+PANDA_START_ANGLES = (0.0, 0.06, 0.0, -1.138, 0.0, 1.497, 0.25 * math.pi)
+#: Start angles of each robot [rad], shape (nv,) each.
+START_ANGLES: dict[str, tuple[float, ...]] = {
+    "jaco3": (0.0, math.pi, 0.5 * math.pi),
+    "jaco6": (0.0, math.pi, 0.5 * math.pi, 0.0, math.pi, 0.0),
+    "panda": PANDA_START_ANGLES,
+}
+#: Proximity pairs each robot's controller skips (its base on the table).
+IGNORE: dict[str, tuple[tuple[str, str], ...]] = {
+    "jaco3": (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table")),
+    "jaco6": (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table")),
+    "panda": (("panda_link0", "*"), ("panda_link1", "table")),
+}
+
+
+@dataclass(frozen=True)
+class Placement:
+    r"""A rigid motion of the whole task from jaco3's base frame to a robot's.
+
+    :math:`x_{robot} = R_z(\text{yaw})\, x + t`: points (way points, centres,
+    vertices, a zone's point) move, directions (a zone's normal, an axis) turn,
+    sizes and radii are kept.
+
+    Attributes:
+        yaw: Turn about the vertical axis z [rad].
+        offset: :math:`t`, shape (3,) [m].
+    """
+
+    yaw: float = 0.0
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def identity(self) -> bool:
+        """True if nothing moves."""
+        return self.yaw == 0.0 and not any(self.offset)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        r""":math:`R_z(\text{yaw})`, shape (3, 3)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        if abs(c) < 1e-15 or abs(s) < 1e-15:  # a quarter turn, exactly
+            c, s = round(c), round(s)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def points(self, points: np.ndarray) -> np.ndarray:
+        """Points moved, shape (..., 3) [m] as given."""
+        return np.asarray(points, dtype=float) @ self.rotation.T + np.asarray(
+            self.offset
+        )
+
+    def scene(self, scene: Scene) -> Scene:
+        """Every obstacle and zone of ``scene`` moved (names and distances kept)."""
+        if self.identity:
+            return scene
+        return Scene(
+            [self._item(item) for item in scene.items],
+            detection_distance=scene.detection_distance,
+        )
+
+    def _item(self, item):  # type: ignore[no-untyped-def]
+        R = self.rotation
+        if isinstance(item, Box):
+            turned = R if item.rotation is None else R @ np.asarray(item.rotation)
+            if np.array_equal(np.abs(turned), np.abs(turned).round()):
+                # axis-aligned still: the sizes swap, no rotation to carry
+                size, rotation = np.abs(turned) @ np.asarray(item.size), None
+            else:
+                size, rotation = np.asarray(item.size), turned
+            return Box(
+                center=self.points(item.center),
+                size=size,
+                rotation=rotation,
+                name=item.name,
+            )
+        if isinstance(item, ConvexPolyhedron):
+            return ConvexPolyhedron(vertices=self.points(item.vertices), name=item.name)
+        if isinstance(item, Cylinder):
+            return Cylinder(
+                center=self.points(item.center),
+                radius=item.radius,
+                height=item.height,
+                axis=R @ np.asarray(item.axis),
+                name=item.name,
+            )
+        if isinstance(item, HalfSpaceZone):
+            return HalfSpaceZone(
+                point=self.points(item.point), normal=R @ item.normal, name=item.name
+            )
+        raise TypeError(f"cannot place a {type(item).__name__}")  # not in the task
+
+
+#: Where each robot's task is placed (see the module docstring).
+PLACEMENTS: dict[str, Placement] = {
+    "jaco3": Placement(),
+    "jaco6": Placement(),
+    "panda": Placement(yaw=0.5 * math.pi),
+}
 
 
 @dataclass(frozen=True)
@@ -49,8 +180,11 @@ class Task:
         protected: The limitations the controller knows.
         unprotected: The cylinders only the operator knows.
         waypoints: Shape (W, 3) [m], in order.
-        start_angles: Joint angles at the start, shape (3,) [rad].
+        start_angles: Joint angles at the start, shape (nv,) [rad].
         ignore: Proximity pairs the controller skips (the fixed base on the table).
+        robot: The :mod:`qpslide.robots` factory the task is placed for, one of
+            :data:`ROBOTS`.
+        placement: How the jaco3 task was moved into that robot's base frame.
     """
 
     protected: Scene
@@ -58,10 +192,44 @@ class Task:
     waypoints: np.ndarray
     start_angles: np.ndarray
     ignore: tuple[tuple[str, str], ...]
+    robot: str = "jaco3"
+    placement: Placement = field(default_factory=Placement)
+
+    def placed(self, robot: str) -> Task:
+        """This (jaco3) task placed for ``robot`` (:data:`PLACEMENTS`).
+
+        Raises:
+            InvalidInputError: ``robot`` is not one of :data:`ROBOTS`.
+        """
+        _check_robot(robot)
+        where = PLACEMENTS[robot]
+        return Task(
+            where.scene(self.protected),
+            where.scene(self.unprotected),
+            where.points(self.waypoints),
+            np.array(START_ANGLES[robot]),
+            IGNORE[robot],
+            robot,
+            where,
+        )
 
 
-def default_task() -> Task:
-    """The built-in task used by ``qpslide experiment``."""
+def _check_robot(robot: str) -> None:
+    if robot not in ROBOTS:
+        raise InvalidInputError(
+            "robot", f"unknown robot {robot!r}; the experiment runs on {ROBOTS}"
+        )
+
+
+def default_task(robot: str = "jaco3") -> Task:
+    """The built-in task used by ``qpslide experiment``, placed for ``robot``.
+
+    Raises:
+        InvalidInputError: ``robot`` is not one of :data:`ROBOTS`.
+    """
+    _check_robot(robot)
+    if robot != "jaco3":
+        return default_task().placed(robot)
     prism = ConvexPolyhedron(
         vertices=[
             [-0.45, -0.55, 0.05],
@@ -100,14 +268,20 @@ def default_task() -> Task:
             [-0.30, -0.74, 0.68],  # W4: a long reach along the wall
         ]
     )
-    ignore = (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table"))
     return Task(
-        protected, unprotected, waypoints, np.array([0.0, np.pi, np.pi / 2]), ignore
+        protected,
+        unprotected,
+        waypoints,
+        np.array(START_ANGLES["jaco3"]),
+        IGNORE["jaco3"],
     )
 
 
-def singularity_task() -> Task:
+def singularity_task(robot: str = "jaco3") -> Task:
     """A second task, in which the paper's two singularities shape the paths.
+
+    jaco3's only: its way points are laid out on jaco3's elbow and shoulder
+    singularities, which the other arms do not have.
 
     The same table (protected), no unprotected cylinder, and four way points:
 
@@ -120,7 +294,16 @@ def singularity_task() -> Task:
       reaching for something a little too far: the hand arrives on the stretched-
       arm limitation and must slide along it to come within the 4 cm of S3;
     * S4, back in, low in front on the left.
+
+    Raises:
+        InvalidInputError: ``robot`` is not ``"jaco3"``.
     """
+    if robot != "jaco3":
+        raise InvalidInputError(
+            "robot",
+            f"the singularities task is laid out on jaco3's elbow and shoulder "
+            f"singularities; {robot!r} has neither: run --task paper",
+        )
     protected = Scene(
         [HalfSpaceZone(point=(0.0, 0.0, 0.05), normal=(0.0, 0.0, 1.0), name="table")],
         detection_distance=0.05,
@@ -140,8 +323,8 @@ def singularity_task() -> Task:
         protected,
         Scene([], detection_distance=0.05),
         waypoints,
-        np.array([0.0, np.pi, np.pi / 2]),
-        (("j2s6s200_link_base", "*"), ("j2s6s200_link_1", "table")),
+        np.array(START_ANGLES["jaco3"]),
+        IGNORE["jaco3"],
     )
 
 
