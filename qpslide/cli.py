@@ -176,6 +176,11 @@ def _add_solvers(sub: argparse._SubParsersAction) -> None:
 
 # --- experiment ---------------------------------------------------------------
 
+#: ``qpslide experiment --robot`` names (those of
+#: :data:`qpslide.experiment.task.ROBOTS`, listed here so that building the
+#: parser imports no Pinocchio; a test holds them to the module).
+EXPERIMENT_ROBOTS = ("jaco3", "jaco6", "panda")
+
 
 def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
     """Run the simulated experiment, print the table, write figures and JSON.
@@ -201,7 +206,7 @@ def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
     operators = ("full", "divided") if args.operator == "all" else (args.operator,)
     conditions = tuple(args.condition) if args.condition else _conditions()
-    task = TASKS[args.task]()
+    task = TASKS[args.task](args.robot)
     results, paths = run_experiment(
         participants=args.participants,
         trials=args.trials,
@@ -214,7 +219,7 @@ def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
     )
     summary = summarise(results, args.seed)
     w(
-        "Simulated experiment (operator models, not people): jaco3, task "
+        f"Simulated experiment (operator models, not people): {args.robot}, task "
         f"{args.task!r}, {args.participants} participants, escape {args.escape!r}, "
         f"seed {args.seed}\n\n" + table(summary) + "\n"
     )
@@ -278,8 +283,9 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         "experiment",
         help="the paper's user study, simulated (the main job)",
         description=(
-            "Run the paper's experiment (Section VI) simulated on the 3-DOF JACO and\n"
-            "its task scene: simulated participants, each with its own drawn\n"
+            "Run the paper's experiment (Section VI) simulated on the 3-DOF JACO (or,\n"
+            "with --robot, the 6-joint JACO or the 7-joint Panda) and its task\n"
+            "scene: simulated participants, each with its own drawn\n"
             "parameters, bring the end-effector through four way points with full\n"
             "and divided attention under each condition (stop, slide,\n"
             "slide-damper, sequential, potential-field), in a counterbalanced\n"
@@ -287,8 +293,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
             "with 95% bootstrap intervals and each condition against slide, paired\n"
             "by participant; writes the figures to --out and, with --json, every\n"
             "trial's metrics and its participant's parameters. The defaults take\n"
-            "about two minutes of CPU. These are results of a stated operator\n"
-            "model, not of people."
+            "about three minutes of CPU on jaco3. These are results of a stated\n"
+            "operator model, not of people."
         ),
         formatter_class=_Formatter,
     )
@@ -342,6 +348,19 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument(
+        "--robot",
+        choices=EXPERIMENT_ROBOTS,
+        default="jaco3",
+        help=(
+            "the arm: jaco3 (the paper's 3 joints), jaco6 (the full JACO, in "
+            "jaco3's base frame, the scene as is) or panda (the scene turned by "
+            "+90 deg about z to face the Panda's +x; it starts with the elbow "
+            "forward of the post); the two are driven in joint space. Only "
+            "--task paper, without --sensitivity or --view (default: "
+            "%(default)s)"
+        ),
+    )
+    parser.add_argument(
         "--sensitivity",
         action="store_true",
         help=(
@@ -390,6 +409,17 @@ def _check_experiment(
     parser: argparse.ArgumentParser, args: argparse.Namespace
 ) -> None:
     """Everything the run will need, checked before it starts."""
+    if args.robot != "jaco3":
+        for wanted, flag in (
+            (args.task != "paper", f"--task {args.task}"),
+            (args.sensitivity, "--sensitivity"),
+            (args.view, "--view"),
+        ):
+            if wanted:
+                parser.error(
+                    f"--robot {args.robot} runs --task paper only, without "
+                    f"--sensitivity or --view; {flag} is jaco3's (drop --robot)"
+                )
     if args.seed + args.participants * args.trials - 1 > MAX_SEED:
         parser.error(
             f"--seed {args.seed} with --participants {args.participants} and "

@@ -54,6 +54,16 @@ MISTAKES = {
     "no trials": (["experiment", "--trials", "0"], "--trials"),
     "unknown condition": (["experiment", "--condition", "fly"], "'fly'"),
     "unknown operator": (["experiment", "--operator", "tired"], "'tired'"),
+    "unknown robot": (["experiment", "--robot", "ur5"], "'ur5'"),
+    "robot without its task": (
+        ["experiment", "--robot", "panda", "--task", "singularities"],
+        "--task singularities",
+    ),
+    "robot with sensitivity": (
+        ["experiment", "--robot", "jaco6", "--sensitivity"],
+        "--sensitivity",
+    ),
+    "robot with view": (["experiment", "--robot", "panda", "--view"], "--view"),
     "unknown option": (["experiment", "--trails", "3"], "--trails"),
     "no command": ([], "COMMAND"),
     "unknown command": (["simulate"], "'simulate'"),

@@ -19,6 +19,32 @@ end-effector velocity sent to the robot, shape (3,) [m/s]:
   damper band (0 at the detection distance, 1 at the safety distance), spring
   ``k`` [m/s] and damping ``c`` (dimensionless). It pushes only after the robot
   is inside the band, and nothing bounds the result.
+
+**An arm driven in joint space** (``jaco6``, ``panda``: more joints than the 3
+of the point's velocity) has its rows over the joint velocity,
+:math:`g_i^T \dot q \ge h_i`, and :func:`joint_command` returns
+:math:`\dot q` (nv,) [rad/s]. The conditions are the same rules written
+there, with :math:`J` the point's Jacobian (3, nv) and :math:`\dot q_0 = J^+
+v_u` the least joint speed giving :math:`v_u` (what the controller sends when
+no row is detected):
+
+* ``slide``, ``slide-damper``: the controller's answer
+  (:func:`~qpslide.joint_sliding.solve_joint`): :math:`v_m = J \dot q` the
+  reachable velocity closest to :math:`v_u`, then the least joint speed among
+  the joint velocities giving it;
+* ``stop``: zero when no joint velocity within the rows gives :math:`v_u`
+  (``slide``'s :math:`v_m \ne v_u`), else ``slide``'s (which then gives
+  :math:`v_u`). The arm stops only when the command itself cannot be followed,
+  not when one joint motion for it would break a row and another would not;
+  with :math:`J` square and invertible this is the rule above;
+* ``sequential``: :math:`\dot q_0` projected on the rows one after another
+  (Fig. 3 in joint space, the Euclidean metric of :math:`\dot q`);
+* ``potential-field``: :math:`\dot q = \dot q_0 + \sum_i g_i\, p_i /
+  \|g_i\|^2`, :math:`p_i = k\, s_i - c\, s_i \min(0, g_i^T \dot q_0)`,
+  on the contact rows (the singular-value row, like the elbow's, is left out):
+  the least joint speed that moves row ``i``'s value (a contact point's normal
+  speed [m/s]) by :math:`p_i`, the same spring and damper measured on the
+  row's own value.
 """
 
 from __future__ import annotations
@@ -35,6 +61,11 @@ DAMPER_ROWS = ("slide-damper", "potential-field")
 #: Spring [m/s] and damping (dimensionless) of the potential field.
 FIELD_SPRING = 0.15
 FIELD_DAMPING = 1.0
+#: ``stop`` in joint space: ``v_u`` counts as followed when ``|v_m - v_u|`` is
+#: below this [m/s] (the exact answer's rounding is about 1e-15 m/s).
+STOP_TOLERANCE = 1e-9
+#: Labels of the rows a potential field leaves alone (internal limitations).
+NOT_CONTACT = ("joint", "elbow", "singular value")
 
 
 def command(
@@ -70,4 +101,51 @@ def command(
         toward = np.minimum(0.0, A @ v_u)
         push = FIELD_SPRING * depth - FIELD_DAMPING * depth * toward
         return v_u + A.T @ push
+    raise ValueError(condition)  # unreachable: validated by the runner
+
+
+def joint_command(
+    condition: str,
+    problem: HalfSpaces,
+    jacobian: np.ndarray,
+    v_u: np.ndarray,
+    damper_gain: float,
+) -> np.ndarray:
+    r"""The joint velocity sent to an arm driven in joint space (module docstring).
+
+    Args:
+        condition: One of :data:`CONDITIONS`.
+        problem: The tick's rows over :math:`\dot q`, ``n = nv`` (paper offsets,
+            or damper offsets for :data:`DAMPER_ROWS`).
+        jacobian: :math:`J`, the end-effector point's Jacobian, shape (3, nv)
+            [m/rad].
+        v_u: The operator's command, shape (3,) [m/s].
+        damper_gain: The damper's :math:`\xi` [m/s] (potential field depth).
+
+    Returns:
+        :math:`\dot q`, shape (nv,) [rad/s].
+    """
+    from qpslide.joint_problem import JointProblem  # with the joint-space arms
+    from qpslide.joint_sliding import solve_joint
+
+    J = np.asarray(jacobian)
+    if condition in ("slide", "slide-damper", "stop"):
+        qdot = solve_joint(
+            JointProblem(J, problem, v_u), on_infeasible="least_violation"
+        ).qdot
+        if condition == "stop" and np.linalg.norm(J @ qdot - v_u) > STOP_TOLERANCE:
+            return np.zeros(J.shape[1])
+        return qdot
+    qdot0 = np.linalg.pinv(J) @ v_u
+    if problem.m == 0:
+        return qdot0
+    if condition == "sequential":
+        return sequential_rule(problem.unit_normals, problem.unit_offsets, qdot0)
+    if condition == "potential-field":
+        G = problem.normals
+        contact = np.array([not lab.startswith(NOT_CONTACT) for lab in problem.labels])
+        depth = np.maximum(0.0, 1.0 + problem.offsets / damper_gain) * contact
+        toward = np.minimum(0.0, G @ qdot0)
+        push = FIELD_SPRING * depth - FIELD_DAMPING * depth * toward
+        return qdot0 + G.T @ (push / problem.norms**2)
     raise ValueError(condition)  # unreachable: validated by the runner

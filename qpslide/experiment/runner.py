@@ -11,17 +11,26 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from qpslide.errors import InvalidInputError
 from qpslide.experiment.conditions import CONDITIONS
 from qpslide.experiment.participants import Scaling, draw_participants, session_order
 from qpslide.experiment.stats import compare, mean_ci
 from qpslide.experiment.task import Task, default_task
 from qpslide.experiment.trial import TIME_OUT, TrialResult, make_controllers, run_trial
-from qpslide.robots import jaco3
+from qpslide.robot import Robot
+from qpslide.robots import jaco3, jaco6, panda
+
+#: The factory of each robot of :data:`~qpslide.experiment.task.ROBOTS`.
+ROBOT_FACTORIES: dict[str, Callable[[], Robot]] = {
+    "jaco3": jaco3,
+    "jaco6": jaco6,
+    "panda": panda,
+}
 
 #: The paper's Section VI, for the tables: mean times [s] and errors.
 PAPER = {
@@ -47,6 +56,7 @@ def run_experiment(
     progress: bool = True,
     task: Task | None = None,
     time_out: float = TIME_OUT,
+    robot: str | None = None,
 ) -> tuple[list[TrialResult], dict[str, np.ndarray]]:
     """All trials, and one recorded end-effector path per condition.
 
@@ -59,16 +69,29 @@ def run_experiment(
         escape: Escape habit of every participant, or ``"mixed"``.
         scaling: Multipliers of the participants' distributions (default none).
         progress: A progress bar on stderr.
-        task: The scene and way points (default: :func:`default_task`).
+        task: The scene and way points (default: :func:`default_task` placed
+            for ``robot``); its ``robot`` names the arm that runs it.
         time_out: Trial length limit [s] (shorter only for quick checks).
+        robot: One of :data:`~qpslide.experiment.task.ROBOTS` (default
+            ``task.robot``, else ``"jaco3"``).
 
     Returns:
         ``(results, paths)``: the trials in order, and for each condition the path
         of participant 0's first full-attention (else first) trial, shape (T, 3) [m].
+
+    Raises:
+        InvalidInputError: An unknown ``robot``, or a ``task`` placed for
+            another robot.
     """
-    robot = jaco3()
-    task = default_task() if task is None else task
-    controllers = make_controllers(robot, task)
+    task = default_task(robot or "jaco3") if task is None else task
+    if robot is not None and robot != task.robot:
+        raise InvalidInputError(
+            "robot",
+            f"the task is placed for {task.robot!r}, not {robot!r}: pass "
+            f"default_task({robot!r})",
+        )
+    arm = ROBOT_FACTORIES[task.robot]()
+    controllers = make_controllers(arm, task)
     people = draw_participants(participants, seed, escape, scaling or Scaling())
     results, paths = [], {}
     total = trials * len(operators) * len(conditions) * participants
@@ -81,7 +104,7 @@ def run_experiment(
                 for session, condition in enumerate(order):
                     record = condition not in paths
                     result, path = run_trial(
-                        robot,
+                        arm,
                         task,
                         controllers,
                         condition,

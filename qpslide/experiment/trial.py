@@ -9,7 +9,13 @@ The loop, every tick of ``dt`` seconds:
    paper-activation rows of the arm's state, built the same way in every
    condition, so that no escape depends on which condition is running;
 3. the condition turns ``v_u`` into the velocity ``v_m`` sent to the robot
-   (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``;
+   (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``. An arm with
+   more joints (``jaco6``, ``panda``: the controller works in joint space) has
+   its rows over ``qdot``: the condition returns ``qdot`` itself
+   (:func:`~qpslide.experiment.conditions.joint_command`), ``v_m = J qdot``;
+   the operator perceives each row ``g^T qdot >= h`` as the end-effector row
+   ``(J^+)^T g`` (how a hand motion through the least joint speed moves it),
+   and the rows that "shaped" a tick are those ``J^+ v_u`` breaks;
 4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
    (a clamp counts as a protected violation: a baseline may drive a joint
    there); a configuration where ``J`` is singular faults the robot and ends the
@@ -30,9 +36,15 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from qpslide.controller import SingularJacobianError, SlidingController
-from qpslide.experiment.conditions import CONDITIONS, DAMPER_ROWS, command
+from qpslide.experiment.conditions import (
+    CONDITIONS,
+    DAMPER_ROWS,
+    command,
+    joint_command,
+)
 from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
+from qpslide.halfspaces import HalfSpaces
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
 
@@ -42,6 +54,13 @@ DT = 0.02
 TIME_OUT = 150.0
 #: Penetrations shallower than this count as numerical contact, not violation [m].
 PENETRATION_TOL = 1e-3
+#: Joint-space rows whose end-effector view ``(J^+)^T g`` is shorter than this
+#: are not perceived (a hand motion does not move them) [1].
+PERCEIVED_NORM = 1e-9
+#: How the joint-space controllers choose among the joint velocities giving
+#: ``v_m``: no pull toward a posture, so the arm keeps the start's (the Panda's
+#: home elbow stands where the placed post is).
+SECONDARY = "least speed"
 
 
 @dataclass
@@ -92,8 +111,14 @@ class TrialResult:
 
 
 def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
-    """One controller per activation mode, shared by the trials."""
-    common = {"ignore": task.ignore}
+    """One controller per activation mode, shared by the trials.
+
+    Arms other than a 3-joint one are driven in joint space, their joint
+    velocities chosen by :data:`SECONDARY`.
+    """
+    common: dict = {"ignore": task.ignore}
+    if robot.nv != 3:
+        common["secondary"] = SECONDARY
     return {
         "paper": SlidingController(robot, task.protected, activation="paper", **common),
         "damper": SlidingController(
@@ -125,7 +150,7 @@ def run_trial(
     """Run one trial; returns its metrics and (if ``record``) the EE path (T, 3).
 
     Args:
-        robot: The arm (``jaco3``).
+        robot: The arm (``jaco3``, ``jaco6`` or ``panda``: ``task.robot``).
         task: The scene and way points.
         controllers: From :func:`make_controllers`.
         condition: One of :data:`~qpslide.experiment.conditions.CONDITIONS`.
@@ -173,6 +198,20 @@ def run_trial(
             m.completion = t
             break
         _, problem = controller.build(tick)
+        if tick.joint_space:
+            J = tick.jacobian
+            J_plus = np.linalg.pinv(J)
+
+            def percept(q=q, problem=problem, J_plus=J_plus) -> Percept:  # type: ignore[no-untyped-def]
+                rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
+                return _percept(_hand_rows(rows, J_plus))
+
+            v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
+            qdot = joint_command(condition, problem, J, v_u, gain)
+            m.observe(tick, state, task, v_u, J @ qdot, problem, dt, J_plus @ v_u)
+            q, clamped = _integrate_clamped(robot, q, qdot, dt)
+            m.clamps += clamped
+            continue
 
         def percept(q=q, problem=problem) -> Percept:  # type: ignore[no-untyped-def]
             rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
@@ -203,6 +242,21 @@ def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
     return Percept(problem.unit_normals, visible, problem.unit_offsets)
 
 
+def _hand_rows(rows: HalfSpaces, J_plus: np.ndarray) -> HalfSpaces:
+    r"""Joint-space rows :math:`g^T \dot q \ge h` seen from the hand.
+
+    Row ``i`` becomes :math:`a_i^T v \ge h_i`, :math:`a_i = (J^+)^T g_i`: how
+    an end-effector velocity ``v`` [m/s], made by the least joint speed
+    :math:`\dot q = J^+ v`, moves it. Rows a hand motion does not move
+    (:math:`|a_i|` < :data:`PERCEIVED_NORM`) are left out.
+    """
+    if rows.m == 0:
+        return HalfSpaces.empty(3)
+    A = rows.normals @ J_plus
+    keep = np.flatnonzero(np.linalg.norm(A, axis=1) >= PERCEIVED_NORM)
+    return HalfSpaces(A[keep], rows.offsets[keep], [rows.labels[i] for i in keep], n=3)
+
+
 def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
     angles = robot.angles(robot.integrate(q, qdot, dt))
     clipped = np.clip(angles, robot.lower, robot.upper)
@@ -230,7 +284,8 @@ class _Metrics:
         self.ticks = 0
         self.active: dict[str, int] = {}
 
-    def observe(self, tick, state, task, v_u, v_m, problem, dt) -> None:  # type: ignore[no-untyped-def]
+    def observe(self, tick, state, task, v_u, v_m, problem, dt, probe=None) -> None:  # type: ignore[no-untyped-def]
+        """One tick; ``probe`` is what the rows test (default ``v_u``)."""
         self.ticks += 1
         protected = [
             p.distance
@@ -260,7 +315,7 @@ class _Metrics:
         speed = float(np.linalg.norm(v_u))
         if speed > 1e-9:
             self.max_ratio = max(self.max_ratio, float(np.linalg.norm(v_m)) / speed)
-        shaped = problem.slack(v_u) < -1e-12
+        shaped = problem.slack(v_u if probe is None else probe) < -1e-12
         for label in {_kind(problem.labels[i]) for i in np.flatnonzero(shaped)}:
             self.active[label] = self.active.get(label, 0) + 1
 
