@@ -31,7 +31,9 @@ no row is detected):
 * ``slide``, ``slide-damper``: the controller's answer
   (:func:`~qpslide.joint_sliding.solve_joint`): :math:`v_m = J \dot q` the
   reachable velocity closest to :math:`v_u`, then the least joint speed among
-  the joint velocities giving it;
+  the joint velocities giving it. When :math:`\dot q_0` breaks no row it is
+  that answer exactly (level 1 then gives :math:`v_u`, and level 2's
+  unconstrained minimiser is feasible), and no solve is run;
 * ``stop``: zero when no joint velocity within the rows gives :math:`v_u`
   (``slide``'s :math:`v_m \ne v_u`), else ``slide``'s (which then gives
   :math:`v_u`). The arm stops only when the command itself cannot be followed,
@@ -110,6 +112,7 @@ def joint_command(
     jacobian: np.ndarray,
     v_u: np.ndarray,
     damper_gain: float,
+    jacobian_pinv: np.ndarray | None = None,
 ) -> np.ndarray:
     r"""The joint velocity sent to an arm driven in joint space (module docstring).
 
@@ -121,6 +124,7 @@ def joint_command(
             [m/rad].
         v_u: The operator's command, shape (3,) [m/s].
         damper_gain: The damper's :math:`\xi` [m/s] (potential field depth).
+        jacobian_pinv: :math:`J^+`, shape (nv, 3), if already computed.
 
     Returns:
         :math:`\dot q`, shape (nv,) [rad/s].
@@ -129,16 +133,19 @@ def joint_command(
     from qpslide.joint_sliding import solve_joint
 
     J = np.asarray(jacobian)
+    J_plus = np.linalg.pinv(J) if jacobian_pinv is None else jacobian_pinv
+    qdot0 = J_plus @ v_u
+    if problem.m == 0:
+        return qdot0
     if condition in ("slide", "slide-damper", "stop"):
+        if (problem.slack(qdot0) >= 0.0).all():
+            return qdot0  # the lexicographic answer: v_u, the least joint speed
         qdot = solve_joint(
             JointProblem(J, problem, v_u), on_infeasible="least_violation"
         ).qdot
         if condition == "stop" and np.linalg.norm(J @ qdot - v_u) > STOP_TOLERANCE:
             return np.zeros(J.shape[1])
         return qdot
-    qdot0 = np.linalg.pinv(J) @ v_u
-    if problem.m == 0:
-        return qdot0
     if condition == "sequential":
         return sequential_rule(problem.unit_normals, problem.unit_offsets, qdot0)
     if condition == "potential-field":

@@ -39,6 +39,16 @@ panda    R = R_z(+π/2) (jaco3's front,    PANDA_START_ANGLES: the hand at the
          t = 0                            the elbow 6.7 cm in front of the post
 =======  ===============================  ===================================
 
+jaco6's wrist self pairs ``link_3/link_5`` and ``link_4/link_6`` (chosen by
+:mod:`qpslide.self_collision`) are 4.3 and 4.9 cm apart at every joint-5 angle
+in [1.5, 4.8] rad: always inside the 5 cm detection distance, so with the
+paper's activation they would forbid half the wrist's motions at every tick
+(measured: all three slide trials tried timed out at W4). The experiment drops
+them (:data:`DROPPED_SELF_PAIRS`) and narrows joint 5 to [1.2, 5.1] rad
+(:data:`JOINT_RANGES`, rows like the joint limits'), within which they cannot
+meet (swept over joints 4-6: 3.3 and 3.8 cm at least; a test checks it); they
+meet only with the hand folded back, joint 5 near its URDF limits (0.52, 5.76).
+
 The Panda does not start at its home: there its elbow (links 3-4, behind the
 shoulder) is where the placed post stands. Its start keeps the elbow forward of
 the post (6.7 cm: outside the 5 cm detection), the hand tilted 0.3 rad from
@@ -79,6 +89,17 @@ START_ANGLES: dict[str, tuple[float, ...]] = {
     "jaco3": (0.0, math.pi, 0.5 * math.pi),
     "jaco6": (0.0, math.pi, 0.5 * math.pi, 0.0, math.pi, 0.0),
     "panda": PANDA_START_ANGLES,
+}
+#: Self pairs the experiment leaves out, replaced by :data:`JOINT_RANGES`.
+DROPPED_SELF_PAIRS: dict[str, tuple[tuple[str, str], ...]] = {
+    "jaco6": (
+        ("j2s6s200_link_3", "j2s6s200_link_5"),
+        ("j2s6s200_link_4", "j2s6s200_link_6"),
+    ),
+}
+#: Narrower joint ranges (joint index from 0, lower, upper [rad]) per robot.
+JOINT_RANGES: dict[str, tuple[tuple[int, float, float], ...]] = {
+    "jaco6": ((4, 1.2, 5.1),),
 }
 #: Proximity pairs each robot's controller skips (its base on the table).
 IGNORE: dict[str, tuple[tuple[str, str], ...]] = {
@@ -185,6 +206,10 @@ class Task:
         robot: The :mod:`qpslide.robots` factory the task is placed for, one of
             :data:`ROBOTS`.
         placement: How the jaco3 task was moved into that robot's base frame.
+        dropped_self_pairs: Self pairs of ``robot.self_collision_pairs`` the
+            controllers leave out (:data:`DROPPED_SELF_PAIRS`).
+        joint_ranges: ``(k, lower, upper)`` [rad]: joint ``k`` (from 0) kept
+            in that range, as by a joint limit (:data:`JOINT_RANGES`).
     """
 
     protected: Scene
@@ -194,6 +219,8 @@ class Task:
     ignore: tuple[tuple[str, str], ...]
     robot: str = "jaco3"
     placement: Placement = field(default_factory=Placement)
+    dropped_self_pairs: tuple[tuple[str, str], ...] = ()
+    joint_ranges: tuple[tuple[int, float, float], ...] = ()
 
     def placed(self, robot: str) -> Task:
         """This (jaco3) task placed for ``robot`` (:data:`PLACEMENTS`).
@@ -211,6 +238,8 @@ class Task:
             IGNORE[robot],
             robot,
             where,
+            DROPPED_SELF_PAIRS.get(robot, ()),
+            JOINT_RANGES.get(robot, ()),
         )
 
 

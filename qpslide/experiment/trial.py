@@ -45,6 +45,7 @@ from qpslide.experiment.conditions import (
 from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
 from qpslide.halfspaces import HalfSpaces
+from qpslide.limitations.joint_limits import JointLimits
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
 
@@ -114,11 +115,32 @@ def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
     """One controller per activation mode, shared by the trials.
 
     Arms other than a 3-joint one are driven in joint space, their joint
-    velocities chosen by :data:`SECONDARY`.
+    velocities chosen by :data:`SECONDARY`; the task's ``dropped_self_pairs``
+    are left out and its ``joint_ranges`` added as joint limits (same
+    activation as the controller's own).
     """
     common: dict = {"ignore": task.ignore}
     if robot.nv != 3:
         common["secondary"] = SECONDARY
+    if task.dropped_self_pairs:
+        drop = set(task.dropped_self_pairs)
+        common["self_pairs"] = tuple(
+            p
+            for p in robot.self_collision_pairs
+            if p not in drop and p[::-1] not in drop
+        )
+    if task.joint_ranges:
+        limits = next(
+            lim
+            for lim in SlidingController(robot, task.protected).limitations
+            if isinstance(lim, JointLimits)
+        )
+        ranges = _Ranges(robot.lower.copy(), robot.upper.copy(), robot.nv)
+        for k, lo, hi in task.joint_ranges:
+            ranges.lower[k], ranges.upper[k] = lo, hi
+        common["extra"] = [
+            JointLimits(ranges, limits.activation, [k for k, _, _ in task.joint_ranges])  # type: ignore[arg-type]
+        ]
     return {
         "paper": SlidingController(robot, task.protected, activation="paper", **common),
         "damper": SlidingController(
@@ -207,7 +229,7 @@ def run_trial(
                 return _percept(_hand_rows(rows, J_plus))
 
             v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
-            qdot = joint_command(condition, problem, J, v_u, gain)
+            qdot = joint_command(condition, problem, J, v_u, gain, J_plus)
             m.observe(tick, state, task, v_u, J @ qdot, problem, dt, J_plus @ v_u)
             q, clamped = _integrate_clamped(robot, q, qdot, dt)
             m.clamps += clamped
@@ -240,6 +262,15 @@ def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
         [lab.startswith(("obstacle ", "zone ")) for lab in problem.labels]
     )
     return Percept(problem.unit_normals, visible, problem.unit_offsets)
+
+
+@dataclass(frozen=True)
+class _Ranges:
+    """What :class:`~qpslide.limitations.joint_limits.JointLimits` reads of a robot."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    nv: int
 
 
 def _hand_rows(rows: HalfSpaces, J_plus: np.ndarray) -> HalfSpaces:
