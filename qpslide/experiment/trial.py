@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from qpslide.controller import SingularJacobianError, SlidingController
+from qpslide.errors import SolverFailedError
 from qpslide.experiment.conditions import (
     CONDITIONS,
     DAMPER_ROWS,
@@ -75,6 +76,9 @@ class TrialResult:
     participant, condition and attention. ``time_s`` is the completion time, or
     the time-out when not completed (``timed_out``). ``error_score_unstressed``
     is the same trial's error score had ``omit_while_stuck`` been 0.
+    ``solver_failures`` counts the ticks of a joint-space arm where the joint
+    solver gave no certified answer: the arm was held still (zero joint
+    velocity) for that tick.
     """
 
     condition: str
@@ -105,6 +109,7 @@ class TrialResult:
     waypoints_crossed: int
     faulted: bool
     active_share: dict[str, float]
+    solver_failures: int = 0
 
     def as_json(self) -> dict:
         """The dict written to ``--json``."""
@@ -229,7 +234,11 @@ def run_trial(
                 return _percept(_hand_rows(rows, J_plus))
 
             v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
-            qdot = joint_command(condition, problem, J, v_u, gain, J_plus)
+            try:
+                qdot = joint_command(condition, problem, J, v_u, gain, J_plus)
+            except SolverFailedError:  # no certified answer: hold still
+                qdot = np.zeros(robot.nv)
+                m.solver_failures += 1
             m.observe(tick, state, task, v_u, J @ qdot, problem, dt, J_plus @ v_u)
             q, clamped = _integrate_clamped(robot, q, qdot, dt)
             m.clamps += clamped
@@ -314,6 +323,7 @@ class _Metrics:
         self.max_ratio = 0.0
         self.ticks = 0
         self.active: dict[str, int] = {}
+        self.solver_failures = 0
 
     def observe(self, tick, state, task, v_u, v_m, problem, dt, probe=None) -> None:  # type: ignore[no-untyped-def]
         """One tick; ``probe`` is what the rows test (default ``v_u``)."""
@@ -385,6 +395,7 @@ class _Metrics:
             active_share={
                 k: v / max(self.ticks, 1) for k, v in sorted(self.active.items())
             },
+            solver_failures=self.solver_failures,
             **who,
         )
 
