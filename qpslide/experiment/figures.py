@@ -124,9 +124,11 @@ def top_view(task: Task, paths: Mapping[str, np.ndarray]) -> Figure:
     fig = Figure(figsize=(6, 6))
     ax = fig.add_subplot()
     taken = [np.zeros(2)]  # where labels would collide: base, names, cylinders
+    footprints = []  # the obstacles' outlines, 5 cm around, inside the axes
     for item in task.protected.obstacles:
         hull = _footprint(item)
         if hull is not None:
+            footprints += [hull - 0.05, hull + 0.05]
             ax.add_patch(Polygon(hull, closed=True, color="0.75", label=None))
             at = np.array([hull[:, 0].mean(), hull[:, 1].max() - 0.01])
             ax.annotate(item.name, at, ha="center", va="top", fontsize=8)
@@ -160,8 +162,9 @@ def top_view(task: Task, paths: Mapping[str, np.ndarray]) -> Figure:
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_xlim(min(-0.7, w[:, 0].min() - 0.1), max(0.7, w[:, 0].max() + 0.1))
-    ax.set_ylim(min(-0.95, w[:, 1].min() - 0.1), max(0.35, w[:, 1].max() + 0.1))
+    seen = np.vstack([w[:, :2] - 0.1, w[:, :2] + 0.1, *footprints])
+    ax.set_xlim(min(-0.7, seen[:, 0].min()), max(0.7, seen[:, 0].max()))
+    ax.set_ylim(min(-0.95, seen[:, 1].min()), max(0.35, seen[:, 1].max()))
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title("top view: protected (grey), unprotected cylinders (black)")
     fig.tight_layout()
