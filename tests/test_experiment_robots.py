@@ -233,3 +233,20 @@ def test_jaco6s_controllers_keep_joint_5_in_its_range(controllers, arm):
     _, problem = controller.build(tick)
     row = problem.labels.index(f"joint {k + 1} lower limit")
     assert problem.normals[row] @ -np.eye(robot.nv)[k] < 0  # no lower
+
+
+def test_the_robot_flag_is_parsed_and_defaults_to_jaco3():
+    parser = cli.build_parser()
+    assert parser.parse_args(["experiment"]).robot == "jaco3"
+    assert parser.parse_args(["experiment", "--robot", "panda"]).robot == "panda"
+
+
+def test_the_top_view_shows_the_whole_placed_scene():
+    from qpslide.experiment import figures
+
+    task = default_task("panda")
+    ax = figures.top_view(task, {}).axes[0]
+    wall = figures._footprint(task.protected["wall"])
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    assert x0 <= wall[:, 0].min() and wall[:, 0].max() <= x1
+    assert y0 <= wall[:, 1].min() and wall[:, 1].max() <= y1
