@@ -283,17 +283,17 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         "experiment",
         help="the paper's user study, simulated (the main job)",
         description=(
-            "Run the paper's experiment (Section VI) simulated on the 3-DOF JACO (or,\n"
-            "with --robot, the 6-joint JACO or the 7-joint Panda) and its task\n"
-            "scene: simulated participants, each with its own drawn\n"
-            "parameters, bring the end-effector through four way points with full\n"
+            "Run the paper's experiment (Section VI) simulated on the 3-DOF JACO\n"
+            "(--robot: or the 6-joint JACO, or the 7-joint Panda) and its task\n"
+            "scene: simulated participants, each with its own drawn parameters,\n"
+            "bring the end-effector through four way points with full\n"
             "and divided attention under each condition (stop, slide,\n"
             "slide-damper, sequential, potential-field), in a counterbalanced\n"
             "order. Prints the table of times, collisions, errors and clearances\n"
             "with 95% bootstrap intervals and each condition against slide, paired\n"
             "by participant; writes the figures to --out and, with --json, every\n"
             "trial's metrics and its participant's parameters. The defaults take\n"
-            "about three minutes of CPU on jaco3. These are results of a stated\n"
+            "about two minutes of CPU on jaco3. These are results of a stated\n"
             "operator model, not of people."
         ),
         formatter_class=_Formatter,
@@ -353,11 +353,13 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         default="jaco3",
         help=(
             "the arm: jaco3 (the paper's 3 joints), jaco6 (the full JACO, in "
-            "jaco3's base frame, the scene as is) or panda (the scene turned by "
-            "+90 deg about z to face the Panda's +x; it starts with the elbow "
-            "forward of the post); the two are driven in joint space. Only "
-            "--task paper, without --sensitivity or --view (default: "
-            "%(default)s)"
+            "jaco3's base frame, the scene as is; two wrist self pairs that are "
+            "always within detection replaced by a joint-5 range) or panda (the "
+            "scene turned by +90 deg about z to face the Panda's +x; it starts "
+            "with the elbow forward of the post); both driven in joint space, "
+            "the least joint speed among the joint velocities giving the "
+            "sliding velocity. Only --task paper, without --sensitivity or "
+            "--view (default: %(default)s)"
         ),
     )
     parser.add_argument(
