@@ -23,10 +23,14 @@ All in ``jaco3``'s base frame (z up, the robot faces -y at home), metres.
 **Other robots** (``qpslide experiment --robot jaco6|panda``, :data:`ROBOTS`).
 The same scene is placed in each robot's base frame by one rigid motion of the
 whole task (:class:`Placement`, :data:`PLACEMENTS`): every obstacle, zone,
-cylinder and way point moved together, so the structure above is kept (the
-slide on the block top, along the block/table edge, the post behind the elbow,
-the reach along the wall); nothing is moved on its own and no way point needed
-adapting (each is reachable within the joint limits, checked by a test):
+cylinder and way point moved together, so the layout above is kept (the
+block top, the block/table edge, the post behind the elbow, the reach along the
+wall); nothing is moved on its own and no way point needed adapting (each is
+reachable within the joint limits, checked by a test). What shapes the runs is
+measured, as for jaco3 (``active_share``; 13 participants, seed 0, ``slide``):
+on jaco6 the block (every trial, 24 % of the ticks), the table, the wall and
+the joint-5 range, but the post almost never (1 trial of 26): its wrist brings
+the hand to W3 without the elbow reaching back to the post.
 
 =======  ===============================  ===================================
 robot    placement (x_robot = R x + t)    start angles [rad]
