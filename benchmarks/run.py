@@ -35,6 +35,10 @@ Sections:
 2b. Native floor: the tick's Pinocchio and coal calls alone, recorded from
    ``step()`` and replayed from Python in a loop (``native_floor.py``), beside
    ``step()``.
+2c. The tick of each robot (jaco3, jaco6, ur5, panda) at 0, 10 and 100
+   obstacles, each in an obstacle field built around it
+   (``robot_ticks.py``): CPU time per ``step()``, and each robot's median
+   over jaco3's at the same count.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
 
 Ratios are measured in one run, side by side, the routes (and the tick's
@@ -68,6 +72,7 @@ from qpslide.sliding import FEAS_RTOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import native_floor  # beside this script
+import robot_ticks
 from fused_tick import FusedTick
 
 SIZES = (1, 3, 6, 12, 30)
@@ -1030,6 +1035,7 @@ def report(results: dict[str, Any]) -> str:
             f"{b['coal_calls_per_tick']:.1f} | {cell(b['step'])} | "
             f"{'-' if ratio is None else f'{ratio:.1f}'} |"
         )
+    lines += ["", *robot_ticks.report_lines(results.get("robot_ticks") or {})]
     lines += ["", "## 3. Batch (`qpslide.batch.slide_batch`)", ""]
     batch = results["batch"]
     if batch.get("status") != "ok":
@@ -1212,6 +1218,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if robot is not None
         else None
     ) or {}
+    robot_tick = (
+        _section(
+            "robot ticks",
+            failures,
+            skipped,
+            lambda: robot_ticks.bench_robot_ticks(
+                ticks, 2 if quick else 5, args.seed, failures.add, stats
+            ),
+        )
+        or {}
+    )
     batch = _section(
         "batch",
         failures,
@@ -1235,6 +1252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "solvers": {"random": random_section, "recorded": recorded},
         "tick": tick,
         "native_floor": floor,
+        "robot_ticks": robot_tick,
         "batch": batch,
         "failures": failures.items,
         "skipped": skipped,

@@ -70,6 +70,7 @@ def test_json_shape(results):
         "solvers",
         "tick",
         "native_floor",
+        "robot_ticks",
         "batch",
         "targets",
     }
@@ -199,3 +200,47 @@ def test_the_yardstick_computes_the_step_q_dot(bench):
     ):
         with pytest.raises(ValueError):
             bench.FusedTick(other)
+
+
+ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
+
+
+@pytest.fixture(scope="module")
+def fields(bench):
+    from qpslide import robots
+
+    made = {name: getattr(robots, name)() for name in ROBOTS}
+    return {
+        name: (robot, *bench.robot_ticks.scenes(robot, 0))
+        for name, robot in made.items()
+    }
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_each_obstacle_field_is_placed_around_its_robot(bench, fields, name):
+    from qpslide.scene import DETECTION_DISTANCE
+
+    rt = bench.robot_ticks
+    robot, by_count, radius = fields[name]
+    assert [len(by_count[k].obstacles) for k in rt.COUNTS] == list(rt.COUNTS)
+    everything = by_count[max(rt.COUNTS)].obstacles
+    assert [o.name for o in by_count[10].obstacles] == [
+        o.name for o in everything[:10]
+    ]  # nested
+    state = robot.kinematics(robot.home)
+    segments = np.array(state.segments).reshape(-1, 2, 3)
+    radii = np.array([c.radius for c in robot.capsules])
+    wall, near = everything[0], everything[1 : 1 + rt.NEAR]
+    point, out, _ = rt.hand_frame(robot)
+    face = (wall.center - point) @ out - wall.size[0] / 2
+    np.testing.assert_allclose(face, rt.WALL_GAP, atol=1e-12)
+    for sphere in near:
+        gaps = rt._segment_distances(sphere.center, segments) - radii - sphere.radius
+        assert 0.01 < gaps.min() < DETECTION_DISTANCE, (sphere.name, gaps.min())
+    for obstacle in everything[1 + rt.NEAR :]:  # never within reach
+        assert np.linalg.norm(obstacle.center) - obstacle.bounding_radius > radius
+    again, radius_again = rt.scenes(robot, 0)
+    assert radius_again == radius
+    assert [tuple(o.center) for o in again[100].obstacles] == [
+        tuple(o.center) for o in everything
+    ]
