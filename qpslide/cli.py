@@ -457,12 +457,11 @@ def _whole_number(
 # --- the 3-D viewer: `qpslide view` and `qpslide experiment --view` -----------
 
 
-#: ``qpslide view --robot`` names (those of :mod:`qpslide.robots`; the ones with
-#: other than 3 joints are refused at run time: the controller needs 3) and
+#: ``qpslide view --robot`` names (those of :mod:`qpslide.robots`) and
 #: ``--scene`` names (:data:`qpslide.viewer.app.SCENES`). Listed here so that
 #: building the parser imports no Pinocchio (the tests hold them to the modules).
 VIEW_ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
-VIEW_SCENES = ("experiment", "demo", "none")
+VIEW_SCENES = ("experiment", "demo", "wall", "none")
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
@@ -486,9 +485,10 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scene",
         choices=VIEW_SCENES,
-        default="experiment",
-        help="the experiment's task, the README's block, or nothing "
-        "(default: %(default)s)",
+        default=None,
+        help="the experiment's task or the README's block (both around the "
+        "JACO: jaco3, jaco6), a wall in front of the robot's hand, or nothing "
+        "(default: experiment for the JACO arms, wall for the others)",
     )
     parser.add_argument(
         "--port",

@@ -359,11 +359,93 @@ def test_view_offers_the_robots_and_scenes_that_exist():
     assert VIEW_SCENES == tuple(SCENES)
 
 
-def test_view_refuses_an_arm_the_controller_cannot_drive(capsys):
+ARMS = ("jaco6", "ur5", "panda")
+
+
+@pytest.fixture(scope="module")
+def arms():
+    from qpslide import robots
+
+    return {name: getattr(robots, name)() for name in ARMS}
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_view_drives_every_arm(name, capsys, monkeypatch):
+    """``qpslide view --robot <arm>`` serves the page and the controller ticks."""
+    _require_viser()
+    from qpslide.cli import main
+    from qpslide.viewer import app, live
+
+    sessions = []
+    start = live.LiveSession.start
+
+    def recorded_start(self):
+        sessions.append(self)
+        start(self)
+
+    def wait():  # instead of waiting for Ctrl-C: until the loop has ticked
+        deadline = time.monotonic() + 60.0
+        while sessions[0].ticks < 10 and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+    monkeypatch.setattr(live.LiveSession, "start", recorded_start)
+    monkeypatch.setattr(app, "_wait", wait)
+    assert main(["view", "--robot", name, "--port", "0"]) == 0
+    text = capsys.readouterr().out
+    scene = "experiment" if name == "jaco6" else "wall"  # the JACO's own scene
+    assert f"qpslide view: {name} in the {scene!r} scene at http://" in text
+    session = sessions[0]
+    assert session.ticks >= 10 and session.last_step is not None
+    assert session.last_step.qdot.shape == (session.viewer.robot.nv,)
+    assert session.message.content == ""  # no tick was refused
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_live_session_slides_every_arm_along_the_wall(arms, name):
+    """Toward the wall and sideways from the page: the hand stops, then slides."""
+    _require_viser()
+    from qpslide.viewer import LiveSession, Viewer
+    from qpslide.viewer.app import WALL_GAP, wall_in_front
+
+    robot = arms[name]
+    wall = wall_in_front(robot)
+    out, side = wall.rotation[:, 0], wall.rotation[:, 1]
+    with Viewer(robot, qpslide.Scene([wall]), port=0, visuals=False) as viewer:
+        session = LiveSession(viewer)  # damper: stops at the safety distance
+        start = robot.end_effector_position(session.q)
+        session._axis = (out + side) / np.linalg.norm(out + side)  # a drag's way
+        active = set()
+        for _ in range(200):  # 2 s at 0.1 m/s: 0.14 m toward a wall 0.1 m away
+            session.tick()
+            active.update(session.last_step.active)
+        moved = robot.end_effector_position(session.q) - start
+    assert any("wall" in label for label in active), active
+    assert moved @ out < WALL_GAP, moved  # stopped before the wall
+    # and slid along it (0.14 m asked; the UR5's wrist, at its speed limits
+    # against the wall, gives 0.07)
+    assert moved @ side > 0.05, moved
+    assert session.last_step.min_clearance >= 0.01 - 5e-4
+
+
+def test_the_jaco_scenes_are_refused_for_the_other_arms(capsys):
     from qpslide.cli import main
 
-    assert main(["view", "--robot", "ur5", "--port", "0"]) == 1
-    assert "ur5 has 6 joints" in capsys.readouterr().err
+    assert main(["view", "--robot", "panda", "--scene", "demo", "--port", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "laid out around the JACO" in err and "--scene wall" in err
+
+
+def test_the_camera_faces_each_robot_from_its_side():
+    from qpslide.viewer.viewer import camera_pose
+
+    # the JACO (facing -y): where the browser test's region was measured
+    position, look_at = camera_pose([0.0098, -0.5748, 0.6855])
+    np.testing.assert_allclose(position, [1.35, 0.55, 1.15], atol=0.03)
+    np.testing.assert_allclose(look_at, [0.0, -0.35, 0.3], atol=0.01)
+    # an arm facing +x: the same view turned a quarter about z
+    position, look_at = camera_pose([0.31, 0.0, 0.49])
+    np.testing.assert_allclose(position, [-0.55, 1.35, 1.15], atol=1e-12)
+    np.testing.assert_allclose(look_at, [0.35, 0.0, 0.3], atol=1e-12)
 
 
 # --- in a real browser --------------------------------------------------------------

@@ -1,7 +1,9 @@
 """What ``qpslide view`` and ``qpslide experiment --view`` serve.
 
 * :func:`serve_live`: a robot in a named scene (:data:`SCENES`), the controller
-  live at 100 Hz, driven from the page (:class:`~qpslide.viewer.live.LiveSession`).
+  live at 100 Hz, driven from the page (:class:`~qpslide.viewer.live.LiveSession`):
+  any of the ready-made arms (the 6- and 7-joint ones through the joint-space
+  controller, position task).
 * :func:`serve_trial`: one trial of the simulated experiment, replayed in a loop.
 
 Both print the page's address and serve until Ctrl-C (or SIGTERM).
@@ -27,6 +29,14 @@ from qpslide.scene import Scene
 ROBOT_NAMES = ("jaco3", "jaco6", "ur5", "panda")
 
 
+#: The robots whose base frame the JACO's scenes (``experiment``, ``demo``) are
+#: laid out in: the 3- and 6-joint JACO share it (the arm faces -y at home).
+JACO_ROBOTS = ("jaco3", "jaco6")
+#: The ``wall`` scene: its gap in front of the hand's point at home, its
+#: thickness, width and height (standing on z = 0) [m].
+WALL_GAP, WALL_THICKNESS, WALL_WIDTH, WALL_HEIGHT = 0.1, 0.05, 1.2, 1.2
+
+
 @dataclass(frozen=True)
 class ViewScene:
     """A scene to serve: what the controller knows, and what it is shown with."""
@@ -38,16 +48,29 @@ class ViewScene:
     start_angles: np.ndarray | None = None
 
 
-def _experiment() -> ViewScene:
+def _jaco_only(name: str, robot: Robot) -> None:
+    if robot.name not in JACO_ROBOTS:
+        raise InvalidInputError(
+            "scene",
+            f"the {name!r} scene is laid out around the JACO (its base frame, the "
+            f"arm facing -y); for {robot.name} use --scene wall (a wall in front "
+            "of its hand) or --scene none",
+        )
+
+
+def _experiment(robot: Robot) -> ViewScene:
     from qpslide.experiment.task import default_task
 
+    _jaco_only("experiment", robot)
     task = default_task()
+    start = task.start_angles if robot.nv == len(task.start_angles) else None
     return ViewScene(
-        task.protected, task.unprotected, task.waypoints, task.ignore, task.start_angles
+        task.protected, task.unprotected, task.waypoints, task.ignore, start
     )
 
 
-def _demo() -> ViewScene:
+def _demo(robot: Robot) -> ViewScene:
+    _jaco_only("demo", robot)
     scene = Scene(
         [
             Box(center=(0.2, -0.6, 0.25), size=(0.2, 0.3, 0.4), name="block"),
@@ -57,13 +80,45 @@ def _demo() -> ViewScene:
     return ViewScene(scene, ignore=(("j2s6s200_link_base", "*"),))
 
 
-#: The scenes of ``qpslide view --scene``: the experiment's task, the README's
-#: block on a table, or nothing.
-SCENES: dict[str, Callable[[], ViewScene]] = {
+def wall_in_front(robot: Robot) -> Box:
+    """A wall facing the robot's hand, :data:`WALL_GAP` in front of its point.
+
+    The wall stands on z = 0, :data:`WALL_HEIGHT` high and :data:`WALL_WIDTH`
+    wide, its face perpendicular to ``out``, the horizontal direction from
+    the base's z axis to the hand's point at home.
+    """
+    point = robot.kinematics(robot.home).ee_position
+    out = np.array([point[0], point[1], 0.0])
+    out /= np.linalg.norm(out)
+    side = np.cross([0.0, 0.0, 1.0], out)
+    centre = point + out * (WALL_GAP + WALL_THICKNESS / 2)
+    centre[2] = WALL_HEIGHT / 2
+    return Box(
+        center=centre,
+        size=(WALL_THICKNESS, WALL_WIDTH, WALL_HEIGHT),
+        rotation=np.column_stack([out, side, [0.0, 0.0, 1.0]]),
+        name="wall",
+    )
+
+
+#: The scenes of ``qpslide view --scene``, each built for the robot: the
+#: experiment's task and the README's block on a table (both around the JACO),
+#: a wall in front of any robot's hand, or nothing.
+SCENES: dict[str, Callable[[Robot], ViewScene]] = {
     "experiment": _experiment,
     "demo": _demo,
-    "none": lambda: ViewScene(Scene()),
+    "wall": lambda robot: ViewScene(Scene([wall_in_front(robot)])),
+    "none": lambda robot: ViewScene(Scene()),
 }
+
+
+def default_scene(robot_name: str) -> str:
+    """The scene ``qpslide view`` shows without ``--scene``.
+
+    The experiment's task for the JACO arms (:data:`JACO_ROBOTS`), the wall
+    for the others.
+    """
+    return "experiment" if robot_name in JACO_ROBOTS else "wall"
 
 
 def available_robots() -> dict[str, Callable[[], Robot]]:
@@ -73,11 +128,18 @@ def available_robots() -> dict[str, Callable[[], Robot]]:
     return {n: getattr(robots, n) for n in ROBOT_NAMES if hasattr(robots, n)}
 
 
-def serve_live(robot_name: str, scene_name: str, port: int, out: TextIO) -> int:
+def serve_live(robot_name: str, scene_name: str | None, port: int, out: TextIO) -> int:
     """Serve ``robot_name`` in ``scene_name`` with the controller live; block.
 
+    Args:
+        robot_name: One of :func:`available_robots`.
+        scene_name: One of :data:`SCENES`; ``None``: :func:`default_scene`.
+        port: TCP port, 0 for any free one.
+        out: Where the page's address is written.
+
     Raises:
-        InvalidInputError: Unknown robot or scene name.
+        InvalidInputError: Unknown robot or scene name, or a JACO scene asked
+            for another robot.
     """
     from qpslide.viewer.live import LiveSession
     from qpslide.viewer.viewer import Viewer
@@ -87,17 +149,13 @@ def serve_live(robot_name: str, scene_name: str, port: int, out: TextIO) -> int:
         raise InvalidInputError(
             "robot", f"unknown robot {robot_name!r}; available: {', '.join(robots)}"
         )
+    scene_name = default_scene(robot_name) if scene_name is None else scene_name
     if scene_name not in SCENES:
         raise InvalidInputError(
             "scene", f"unknown scene {scene_name!r}; choose {', '.join(SCENES)}"
         )
-    robot, view = robots[robot_name](), SCENES[scene_name]()
-    if robot.nv != 3:
-        raise InvalidInputError(
-            "robot",
-            f"{robot_name} has {robot.nv} joints; the controller drives 3-joint "
-            "arms (it inverts the 3x3 end-effector Jacobian): use --robot jaco3",
-        )
+    robot = robots[robot_name]()
+    view = SCENES[scene_name](robot)
     start = (
         None if view.start_angles is None else robot.configuration(view.start_angles)
     )

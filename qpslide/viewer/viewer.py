@@ -19,7 +19,9 @@ widgets, no internet access needed) showing
   :math:`n` (unit, from the obstacle toward the link) is drawn in red at the
   witness point on the link, and the row's normal :math:`a` (the
   end-effector direction the limitation forbids to go against,
-  :math:`a = (J_P J^{-1})^T n`) in dark red at the end-effector; and the
+  :math:`a = (J_P J^{-1})^T n`) in dark red at the end-effector (for a
+  3-joint arm: in joint space a row :math:`g^T \dot q \ge h` has no
+  end-effector normal, and none is drawn); and the
   minimum clearance and the active labels as text (in the page's panel and
   next to the hand).
 
@@ -55,6 +57,12 @@ from qpslide.robot import EE_FRAME, Robot
 from qpslide.scene import Scene
 from qpslide.viewer import shapes
 
+#: The initial camera's position and the point it looks at, as coordinates
+#: (out, side, up) [m] in the hand's frame at home: ``out`` the horizontal
+#: direction from the base's z axis to the hand's point, ``side = z x out``,
+#: ``up = z``, from the base origin. For the JACO (facing -y) this is the
+#: position (1.35, 0.57, 1.15) looking at (0.01, -0.35, 0.3) in its base frame.
+CAMERA = ((-0.55, 1.35, 1.15), (0.35, 0.0, 0.3))
 #: Velocity arrows are drawn as the displacement in this time [s].
 ARROW_SECONDS = 2.0
 #: Length [m] of the drawn unit normals.
@@ -160,12 +168,15 @@ class Viewer:
         with _silent():  # viser's banner: the address is self.url
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.scene.set_up_direction("+z")
-        camera = self.server.initial_camera
-        camera.position, camera.look_at = (1.35, 0.55, 1.15), (0.0, -0.35, 0.3)
         self._model = robot.model
         self._data = self._model.createData()  # the viewer's own: robot.data stays
         self._ee_frame = self._model.getFrameId(EE_FRAME)
         pin.forwardKinematics(self._model, self._data, robot.home)
+        pin.updateFramePlacement(self._model, self._data, self._ee_frame)
+        camera = self.server.initial_camera
+        camera.position, camera.look_at = camera_pose(
+            self._data.oMf[self._ee_frame].translation
+        )
         self._visual_model = (
             self._load_visual_model() if visuals else pin.GeometryModel()
         )
@@ -452,8 +463,9 @@ class Viewer:
     def _show_step(self, step: ControllerStep | None) -> None:
         hand = self._data.oMf[self._ee_frame].translation.copy()
         active = () if step is None else step.active
-        self._set_arrow("v_user", hand, None if step is None else step.v_user)
-        self._set_arrow("v_sliding", hand, None if step is None else step.velocity)
+        # the linear parts (a pose task's twists: their first 3 components)
+        self._set_arrow("v_user", hand, None if step is None else step.v_user[:3])
+        self._set_arrow("v_sliding", hand, None if step is None else step.velocity[:3])
         witnesses, highlighted = [], set()
         labels = set(active)
         for p in () if step is None else step.proximities:
@@ -465,7 +477,7 @@ class Viewer:
         self._highlight(highlighted)
         normals = [(w, w + NORMAL_LENGTH * n) for w, n, _ in witnesses]
         rows = []
-        if step is not None:
+        if step is not None and not step.joint_space:  # rows over v, not q̇
             problem = step.problem
             for label in active:
                 a = problem.unit_normals[problem.labels.index(label)]
@@ -532,6 +544,23 @@ class Viewer:
 
     def __exit__(self, *_: object) -> None:
         self.close()
+
+
+def camera_pose(hand: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """The initial camera (position, look-at) [m] of :data:`CAMERA` for a hand.
+
+    Args:
+        hand: The hand's point at home, base frame, shape (3,) [m].
+
+    Returns:
+        The camera's position and the point it looks at, base frame, (3,) each.
+    """
+    out = np.array([hand[0], hand[1], 0.0])
+    norm = float(np.linalg.norm(out))
+    out = out / norm if norm > 1e-9 else np.array([0.0, -1.0, 0.0])
+    frame = np.column_stack([out, np.cross([0.0, 0.0, 1.0], out), [0.0, 0.0, 1.0]])
+    position, look_at = (frame @ np.asarray(c, dtype=float) for c in CAMERA)
+    return position, look_at
 
 
 def _triangles(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
