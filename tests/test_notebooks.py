@@ -37,6 +37,7 @@ EXPECTED = (
     "03_joint_limits_and_singularities",
     "04_solver_comparison",
     "05_experiment",
+    "06_any_arm",
 )
 #: Longest a whole notebook may take, kernel start included [s]: a guard against
 #: a notebook that runs away, not a speed target (notebook 05, the slowest, takes
