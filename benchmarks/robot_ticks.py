@@ -184,6 +184,28 @@ def push(robot: qpslide.Robot) -> np.ndarray:
     return SPEED * (out + side) / math.sqrt(2.0)
 
 
+def closed_loop(
+    ctrl: qpslide.SlidingController, v: np.ndarray, ticks: int
+) -> tuple[list[np.ndarray], str]:
+    """The configurations of ``ticks`` ticks from home, each before its step.
+
+    Returns:
+        The configurations at which a tick was computed, and ``""``, or, if a
+        tick raised, those before it and the error (that configuration is
+        left out: the timed ticks are the ones ``step()`` answers).
+    """
+    robot = ctrl.robot
+    q, qs = robot.home, []
+    for _ in range(ticks):
+        try:
+            step = ctrl.step(q, v, DT)
+        except Exception as err:
+            return qs, repr(err)
+        qs.append(q)
+        q = robot.integrate(q, step.qdot, DT)
+    return qs, ""
+
+
 def bench_robot_ticks(
     ticks: int,
     repeats: int,
@@ -204,9 +226,10 @@ def bench_robot_ticks(
 
     Returns:
         Per robot: its workspace radius, per scene the CPU and wall times of
-        ``step()``, rows and proximity records per tick, the ticks on which a
-        near sphere was within detection, and the ratios of its CPU median to
-        jaco3's at the same count (range over the repeats).
+        ``step()``, rows, obstacle and self-pair proximity records per tick,
+        the ticks on which a near sphere was within detection, and the
+        ratios of its CPU median to jaco3's at the same count (range over the
+        repeats).
     """
     setups: dict[str, dict[str, Any]] = {}
     out: dict[str, Any] = {"ticks": ticks, "repeats": repeats, "robots": {}}
@@ -215,22 +238,36 @@ def bench_robot_ticks(
             robot = getattr(robots, name)()
             by_count, radius = scenes(robot, seed)
             v = push(robot)
-            qs, _ = qpslide.SlidingController(robot, by_count[10]).rollout(
-                robot.home, v, DT, ticks
-            )
             ctrls = {
                 k: qpslide.SlidingController(robot, s) for k, s in by_count.items()
             }
         except Exception as err:  # recorded, the other robots still run
             add_failure("robot ticks", name, 1, repr(err)[:200])
             continue
-        setups[name] = {"ctrls": ctrls, "qs": list(qs[:-1]), "v": v}
-        out["robots"][name] = {"nv": robot.nv, "workspace_radius_m": radius}
+        qs, stopped = closed_loop(
+            qpslide.SlidingController(robot, by_count[10]), v, ticks
+        )
+        if stopped:
+            add_failure(
+                "robot ticks",
+                f"{name}, closed loop",
+                1,
+                f"tick {len(qs)} of {ticks}: {stopped}"[:200],
+            )
+        if not qs:
+            continue
+        setups[name] = {"ctrls": ctrls, "qs": qs, "v": v}
+        out["robots"][name] = {
+            "nv": robot.nv,
+            "workspace_radius_m": radius,
+            "loop_ticks": len(qs),
+            "loop_stopped": stopped,
+        }
     cpu = {(n, k): [] for n in setups for k in COUNTS}
     wall_times = {(n, k): [] for n in setups for k in COUNTS}
     per_repeat: dict[tuple[str, int], list[float]] = {key: [] for key in cpu}
     counts: dict[tuple[str, int], dict[str, list[int]]] = {
-        key: {"rows": [], "records": [], "near": []} for key in cpu
+        key: {"rows": [], "records": [], "self": [], "near": []} for key in cpu
     }
     errors = dict.fromkeys(cpu, 0)
     first = dict.fromkeys(cpu, "")
@@ -253,7 +290,12 @@ def bench_robot_ticks(
                     if repeat == 0:
                         tally = counts[name, k]
                         tally["rows"].append(step.problem.m)
-                        tally["records"].append(len(step.proximities))
+                        tally["records"].append(
+                            sum(p.kind != "self" for p in step.proximities)
+                        )
+                        tally["self"].append(
+                            sum(p.kind == "self" for p in step.proximities)
+                        )
                         tally["near"].append(
                             any(p.other.startswith("near") for p in step.proximities)
                         )
@@ -283,6 +325,7 @@ def bench_robot_ticks(
                 "wall": stats(wall_times[key]),
                 "rows_per_tick_mean": _mean(tally["rows"]),
                 "records_per_tick_mean": _mean(tally["records"]),
+                "self_records_per_tick_mean": _mean(tally["self"]),
                 "ticks_with_a_near_sphere": int(sum(tally["near"])),
                 "over_jaco3": [min(ratios), max(ratios)] if ratios else None,
                 "failures": errors[key],
@@ -306,6 +349,11 @@ def _clock_cost(clock: Callable[[], float], n: int = 2000) -> float:
 
 def report_lines(block: dict[str, Any]) -> list[str]:
     """Report section 2c: one row per robot, CPU median (p10-p90) per scene."""
+    stopped = [
+        f"{name}'s loop stopped after {b['loop_ticks']} ticks ({b['loop_stopped']})"
+        for name, b in block.get("robots", {}).items()
+        if b.get("loop_stopped")
+    ]
     lines = [
         "## 2c. The tick of each robot",
         "",
@@ -351,6 +399,13 @@ def report_lines(block: dict[str, Any]) -> list[str]:
             + " | ".join(cells)
             + f" | {over(10)} | {over(100)} | {growth} | {rows} |"
         )
+    if stopped:
+        lines += [
+            "",
+            "Closed loops cut short (their ticks up to there are timed): "
+            + "; ".join(stopped)
+            + ".",
+        ]
     return lines
 
 

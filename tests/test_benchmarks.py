@@ -205,6 +205,31 @@ def test_the_yardstick_computes_the_step_q_dot(bench):
 ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
 
 
+def test_every_robot_tick_is_timed_at_0_10_and_100_obstacles(results):
+    _, r = results
+    block = r["robot_ticks"]
+    assert block["clock_pair_us"] > 0
+    assert set(block["robots"]) == set(ROBOTS)
+    for name in ROBOTS:
+        robot = block["robots"][name]
+        assert robot["loop_stopped"] == "" and robot["loop_ticks"] == block["ticks"]
+        timed = robot["loop_ticks"] * block["repeats"]
+        for k in (0, 10, 100):
+            entry = robot[f"{k} obstacles"]
+            cpu = entry["cpu"]
+            assert entry["failures"] == 0, (name, k)
+            assert cpu["n"] == timed and 0 < cpu["p10_us"] <= cpu["median_us"]
+            assert cpu["median_us"] <= cpu["p90_us"]
+            low, high = entry["over_jaco3"]
+            assert 0 < low <= high
+        assert robot["0 obstacles"]["records_per_tick_mean"] == 0
+        # the wall and the spheres beside the links are within detection
+        assert robot["10 obstacles"]["records_per_tick_mean"] >= 2
+        assert robot["10 obstacles"]["ticks_with_a_near_sphere"] == block["ticks"]
+    assert block["robots"]["jaco3"]["10 obstacles"]["over_jaco3"] == [1.0, 1.0]
+    assert "## 2c. The tick of each robot" in (results[0] / "report.md").read_text()
+
+
 @pytest.fixture(scope="module")
 def fields(bench):
     from qpslide import robots
