@@ -414,12 +414,21 @@ def test_live_session_slides_every_arm_along_the_wall(arms, name):
         session = LiveSession(viewer)  # damper: stops at the safety distance
         start = robot.end_effector_position(session.q)
         session._axis = (out + side) / np.linalg.norm(out + side)  # a drag's way
-        active = set()
+        active, drawn = set(), None
         for _ in range(200):  # 2 s at 0.1 m/s: 0.14 m toward a wall 0.1 m away
+            q = session.q
             session.tick()
-            active.update(session.last_step.active)
+            step = session.last_step
+            active.update(step.active)
+            if drawn is None and any("wall" in label for label in step.active):
+                viewer.update(q, step)  # the first tick the wall shaped
+                drawn = viewer._normals["normals"][1], viewer._normals["rows"][1]
         moved = robot.end_effector_position(session.q) - start
-    assert any("wall" in label for label in active), active
+    assert drawn is not None, f"the wall never shaped a tick: {active}"
+    # the wall's normal at the link is drawn; a row over q_dot has no hand normal
+    normals, rows = drawn
+    assert normals is not None and normals.visible
+    assert rows is None or not rows.visible
     assert moved @ out < WALL_GAP, moved  # stopped before the wall
     # and slid along it (0.14 m asked; the UR5's wrist, at its speed limits
     # against the wall, gives 0.07)

@@ -19,9 +19,10 @@ widgets, no internet access needed) showing
   :math:`n` (unit, from the obstacle toward the link) is drawn in red at the
   witness point on the link, and the row's normal :math:`a` (the
   end-effector direction the limitation forbids to go against,
-  :math:`a = (J_P J^{-1})^T n`) in dark red at the end-effector (for a
-  3-joint arm: in joint space a row :math:`g^T \dot q \ge h` has no
-  end-effector normal, and none is drawn); and the
+  :math:`a = (J_P J^{-1})^T n`) in dark red at the end-effector (a 3-joint
+  arm's position task only: a tick solved in joint space has rows
+  :math:`g^T \dot q \ge h`, with no end-effector normal, and none is
+  drawn); and the
   minimum clearance and the active labels as text (in the page's panel and
   next to the hand).
 
