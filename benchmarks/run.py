@@ -44,6 +44,9 @@ Sections:
    (``robot_ticks.py``): CPU time per ``step()``, and each robot's median
    over jaco3's at the same count.
 3. Batch: ``qpslide.batch.slide_batch`` on 1e5 problems at m = 6.
+4. With ``--peers``: qpslide beside pink and mink on the same arm, scenes and
+   behaviour, tick by tick, judged by a library-independent judge
+   (``peers.py``; needs the ``peers`` extra, else a marked skip).
 
 Ratios are measured in one run, side by side, the routes (and the tick's
 scenes) interleaved repeat by repeat so that a slow spell hits all of them:
@@ -77,6 +80,7 @@ from qpslide.sliding import FEAS_RTOL
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import native_floor  # beside this script
+import peers
 import robot_ticks
 from fused_tick import FusedTick
 
@@ -94,6 +98,9 @@ PACKAGES = (
     "coal",
     "example-robot-data",
     "matplotlib",
+    "pin-pink",
+    "mink",
+    "mujoco",
 )
 DT = 0.01
 SPEED = 0.1
@@ -1219,6 +1226,13 @@ def report(results: dict[str, Any]) -> str:
                 f"{c['us_per_problem']:.2f} | {c['max_error']:.1e} "
                 f"({c['max_error_first']}) |"
             )
+    if results.get("peers", {}).get("status") != "not run (no --peers)":
+        lines += [
+            "",
+            "## 4. Beside pink and mink (`benchmarks/peers.py`)",
+            "",
+            *peers.report(results["peers"]),
+        ]
     lines += ["", "## Failures", ""]
     if not results["failures"]:
         lines.append("None.")
@@ -1317,6 +1331,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--solvers-only",
         action="store_true",
         help="only section 1a (random problems): the one-shot calls' targets",
+    )
+    parser.add_argument(
+        "--peers",
+        action="store_true",
+        help="also qpslide beside pink and mink (peers.py; pip install -e .[peers])",
     )
     args = parser.parse_args(argv)
     quick = args.quick
@@ -1419,6 +1438,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         or {"status": "skipped", "reason": "the section crashed (see failures)"}
     )
+    peer_results: dict[str, Any] = {"status": "not run (no --peers)", "targets": []}
+    if args.peers:
+        peer_results = _section(
+            "peers", failures, skipped, lambda: peers.bench(quick, seed=args.seed)
+        ) or {"status": "failed", "reason": "the section crashed (see failures)"}
+        for f in peer_results.get("failures", []):
+            failures.add("peers", f.get("library", "section"), 1, f["error"][:200])
+        if peer_results.get("status") == "skipped":
+            skipped.append(f"peers: {peer_results['reason']}")
     given = list(argv) if argv is not None else sys.argv[1:]
     command = " ".join(["PYTHONPATH=. python benchmarks/run.py", *given])
     results: dict[str, Any] = {
@@ -1442,11 +1470,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "native_floor": floor,
         "robot_ticks": robot_tick,
         "batch": batch,
+        "peers": peer_results,
         "failures": failures.items,
         "skipped": skipped,
         "plot": None,
     }
-    results["targets"] = targets(results)
+    results["targets"] = targets(results) + peer_results.get("targets", [])
     results["floors"] = {
         family: {m: floors(rows) for m, rows in results["solvers"][family].items()}
         for family in ("random", "random_offsets")

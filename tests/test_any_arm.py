@@ -44,11 +44,19 @@ def _outward(robot):
 
 
 def _wall(robot, gap=0.08, thickness=0.05):
-    """A wall 1.2 m x 1.2 m facing the hand, ``gap`` [m] in front of its point."""
+    """A wall 1.2 m x 1.2 m facing the hand, ``gap`` [m] in front of the arm.
+
+    The gap is measured from the capsule that reaches farthest along ``out``
+    at home (the Panda's link 6 reaches past its hand's point).
+    """
     point, out = _outward(robot)
     side = np.cross([0.0, 0.0, 1.0], out)
     rotation = np.column_stack([out, side, [0.0, 0.0, 1.0]])
-    center = point + out * (gap + thickness / 2)
+    front = max(
+        max((c.p0 - point) @ out, (c.p1 - point) @ out) + c.radius
+        for c in robot.kinematics(robot.home).capsules_world
+    )
+    center = point + out * (max(front, 0.0) + gap + thickness / 2)
     box = qpslide.Box(
         center=center, size=(thickness, 1.2, 1.2), rotation=rotation, name="wall"
     )
@@ -244,3 +252,42 @@ def test_pushing_out_to_full_stretch_stops_before_the_singularity(arm):
     assert lowest >= stop - 1e-3, lowest
     assert any("singular value" in label for label in step.active), step.active
     assert step.velocity @ out < 0.1 * 0.2, step.velocity
+
+
+@pytest.mark.parametrize(
+    ("options", "argument"),
+    [
+        ({"task": "twist"}, "task"),
+        ({"task": "pose", "characteristic_length": 0.0}, "characteristic_length"),
+        ({"task": "pose", "characteristic_length": True}, "characteristic_length"),
+        ({"secondary": "fastest"}, "secondary"),
+        ({"posture_gain": -1.0}, "posture_gain"),
+        ({"posture_gain": True}, "posture_gain"),
+        ({"singular_value": "bogus"}, "singular_value"),
+        ({"velocity_limit_scale": True}, "velocity_limit_scale"),
+    ],
+)
+@pytest.mark.parametrize("name", ["jaco3", "panda"])
+def test_bad_options_are_refused_naming_them(name, options, argument):
+    robot = jaco3() if name == "jaco3" else ARMS[name]()
+    with pytest.raises(qpslide.InvalidInputError) as err:
+        qpslide.SlidingController(robot, qpslide.Scene(), **options)
+    assert err.value.argument == argument
+
+
+@pytest.mark.parametrize(
+    "v_user", [[True, False, True], ["0.1", "0", "0"], [0.1j, 0, 0], [0.1, 0.0]]
+)
+def test_a_command_that_is_not_three_real_numbers_is_refused(v_user):
+    robot = ARMS["panda"]()
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    with pytest.raises(qpslide.InvalidInputError, match="v_user"):
+        controller.step(robot.home, v_user, DT)
+
+
+def test_a_configuration_of_bools_or_strings_is_refused():
+    robot = ARMS["ur5"]()
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    for q in ([True] * robot.nq, ["0.1"] * robot.nq):
+        with pytest.raises(qpslide.ConfigurationError, match="real numbers"):
+            controller.step(q, [0.0, 0.0, 0.0], DT)

@@ -70,6 +70,8 @@ def random_problem(rng: np.random.Generator, k: int, nv: int, m_max: int = 30):
     if extra_G:
         G = np.vstack([G, extra_G])
         h = np.concatenate([h, extra_h])
+        if kind == "positive":  # a near-parallel copy of a tight row: still q0
+            h = np.minimum(h, G @ q0)
     order = rng.permutation(h.shape[0])
     v_u = rng.standard_normal(k) * v_scale * 3
     w = np.ones(k) if rng.random() < 0.5 else 10.0 ** rng.uniform(-1, 1, k)
@@ -91,7 +93,7 @@ def worst_violation(G, h, q) -> float:
     return float(((h - G @ q) / np.linalg.norm(G, axis=1)).max())
 
 
-def answers(problem):
+def answers(problem, on_infeasible="raise"):
     out = []
     for method, solver, fallback in ROUTES:
         name = f"{method} {solver} fallback={fallback}"
@@ -100,7 +102,11 @@ def answers(problem):
                 (
                     name,
                     qpslide.solve_joint(
-                        problem, method=method, solver=solver, fallback=fallback
+                        problem,
+                        method=method,
+                        solver=solver,
+                        fallback=fallback,
+                        on_infeasible=on_infeasible,
                     ),
                 )
             )
@@ -288,28 +294,42 @@ def test_level_two_picks_the_least_joint_speed_among_equal_task_velocities():
 
 # -- degenerate working sets from a real controller tick ----------------------------
 
-TICK = json.loads(
-    (Path(__file__).parent / "data" / "jaco6_degenerate_tick.json").read_text()
-)
+TICKS = [
+    "jaco6_degenerate_tick.json",
+    "panda_pose_tick.json",
+    "ur5_zero_command_tick.json",
+    "ur5_pose_zero_command_tick.json",
+]
 
 
-def test_a_jaco6_tick_with_nearly_parallel_twins_is_answered_and_certified():
-    J, G, h = (np.array(TICK[key]) for key in ("jacobian", "normals", "offsets"))
-    v_u, w, q_p = (np.array(TICK[key]) for key in ("v_user", "weights", "qdot_target"))
+@pytest.mark.parametrize("name", TICKS)
+def test_a_controller_tick_is_answered_and_certified_by_every_route(name):
+    # jaco6: wall rows and their nearly parallel capsule-end twins; panda pose:
+    # rows in the range of J^T (null-space parts of rounding size); ur5 zero
+    # commands: level-2 multipliers of 1e11, a polish onto a row's wrong side
+    tick = json.loads((Path(__file__).parent / "data" / name).read_text())
+    J, G, h = (np.array(tick[key]) for key in ("jacobian", "normals", "offsets"))
+    v_u, w, q_p = (np.array(tick[key]) for key in ("v_user", "weights", "qdot_target"))
     problem = qpslide.JointProblem(
         J, qpslide.HalfSpaces(G, h), v_u, weights=w, qdot_target=q_p
     )
     s = velocity_scale(J, G, h, v_u, w, q_p)
-    exact = qpslide.solve_joint(problem)
+    on_infeasible = tick.get("on_infeasible", "raise")  # the controller's
+    exact = qpslide.solve_joint(problem, on_infeasible=on_infeasible)
     assert exact.certificate.accepted
+    h = h - exact.relaxation  # (zeros unless the rows conflicted)
     assert worst_violation(G, h, exact.qdot) <= FEAS_RTOL * s
     # the answer meets both levels' KKT conditions (scipy's NNLS, tight rows)
     Gh = G / np.linalg.norm(G, axis=1)[:, None]
     T = list(exact.active)
-    assert nnls(Gh[T].T, J.T @ (J @ exact.qdot - v_u))[1] <= 1e-12
-    N = np.linalg.svd(J)[2][3:].T
-    assert nnls((Gh[T] @ N).T, N.T @ (exact.qdot - q_p))[1] <= 1e-9 * s
-    for name, result in answers(problem)[1:]:
+    g1 = J.T @ (w * (J @ exact.qdot - v_u))
+    g1_size = np.linalg.norm(J, 2) * (np.linalg.norm(v_u) + np.linalg.norm(J, 2) * s)
+    lam, residual = nnls(Gh[T].T, g1)
+    assert residual <= 1e-10 * (g1_size + np.linalg.norm(lam))  # backward error
+    N = np.linalg.svd(np.sqrt(w)[:, None] * J)[2][J.shape[0] :].T
+    if N.shape[1]:  # (scipy's NNLS is exact here; the multipliers may be 1e11)
+        assert nnls((Gh[T] @ N).T, N.T @ (exact.qdot - q_p))[1] <= 1e-9 * s
+    for name, result in answers(problem, on_infeasible)[1:]:
         if isinstance(result, Exception):
             assert "fallback=False" in name, (name, result)
             continue
@@ -346,6 +366,68 @@ def test_a_zero_jacobian_projects_the_posture_target_onto_the_rows():
     result = qpslide.solve_joint(problem)
     np.testing.assert_allclose(result.qdot, [0.5, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(result.velocity, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_more_task_rows_than_joints(seed):
+    # a pose task (k = 6) on a 3-joint arm: J has rank 3, level 1 is a
+    # W-projection inside its range; the enumeration of faces agrees
+    rng = np.random.default_rng(seed)
+    J, G, h, v_u, w, q_p = random_problem(rng, 6, 3, m_max=6)
+    problem = qpslide.JointProblem(
+        J, qpslide.HalfSpaces(G, h, n=3), v_u, weights=w, qdot_target=q_p
+    )
+    assert problem.rank == 3
+    expected = reference_answer(J, G, h, v_u, w, q_p)
+    s = velocity_scale(J, G, h, v_u, w, q_p)
+    for method in ("active_set", "qp"):
+        result = qpslide.solve_joint(problem, method=method)
+        assert np.linalg.norm(result.qdot - expected) <= 1e-7 * s, method
+
+
+# -- scale -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("factor", [1e-120, 1e-30, 1e30, 1e120])
+def test_the_answer_scales_with_the_problem(factor):
+    rng = np.random.default_rng(11)
+    J, G, h, v_u, w, q_p = random_problem(rng, 3, 7, m_max=15)
+    base = qpslide.solve_joint(
+        qpslide.JointProblem(
+            J, qpslide.HalfSpaces(G, h, n=7), v_u, weights=w, qdot_target=q_p
+        )
+    )
+    scaled = qpslide.JointProblem(
+        J,
+        qpslide.HalfSpaces(G, h * factor, n=7),
+        v_u * factor,
+        weights=w,
+        qdot_target=q_p * factor,
+    )
+    for method in ("active_set", "qp"):
+        result = qpslide.solve_joint(scaled, method=method)
+        np.testing.assert_allclose(
+            result.qdot / factor, base.qdot, rtol=0, atol=1e-9 * base.scale
+        )
+        assert result.scale == pytest.approx(base.scale * factor, rel=1e-12)
+
+
+def test_a_scale_the_solvers_cannot_square_is_refused():
+    problem = qpslide.JointProblem(
+        np.eye(3), qpslide.HalfSpaces.empty(3), [1e150, 0, 0]
+    )
+    with pytest.raises(qpslide.InvalidInputError) as err:
+        qpslide.solve_joint(problem)
+    assert err.value.argument == "v_user"
+
+
+def test_no_motion_asked_gives_zero():
+    rows = qpslide.HalfSpaces([[1.0, 0.0, 0.0, 0.0]], [-1.0])
+    J = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    problem = qpslide.JointProblem(J, rows, [0.0, 0.0, 5.0])  # out of J's range
+    result = qpslide.solve_joint(problem)
+    assert result.scale == 0.0
+    np.testing.assert_array_equal(result.qdot, np.zeros(4))
 
 
 # -- infeasible rows ---------------------------------------------------------------
