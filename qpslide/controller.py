@@ -73,7 +73,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qpslide._frozen import positional_maker
-from qpslide.errors import ConcurrentUseError, ConfigurationError, InvalidInputError
+from qpslide.errors import (
+    ConcurrentUseError,
+    ConfigurationError,
+    InvalidInputError,
+    SolverFailedError,
+)
 from qpslide.halfspaces import HalfSpaces, as_vector
 from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
@@ -115,7 +120,11 @@ MAX_CONDITION = 1e6
 #: in control of anything.
 MAX_DT = 1.0
 #: The lower-priority choices of joint velocities among those giving v_m.
-SECONDARIES = ("posture", "least speed")
+SECONDARIES = ("least speed", "posture")
+#: Largest posture gain [1/s].
+MAX_POSTURE_GAIN = 100.0
+#: Share of each post-solve bound the posture velocity may take by itself.
+POSTURE_SHARE = 0.25
 
 
 class SingularJacobianError(ConfigurationError):
@@ -157,7 +166,8 @@ class ControllerStep:
         min_clearance: Smallest signed distance among the tick's proximity
             records [m], the ``ignore``-d pairs left out (``inf`` if none was
             within the detection distance).
-        result: The :class:`~qpslide.result.SlidingResult`.
+        result: The :class:`~qpslide.result.SlidingResult` (in joint space a
+            :class:`~qpslide.joint_result.JointResult`).
         problem: The rows, a :class:`~qpslide.halfspaces.HalfSpaces`.
         proximities: The proximity records of the tick.
         unavoidable: Labels of violated limitations no end-effector velocity can
@@ -182,7 +192,6 @@ class ControllerStep:
         jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
         joint_space: Whether the tick was solved in joint space (``problem``
             is then over :math:`\dot q`; else over the end-effector velocity).
-        result: In joint space a :class:`~qpslide.joint_sliding.JointResult`.
     """
 
     qdot: np.ndarray
@@ -233,7 +242,7 @@ def _positive(name: str, value: object, unit: str) -> float:
 
 
 def _positive_or_zero(name: str, value: object, unit: str) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str, bytes)):
         raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
@@ -350,10 +359,14 @@ class SlidingController:
             :math:`\|v\|^2 + L^2 \|\omega\|^2`.
         secondary: How the joint velocities are chosen among those giving
             :math:`v_m` (a redundant arm, or a position task on 6 joints):
-            ``"posture"`` (closest to :math:`k_p (\theta_{home} - \theta)`,
-            ``robot.home``'s angles, continuous joints the short way round) or
-            ``"least speed"`` (the least :math:`\|\dot q\|`).
-        posture_gain: :math:`k_p` [1/s] >= 0.
+            ``"least speed"`` (default: the least :math:`\|\dot q\|`) or
+            ``"posture"`` (closest to :math:`\dot q_p = k_p (\theta_{home} -
+            \theta)`, ``robot.home``'s angles, continuous joints the short way
+            round). :math:`\dot q_p` is scaled down to a quarter of each bound
+            the tick obeys after the solve (joint speeds, rotation,
+            displacement: :mod:`qpslide.tick_bounds`), so that the posture alone
+            never slows the user's command.
+        posture_gain: :math:`k_p` [1/s], 0 to 100.
         method: ``"enumeration"`` (the exact finite method: the 3-D
             enumeration, or in joint space :func:`~qpslide.joint_sliding.
             solve_joint`'s active set) or ``"qp"`` (the paper's literal rule,
@@ -443,7 +456,7 @@ class SlidingController:
         *,
         task: str = "position",
         characteristic_length: float = CHARACTERISTIC_LENGTH,
-        secondary: str = "posture",
+        secondary: str = "least speed",
         posture_gain: float = 1.0,
         method: str = "enumeration",
         solver: str | None = None,
@@ -477,6 +490,12 @@ class SlidingController:
             )
         self.secondary = secondary
         self.posture_gain = _positive_or_zero("posture_gain", posture_gain, "1/s")
+        if self.posture_gain > MAX_POSTURE_GAIN:
+            raise InvalidInputError(
+                "posture_gain",
+                f"expected at most {MAX_POSTURE_GAIN:g} [1/s] (a posture error of "
+                f"1 rad asks {MAX_POSTURE_GAIN:g} rad/s), got {self.posture_gain:g}",
+            )
         if not isinstance(scene, Scene):
             raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
         if activation not in MODES:
@@ -727,7 +746,7 @@ class SlidingController:
     ) -> JointResult:
         """The lexicographic joint-space answer, least violation if infeasible."""
         if self.secondary == "posture" and self.posture_gain > 0.0:
-            target = self._posture(tick.angle_values)
+            target = self._posture(tick.angle_values, tick.dt)
         else:
             target = None
         joint_problem = JointProblem(
@@ -737,14 +756,30 @@ class SlidingController:
             weights=self.task.weights,
             qdot_target=target,
         )
-        return solve_joint(
-            joint_problem,
-            method="active_set" if self.method == "enumeration" else "qp",
-            solver=self.solver,
-            on_infeasible="least_violation",
-        )
+        if self.method == "qp":
+            return solve_joint(
+                joint_problem,
+                method="qp",
+                solver=self.solver,
+                on_infeasible="least_violation",
+            )
+        try:
+            return solve_joint(
+                joint_problem, method="active_set", on_infeasible="least_violation"
+            )
+        except SolverFailedError:
+            # The exact method refused its own answer (its certificate or its
+            # step limit): a certified QP route answers instead, gated the same
+            # way (step.result.method says "qp"), or raises in turn.
+            return solve_joint(
+                joint_problem,
+                method="qp",
+                solver="daqp",
+                fallback=False,
+                on_infeasible="least_violation",
+            )
 
-    def _posture(self, angles: tuple[float, ...]) -> np.ndarray:
+    def _posture(self, angles: tuple[float, ...], dt: float) -> np.ndarray:
         r""":math:`\dot q_p = k_p (\theta_{home} - \theta)` [rad/s], shape (nv,).
 
         Continuous joints (no limits) turn the short way round.
@@ -755,6 +790,10 @@ class SlidingController:
             if wraps:
                 error = math.remainder(error, math.tau)
             out.append(gain * error)
+        # a quarter of each post-solve bound at most (class docstring)
+        load = self.bounds.load(out, dt)
+        if load > POSTURE_SHARE:
+            return np.array(out) * (POSTURE_SHARE / load)
         return np.array(out)
 
     def _output_joint(

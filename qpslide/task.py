@@ -41,6 +41,8 @@ from qpslide.kinematics import KinematicState
 TASKS = ("position", "pose")
 #: Default characteristic length :math:`L` [m] of the ``"pose"`` metric.
 CHARACTERISTIC_LENGTH = 0.1
+#: The accepted range of :math:`L` [m].
+LENGTHS = (1e-3, 10.0)
 
 
 class Task:
@@ -48,8 +50,8 @@ class Task:
 
     Args:
         kind: ``"position"`` or ``"pose"``.
-        characteristic_length: :math:`L` [m] > 0 (``"pose"`` only; ignored
-            by ``"position"``).
+        characteristic_length: :math:`L` [m] in :data:`LENGTHS` (``"pose"``
+            only; ignored by ``"position"``).
 
     Attributes:
         kind: As above.
@@ -72,17 +74,18 @@ class Task:
             raise InvalidInputError(
                 "task", f"unknown task {kind!r}; choose one of {TASKS}"
             )
-        if isinstance(characteristic_length, bool):
+        if isinstance(characteristic_length, (bool, str, bytes)):
             length = math.nan
         else:
             try:
                 length = float(characteristic_length)
             except (TypeError, ValueError):
                 length = math.nan
-        if not (math.isfinite(length) and length > 0.0):
+        if not LENGTHS[0] <= length <= LENGTHS[1]:
             raise InvalidInputError(
                 "characteristic_length",
-                f"expected a finite length > 0 [m], got {characteristic_length!r}",
+                f"expected a length in [{LENGTHS[0]:g}, {LENGTHS[1]:g}] m (about "
+                f"the hand's size), got {characteristic_length!r}",
             )
         self.kind, self.length = kind, length
         self.size = 3 if kind == "position" else 6

@@ -95,6 +95,29 @@ class TickBounds:
             return v_u, False
         return v_u * (self.max_speed / speed), True
 
+    def load(self, qdot: Sequence[float], dt: float) -> float:
+        r"""How much of the joint bounds ``qdot`` uses, the largest share.
+
+        :math:`\max(\max_k |\dot q_k| / w_k,\ \sum_k |\dot q_k| R_k dt /
+        (d_i - d_s),\ \sum_k |\dot q_k| dt / \theta_{max})`: 1 means a
+        bound is just met.
+
+        Args:
+            qdot: nv floats [rad/s].
+            dt: The tick [s].
+        """
+        share = displacement = rotation = 0.0
+        for rate, (w, reach, _) in zip(qdot, self.joints, strict=True):
+            speed = abs(rate)
+            share = max(share, speed / w)
+            displacement += speed * reach
+            rotation += speed
+        return max(
+            share,
+            displacement * dt / self.max_displacement,
+            rotation * dt / self.max_rotation,
+        )
+
     def scaled(
         self, qdot: list[float], speed: float, dt: float, clamped: bool
     ) -> tuple[list[float], float, tuple[str, ...]]:
