@@ -468,7 +468,8 @@ class Viewer:
         self._set_arrow("v_user", hand, None if step is None else step.v_user[:3])
         self._set_arrow("v_sliding", hand, None if step is None else step.velocity[:3])
         witnesses, highlighted = [], set()
-        labels = set(active)
+        # a capsule end's row ("... (end 0)") belongs to its record's witness
+        labels = {label.split(" (end ")[0] for label in active}
         for p in () if step is None else step.proximities:
             label = contact_label(p.kind, p.link, p.other)
             if label in labels:
