@@ -57,6 +57,7 @@ import pinocchio as pin
 
 from qpslide.capsule import Capsule
 from qpslide.errors import ModelError
+from qpslide.frames import frame_id
 
 CAPSULE_MARGIN = 1e-3
 """Default margin [m]: every collision-geometry point is this far inside its capsule."""
@@ -256,9 +257,9 @@ def link_capsules(
     )
     out = []
     for link, cap in fitted.items():
-        if not model.existFrame(link):
+        if frame_id(model, link) is None:
             raise ModelError(f"link {link!r} of {str(path)!r} is not in the model")
-        place = model.frames[model.getFrameId(link)].placement
+        place = model.frames[frame_id(model, link)].placement
         out.append(Capsule(link, place.act(cap.p0), place.act(cap.p1), cap.radius))
     return tuple(out)
 
@@ -275,7 +276,7 @@ def link_geometries(
         str(path), path.stat().st_mtime_ns, dirs, CAPSULE_MARGIN
     )
     return {
-        link: g.moved(model.frames[model.getFrameId(link)].placement)
+        link: g.moved(model.frames[frame_id(model, link)].placement)
         for link, g in geoms.items()
     }
 

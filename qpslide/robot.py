@@ -28,6 +28,7 @@ import pinocchio as pin
 from qpslide.capsule import Capsule
 from qpslide.capsule_fit import CAPSULE_MARGIN, link_capsules
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
+from qpslide.frames import frame_id
 from qpslide.kinematics import KinematicState, build_layout
 from qpslide.self_collision import (
     PairSelection,
@@ -215,12 +216,12 @@ class Robot:
         m = self.model
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise InvalidInputError("end_effector_offset", "expected 3 finite numbers")
-        if not m.existFrame(frame):
+        parent = frame_id(m, frame)
+        if parent is None:
             raise ModelError(
                 f"end-effector frame {frame!r} not in the model; choose one of "
                 f"{', '.join(f.name for f in m.frames)}"
             )
-        parent = m.getFrameId(frame)
         f = m.frames[parent]
         place = f.placement * pin.SE3(np.eye(3), offset)
         op = pin.Frame(EE_FRAME, f.parentJoint, parent, place, pin.FrameType.OP_FRAME)
@@ -531,7 +532,14 @@ def load_robot(
     q_ref = pin.neutral(full)
     locks = locked_joints or {}
     ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
-    reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
+    try:
+        reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
+    except ValueError as e:  # e.g. a locked joint named like a link (so100)
+        raise ModelError(
+            f"Pinocchio could not lock {sorted(locks)} in {str(path)!r}: {e}; a "
+            "joint that shares its name with a link cannot be locked by "
+            "Pinocchio 4: rename one of them in the URDF"
+        ) from e
     try:
         margin = float(capsule_margin)
     except (TypeError, ValueError):
@@ -640,9 +648,10 @@ def _refuse_bare_links(
         carriers = {_carrier(model, c.name) for c in capsules}
     bare = []
     for link, (collision, body) in links.items():
-        if not body or link in unprotected or not model.existFrame(link):
+        index = frame_id(model, link)
+        if not body or link in unprotected or index is None:
             continue
-        joint = model.frames[model.getFrameId(link)].parentJoint
+        joint = model.frames[index].parentJoint
         if joint == 0:
             continue  # the base: no joint moves it
         covered = collision if carriers is None else joint in carriers
@@ -659,8 +668,9 @@ def _refuse_bare_links(
 
 def _carrier(model: pin.Model, name: str) -> int:
     """The joint carrying a capsule named after a frame or a joint."""
-    if model.existFrame(name):
-        return int(model.frames[model.getFrameId(name)].parentJoint)
+    index = frame_id(model, name)
+    if index is not None:
+        return int(model.frames[index].parentJoint)
     return int(model.getJointId(name))
 
 

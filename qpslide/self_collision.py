@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from qpslide.capsule import Capsule
 from qpslide.errors import ModelError
+from qpslide.frames import frame_id
 
 SWEEP_SAMPLES = 3000
 """Configurations of the joint-space sweep."""
@@ -117,7 +118,7 @@ def self_collision_pairs(
     Returns:
         The selection.
     """
-    joints = [model.frames[model.getFrameId(c.name)].parentJoint for c in capsules]
+    joints = [model.frames[frame_id(model, c.name)].parentJoint for c in capsules]
     dropped: dict[tuple[str, str], str] = {}
     candidates = []
     for (a, ja), (b, jb) in itertools.combinations(

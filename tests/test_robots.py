@@ -531,3 +531,23 @@ def test_reduced_ur5_gets_capsules_and_stops_at_a_sphere_before_the_hand() -> No
                 closest = min(closest, gap)
     assert any("wrist_3_link" in s or "ee_link" in s for s in seen)
     assert closest > controller.activation.safety_distance - 1e-3
+
+
+def test_a_link_and_a_joint_sharing_a_name_load_or_say_why() -> None:
+    """z1's ``gripperStator`` is a link and a joint: the link's frame is meant."""
+    z1, _ = example_robot_data("example-robot-data/robots/z1_description/urdf/z1.urdf")
+    arm = load_robot(
+        z1,
+        end_effector_frame="gripperStator",
+        locked_joints={"jointGripper": 0.0},
+        unprotected_links=["link01", "link05"],
+    )
+    step = qpslide.SlidingController(arm, qpslide.Scene()).step(
+        arm.home, [0.02, 0.0, 0.01], 0.01
+    )
+    np.testing.assert_allclose(step.velocity, [0.02, 0.0, 0.01], atol=1e-10)
+    so100, _ = example_robot_data(
+        "example-robot-data/robots/so_arm_description/urdf/so100.urdf"
+    )
+    with pytest.raises(ModelError, match="shares its name"):
+        load_robot(so100, end_effector_frame="gripper", locked_joints={"gripper": 0.0})
