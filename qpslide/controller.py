@@ -796,40 +796,6 @@ class SlidingController:
             return np.array(out) * (POSTURE_SHARE / load)
         return np.array(out)
 
-    def _output_joint(
-        self,
-        tick: TickInput,
-        rows: Rows,
-        problem: HalfSpaces,
-        result: JointResult,
-        v_u: np.ndarray,
-        clamped: bool,
-    ) -> ControllerStep:
-        """The step record of a joint-space tick (stage 5)."""
-        velocity = result.velocity
-        rates, alpha, limited = self.bounds.scaled(
-            result.qdot.tolist(), self.task.norm(velocity), tick.dt, clamped
-        )
-        if alpha != 1.0:
-            velocity = velocity * alpha
-        return _step_of(
-            np.array(rates),
-            velocity,
-            v_u,
-            result.active_labels,
-            self._clearance(tick.proximities),
-            result,
-            problem,
-            tick.proximities,
-            rows.unavoidable,
-            math.nan,
-            rows.slowed,
-            alpha,
-            limited,
-            tick.jacobian,
-            True,
-        )
-
     def _clearance(self, records: Sequence[Proximity]) -> float:
         """Smallest distance of the records the contact limitation does not skip."""
         if self._contact.ignore:
@@ -842,15 +808,25 @@ class SlidingController:
         tick: TickInput,
         rows: Rows,
         problem: HalfSpaces,
-        result: SlidingResult,
+        result: SlidingResult | JointResult,
         v_u: np.ndarray,
         clamped: bool = False,
     ) -> ControllerStep:
-        """The step record: joint velocities and what decided them (stage 5)."""
+        """The step record: joint velocities and what decided them (stage 5).
+
+        In joint space the answer is ``result.qdot``; in the 3-D case
+        :math:`J^{-1} v_m`. Either way the tick is then scaled into the
+        post-solve bounds (:mod:`qpslide.tick_bounds`).
+        """
         velocity = result.velocity
-        vx, vy, vz = velocity.tolist()
-        rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if tick.joint_space:
+            rates, speed = result.qdot.tolist(), self.task.norm(velocity)
+        else:
+            vx, vy, vz = velocity.tolist()
+            rates = [
+                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
+            ]
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         if alpha != 1.0:
             velocity = velocity * alpha
@@ -869,7 +845,7 @@ class SlidingController:
             alpha,
             limited,
             tick.jacobian,
-            False,
+            tick.joint_space,
         )
 
     @_exclusive
@@ -896,16 +872,13 @@ class SlidingController:
                 controller.
         """
         q, v_u, dt = self._check(q, v_user, dt)
-        if self.joint_space:
-            command, clamped = self.task.clamp(v_u, self.max_speed)
-            tick = self.tick_input(q, dt)
-            rows, problem = self.build(tick)
-            result = self._solve_joint(tick, problem, command)
-            return self._output_joint(tick, rows, problem, result, v_u, clamped)
-        command, clamped = self.bounds.command(v_u)
+        command, clamped = self.task.clamp(v_u, self.max_speed)
         tick = self.tick_input(q, dt)
         rows, problem = self.build(tick)
-        result = self._solve(problem, command)
+        if tick.joint_space:
+            result = self._solve_joint(tick, problem, command)
+        else:
+            result = self._solve(problem, command)
         return self._output(tick, rows, problem, result, v_u, clamped)
 
     def rollout(

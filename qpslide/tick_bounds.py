@@ -25,15 +25,14 @@ are then bounded by scaling the whole tick by one factor :math:`\alpha \in (0,
   :math:`, \sqrt{2 E / R})` keeps it below :math:`E` = ``max_tick_error``, and
   keeps every joint within the band its limit row watches.
 
-The user's command itself is clamped to ``max_speed`` before the solve.
+The user's command itself is clamped to ``max_speed`` before the solve, in the
+task's metric (:meth:`qpslide.task.Task.clamp`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-
-import numpy as np
 
 from qpslide.errors import InvalidInputError
 
@@ -86,14 +85,6 @@ class TickBounds:
         self.max_rotation = min(
             joint_margin, math.sqrt(2.0 * max_tick_error / max(reach))
         )
-
-    def command(self, v_u: np.ndarray) -> tuple[np.ndarray, bool]:
-        """``v_u`` clamped to ``max_speed``, and whether it was."""
-        x, y, z = v_u.tolist()
-        speed = math.hypot(x, y, z)  # no overflow for huge components
-        if speed <= self.max_speed:
-            return v_u, False
-        return v_u * (self.max_speed / speed), True
 
     def load(self, qdot: Sequence[float], dt: float) -> float:
         r"""How much of the joint bounds ``qdot`` uses, the largest share.
