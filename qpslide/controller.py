@@ -229,28 +229,22 @@ class ControllerStep:
 _step_of = positional_maker(ControllerStep)
 
 
-def _positive(name: str, value: object, unit: str) -> float:
-    if isinstance(value, bool):  # float(True) == 1.0: not a quantity
-        raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, f"expected a number [{unit}]") from None
-    if not (math.isfinite(x) and x > 0.0):
-        raise InvalidInputError(name, f"expected a finite number > 0 [{unit}], got {x}")
-    return x
+def _positive(name: str, value: object, unit: str, zero_ok: bool = False) -> float:
+    """``value`` as a finite float > 0 (>= 0 with ``zero_ok``), else a qpslide error.
 
-
-def _positive_or_zero(name: str, value: object, unit: str) -> float:
+    Bools and strings are refused: ``float(True)`` is 1.0 and ``float("1")``
+    is 1.0, and neither is a quantity.
+    """
     if isinstance(value, (bool, str, bytes)):
         raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise InvalidInputError(name, f"expected a number [{unit}]") from None
-    if not (math.isfinite(x) and x >= 0.0):
+    if not (math.isfinite(x) and (x > 0.0 or (zero_ok and x == 0.0))):
+        bound = ">= 0" if zero_ok else "> 0"
         raise InvalidInputError(
-            name, f"expected a finite number >= 0 [{unit}], got {x}"
+            name, f"expected a finite number {bound} [{unit}], got {x}"
         )
     return x
 
@@ -489,7 +483,9 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive_or_zero("posture_gain", posture_gain, "1/s")
+        self.posture_gain = _positive(
+            "posture_gain", posture_gain, "1/s", zero_ok=True
+        )
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",

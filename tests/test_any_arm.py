@@ -271,6 +271,8 @@ def test_pushing_out_to_full_stretch_stops_before_the_singularity(arm):
         ({"posture_gain": True}, "posture_gain"),
         ({"singular_value": "bogus"}, "singular_value"),
         ({"velocity_limit_scale": True}, "velocity_limit_scale"),
+        ({"posture_gain": "1"}, "posture_gain"),
+        ({"max_speed": "0.1"}, "max_speed"),
     ],
 )
 @pytest.mark.parametrize("name", ["jaco3", "panda"])
@@ -318,3 +320,10 @@ def test_the_posture_never_slows_the_users_command():
             assert step.scale == 1.0, (step.limited, angles)
             np.testing.assert_allclose(step.velocity, v_user, atol=1e-10)
 
+
+
+def test_a_tick_given_as_a_string_is_refused():
+    robot = ARMS["panda"]()
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    with pytest.raises(qpslide.InvalidInputError, match="dt"):
+        controller.step(robot.home, [0.0, 0.0, 0.0], "0.01")
