@@ -536,3 +536,14 @@ def test_shoulder_row_is_the_rate_of_the_radial_clearance(robot):
             fd(robot, q, v, clearance), abs=1e-7
         )
     assert len(lim.rows(tick_of(robot, robot.home))) == 0
+
+
+def test_rows_of_another_dimension_than_the_ticks_are_refused():
+    six = Rows.of_floats([(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)], [0.0], ["six"])
+    assert six.halfspaces(6).n == 6
+    with pytest.raises(InvalidInputError, match="dimension 3, got 6"):
+        six.halfspaces(3)
+    mixed = Rows.concatenate([six, Rows.of_floats([(1.0, 0.0, 0.0)], [0.0], ["3"])])
+    with pytest.raises(InvalidInputError):
+        mixed.halfspaces(6)
+    assert Rows.empty().halfspaces(7).n == 7

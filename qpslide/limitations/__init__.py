@@ -529,15 +529,15 @@ class Rows:
                 a dimension other than ``n``.
         """
         normals, offsets = self.floats()
-        if normals and any(len(a) != n for a in normals):
+        problem = HalfSpaces.of_floats(normals, offsets, self.labels, n)
+        if problem.n != n:  # rows of one other dimension (mixed ones: refused)
             raise InvalidInputError(
                 "rows",
-                f"expected rows of dimension {n}, got "
-                f"{sorted({len(a) for a in normals})}: a limitation returned rows "
-                "in other velocity coordinates than the tick's (TickInput."
-                "jacobian_inverse maps them)",
+                f"expected rows of dimension {n}, got {problem.n}: a limitation "
+                "returned rows in other velocity coordinates than the tick's "
+                "(TickInput.jacobian_inverse maps them)",
             )
-        return HalfSpaces.of_floats(normals, offsets, self.labels, n)
+        return problem
 
     def __len__(self) -> int:
         return len(self.labels)
