@@ -192,6 +192,15 @@ class ControllerStep:
         jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
         joint_space: Whether the tick was solved in joint space (``problem``
             is then over :math:`\dot q`; else over the end-effector velocity).
+        status: What the tick executed, one word: ``"ok"`` (the certified
+            answer, as solved), ``"slowed"`` (the certified answer scaled by
+            ``scale`` < 1 into a post-solve bound: ``limited`` says which),
+            ``"recovering"`` (leaving a violated limitation, bounded by
+            ``max_recovery_speed``), ``"held"`` (the zero joint velocity: no
+            route certified an answer, or a recovery could not reduce the
+            violation). ``reason`` says why when it is not ``"ok"``.
+        reason: One sentence saying why ``status`` is not ``"ok"`` (empty
+            when it is).
     """
 
     qdot: np.ndarray
@@ -209,6 +218,8 @@ class ControllerStep:
     limited: tuple[str, ...] = ()
     jacobian: np.ndarray | None = None
     joint_space: bool = False
+    status: str = "ok"
+    reason: str = ""
 
     @functools.cached_property
     def joint_rows(self) -> HalfSpaces:
@@ -824,8 +835,11 @@ class SlidingController:
             ]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
+        status, reason = "ok", ""
         if alpha != 1.0:
             velocity = velocity * alpha
+            status = "slowed"
+            reason = f"scaled by {alpha:.3g} after the solve: {', '.join(limited)}"
         return _step_of(
             np.array(rates),
             velocity,
@@ -842,6 +856,8 @@ class SlidingController:
             limited,
             tick.jacobian,
             tick.joint_space,
+            status,
+            reason,
         )
 
     @_exclusive
