@@ -365,6 +365,39 @@ class HalfSpaces:
         self.labels = tuple(map(str, labels))
         return self
 
+    @classmethod
+    def of_arrays(
+        cls, normals: np.ndarray, offsets: np.ndarray, labels: tuple[str, ...]
+    ) -> HalfSpaces:
+        """Cheap constructor from arrays the caller owns (the joint-space tick).
+
+        The value of ``HalfSpaces(normals, offsets, labels)``, with its checks:
+        anything unusual (a non-finite value, a short normal, a norm that
+        overflows, a label count) goes to the full constructor, which raises as
+        it would have. The arrays are kept (made read-only), not copied.
+
+        Args:
+            normals: Shape (m, n), float64, not shared with anyone.
+            offsets: Shape (m,), float64, likewise.
+            labels: m strings.
+        """
+        m = normals.shape[0]
+        if m == 0 or len(labels) != m or offsets.shape != (m,):
+            return cls(normals, offsets, labels)
+        # (a * a).sum adds each row's squares in order for n < 8 (numpy's
+        # pairwise blocks start at 8): of_floats' norms to the last bit
+        norms = np.sqrt((normals * normals).sum(axis=1))
+        if not (
+            np.isfinite(offsets).all()
+            and np.isfinite(norms).all()
+            and norms.min() >= MIN_NORMAL_NORM
+        ):
+            return cls(normals, offsets, labels)
+        self = cls.__new__(cls)
+        self._set_arrays(normals, offsets, norms)
+        self.labels = labels
+        return self
+
     def _array(self, values: object, shape: tuple[int, ...]) -> np.ndarray:
         return _frozen(np.array(values, dtype=np.float64).reshape(shape))
 

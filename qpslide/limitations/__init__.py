@@ -529,7 +529,17 @@ class Rows:
                 a dimension other than ``n``.
         """
         normals, offsets = self.floats()
-        problem = HalfSpaces.of_floats(normals, offsets, self.labels, n)
+        problem = None
+        if n != 3 and normals:  # joint space: the solver reads arrays
+            try:
+                A = np.array(normals, dtype=float)
+                b = np.array(offsets, dtype=float)
+            except (TypeError, ValueError, OverflowError):
+                A = None  # ragged or not numbers: of_floats decides and raises
+            if A is not None and A.ndim == 2:
+                problem = HalfSpaces.of_arrays(A, b, self.labels)
+        if problem is None:
+            problem = HalfSpaces.of_floats(normals, offsets, self.labels, n)
         if problem.n != n:  # rows of one other dimension (mixed ones: refused)
             raise InvalidInputError(
                 "rows",
