@@ -153,9 +153,7 @@ class TickInput:
                 f"the identity (shape ({nv}, {nv})) for {nv} angles, got "
                 f"{jacobian.shape} and {inverse.shape}",
             )
-        joint_space = inverse.shape == (nv, nv) and bool(
-            (inverse == np.eye(nv)).all()
-        )
+        joint_space = inverse.shape == (nv, nv) and bool((inverse == np.eye(nv)).all())
         try:
             det, step = float(det_jacobian), float(dt)
         except (TypeError, ValueError):
