@@ -7,14 +7,17 @@ Run (from the repository root, with the extra ``pip install -e .[peers]``)::
 or as a section of ``benchmarks/run.py --peers``. Writes ``DIR/peers.md`` and
 ``DIR/peers.json`` (default ``DIR`` = ``benchmark-results``).
 
-The scenario (``SCENARIOS``): jaco3 (``qpslide.robots.jaco3()``, its capsules)
-commanded by a user's piecewise-constant end-effector velocity that slides the
-hand on a wall, along the wall/table edge and on the table, then folds the arm
-back, the elbow meeting a box behind it while the hand slides on the table's
-edge, and on until joint 3 meets its lower limit. Scenes of 10 and 100
-obstacles: the wall, the table and the elbow box near, the rest 1.5-3 m away
-(seeded, deterministic). The three libraries are written as their users would
-(``peer_arms.py``) and tuned to one behaviour (qpslide's damper).
+The scenarios (``SCENARIOS``; jaco3, UR5 and the Panda by default,
+``DEFAULT_ROBOTS``): jaco3 (``qpslide.robots.jaco3()``, its capsules, the
+end-effector tick) commanded by a user's piecewise-constant end-effector
+velocity that slides the hand on a wall, along the wall/table edge and on the
+table, then folds the arm back, the elbow meeting a box behind it while the
+hand slides on the table's edge, and on until joint 3 meets its lower limit;
+the UR5 and the Panda (joint-space ticks, position task) pushed into a
+wall/table edge, along it and back along the table. Scenes of 10 and 100
+obstacles: the near ones, the rest 1.5-3 m away (seeded, deterministic). The
+three libraries are written as their users would (``peer_arms.py``) and tuned
+to one behaviour (qpslide's damper).
 
 Each repeat runs the three in lockstep, tick by tick, in an order rotating
 every tick, each on its own trajectory; the CPU time (``time.process_time``)
@@ -130,9 +133,7 @@ SCENARIOS = {
             ((0.0, 1.0, -1.0), 400, 0.1),  # elbow on its box, joint 3's limit
         ),
     ),
-    # The any-arm controller's arms (issue 12), not run by default: on the
-    # code of December 2026 their step() raises SolverFailedError in contact
-    # (see benchmarks/README.md).
+    # The any-arm controller's arms (issue 12): joint-space ticks.
     "ur5": Scenario(
         robot=ur5,
         near=(
@@ -160,7 +161,7 @@ SCENARIOS = {
         options=ANY_ARM,
     ),
 }
-DEFAULT_ROBOTS = ("jaco3",)
+DEFAULT_ROBOTS = ("jaco3", "ur5", "panda")
 
 
 def far_obstacles(count: int, seed: int) -> list[Box | Sphere]:
@@ -317,27 +318,7 @@ def _stages(
     step carries bounds from tick to tick).
     """
     if name == "qpslide":
-        ctrl, dt = arm.ctrl, arm.dt
-        state: dict[str, Any] = {}
-
-        def kinematics(q: Any, v: Any) -> None:
-            state["tick"] = ctrl.tick_input(ctrl.robot.check_configuration(q), dt)
-
-        def rows(q: Any, v: Any) -> None:
-            state["problem"] = ctrl.build(state["tick"])[1]
-
-        def whole(q: Any, v: Any) -> None:
-            twin.q = q
-            twin.tick(v)
-
-        if getattr(ctrl, "joint_space", False):  # another tick: the whole only
-            return [("whole step() (another controller)", whole)]
-        return [
-            ("kinematics + proximity (tick_input)", kinematics),
-            ("rows (build)", rows),
-            ("solve", lambda q, v: ctrl._solve(state["problem"], v)),
-            ("whole step() (another controller)", whole),
-        ]
+        return _qpslide_stages(arm.ctrl, arm.dt, twin)
     import qpsolvers
 
     lib = arm.pink if name == "pink" else arm.mink
@@ -384,6 +365,77 @@ def _stages(
             lambda q, v: qpsolvers.solve_problem(held["problem"], "daqp"),
         ),
     ]
+
+
+#: qpslide's stages, in the order ``step()`` runs them.
+QPSLIDE_STAGES = ("check", "kinematics", "proximity", "rows", "solve", "output")
+WHOLE = "whole step() (another controller)"
+
+
+def _qpslide_stages(
+    ctrl: qpslide.SlidingController, dt: float, twin: Any
+) -> list[tuple[str, Callable[[Any, Any], Any]]]:
+    """``step()`` cut at its stages, each the very method ``step`` calls.
+
+    ``check``: the arguments (``_check``, the speed clamp); ``kinematics``:
+    one Pinocchio pass, the Jacobian (inverted for jaco3's end-effector
+    tick); ``proximity``: the records (coal, culling); ``rows``: every
+    limitation's rows and the problem (``build``); ``solve``: the exact
+    projection (``_solve``, or ``_solve_joint`` in joint space); ``output``:
+    the post-solve bounds and the step record (``_output``). The last stage
+    returns the step, whose ``qdot`` is ``step()``'s (``tests/test_benchmarks
+    .py`` checks it).
+    """
+    held: dict[str, Any] = {}
+    joint = ctrl.joint_space
+
+    def check(q: Any, v: Any) -> None:
+        held["q"], held["v"], held["dt"] = ctrl._check(q, v, dt)
+        held["command"], held["clamped"] = ctrl.task.clamp(held["v"], ctrl.max_speed)
+
+    def kinematics(q: Any, v: Any) -> None:
+        if joint:
+            held["kinematics"] = ctrl._joint_kinematics(held["q"])
+        else:
+            held["kinematics"] = ctrl._kinematics(held["q"])
+
+    def proximity(q: Any, v: Any) -> None:
+        held["records"] = ctrl._proximities(held["kinematics"][0])
+
+    def rows(q: Any, v: Any) -> None:
+        if joint:
+            tick = ctrl._joint_tick(*held["kinematics"], held["records"], held["dt"])
+        else:
+            tick = ctrl._tick(
+                held["q"], *held["kinematics"], held["records"], held["dt"]
+            )
+        held["tick"] = tick
+        held["rows"], held["problem"] = ctrl.build(tick)
+
+    def solve(q: Any, v: Any) -> None:
+        if joint:
+            held["result"] = ctrl._solve_joint(
+                held["tick"], held["problem"], held["command"]
+            )
+        else:
+            held["result"] = ctrl._solve(held["problem"], held["command"])
+
+    def output(q: Any, v: Any) -> Any:
+        return ctrl._output(
+            held["tick"],
+            held["rows"],
+            held["problem"],
+            held["result"],
+            held["v"],
+            held["clamped"],
+        )
+
+    def whole(q: Any, v: Any) -> None:
+        twin.q = q
+        twin.tick(v)
+
+    parts = (check, kinematics, proximity, rows, solve, output)
+    return [*zip(QPSLIDE_STAGES, parts, strict=True), (WHOLE, whole)]
 
 
 def breakdown(
@@ -662,7 +714,7 @@ def report(result: dict[str, Any]) -> list[str]:
         return [f"**{result.get('status', 'failed').upper()}**: {result.get('reason')}"]
     code = result["user_code"]
     lines = [
-        "The same arm (jaco3, its capsules), scene and behaviour in qpslide, pink "
+        "The same arm (its qpslide capsules), scene and behaviour in qpslide, pink "
         "and mink (`benchmarks/peer_arms.py`): the velocity damper (detected at "
         f"{peer_arms.D_I * 1e3:.0f} mm, approach <= {peer_arms.GAIN}/s x (d - "
         f"{peer_arms.D_S * 1e3:.0f} mm)), the joint limits' damper "
@@ -670,7 +722,16 @@ def report(result: dict[str, Any]) -> list[str]:
         f"`SelfCollisionBarrier` gain {peer_arms.GAIN}/s, `safe_displacement_gain=0`, "
         f"`d_min` {peer_arms.D_S}, {peer_arms.PINK_PAIRS} closest pairs, daqp; mink: "
         "`CollisionAvoidanceLimit` on an MJCF generated from the Pinocchio model, "
-        f"gain {peer_arms.GAIN * DT * DT:g} (per tick), daqp. "
+        f"gain {peer_arms.GAIN * DT * DT:g} (per tick), its broadphase on, daqp. "
+        "Each peer as its best user would set it up (checked against their "
+        "sources): daqp, the fastest backend qpsolvers has for these dense "
+        "problems, for both; mink's `CollisionAvoidanceLimit` with its default "
+        "vectorised bounding-sphere broadphase (in use above 16 pairs), pink's "
+        "`SelfCollisionBarrier` on the fewest closest pairs that keep qpslide's "
+        "path and without its safe-displacement term (`safe_displacement_gain=0`"
+        ", which pink then skips). What neither can avoid is theirs: pink's "
+        "`Configuration.update` runs coal on every pair (`computeCollisions` "
+        "and `computeDistances`), mink's limit has one row per pair. "
         f"{result['repeats']} repeats, the three in lockstep tick by tick "
         "(order rotating); CPU time per tick (`time.process_time`), median us "
         "(p10-p90); ratios to qpslide with their range over the repeats.",
@@ -734,10 +795,16 @@ def report(result: dict[str, Any]) -> list[str]:
             ]
             for name, parts in block.get("breakdown", {}).items():
                 for label, st in parts.items():
+                    if st["median_us"] is None:
+                        continue
                     lines.append(
                         f"| {name} | {label} | {st['median_us']:.0f} "
                         f"({st['p10_us']:.0f}-{st['p90_us']:.0f}) |"
                     )
+                lines.append(
+                    f"| {name} | sum of the parts' medians | "
+                    f"{parts_sum(name, parts):.0f} |"
+                )
             lines.append("")
     lines += ["| target | measured | verdict |", "|---|---|---|"]
     for t in result["targets"]:
@@ -751,6 +818,16 @@ def report(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def parts_sum(name: str, parts: dict[str, dict[str, Any]]) -> float:
+    """The sum of a library's parts' medians [us]: its stages, not the whole
+    step (qpslide) nor the parts "of which" (the peers' shares of build_ik)."""
+    return sum(
+        st["median_us"] or 0.0
+        for label, st in parts.items()
+        if label != WHOLE and not label.startswith("of which")
+    )
+
+
 def why(result: dict[str, Any]) -> str:
     """Why the targets that fail do, from the breakdown's medians [us]."""
     parts = []
@@ -759,35 +836,31 @@ def why(result: dict[str, Any]) -> str:
             b = block.get("breakdown")
             if not b:
                 continue
-            m = {n: {k: v["median_us"] for k, v in p.items()} for n, p in b.items()}
+            m = {
+                n: {k: v["median_us"] or 0.0 for k, v in p.items()}
+                for n, p in b.items()
+            }
             q, k = m["qpslide"], m["mink"]
-            if "solve" not in q:  # a joint-space tick: not cut into parts
-                continue
-            step = q["whole step() (another controller)"]
-            kin = q["kinematics + proximity (tick_input)"]
+            stages = ", ".join(f"{label} {q[label]:.0f}" for label in QPSLIDE_STAGES)
             parts.append(
-                f"{robot_name}, {key}: qpslide's step() {step:.0f} us, its parts "
-                f"kinematics + proximity {kin:.0f}, rows {q['rows (build)']:.0f}, "
-                f"solve {q['solve']:.0f}; mink's parts "
-                f"{k['update (mj_kinematics, mj_comPos)']:.0f} (update) + "
+                f"{robot_name}, {key}: qpslide's step() {q[WHOLE]:.0f} us ({stages}); "
+                f"mink's {k['update (mj_kinematics, mj_comPos)']:.0f} (update) + "
                 f"{k['build_ik (task, limits)']:.0f} (build_ik, of which "
                 f"{k['of which CollisionAvoidanceLimit']:.0f} its collision limit) + "
                 f"{k['solve (qpsolvers daqp)']:.0f} (solve)"
             )
     return (
-        "Where the time goes (each part timed on its own: the parts' sum "
-        "exceeds the whole): "
+        "Where the time goes (each part timed on its own): "
         + "; ".join(parts)
         + ". mink's distances are MuJoCo's, native, behind a vectorised "
         "broadphase, its tasks and limits a few numpy calls each; qpslide's "
-        "kinematics and proximity are Python around Pinocchio and coal. "
-        "Halving qpslide's tick against mink's needs the library's own tick "
-        "to shrink (issue 13's target 3: `step()` near the fused yardstick of "
-        "run.py, section 2); this benchmark does not change the library. Tried "
-        "here: CPU time rather than wall time (the machine is shared), the three "
-        "in lockstep with their order rotating tick by tick, pink's barrier on 2 "
-        "to 8 closest pairs (4 or more give qpslide's path; 6 is used, the most "
-        "within the detection distance at once; with 4, pink's tick is cheaper)."
+        "kinematics, proximity and rows are Python around Pinocchio and coal, "
+        "and its joint-space solve (the exact active set) is most of a UR5 or "
+        "Panda tick. Tried here: CPU time rather than wall time (the machine is "
+        "shared), the three in lockstep with their order rotating tick by tick, "
+        "pink's barrier on 2 to 8 closest pairs (4 or more give qpslide's path "
+        "on jaco3; 6 is used, the most within the detection distance at once; "
+        "with 4, pink's tick is cheaper)."
     )
 
 

@@ -651,16 +651,9 @@ class SlidingController:
                 3-D case only: in joint space nothing is inverted).
         """
         if self.joint_space:
-            state = self.robot.kinematics(q)
-            return TickInput._of(
-                state,
-                self.robot.angle_values(q),
-                self._identity,
-                math.nan,
-                self._proximities(state),
-                dt,
-                self.task.jacobian(state),
-                True,
+            state, angles, jacobian = self._joint_kinematics(q)
+            return self._joint_tick(
+                state, angles, jacobian, self._proximities(state), dt
             )
         state, J_inv, det = self._kinematics(q)
         return self._tick(q, state, J_inv, det, self._proximities(state), dt)
@@ -699,6 +692,17 @@ class SlidingController:
             raise SingularJacobianError(cond)
         return state, J_inv, det
 
+    def _joint_kinematics(
+        self, q: np.ndarray
+    ) -> tuple[KinematicState, tuple[float, ...], np.ndarray]:
+        """``(state, angles, J)`` of a checked ``q`` (stage 1 in joint space).
+
+        The angles as nv floats, the task Jacobian shape (k, nv); nothing is
+        inverted.
+        """
+        state = self.robot.kinematics(q)
+        return state, self.robot.angle_values(q), self.task.jacobian(state)
+
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
         return segment_proximities(
@@ -722,6 +726,19 @@ class SlidingController:
     ) -> TickInput:
         """The limitations' input of stages 1 and 2 (end of stage 2)."""
         return TickInput._of(state, self.robot.angle_values(q), J_inv, det, records, dt)
+
+    def _joint_tick(
+        self,
+        state: KinematicState,
+        angles: tuple[float, ...],
+        jacobian: np.ndarray,
+        records: tuple[Proximity, ...],
+        dt: float,
+    ) -> TickInput:
+        """The limitations' input of a joint-space tick (end of stage 2)."""
+        return TickInput._of(
+            state, angles, self._identity, math.nan, records, dt, jacobian, True
+        )
 
     def build(self, tick: TickInput) -> tuple[Rows, HalfSpaces]:
         """Every limitation's rows, stacked, and the validated problem (stage 3).

@@ -453,3 +453,25 @@ def test_every_scenario_runs_a_qpslide_tick(peers):
         qdot = arm.tick(scenario.commands(quick=True)[0])
         assert qdot.shape == (robot.nv,) and np.isfinite(qdot).all(), name
     assert set(bench.DEFAULT_ROBOTS) <= set(bench.SCENARIOS)
+
+
+def test_the_peers_breakdown_times_the_stages_step_runs(peers):
+    # qpslide's breakdown calls step()'s own stage methods: chained, they give
+    # step()'s qdot on every kind of tick (jaco3's end-effector tick, the
+    # joint-space ones), tick after tick of a closed loop
+    bench, _ = peers
+    assert {"jaco3", "ur5", "panda"} <= set(bench.DEFAULT_ROBOTS)
+    for name in bench.DEFAULT_ROBOTS:
+        scenario = bench.SCENARIOS[name]
+        robot = scenario.robot()
+        obstacles = bench.scene(scenario, 10, 0)
+        arm, twin = (scenario.arm("qpslide", robot, obstacles) for _ in "ab")
+        stages = bench._stages("qpslide", arm, twin)
+        labels = [label for label, _ in stages]
+        assert labels == [*bench.QPSLIDE_STAGES, bench.WHOLE], name
+        reference = scenario.arm("qpslide", robot, obstacles)
+        for v in scenario.commands(quick=True)[:20]:
+            out = [fn(reference.q, v) for _, fn in stages[:-1]][-1]
+            expected = reference.ctrl.step(reference.q, v, reference.dt).qdot
+            np.testing.assert_array_equal(out.qdot, expected, err_msg=name)
+            reference.advance(expected)
