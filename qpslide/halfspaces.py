@@ -377,7 +377,8 @@ class HalfSpaces:
         it would have. The arrays are kept (made read-only), not copied.
 
         Args:
-            normals: Shape (m, n), float64, not shared with anyone.
+            normals: Shape (m, n), float64, read-only or not shared with
+                anyone (a :class:`~qpslide.limitations.Rows`'s).
             offsets: Shape (m,), float64, likewise.
             labels: m strings.
         """

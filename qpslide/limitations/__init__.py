@@ -408,11 +408,44 @@ class Rows:
             offsets: Shape (m,).
             labels: Length m.
         """
-        normals = np.asarray(normals, dtype=float)
+        normals = np.array(normals, dtype=float)  # copies of its own
         if normals.ndim != 2:
             normals = normals.reshape(-1, 3)
-        offsets = np.asarray(offsets, dtype=float).reshape(-1)
+        offsets = np.array(offsets, dtype=float).reshape(-1)
+        squares = (normals * normals).sum(axis=1)  # in order: _square's sums
+        if (
+            normals.shape[0] == offsets.shape[0]
+            and normals.shape[1] < 8  # (numpy sums 8 or more pairwise)
+            and squares.size
+            and squares.min() > _ZERO_SQUARE
+        ):  # no row dropped (a NaN one goes the floats' way, kept)
+            return cls._of_arrays(normals, offsets, tuple(labels))
         return cls.of_floats(normals.tolist(), offsets.tolist(), labels)
+
+    @classmethod
+    def _of_arrays(
+        cls,
+        normals: np.ndarray,
+        offsets: np.ndarray,
+        labels: tuple[str, ...],
+        unavoidable: tuple[str, ...] = (),
+        slowed: tuple[str, ...] = (),
+    ) -> Rows:
+        """Rows from arrays the library built and checked (kept, made read-only).
+
+        The floats are read off them on first use (:meth:`floats`).
+        """
+        rows = cls.__new__(cls)
+        _fill(
+            rows,
+            None,
+            _readonly(normals),
+            _readonly(offsets),
+            labels,
+            unavoidable,
+            slowed,
+        )
+        return rows
 
     @classmethod
     def of_floats(
@@ -467,6 +500,20 @@ class Rows:
             return cls.empty()
         if len(parts) == 1:
             return parts[0]
+        arrays = [p._normals for p in parts]
+        if (
+            all(a is not None for a in arrays)
+            and len({a.shape[1] for a in arrays}) == 1
+        ):
+            # every part built from arrays (the joint-space tick): stacked as
+            # arrays, never read as floats
+            return cls._of_arrays(
+                np.concatenate(arrays),
+                np.concatenate([p._offsets for p in parts]),
+                tuple(lab for p in parts for lab in p.labels),
+                tuple(lab for p in parts for lab in p.unavoidable),
+                tuple(lab for p in parts for lab in p.slowed),
+            )
         normals: tuple = ()
         offsets: tuple = ()
         for p in parts:
@@ -494,6 +541,9 @@ class Rows:
         Args:
             speed: Largest end-effector speed [m/s] a recovery may ask, > 0.
         """
+        if self._floats is None:  # built from arrays: read them
+            if not self._offsets.size or not self._offsets.max() > 0.0:
+                return self
         normals, offsets = self.floats()
         if not offsets or not max(offsets) > 0.0:
             return self
@@ -526,17 +576,9 @@ class Rows:
             InvalidInputError: A normal or offset that is not finite, rows of
                 a dimension other than ``n``.
         """
-        normals, offsets = self.floats()
-        problem = None
-        if n != 3 and normals:  # joint space: the solver reads arrays
-            try:
-                A = np.array(normals, dtype=float)
-                b = np.array(offsets, dtype=float)
-            except (TypeError, ValueError, OverflowError):
-                A = None  # ragged or not numbers: of_floats decides and raises
-            if A is not None and A.ndim == 2:
-                problem = HalfSpaces.of_arrays(A, b, self.labels)
+        problem = self._array_problem() if n != 3 else None
         if problem is None:
+            normals, offsets = self.floats()
             problem = HalfSpaces.of_floats(normals, offsets, self.labels, n)
         if problem.n != n:  # rows of one other dimension (mixed ones: refused)
             raise InvalidInputError(
@@ -546,6 +588,25 @@ class Rows:
                 "(TickInput.jacobian_inverse maps them)",
             )
         return problem
+
+    def _array_problem(self) -> HalfSpaces | None:
+        """The problem built from arrays (the joint-space solver reads arrays).
+
+        ``None`` when the rows do not make an (m, n) array of numbers, m > 0:
+        :meth:`HalfSpaces.of_floats` then decides (and raises).
+        """
+        if self._normals is not None:
+            A, b = self._normals, self._offsets
+        else:
+            normals, offsets = self._floats  # type: ignore[misc]
+            try:
+                A = np.array(normals, dtype=float)
+                b = np.array(offsets, dtype=float)
+            except (TypeError, ValueError, OverflowError):
+                return None
+        if A.ndim != 2 or not len(A):
+            return None
+        return HalfSpaces.of_arrays(A, b, self.labels)
 
     def __len__(self) -> int:
         return len(self.labels)

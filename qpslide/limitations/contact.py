@@ -186,7 +186,7 @@ class ContactLimitation:
                     other = jacobian(c_other, coords[3:6], n)
                     w = [x - y for x, y in zip(w, other, strict=True)]
                 if joint_space:
-                    normals.append(tuple(w))
+                    normals.append(w)
                     offsets.append(offset(distance, dt))
                     continue
                 ax = ay = az = 0.0
@@ -196,6 +196,8 @@ class ContactLimitation:
                     az += wk * r2
                 normals.append((ax, ay, az))
                 offsets.append(offset(distance, dt))
+            if joint_space:  # arrays, which the joint-space solver reads
+                return Rows.build(normals, offsets, labels)
             return Rows.of_floats(normals, offsets, labels)
         idx = [c for c, _, _, _, _ in items]
         selves = [k for k, item in enumerate(items) if item[1] is not None]

@@ -110,7 +110,7 @@ class JointVelocityLimits:
             normals += [e, tuple(-x for x in e)]
             offsets += [-w, -w]
             labels += list(pair)
-        return Rows.of_floats(normals, offsets, labels)
+        return Rows.build(normals, offsets, labels)  # arrays: the solver's
 
 
 __all__ = ["JointVelocityLimits"]
