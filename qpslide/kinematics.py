@@ -314,7 +314,7 @@ class KinematicState:
         self.columns = data.J.T.tolist()  # nv lists (v_O, ω), world
         # Every capsule end and the end-effector point in one product:
         # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
-        oMi = data.oMi
+        oMi = data.oMi.tolist()  # the placements (views), read in one call
         blocks = [oMi[j].homogeneous for j in layout.moving_joints]
         if layout.has_base:
             blocks.insert(0, _IDENTITY)
