@@ -110,8 +110,9 @@ every velocity the recovery row allows increases it (tested on jaco6's straight
 wrist).
 
 Cost. Far from every singularity (the common tick) no SVD runs:
-:func:`clear_of` decides on Python floats that every :math:`\sigma_i` is above
-the detection threshold (a Cholesky factorisation of the shifted Gram matrix).
+:func:`clear_of` decides that every :math:`\sigma_i` is above the detection
+threshold by a Cholesky factorisation of the shifted Gram matrix (on Python
+floats for the position task's 3 x 3, by LAPACK for the pose task's 6 x 6).
 
 Thresholds. :data:`RECOMMENDED` holds the values measured on each arm of
 :mod:`qpslide.robots` (the measurement is written beside them);
@@ -478,6 +479,8 @@ def clear_of(state: KinematicState, task: str, length: float, bound: float) -> b
         length: :math:`L` [m] (checked by the caller).
         bound: :math:`\beta` [m/rad], >= 0.
     """
+    if task == "pose":  # 6 rows: LAPACK's Cholesky beats Python's (16 -> 10 us)
+        return _clear_of_arrays(state, length, bound)
     rows = _task_rows(state, task, length)
     if len(rows) > len(rows[0]):  # tall (pose of an arm with < 6 joints)
         rows = list(zip(*rows, strict=True))
@@ -497,6 +500,28 @@ def clear_of(state: KinematicState, task: str, length: float, bound: float) -> b
                     return False
                 row.append(math.sqrt(x))
         factor.append(row)
+    return True
+
+
+def _clear_of_arrays(state: KinematicState, length: float, bound: float) -> bool:
+    """:func:`clear_of` for the pose task, on the state's Jacobian arrays.
+
+    The same test (a Cholesky factorisation of :math:`G - t I`, the same
+    shift), factorised by LAPACK; a non-finite Jacobian gives a non-finite
+    shift, hence False, as on Python floats.
+    """
+    jacobian = np.concatenate([state.ee_jacobian, length * state.ee_angular_jacobian])
+    if jacobian.shape[0] > jacobian.shape[1]:  # tall (an arm with < 6 joints)
+        gram = jacobian.T @ jacobian
+    else:
+        gram = jacobian @ jacobian.T
+    shift = bound * bound * (1.0 + 1e-6) + 1e-12 * float(np.trace(gram))
+    if not math.isfinite(shift):
+        return False
+    try:
+        np.linalg.cholesky(gram - shift * np.eye(gram.shape[0]))
+    except np.linalg.LinAlgError:
+        return False
     return True
 
 
