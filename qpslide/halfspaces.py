@@ -388,9 +388,10 @@ class HalfSpaces:
         # (a * a).sum adds each row's squares in order for n < 8 (numpy's
         # pairwise blocks start at 8): of_floats' norms to the last bit
         norms = np.sqrt((normals * normals).sum(axis=1))
+        # NaN and inf reach the sum (a finite sum overflowing only sends the
+        # rows to the full constructor, which accepts them): 3 reductions, not 5
         if not (
-            np.isfinite(offsets).all()
-            and np.isfinite(norms).all()
+            math.isfinite(float(norms.sum()) + float(offsets.sum()))
             and norms.min() >= MIN_NORMAL_NORM
         ):
             return cls(normals, offsets, labels)

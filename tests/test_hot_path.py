@@ -225,6 +225,84 @@ def test_of_floats_checks_as_the_constructor(normals, offsets, labels, match):
         HalfSpaces.of_floats(normals, offsets, tuple(labels), 3)
 
 
+@pytest.mark.parametrize("n", [6, 7])
+def test_of_arrays_is_the_constructor_and_the_floats_lane(n):
+    """The joint-space tick's lane (arrays kept) gives the constructor's value,
+    and of_floats' to the last bit (rows of fewer than 8 numbers)."""
+    rng = np.random.default_rng(17)
+    A = rng.normal(size=(9, n)) * 10.0 ** rng.uniform(-3, 3, (9, 1))
+    b = rng.normal(size=9)
+    labels = tuple("abcdefghi")
+    fast = HalfSpaces.of_arrays(A.copy(), b.copy(), labels)
+    slow = HalfSpaces(A, b, labels)
+    lane = HalfSpaces.of_floats(A.tolist(), b.tolist(), labels, n)
+    for name in ("normals", "offsets", "norms", "unit_normals", "unit_offsets"):
+        np.testing.assert_allclose(
+            getattr(fast, name), getattr(slow, name), rtol=1e-15, atol=0
+        )
+        np.testing.assert_array_equal(getattr(fast, name), getattr(lane, name))
+        assert not getattr(fast, name).flags.writeable
+    assert (fast.labels, fast.m, fast.n) == (labels, 9, n)
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"normal": math.nan}, "normals"),
+        ({"normal": math.inf}, "normals"),
+        ({"offset": math.inf}, "offsets"),
+        ({"offset": math.nan}, "offsets"),
+        ({"zero": True}, "zero normal"),
+        ({"labels": 2}, "labels"),
+    ],
+)
+def test_of_arrays_checks_as_the_constructor(change, match):
+    A, b = np.ones((3, 6)), np.zeros(3)
+    labels: tuple[str, ...] = ("a", "b", "c")
+    if "normal" in change:
+        A[1, 4] = change["normal"]
+    if "offset" in change:
+        b[2] = change["offset"]
+    if "zero" in change:
+        A[0] = 0.0
+    if "labels" in change:
+        labels = labels[: change["labels"]]
+    with pytest.raises(InvalidInputError, match=match):
+        HalfSpaces.of_arrays(A, b, labels)
+
+
+def test_joint_space_rows_stay_arrays_with_the_floats_values():
+    # Rows built from arrays stay arrays through concatenate, capped and
+    # halfspaces (the joint-space tick); the values are the floats lane's
+    rng = np.random.default_rng(18)
+    A, b = rng.normal(size=(5, 6)), -np.abs(rng.normal(size=5))
+    B, c = rng.normal(size=(4, 6)), -np.abs(rng.normal(size=4))
+    c[1] = 3.0  # a recovery asking more than the cap below
+    first, second = Rows.build(A, b, "abcde"), Rows.build(B, c, "fghi")
+    assert first._floats is None and second._floats is None
+    both = Rows.concatenate([first, Rows.empty(), second])
+    assert both._floats is None and both.labels == tuple("abcdefghi")
+    floats = Rows.concatenate(
+        [
+            Rows.of_floats(A.tolist(), b.tolist(), "abcde"),
+            Rows.of_floats(B.tolist(), c.tolist(), "fghi"),
+        ]
+    )
+    for speed in (100.0, 0.5):  # nothing lowered; row g lowered
+        mine, theirs = both.capped(speed), floats.capped(speed)
+        assert mine.slowed == theirs.slowed == (("g",) if speed < 1 else ())
+        ours, ref = mine.halfspaces(6), theirs.halfspaces(6)
+        for name in ("normals", "offsets", "norms", "unit_normals", "unit_offsets"):
+            np.testing.assert_array_equal(getattr(ours, name), getattr(ref, name))
+        assert ours.labels == ref.labels
+    mixed = Rows.concatenate([first, Rows.of_floats(B.tolist(), c.tolist(), "fghi")])
+    np.testing.assert_array_equal(mixed.halfspaces(6).normals, np.vstack([A, B]))
+    with pytest.raises(InvalidInputError, match="dimension 6"):
+        Rows.build(A[:, :3], b, "abcde").halfspaces(6)
+    dropped = Rows.build(np.vstack([A, np.zeros(6)]), [*b, 1.0], "abcdez")
+    assert dropped.labels == tuple("abcde") and dropped.unavoidable == ("z",)
+
+
 def test_rows_of_floats_are_rows_built_from_arrays():
     rng = np.random.default_rng(16)
     A, b = rng.normal(size=(6, 3)), rng.normal(size=6)
