@@ -333,12 +333,12 @@ class HalfSpaces:
         rows, units, unit_offsets, norms, demand = [], [], [], [], 0.0
         try:
             for a, b in zip(normals, offsets, strict=True):
-                if len(a) != n:
-                    raise ValueError
-                if n == 3:
+                if n == 3:  # (another length: ValueError)
                     x, y, z = a
                     norm = math.sqrt(x * x + y * y + z * z)
                     row = (x, y, z)
+                elif len(a) != n:
+                    raise ValueError
                 else:
                     row = tuple(a)
                     norm = math.sqrt(sum(x * x for x in row))

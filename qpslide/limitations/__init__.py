@@ -467,17 +467,15 @@ class Rows:
         """
         labels = tuple(labels)
         offsets = tuple(offsets)
-        rows, keep, dropped = [], [], False
-        for a in normals:
-            row = tuple(a)
-            rows.append(row)
-            # a NaN normal is kept: HalfSpaces refuses it (a broken limitation
-            # must not vanish as if its normal were zero)
-            ok = not _square(row) <= _ZERO_SQUARE
-            keep.append(ok)
-            dropped = dropped or not ok
-        if not dropped:
-            return cls._of((tuple(rows), offsets), labels)
+        rows = tuple(map(tuple, normals))
+        # a NaN normal is kept: HalfSpaces refuses it (a broken limitation
+        # must not vanish as if its normal were zero)
+        try:  # rows of 3 (the common case) unpacked: no call a row
+            keep = [not x * x + y * y + z * z <= _ZERO_SQUARE for x, y, z in rows]
+        except ValueError:  # rows of another length
+            keep = [not _square(row) <= _ZERO_SQUARE for row in rows]
+        if all(keep):
+            return cls._of((rows, offsets), labels)
         # a zero normal with a NaN or infinite offset is broken too: kept
         keep = [ok or not math.isfinite(b) for ok, b in zip(keep, offsets, strict=True)]
         unavoidable = tuple(
