@@ -487,8 +487,8 @@ def load_robot(
     one capsule.
 
     Self-collision pairs (``robot.self_collision_pairs``, see
-    :mod:`qpslide.self_collision`): ``self_pairs`` if given; else the pairs the
-    ``srdf`` does not disable; else adjacency plus a sweep of the joint space.
+    :mod:`qpslide.self_collision`): ``self_pairs`` if given; else a sweep of
+    the joint space on the capsules (an ``srdf`` is only reported on).
 
     Args:
         urdf_path: The URDF file.
@@ -504,7 +504,9 @@ def load_robot(
             expressed in the frame of the joint carrying that link; None: fitted.
         capsule_margin: [m] >= 0, how far inside its capsule every point of a
             link's collision geometry is (fitted capsules only).
-        srdf: An SRDF whose ``disable_collisions`` pairs are not checked.
+        srdf: An SRDF; its ``disable_collisions`` pairs decide nothing (they
+            were judged on the meshes, not on the capsules): those the sweep
+            keeps are listed in ``robot.pair_selection.srdf_kept``.
         self_pairs: The self-collision pairs by hand (capsule names).
         unprotected_links: Moving links knowingly left without geometry.
         home_angles: Home posture, shape (nv,). None: ``pin.neutral`` with every

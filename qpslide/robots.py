@@ -8,8 +8,8 @@ limits; capsules are fitted to every link's collision geometry
 
     robot     joints  point              home [rad]                      pairs
     jaco6()   6       j2s6s200_end_eff.  (0, π, π/2, 0, 3π/4, 0)         sweep
-    ur5()     6       tool0              (0, -π/2, π/2, -π/2, -π/2, 0)   ur5.srdf
-    panda()   7       panda_hand_tcp     (0, -π/4, 0, -3π/4, 0, π/2, π/4) panda.srdf
+    ur5()     6       tool0              (0, -π/2, π/2, -π/2, -π/2, 0)   sweep
+    panda()   7       panda_hand_tcp     (0, -π/4, 0, -3π/4, 0, π/2, π/4) sweep
 
 Each home is 0.5 rad or more inside every limit, the hand in front of the base
 (jaco6 at (0.01, -0.50, 0.87) m, i.e. -y is the JACO's front; UR5 at (0.49,
@@ -257,8 +257,7 @@ def jaco6(locked_joints: Mapping[str, float] | None = None) -> Robot:
 
     End-effector point: ``j2s6s200_end_effector``, as for :func:`jaco3`.
     Capsules fitted to each link's collision mesh (:mod:`qpslide.capsule_fit`);
-    self-collision pairs from adjacency plus a sweep (the shipped
-    ``kinova.srdf`` disables no pair).
+    self-collision pairs from the sweep (:mod:`qpslide.self_collision`).
 
     Args:
         locked_joints: Joints to lock [rad]; e.g. ``JACO3_LOCKED_WRIST`` gives
@@ -285,7 +284,8 @@ def ur5(locked_joints: Mapping[str, float] | None = None) -> Robot:
 
     End-effector point: ``tool0`` (the flange). Joints ±2π (elbow ±π), speed
     limits 3.15 rad/s (joints 1-3) and 3.2 rad/s (wrist). Self-collision pairs:
-    those ``srdf/ur5.srdf`` does not disable.
+    from the sweep (:mod:`qpslide.self_collision`); ``srdf/ur5.srdf`` is read
+    for reporting only (``robot.pair_selection.srdf_kept``).
 
     Args:
         locked_joints: Joints to lock [rad]; ``UR5_WRIST_LOCK`` leaves the 3
@@ -311,8 +311,9 @@ def panda(locked_joints: Mapping[str, float] | None = None) -> Robot:
 
     End-effector point: ``panda_hand_tcp``, between the fingertips. Speed
     limits 2.175 rad/s (joints 1-4) and 2.61 rad/s (5-7). The fingers are
-    locked at ``PANDA_FINGERS``. Self-collision pairs: those
-    ``srdf/panda.srdf`` does not disable.
+    locked at ``PANDA_FINGERS``. Self-collision pairs: from the sweep
+    (:mod:`qpslide.self_collision`); ``srdf/panda.srdf`` is read for reporting
+    only (``robot.pair_selection.srdf_kept``).
 
     Args:
         locked_joints: More joints to lock [rad]; ``PANDA_LOCK_TO_3`` leaves

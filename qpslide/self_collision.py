@@ -1,34 +1,84 @@
 r"""Which pairs of a robot's capsules are checked for self-collision.
 
-A pair of link capsules is worth a limitation when the two links can meet and
-are apart in the robot's home posture. :func:`self_collision_pairs` decides,
-for the capsules of a (possibly reduced) model, in this order:
+A pair of link capsules gets a limitation unless the capsules themselves show
+that no row on it could ever act, measured by a sweep of the joint space. The
+sweep is ``samples`` configurations drawn uniformly within the joint limits
+(seed ``seed``; a continuous joint in :math:`[-\pi, \pi)`), plus home, and the
+exact capsule distance of every pair at each (:func:`capsule_gaps`: segment
+distance minus both radii, vectorised). :func:`self_collision_pairs` decides,
+for the capsules of a (possibly reduced) model:
 
-1. *Same body*: capsules carried by the same joint never move relative to
-   each other: never checked (after locking joints, e.g. the links of a locked
-   wrist ride on the elbow joint).
-2. *SRDF*: when the robot ships an SRDF, its ``<disable_collisions link1 link2>``
-   pairs are left out and every other pair is kept (the SRDF's authors judged
-   them on the meshes; ``reason="Adjacent"/"Never"/"Default"`` alike).
-3. *Otherwise, adjacency plus a sweep*: capsules carried by a joint and its
-   parent joint (adjacent bodies, which touch at their joint) are left out;
-   ``samples`` configurations drawn uniformly within the joint limits (seed
-   ``seed``; a continuous joint in :math:`[-\pi, \pi)`) are swept and a pair is
-   kept only if its capsules come closer than ``clearance`` at some sample
-   (MoveIt's setup assistant drops the "never in collision" pairs the same way).
-   A sweep can miss a pair that only meets in a sliver of the joint space: on
-   the 6-joint JACO, 3000 samples give the same 29 pairs as 30000, and one of
-   five other seeds misses one of them (``link_3``, ``link_finger_2``).
-4. *Apart at home*: a pair whose capsules are closer than :data:`HOME_GAP` at
-   home is left out (reason ``"home"``): with the controller's default safety
-   distance (0.01 m) its limitation would be violated from the start and could
-   only push the arm around (the UR5's ``wrist_2_link`` and ``ee_link``
-   capsules are 0.3 mm apart at home). The capsules are inflated meshes, so
-   this can drop a pair the SRDF keeps; :class:`PairSelection` lists every
-   pair left out and why.
+1. *Same body* (``"same body"``): capsules carried by one joint never move
+   relative to each other (after locking joints, e.g. the links of a locked
+   wrist ride on the elbow joint). Not checked.
+2. *Never near* (``"never"``): the capsules stay at least ``clearance`` apart
+   at every sample. ``clearance`` is the controller's default detection
+   distance (:data:`SWEEP_CLEARANCE` = 0.05 m), so a row on the pair would
+   never be built. A pair that only meets in a sliver of the joint space could
+   be missed, but it would have to come from 5 cm to the safety distance
+   (1 cm) between samples: with 3000 samples no pair of jaco6, the UR5, the
+   Panda, the UR10 or the xArm7 dropped here comes closer than 3 cm in 30,000
+   samples of another seed (a slow test checks it).
+3. *Adjacent* links (the two capsules' joints are parent and child: the links
+   are joined at that joint, and it alone moves one relative to the other, so
+   the sweep's samples are that many samples of one angle, ~2 mrad apart on a
+   2π joint). Their pair is dropped when that joint cannot change what a row
+   would do: ``"adjacent"`` when the capsules are closer than
+   :data:`SWEEP_SAFETY` (the controller's default safety distance, 0.01 m) at
+   every sample (they overlap by design, each enclosing its half of the joint's
+   housing: a row :math:`d \ge d_s` could never be satisfied and would only
+   push the arm; so is every adjacent pair of the five arms that comes within
+   5 cm but one, among them the UR5's ``wrist_2_link`` / ``ee_link``, 0.3 mm
+   apart in every configuration); ``"adjacent apart"`` when they are at least
+   :data:`SWEEP_SAFETY` apart at every sample (the joint keeps them apart: the
+   Panda's ``panda_link6`` / ``panda_hand``, 12.5-13.7 mm as joint 7 turns, a
+   row that could only slow joint 7). An adjacent pair that crosses the safety
+   distance within its joint's range is kept (the z1's ``link02`` /
+   ``link03``, -52 to +38 mm).
+4. *Inseparable* (``"inseparable"``): links that are *not* adjacent whose
+   capsules are closer than :data:`SWEEP_SAFETY` at :data:`INSEPARABLE_SHARE`
+   (half) of the samples or more. A row could be satisfied nowhere, or in less
+   than half of the joint space, and would hold the arm in recovery in the
+   rest (the UR10's ``forearm_link`` / ``wrist_2_link`` are clear at 8 % of the
+   samples, ``wrist_1_link`` / ``wrist_3_link`` at 34 %, and the two together
+   at none of 3000; every pair kept on the five arms is clear at more than half
+   of them). No row is built, and nothing in qpslide then keeps their meshes
+   apart: :attr:`PairSelection.unprotected` lists them.
+   On the UR5 ``wrist_1_link`` / ``wrist_3_link`` (capsules 6-10 mm
+   apart, meshes 13.7 mm at least: the wrist_2 joint between them keeps the
+   meshes apart); on the UR5 ``forearm_link`` / ``wrist_2_link`` (capsules at
+   most 7.5 mm apart, 1.3 mm at home, but the meshes touch when wrist_1 turns
+   wrist_2 back onto the forearm) and ``base_link`` / ``upper_arm_link``
+   (capsules overlap everywhere; the upper arm swung down beside the base
+   reaches it, below the plane the base is mounted on: a floor obstacle keeps
+   them apart); on the Panda ``panda_link5`` / ``panda_link7`` (at most
+   8.7 mm; meshes touch with joint 6 folded). One capsule per link is too loose
+   for these wrists: a tighter geometry for the pair is what would protect
+   them (two or three capsules per link were tried: no better). The UR10's
+   ``base_link`` / ``upper_arm_link`` meshes stay 11 mm apart (its shoulder
+   offset keeps the upper arm beside the base), ``wrist_1_link`` /
+   ``wrist_3_link`` 18 mm; its ``forearm_link`` / ``wrist_2_link`` touch, as
+   the UR5's.
 
-The distance of two capsules is the distance of their axis segments minus the
-two radii (:func:`capsule_gaps`, exact, vectorised over samples).
+Every other pair is kept, including pairs that stay within the detection
+distance over a whole joint's range (jaco6's ``link_3`` / ``link_5`` and
+``link_4`` / ``link_6``, 4.3 and 4.9 cm apart at every joint-5 angle in
+[1.5, 4.8] rad, which meet only with joint 5 near its limits: with
+``activation="damper"`` their rows only slow the approach; with the paper's
+activation they forbid it, see :mod:`qpslide.experiment.task`) and pairs
+closer than the safety distance at home (none at the homes of
+:mod:`qpslide.robots`; a kept pair violated at a start is left as a violation
+would be, by the recovery).
+
+An SRDF's ``<disable_collisions>`` list does not decide anything: it was
+computed for the meshes, by sampling, and the capsules are not the meshes (the
+UR5's and Panda's lists disable ``forearm_link`` / ``wrist_2_link`` and
+``panda_link5`` / ``panda_hand``, whose meshes reach contact). It is read for
+reporting: :attr:`PairSelection.srdf_kept` lists the pairs it disables that
+the sweep keeps.
+
+Cost (2-core machine, busy): the sweep of 3000 samples takes 25-45 ms per
+robot (jaco6, UR5, Panda, UR10, xArm7), done once per :func:`load_robot` call.
 """
 
 from __future__ import annotations
@@ -47,15 +97,20 @@ from qpslide.errors import ModelError
 from qpslide.frames import frame_id
 
 SWEEP_SAMPLES = 3000
-"""Configurations of the joint-space sweep."""
+"""Configurations of the joint-space sweep (plus home)."""
 SWEEP_SEED = 0
 """Seed of the sweep's random generator (the pairs are reproducible)."""
-SWEEP_CLEARANCE = 0.01
-"""[m] A swept pair is kept if its capsules come closer than this somewhere."""
-HOME_GAP = 0.02
-"""[m] A pair closer than this at home is left out: twice the controller's
-default safety distance, so that no kept pair starts violated or at once
-within it."""
+SWEEP_CLEARANCE = 0.05
+"""[m] A pair never closer than this in the sweep is dropped: the controller's
+default detection distance (``qpslide.scene.DETECTION_DISTANCE``)."""
+SWEEP_SAFETY = 0.01
+"""[m] A pair closer than this at every sample could never satisfy a row: the
+controller's default safety distance."""
+INSEPARABLE_SHARE = 0.5
+"""A pair of links that are not adjacent is "inseparable" when its capsules are
+closer than the safety distance at this share of the samples or more."""
+REASONS = ("same body", "never", "adjacent", "adjacent apart", "inseparable")
+"""Why a pair is left out (module docstring, in order)."""
 
 
 @dataclass(frozen=True)
@@ -64,15 +119,31 @@ class PairSelection:
 
     Attributes:
         pairs: Capsule name pairs to check, in capsule order.
-        dropped: Each pair left out → why: ``"same body"``, ``"srdf"``,
-            ``"adjacent"``, ``"never"`` (never within the clearance in the
-            sweep) or ``"home"`` (closer than :data:`HOME_GAP` at home).
-        source: ``"srdf"`` or ``"sweep"``.
+        dropped: Each pair left out → why, one of :data:`REASONS`.
+        closest: Each pair of two bodies → its smallest capsule gap in the
+            sweep [m] (negative: the capsules overlap).
+        farthest: Each pair of two bodies → its largest gap in the sweep [m].
+        srdf_kept: Pairs an SRDF disables that the sweep keeps (``()``
+            without an SRDF).
+        source: ``"sweep"``.
     """
 
     pairs: tuple[tuple[str, str], ...]
     dropped: dict[tuple[str, str], str] = field(default_factory=dict)
+    closest: dict[tuple[str, str], float] = field(default_factory=dict)
+    farthest: dict[tuple[str, str], float] = field(default_factory=dict)
+    srdf_kept: tuple[tuple[str, str], ...] = ()
     source: str = "sweep"
+
+    @property
+    def unprotected(self) -> tuple[tuple[str, str], ...]:
+        """Pairs of links that are not adjacent and that no row protects.
+
+        Those dropped as ``"inseparable"``: their capsules are always within
+        the safety distance, so their meshes are kept apart (or not) by the
+        arm's design alone.
+        """
+        return tuple(p for p, why in self.dropped.items() if why == "inseparable")
 
 
 def srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[frozenset[str]]:
@@ -101,6 +172,7 @@ def self_collision_pairs(
     samples: int = SWEEP_SAMPLES,
     seed: int = SWEEP_SEED,
     clearance: float = SWEEP_CLEARANCE,
+    safety: float = SWEEP_SAFETY,
 ) -> PairSelection:
     """The capsule pairs to check for self-collision (module docstring).
 
@@ -108,12 +180,14 @@ def self_collision_pairs(
         model: The robot's model; each capsule is named after one of its frames
             and expressed in that frame's parent joint frame.
         capsules: The link capsules.
-        home: The home configuration. Shape (nq,).
-        disabled: SRDF disabled pairs (:func:`srdf_disabled_pairs`), or None
-            for adjacency plus the sweep.
-        samples: Sweep size (``disabled is None``).
+        home: The home configuration, swept with the samples. Shape (nq,).
+        disabled: An SRDF's disabled pairs (:func:`srdf_disabled_pairs`), read
+            for :attr:`PairSelection.srdf_kept` only; None: no SRDF.
+        samples: Sweep size.
         seed: Sweep seed.
-        clearance: [m] Sweep threshold.
+        clearance: [m] A pair never closer than this is dropped (``"never"``).
+        safety: [m] The safety distance the rows would keep (``"adjacent"``,
+            ``"adjacent apart"``, ``"inseparable"``).
 
     Returns:
         The selection.
@@ -121,38 +195,40 @@ def self_collision_pairs(
     joints = [model.frames[frame_id(model, c.name)].parentJoint for c in capsules]
     dropped: dict[tuple[str, str], str] = {}
     candidates = []
-    for (a, ja), (b, jb) in itertools.combinations(
-        zip(capsules, joints, strict=True), 2
-    ):
-        key = (a.name, b.name)
+    for (i, ja), (j, jb) in itertools.combinations(enumerate(joints), 2):
         if ja == jb:
-            dropped[key] = "same body"
-        elif disabled is not None and frozenset(key) in disabled:
-            dropped[key] = "srdf"
-        elif disabled is None and (model.parents[ja] == jb or model.parents[jb] == ja):
-            dropped[key] = "adjacent"
+            dropped[(capsules[i].name, capsules[j].name)] = "same body"
         else:
-            candidates.append((capsules.index(a), capsules.index(b)))
-    home_angles = joint_angles(model, home)[None, :]
-    at_home = capsule_gaps(model, capsules, joints, home_angles, candidates)[0]
-    if disabled is None and candidates:
-        rng = np.random.default_rng(seed)
-        sweep = capsule_gaps(
-            model, capsules, joints, _samples(model, rng, samples), candidates
+            candidates.append((i, j))
+    angles = np.vstack(
+        (
+            joint_angles(model, home)[None, :],
+            _samples(model, np.random.default_rng(seed), samples),
         )
-        near = sweep.min(axis=0) < clearance
-    else:
-        near = np.ones(len(candidates), bool)
-    pairs = []
-    for (i, j), gap, meets in zip(candidates, at_home, near, strict=True):
+    )
+    gaps = capsule_gaps(model, capsules, joints, angles, candidates)
+    closest, farthest = gaps.min(axis=0), gaps.max(axis=0)
+    within = (gaps < safety).mean(axis=0)
+    pairs, near, far = [], {}, {}
+    for (i, j), low, high, share in zip(
+        candidates, closest, farthest, within, strict=True
+    ):
         key = (capsules[i].name, capsules[j].name)
-        if gap < HOME_GAP:
-            dropped[key] = "home"
-        elif not meets:
+        near[key], far[key] = float(low), float(high)
+        ja, jb = joints[i], joints[j]
+        adjacent = model.parents[ja] == jb or model.parents[jb] == ja
+        if low >= clearance:
             dropped[key] = "never"
+        elif adjacent and high < safety:
+            dropped[key] = "adjacent"
+        elif adjacent and low >= safety:
+            dropped[key] = "adjacent apart"
+        elif not adjacent and share >= INSEPARABLE_SHARE:
+            dropped[key] = "inseparable"
         else:
             pairs.append(key)
-    return PairSelection(tuple(pairs), dropped, "sweep" if disabled is None else "srdf")
+    srdf_kept = tuple(p for p in pairs if disabled and frozenset(p) in disabled)
+    return PairSelection(tuple(pairs), dropped, near, far, srdf_kept)
 
 
 def _samples(model: pin.Model, rng: np.random.Generator, n: int) -> np.ndarray:

@@ -33,7 +33,7 @@ from qpslide.robots import (
     example_robot_data,
 )
 from qpslide.self_collision import (
-    HOME_GAP,
+    SWEEP_SAFETY,
     capsule_gaps,
     joint_placements,
     segment_distance,
@@ -270,20 +270,18 @@ def test_home_is_inside_the_limits_and_not_singular(arm) -> None:
     # the hand in front of the base, above it
     p = arm.end_effector_position(arm.home)
     assert np.hypot(p[0], p[1]) > 0.3 and p[2] > 0.2
-    # every kept self-collision pair starts HOME_GAP apart (none violated at
-    # once); the full UR5's wrist_2/ee_link capsules, 0.3 mm apart, are left
-    # out (locked, the two ride on one body)
+    # every kept self-collision pair starts outside the safety distance (none
+    # violated at home): the UR5's wrist_2/ee_link capsules, 0.3 mm apart in
+    # every configuration, are adjacent by design and left out
     sel = arm.pair_selection
     assert sel is not None
     caps = {c.name: c for c in arm.kinematics(arm.home).capsules_world}
     for a, b in sel.pairs:
         ca, cb = caps[a], caps[b]
         gap = segment_distance(ca.p0, ca.p1, cb.p0, cb.p1) - ca.radius - cb.radius
-        assert gap >= HOME_GAP, (a, b, gap)
-    home_drops = {pair for pair, why in sel.dropped.items() if why == "home"}
-    assert home_drops == (
-        {("wrist_2_link", "ee_link")} if (arm.name, arm.nv) == ("ur5", 6) else set()
-    ), home_drops
+        assert gap >= SWEEP_SAFETY, (a, b, gap)
+    if (arm.name, arm.nv) == ("ur5", 6):
+        assert sel.dropped[("wrist_2_link", "ee_link")] == "adjacent"
 
 
 def test_full_arms_home_twist_jacobian_is_not_singular(full_arms) -> None:
@@ -321,24 +319,21 @@ def test_models_keep_the_urdf_names_and_velocity_limits(full_arms) -> None:
 # --- self-collision pairs ------------------------------------------------------------
 
 
-def test_panda_pairs_are_those_its_srdf_does_not_disable(full_arms) -> None:
+def test_panda_pairs_come_from_the_sweep_not_its_srdf(full_arms) -> None:
     robot = full_arms["panda"]
     disabled = srdf_disabled_pairs(example_robot_data(PANDA_SRDF)[0])
     assert len(disabled) == 35
     assert frozenset(("panda_link0", "panda_link1")) in disabled
     sel = robot.pair_selection
-    assert sel is not None and sel.source == "srdf"
-    pairs = {frozenset(p) for p in robot.self_collision_pairs}
-    assert not pairs & disabled
+    assert sel is not None and sel.source == "sweep"
+    # the SRDF is only reported: pairs it disables that the sweep keeps
+    assert set(sel.srdf_kept) == {
+        p for p in robot.self_collision_pairs if frozenset(p) in disabled
+    }
+    assert ("panda_link5", "panda_hand") in sel.srdf_kept
     names = [c.name for c in robot.capsules]
-    for a, b in itertools.combinations(names, 2):
-        key = (a, b)
-        if key in sel.dropped:
-            assert sel.dropped[key] in ("srdf", "same body")
-            if sel.dropped[key] == "srdf":
-                assert frozenset(key) in disabled
-        else:
-            assert frozenset(key) in pairs and frozenset(key) not in disabled
+    for key in itertools.combinations(names, 2):
+        assert (key in sel.dropped) != (key in robot.self_collision_pairs)
     assert ("panda_link0", "panda_hand") in robot.self_collision_pairs
 
 
@@ -378,7 +373,7 @@ def test_jaco6_pairs_come_from_adjacency_and_the_sweep(full_arms) -> None:
         assert robot.model.parents[ja] != jb and robot.model.parents[jb] != ja
     for (a, b), why in sel.dropped.items():
         if robot.model.parents[joint[b]] == joint[a]:
-            assert why == "adjacent"
+            assert why in ("adjacent", "never")  # never: 5 cm apart anywhere
     assert ("j2s6s200_link_1", "j2s6s200_link_6") in sel.pairs
     assert ("j2s6s200_link_2", "j2s6s200_link_3") in sel.dropped
 
@@ -541,6 +536,9 @@ def test_a_link_and_a_joint_sharing_a_name_load_or_say_why() -> None:
         end_effector_frame="gripperStator",
         locked_joints={"jointGripper": 0.0},
         unprotected_links=["link01", "link05"],
+        # its neutral posture is folded flat, link02's capsule inside link03's
+        # (a self pair violated there): start unfolded
+        home_angles=[0.0, 1.2, -1.5, 0.0, 0.0, 0.0],
     )
     step = qpslide.SlidingController(arm, qpslide.Scene()).step(
         arm.home, [0.02, 0.0, 0.01], 0.01
