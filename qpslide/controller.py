@@ -494,9 +494,7 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive(
-            "posture_gain", posture_gain, "1/s", zero_ok=True
-        )
+        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -605,6 +603,10 @@ class SlidingController:
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
         )
+        allow = robot.self_pair_allowances  # [m], see qpslide.self_collision
+        self._self_allowances = tuple(
+            allow.get((a, b), allow.get((b, a), 0.0)) for a, b in self.self_pairs
+        )
         self._identity = tuple(
             tuple(1.0 if j == k else 0.0 for j in range(robot.nv))
             for k in range(robot.nv)
@@ -709,6 +711,7 @@ class SlidingController:
             self._d_i,
             self._self_indices,
             self._proximity,
+            self._self_allowances,
         )
 
     def _tick(
@@ -830,9 +833,7 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [
-                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
-            ]
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         status, reason = "ok", ""

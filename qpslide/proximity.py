@@ -705,10 +705,15 @@ def _self_tracked(
     tracker: _Tracker,
     deltas: Sequence[float],
     epochs: Sequence[float],
+    allowances: Sequence[float] = (),
 ) -> list[Proximity]:
-    """:func:`_self_indexed` with the temporal culling of self pairs."""
+    """:func:`_self_indexed` with the temporal culling of self pairs.
+
+    ``allowances`` [m], one per pair (none: zeros), see :func:`_self_pair`.
+    """
     reach, names, bounds, records = d + _SLACK, caps.names, tracker.pairs, []
-    for i, j in pairs:
+    allow = allowances or (0.0,) * len(pairs)
+    for (i, j), allowance in zip(pairs, allow, strict=True):
         key = (names[i], names[j])
         di, dj = deltas[i], deltas[j]
         kept = bounds.get(key)
@@ -719,7 +724,7 @@ def _self_tracked(
             and kept[0] - di - dj >= reach
         ):
             continue
-        distance, record = _self_pair(caps, i, j, d)
+        distance, record = _self_pair(caps, i, j, d, allowance)
         bounds[key] = (distance - di - dj, epochs[i], epochs[j])
         if record is not None:
             records.append(record)
@@ -988,15 +993,19 @@ def _self_record(caps: _Capsules, i: int, j: int, d: float) -> Proximity | None:
 
 
 def _self_pair(
-    caps: _Capsules, i: int, j: int, d: float
+    caps: _Capsules, i: int, j: int, d: float, allowance: float = 0.0
 ) -> tuple[float, Proximity | None]:
     """``(lower bound of the distance, record or None)`` of capsules i and j [m].
 
     The bound is the distance itself when the closed form ran, else the cheap
-    bound that skipped it (>= ``d``).
+    bound that skipped it (>= ``d``). A pair's ``allowance`` [m] (its
+    :attr:`~qpslide.self_collision.PairSelection.allowances`) is taken off
+    capsule j's radius: the record is that of the thinner capsule, its distance
+    ``allowance`` more, its other point that far inside capsule j.
     """
     *p, ux, uy, uz, ri = caps.data[i]
     *q, vx, vy, vz, rj = caps.data[j]
+    rj -= allowance
     # |a - b| >= |mid_i - mid_j| - L_i / 2 - L_j / 2: a pair that far apart
     # cannot be nearer than d (the slack covers rounding), skip the closed form.
     mx = p[0] - q[0] + 0.5 * (ux - vx)
@@ -1184,6 +1193,7 @@ def segment_proximities(
     detection_distance: float | None = None,
     self_pairs: Sequence[tuple[int, int]] = (),
     state: ProximityState | None = None,
+    self_allowances: Sequence[float] = (),
 ) -> tuple[Proximity, ...]:
     """:func:`proximities` of capsules given as arrays (the control tick's path).
 
@@ -1205,6 +1215,9 @@ def segment_proximities(
         self_pairs: Index pairs into ``names`` (:func:`self_pair_indices`).
         state: The caller's :class:`ProximityState` of this ``scene`` (one per
             controller, used by one thread at a time), or ``None``.
+        self_allowances: [m] One per self pair, taken off the second capsule's
+            radius for that pair only (``robot.pair_selection.allowances``);
+            empty: none.
 
     Returns:
         The records.
@@ -1241,7 +1254,9 @@ def segment_proximities(
         return (
             *_obstacles(caps, state, d, pairs),
             *_zones(caps, scene, d),
-            *_self_tracked(caps, self_pairs, d, tracker, deltas, epochs),
+            *_self_tracked(
+                caps, self_pairs, d, tracker, deltas, epochs, self_allowances
+            ),
         )
     finally:
         lock.release()

@@ -31,6 +31,7 @@ from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
 from qpslide.frames import frame_id
 from qpslide.kinematics import KinematicState, build_layout
 from qpslide.self_collision import (
+    LinkMeshes,
     PairSelection,
     self_collision_pairs,
     srdf_disabled_pairs,
@@ -88,6 +89,11 @@ class Robot:
         pair_selection: How :func:`load_robot` chose them, with every pair it
             left out and why (a :class:`~qpslide.self_collision.PairSelection`),
             or None.
+        self_pair_allowances: Pair → allowance [m] of the kept pairs whose
+            capsules are too loose for the safety distance (the controller
+            takes it off the second capsule's radius for that pair;
+            :mod:`qpslide.self_collision`). Empty unless :func:`load_robot`
+            found some.
         unprotected_links: Moving links :func:`load_robot` was told to leave
             without collision geometry.
     """
@@ -128,6 +134,7 @@ class Robot:
         # Filled by load_robot (qpslide.self_collision), not by the constructor.
         self.self_collision_pairs: tuple[tuple[str, str], ...] = ()
         self.pair_selection: PairSelection | None = None
+        self.self_pair_allowances: Mapping[tuple[str, str], float] = {}
         self.unprotected_links: tuple[str, ...] = ()
 
     def _velocity_limits(self, given: Sequence[float] | None) -> np.ndarray:
@@ -574,10 +581,12 @@ def load_robot(
         robot.self_collision_pairs = _pairs_of(robot.capsules, self_pairs)
     else:
         disabled = srdf_disabled_pairs(srdf) if srdf is not None else None
+        meshes = LinkMeshes(robot.model, path, dirs)
         robot.pair_selection = self_collision_pairs(
-            robot.model, robot.capsules, robot.home, disabled=disabled
+            robot.model, robot.capsules, robot.home, disabled=disabled, meshes=meshes
         )
         robot.self_collision_pairs = robot.pair_selection.pairs
+        robot.self_pair_allowances = robot.pair_selection.allowances
     return robot
 
 

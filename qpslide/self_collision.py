@@ -84,11 +84,13 @@ robot (jaco6, UR5, Panda, UR10, xArm7), done once per :func:`load_robot` call.
 from __future__ import annotations
 
 import itertools
+import math
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -109,8 +111,25 @@ controller's default safety distance."""
 INSEPARABLE_SHARE = 0.5
 """A pair of links that are not adjacent is "inseparable" when its capsules are
 closer than the safety distance at this share of the samples or more."""
-REASONS = ("same body", "never", "adjacent", "adjacent apart", "inseparable")
+ALLOWED_GAPS = (0.0, -0.005, -0.01, -0.015, -0.02)
+"""[m] The capsule gaps an inseparable pair's row may be given, tried in order
+(its allowance is the safety distance minus the first that works)."""
+MESH_CHECKS = 20
+"""Samples at which the meshes judge an allowed gap (the pair's nearest)."""
+MESH_MARGIN = 0.002
+"""[m] The meshes must be this much beyond the safety distance there."""
+REASONS = (
+    "same body",
+    "never",
+    "adjacent",
+    "adjacent apart",
+    "never binds",
+    "inseparable",
+)
 """Why a pair is left out (module docstring, in order)."""
+
+MeshDistance = Callable[[np.ndarray, str, str], float]
+"""``(angles (nv,), link a, link b) -> distance [m]`` of two links' meshes."""
 
 
 @dataclass(frozen=True)
@@ -125,6 +144,10 @@ class PairSelection:
         farthest: Each pair of two bodies → its largest gap in the sweep [m].
         srdf_kept: Pairs an SRDF disables that the sweep keeps (``()``
             without an SRDF).
+        allowances: Kept inseparable pairs → their allowance [m] (module
+            docstring): the row keeps their capsule gap at least the safety
+            distance minus it (the second capsule thinner by it, for that pair
+            only).
         source: ``"sweep"``.
     """
 
@@ -133,6 +156,7 @@ class PairSelection:
     closest: dict[tuple[str, str], float] = field(default_factory=dict)
     farthest: dict[tuple[str, str], float] = field(default_factory=dict)
     srdf_kept: tuple[tuple[str, str], ...] = ()
+    allowances: dict[tuple[str, str], float] = field(default_factory=dict)
     source: str = "sweep"
 
     @property
@@ -173,6 +197,7 @@ def self_collision_pairs(
     seed: int = SWEEP_SEED,
     clearance: float = SWEEP_CLEARANCE,
     safety: float = SWEEP_SAFETY,
+    meshes: MeshDistance | None = None,
 ) -> PairSelection:
     """The capsule pairs to check for self-collision (module docstring).
 
@@ -188,6 +213,9 @@ def self_collision_pairs(
         clearance: [m] A pair never closer than this is dropped (``"never"``).
         safety: [m] The safety distance the rows would keep (``"adjacent"``,
             ``"adjacent apart"``, ``"inseparable"``).
+        meshes: The links' mesh distance (:class:`LinkMeshes`), which judges
+            an inseparable pair's allowance; None: no allowance, every
+            inseparable pair is left out.
 
     Returns:
         The selection.
@@ -209,9 +237,9 @@ def self_collision_pairs(
     gaps = capsule_gaps(model, capsules, joints, angles, candidates)
     closest, farthest = gaps.min(axis=0), gaps.max(axis=0)
     within = (gaps < safety).mean(axis=0)
-    pairs, near, far = [], {}, {}
-    for (i, j), low, high, share in zip(
-        candidates, closest, farthest, within, strict=True
+    pairs, near, far, allowances = [], {}, {}, {}
+    for column, ((i, j), low, high, share) in enumerate(
+        zip(candidates, closest, farthest, within, strict=True)
     ):
         key = (capsules[i].name, capsules[j].name)
         near[key], far[key] = float(low), float(high)
@@ -224,11 +252,134 @@ def self_collision_pairs(
         elif adjacent and low >= safety:
             dropped[key] = "adjacent apart"
         elif not adjacent and share >= INSEPARABLE_SHARE:
-            dropped[key] = "inseparable"
+            allowed = None
+            if meshes is not None:
+                allowed = _allowed_gap(
+                    gaps[:, column], angles, key, capsules[j], meshes, safety
+                )
+            if allowed is None:
+                dropped[key] = "inseparable"
+            elif low >= allowed:
+                dropped[key] = "never binds"
+            else:
+                pairs.append(key)
+                allowances[key] = safety - allowed
         else:
             pairs.append(key)
     srdf_kept = tuple(p for p in pairs if disabled and frozenset(p) in disabled)
-    return PairSelection(tuple(pairs), dropped, near, far, srdf_kept)
+    return PairSelection(tuple(pairs), dropped, near, far, srdf_kept, allowances)
+
+
+def _allowed_gap(
+    gaps: np.ndarray,
+    angles: np.ndarray,
+    pair: tuple[str, str],
+    second: Capsule,
+    meshes: MeshDistance,
+    safety: float,
+) -> float | None:
+    """The gap [m] an inseparable pair's row may keep, or None (docstring).
+
+    The first of :data:`ALLOWED_GAPS` that home (``angles[0]``) keeps, that at
+    least half of the samples keep, thinner than the second capsule, and at
+    whose :data:`MESH_CHECKS` nearest samples (smallest gaps at or above it)
+    the meshes are at least ``safety`` + :data:`MESH_MARGIN` apart.
+    """
+    for allowed in ALLOWED_GAPS:
+        if gaps[0] < allowed or np.mean(gaps >= allowed) < 1.0 - INSEPARABLE_SHARE:
+            continue
+        if safety - allowed >= second.radius:
+            continue
+        above = np.flatnonzero(gaps >= allowed)
+        nearest = above[np.argsort(gaps[above])[:MESH_CHECKS]]
+        if all(meshes(angles[k], *pair) >= safety + MESH_MARGIN for k in nearest):
+            return allowed
+    return None
+
+
+class LinkMeshes:
+    """Distances of a robot's URDF collision meshes, link to link (coal BVHs).
+
+    Loaded on the first call (Pinocchio's ``buildGeomFromUrdf`` on ``model``,
+    by link name), then reused.
+
+    Args:
+        model: The (reduced) model whose joints move the links.
+        urdf_path: The URDF.
+        package_dirs: Directories resolving its ``package://`` URIs.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        urdf_path: str | Path,
+        package_dirs: Sequence[str] | None,
+    ) -> None:
+        self._model, self._urdf = model, str(urdf_path)
+        self._dirs = list(package_dirs or [])
+        self._geometry: pin.GeometryModel | None = None
+
+    def _load(self) -> pin.GeometryModel:
+        if self._geometry is None:
+            self._geometry = pin.buildGeomFromUrdf(
+                self._model,
+                self._urdf,
+                pin.GeometryType.COLLISION,
+                package_dirs=self._dirs,
+            )
+            self._links: dict[str, list[int]] = {}
+            for k, obj in enumerate(self._geometry.geometryObjects):
+                name = self._model.frames[obj.parentFrame].name
+                self._links.setdefault(name, []).append(k)
+        return self._geometry
+
+    def __call__(self, angles: np.ndarray, a: str, b: str) -> float:
+        """Smallest distance [m] between link ``a``'s and ``b``'s meshes.
+
+        Args:
+            angles: Joint angles, shape (nv,) (continuous joints as angles).
+            a: A link with collision geometry.
+            b: Another.
+        """
+        geometry = self._load()
+        model, data = self._model, self._model.createData()
+        pin.forwardKinematics(model, data, _configuration(model, angles))
+        out = math.inf
+        for i in self._links.get(a, ()):
+            for j in self._links.get(b, ()):
+                out = min(out, self._distance(geometry, data, i, j))
+        return out
+
+    @staticmethod
+    def _distance(geometry: pin.GeometryModel, data: pin.Data, i: int, j: int) -> float:
+        placed = []
+        for k in (i, j):
+            obj = geometry.geometryObjects[k]
+            m = data.oMi[obj.parentJoint] * obj.placement
+            placed.append(coal.Transform3s(m.rotation, m.translation))
+        result = coal.DistanceResult()
+        coal.distance(
+            geometry.geometryObjects[i].geometry,
+            placed[0],
+            geometry.geometryObjects[j].geometry,
+            placed[1],
+            coal.DistanceRequest(),
+            result,
+        )
+        return float(result.min_distance)
+
+
+def _configuration(model: pin.Model, angles: np.ndarray) -> np.ndarray:
+    """The configuration of one angle per dof (inverse of :func:`joint_angles`)."""
+    q = np.empty(model.nq)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        a = angles[jm.idx_v]
+        if jm.nq == 2:
+            q[jm.idx_q], q[jm.idx_q + 1] = math.cos(a), math.sin(a)
+        else:
+            q[jm.idx_q] = a
+    return q
 
 
 def _samples(model: pin.Model, rng: np.random.Generator, n: int) -> np.ndarray:

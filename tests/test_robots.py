@@ -270,16 +270,17 @@ def test_home_is_inside_the_limits_and_not_singular(arm) -> None:
     # the hand in front of the base, above it
     p = arm.end_effector_position(arm.home)
     assert np.hypot(p[0], p[1]) > 0.3 and p[2] > 0.2
-    # every kept self-collision pair starts outside the safety distance (none
-    # violated at home): the UR5's wrist_2/ee_link capsules, 0.3 mm apart in
-    # every configuration, are adjacent by design and left out
+    # every kept self-collision pair starts outside the safety distance, with
+    # its allowance (none violated at home): the UR5's wrist_2/ee_link
+    # capsules, 0.3 mm apart in every configuration, are adjacent by design
+    # and left out
     sel = arm.pair_selection
     assert sel is not None
     caps = {c.name: c for c in arm.kinematics(arm.home).capsules_world}
     for a, b in sel.pairs:
         ca, cb = caps[a], caps[b]
         gap = segment_distance(ca.p0, ca.p1, cb.p0, cb.p1) - ca.radius - cb.radius
-        assert gap >= SWEEP_SAFETY, (a, b, gap)
+        assert gap + sel.allowances.get((a, b), 0.0) >= SWEEP_SAFETY, (a, b, gap)
     if (arm.name, arm.nv) == ("ur5", 6):
         assert sel.dropped[("wrist_2_link", "ee_link")] == "adjacent"
 

@@ -38,12 +38,15 @@ from qpslide import robots
 from qpslide.robot import load_robot
 from qpslide.scene import DETECTION_DISTANCE
 from qpslide.self_collision import (
+    REASONS,
     SWEEP_CLEARANCE,
     SWEEP_SAFETY,
+    LinkMeshes,
     _samples,
     capsule_gaps,
     segment_distance,
     self_collision_pairs,
+    srdf_disabled_pairs,
 )
 
 DT = 0.01
@@ -72,22 +75,30 @@ ARMS = {
     "ur10": ur10,
     "xarm7": xarm7,
 }
-# (kept, dropped "never", "adjacent", "adjacent apart", "inseparable") at
-# seed 0, 3000 samples
+# (kept, dropped "never", "adjacent", "adjacent apart", "never binds",
+# "inseparable") at seed 0, 3000 samples
 COUNTS = {
-    "jaco6": (30, 9, 6, 0, 0),
-    "ur5": (17, 0, 7, 0, 3),
-    "panda": (27, 13, 7, 1, 1),
-    "ur10": (17, 0, 7, 0, 3),
-    "xarm7": (18, 3, 7, 0, 0),
+    "jaco6": (30, 9, 6, 0, 0, 0),
+    "ur5": (19, 0, 7, 0, 1, 0),
+    "panda": (28, 13, 7, 1, 0, 0),
+    "ur10": (19, 0, 7, 0, 1, 0),
+    "xarm7": (18, 3, 7, 0, 0, 0),
 }
-# Unprotected pairs whose meshes do reach contact (found by the sweep of
-# test_unprotected_pairs_are_the_documented_ones): not asserted in the loops.
-TOUCHING = {
+# The inseparable pairs kept with an allowance [m], and those of them whose
+# meshes reach contact without a row (the issue's UR5 reproducer among them).
+ALLOWANCES = {
     "ur5": {
-        ("base_link", "upper_arm_link"),
-        ("forearm_link", "wrist_2_link"),
+        ("base_link", "upper_arm_link"): 0.03,
+        ("forearm_link", "wrist_2_link"): 0.01,
     },
+    "panda": {("panda_link5", "panda_link7"): 0.01},
+    "ur10": {
+        ("base_link", "upper_arm_link"): 0.03,
+        ("forearm_link", "wrist_2_link"): 0.015,
+    },
+}
+TOUCHING = {
+    "ur5": {("base_link", "upper_arm_link"), ("forearm_link", "wrist_2_link")},
     "panda": {("panda_link5", "panda_link7")},
     "ur10": {("forearm_link", "wrist_2_link")},
 }
@@ -170,6 +181,10 @@ class Meshes:
         return best
 
 
+def _link_meshes(robot):
+    return LinkMeshes(robot.model, robot.urdf_path, robot.package_dirs)
+
+
 def _clear_start(robot, rng, margin=0.05):
     """Random angles within the limits, no kept self pair within the safety
     distance (+ 2 mm), every joint ``margin`` inside its limits."""
@@ -177,6 +192,9 @@ def _clear_start(robot, rng, margin=0.05):
     hi = np.where(np.isfinite(robot.upper), robot.upper - margin, np.pi)
     names = [c.name for c in robot.capsules]
     pairs = [(names.index(a), names.index(b)) for a, b in robot.self_collision_pairs]
+    allowances = np.array(
+        [robot.self_pair_allowances.get(p, 0.0) for p in robot.self_collision_pairs]
+    )
     joints = [robot.model.frames[robot.model.getFrameId(n)].parentJoint for n in names]
     for _ in range(2000):
         a = rng.uniform(lo, hi)
@@ -188,7 +206,7 @@ def _clear_start(robot, rng, margin=0.05):
             qpslide.self_collision.joint_angles(robot.model, q)[None],
             pairs,
         )
-        if gaps.min() >= SAFETY + 2e-3:
+        if (gaps + allowances).min() >= SAFETY + 2e-3:
             return q
     raise AssertionError("no clear start found")
 
@@ -204,8 +222,8 @@ def _command(rng, size):
 
 
 def _closed_loops(robot, meshes, loops, ticks, seed):
-    """Run random loops; return the closest non-adjacent mesh pair seen
-    outside ``TOUCHING`` and the closest of the touching ones."""
+    """Run random loops; return the closest non-adjacent mesh pair seen, and
+    the closest of the ``TOUCHING`` ones."""
     rng = np.random.default_rng(seed)
     touching = TOUCHING.get(robot.name, set())
     worst, worst_touching = (math.inf, None), math.inf
@@ -230,7 +248,7 @@ def _closed_loops(robot, meshes, loops, ticks, seed):
             except qpslide.SolverFailedError:
                 break  # another part of issue 19 (never raise in the loop)
             q = robot.integrate(q, step.qdot, DT)
-            d, pair = meshes.closest(q, skip=touching)
+            d, pair = meshes.closest(q)
             if d < worst[0]:
                 worst = (d, (loop, k, pair, task))
             for a, b in touching:
@@ -258,8 +276,7 @@ def test_pairs_are_dropped_only_for_the_sweeps_reasons(arms, name):
         for c in robot.capsules
     }
     counts = [len(sel.pairs)] + [
-        sum(why == reason for why in sel.dropped.values())
-        for reason in ("never", "adjacent", "adjacent apart", "inseparable")
+        sum(why == reason for why in sel.dropped.values()) for reason in REASONS[1:]
     ]
     assert tuple(counts) == COUNTS[name], counts
     for (a, b), why in sel.dropped.items():
@@ -274,12 +291,11 @@ def test_pairs_are_dropped_only_for_the_sweeps_reasons(arms, name):
         elif why == "adjacent apart":
             assert adjacent and sel.closest[(a, b)] >= SWEEP_SAFETY
         else:
-            assert why == "inseparable"
+            assert why in ("never binds", "inseparable")
             assert not adjacent
-            assert sel.farthest[(a, b)] < SWEEP_CLEARANCE
     for pair in sel.pairs:
         assert sel.closest[pair] < SWEEP_CLEARANCE <= sel.closest[pair] + 1.0
-        assert sel.farthest[pair] >= SWEEP_SAFETY
+        assert sel.farthest[pair] + sel.allowances.get(pair, 0.0) >= SWEEP_SAFETY
 
 
 def test_an_srdf_decides_nothing(arms):
@@ -290,7 +306,9 @@ def test_an_srdf_decides_nothing(arms):
     assert ("panda_link5", "panda_hand") in panda.pair_selection.srdf_kept
     assert ("forearm_link", "wrist_3_link") in ur5.pair_selection.srdf_kept
     for robot in (panda, ur5):
-        bare = self_collision_pairs(robot.model, robot.capsules, robot.home)
+        bare = self_collision_pairs(
+            robot.model, robot.capsules, robot.home, meshes=_link_meshes(robot)
+        )
         assert bare.pairs == robot.self_collision_pairs
         assert bare.srdf_kept == ()
 
@@ -298,63 +316,83 @@ def test_an_srdf_decides_nothing(arms):
 def test_the_sweep_is_deterministic_and_cheap(arms):
     robot = _arm(arms, "panda")
     start = time.perf_counter()
-    sel = self_collision_pairs(robot.model, robot.capsules, robot.home)
+    sel = self_collision_pairs(
+        robot.model, robot.capsules, robot.home, meshes=_link_meshes(robot)
+    )
     spent = time.perf_counter() - start
     assert sel.pairs == robot.self_collision_pairs
     assert sel.closest == robot.pair_selection.closest
-    assert spent < 1.0, spent  # ~40-70 ms on the 2-core machine
+    assert sel.allowances == robot.pair_selection.allowances
+    assert spent < 1.0, spent  # ~0.1-0.2 s with the meshes' loading
 
 
-def test_unprotected_pairs_are_the_documented_ones(arms):
-    """The inseparable pairs, and which of them the meshes show can touch.
+def _pair_gaps(robot, pair, samples):
+    names = [c.name for c in robot.capsules]
+    model = robot.model
+    joints = [model.frames[model.getFrameId(n)].parentJoint for n in names]
+    index = [(names.index(pair[0]), names.index(pair[1]))]
+    return capsule_gaps(model, robot.capsules, joints, samples, index)[:, 0]
 
-    Judged on the meshes at the 40 samples of a sweep where the capsules come
-    closest: the UR5's ``wrist_1_link`` / ``wrist_3_link`` meshes stay 13.7 mm
-    or more apart (the wrist_2 joint between them keeps them so), the UR10's
-    ``base_link`` / ``upper_arm_link`` 11.2 mm (its shoulder offset keeps the
-    upper arm beside the base) and ``wrist_1_link`` / ``wrist_3_link`` 18 mm;
-    the others reach contact.
+
+def test_inseparable_pairs_get_allowances_the_meshes_confirm(arms):
+    """Each allowance, judged again on the meshes with another seed.
+
+    Where the row lets the capsules come (gap >= safety - allowance), at the
+    60 samples nearest that boundary, the meshes are at least the bound apart;
+    and the pairs in ``TOUCHING`` do reach contact where the capsules are
+    closest: without the row nothing would keep them apart. The "never binds"
+    pairs (the UR5's and UR10's ``wrist_1_link`` / ``wrist_3_link``, 6 mm
+    apart on their capsules at least, 13.7 and 18 mm on the meshes) stay
+    farther apart than their allowed gap everywhere.
     """
-    unprotected = {
-        "ur5": {
-            ("base_link", "upper_arm_link"),
-            ("forearm_link", "wrist_2_link"),
-            ("wrist_1_link", "wrist_3_link"),
-        },
-        "panda": {("panda_link5", "panda_link7")},
-        "ur10": {
-            ("base_link", "upper_arm_link"),
-            ("forearm_link", "wrist_2_link"),
-            ("wrist_1_link", "wrist_3_link"),
-        },
-    }
     for name in ARMS:
         robot = _arm(arms, name)
-        found = set(robot.pair_selection.unprotected)
-        assert found == unprotected.get(name, set()), (name, found)
+        sel = robot.pair_selection
+        found = {p: round(v, 6) for p, v in sel.allowances.items()}
+        assert found == ALLOWANCES.get(name, {}), (name, found)
+        assert robot.self_pair_allowances == sel.allowances
+        assert sel.unprotected == ()
         if not found:
             continue
         meshes = Meshes(robot)
-        names = [c.name for c in robot.capsules]
-        model = robot.model
-        joints = [model.frames[model.getFrameId(n)].parentJoint for n in names]
-        samples = _samples(model, np.random.default_rng(1), 3000)
-        for a, b in found:
-            gaps = capsule_gaps(
-                model,
-                robot.capsules,
-                joints,
-                samples,
-                [(names.index(a), names.index(b))],
-            )[:, 0]
+        samples = _samples(robot.model, np.random.default_rng(1), 3000)
+        for (a, b), allowance in found.items():
+            assert (a, b) in robot.self_collision_pairs
+            gaps = _pair_gaps(robot, (a, b), samples)
+            above = np.flatnonzero(gaps >= SAFETY - allowance)
+            nearest = above[np.argsort(gaps[above])[:60]]
             closest = min(
+                meshes.distance(robot.configuration(samples[k]), a, b) for k in nearest
+            )
+            assert closest >= BOUND, (name, a, b, closest)
+            touching = min(
                 meshes.distance(robot.configuration(samples[k]), a, b)
                 for k in np.argsort(gaps)[:40]
             )
-            if (a, b) in TOUCHING.get(name, set()):
-                assert closest <= 1e-3, (name, a, b, closest)
-            else:
-                assert closest >= BOUND, (name, a, b, closest)
+            assert (touching <= 1e-3) == ((a, b) in TOUCHING.get(name, set()))
+        for pair, why in sel.dropped.items():
+            if why == "never binds":
+                assert pair == ("wrist_1_link", "wrist_3_link")
+                assert sel.closest[pair] >= 0.005
+
+
+def test_the_allowance_is_taken_off_the_pairs_second_capsule(arms):
+    """At the UR5's home its forearm / wrist_2 capsules are 1.3 mm apart: the
+    tick's record of the pair says 11.3 mm (allowance 1 cm), and no row pushes
+    the arm: a zero command leaves it still."""
+    robot = _arm(arms, "ur5")
+    pair = ("forearm_link", "wrist_2_link")
+    gap = _pair_gaps(
+        robot, pair, qpslide.self_collision.joint_angles(robot.model, robot.home)[None]
+    )[0]
+    assert 0.0 < gap < 0.002
+    controller = qpslide.SlidingController(robot, qpslide.Scene(), activation="damper")
+    tick = controller.step(robot.home, np.zeros(3), DT)
+    records = controller._proximities(robot.kinematics(robot.home))
+    (record,) = [r for r in records if (r.link, r.other) == pair]
+    assert record.distance == pytest.approx(gap + 0.01, abs=1e-9)
+    assert tick.min_clearance >= SAFETY
+    np.testing.assert_allclose(tick.qdot, 0.0, atol=1e-12)
 
 
 # --- closed loops on the meshes -------------------------------------------------
@@ -378,30 +416,23 @@ def test_many_random_closed_loops_keep_the_meshes_apart(arms, name):
 # --- the issue's reproducers ------------------------------------------------------
 
 
-def _drive_toward(robot, meshes, pair, seed):
-    """Drive the hand (pose task) toward a configuration where ``pair``'s meshes
-    touch, from one where they are 3 cm or more apart; return the closest mesh
-    distance of the pair and whether its row shaped a tick."""
+def _drive_toward(robot, meshes, pair, target, self_pairs=None):
+    """Drive the hand (pose task) from home toward the joint angles ``target``,
+    where ``pair``'s meshes touch, the twist each tick ``J (target - q)``
+    (0.2 m/s at most); return the closest mesh distance of the pair, whether
+    its row shaped a tick, and the last step. ``self_pairs``: the
+    controller's (None: the robot's)."""
     a, b = pair
     model = robot.model
-    names = [c.name for c in robot.capsules]
-    joints = [model.frames[model.getFrameId(n)].parentJoint for n in names]
-    samples = _samples(model, np.random.default_rng(seed), 3000)
-    gaps = capsule_gaps(
-        model, robot.capsules, joints, samples, [(names.index(a), names.index(b))]
-    )[:, 0]
-    target = next(
-        s
-        for s in samples[np.argsort(gaps)[:40]]
-        if meshes.distance(robot.configuration(s), a, b) <= 1e-3
-    )
-    home = robot.angles(robot.home)
-    for t in np.linspace(0.0, 1.0, 21):  # from home toward the contact
-        start = home + t * (target - home)
-        if meshes.distance(robot.configuration(start), a, b) < 0.03:
-            break
+    assert meshes.distance(robot.configuration(target), a, b) <= 1e-3
+    start = robot.angles(robot.home)
     controller = qpslide.SlidingController(
-        robot, qpslide.Scene(), task="pose", activation="damper", safety_distance=SAFETY
+        robot,
+        qpslide.Scene(),
+        task="pose",
+        activation="damper",
+        safety_distance=SAFETY,
+        self_pairs=self_pairs,
     )
     frame = model.getFrameId(robot.end_effector_frame)
     data = model.createData()
@@ -419,30 +450,47 @@ def _drive_toward(robot, meshes, pair, seed):
     return closest, shaped, step
 
 
+def _srdfs(robot):
+    """The pairs the shipped SRDF left (what qpslide checked before)."""
+    share = robots.example_robot_data(_UR10)[1]
+    srdf = {
+        "ur5": "ur_description/srdf/ur5.srdf",
+        "panda": "panda_description/srdf/panda.srdf",
+    }
+    disabled = srdf_disabled_pairs(
+        share / "example-robot-data/robots" / srdf[robot.name]
+    )
+    return [p for p in robot.self_collision_pairs if frozenset(p) not in disabled]
+
+
 def test_the_pandas_link5_and_hand_stop_at_the_safety_distance(arms):
     """The SRDF disables this pair; its meshes reach contact. Now kept, its row
     stops the drive with the capsules at the safety distance (meshes ~25 mm)."""
     robot = _arm(arms, "panda")
     pair = ("panda_link5", "panda_hand")
-    closest, shaped, _ = _drive_toward(robot, Meshes(robot), pair, seed=3)
+    meshes = Meshes(robot)
+    target = robot.angles(robot.home)
+    # joint 6 folds the hand back onto link 5 (home: π/2, π/4)
+    target[5], target[6] = 0.4, -0.8
+    closest, shaped, _ = _drive_toward(robot, meshes, pair, target)
     assert shaped, "the pair's row never shaped a tick: the drive missed it"
     assert closest >= BOUND, closest
+    unchecked, _, _ = _drive_toward(robot, meshes, pair, target, _srdfs(robot))
+    assert unchecked <= 1e-3, unchecked  # with the SRDF's pairs: contact
 
 
-def test_the_ur5s_forearm_and_wrist_2_have_no_row_of_their_own(arms):
-    """The UR5 reproducer is not protected by a row of its own.
-
-    Its capsules are at most 7.5 mm apart anywhere (1.3 mm at home), so no row
-    on it could be satisfied ("inseparable", unprotected). Driven toward a
-    contact of its meshes from 3 cm, the arm is stopped by the kept
-    ``forearm_link`` / ``wrist_3_link`` row and the singular value (meshes
-    13.6 mm at the closest): other rows, on this drive, not a guarantee.
-    """
+def test_the_ur5s_forearm_and_wrist_2_stop_at_the_safety_distance(arms):
+    """The SRDF disables this pair and its meshes reach contact; its capsules
+    are within 1 cm everywhere (1.3 mm at home). Kept with a 1 cm allowance,
+    its row stops the drive toward contact with the meshes apart."""
     robot = _arm(arms, "ur5")
     pair = ("forearm_link", "wrist_2_link")
-    assert pair in robot.pair_selection.unprotected
-    assert pair not in robot.self_collision_pairs
-    closest, shaped, step = _drive_toward(robot, Meshes(robot), pair, seed=3)
-    assert not shaped
-    assert "self forearm_link/wrist_3_link" in step.active, step.active
+    target = robot.angles(robot.home)
+    # wrist_1 folds wrist_2 back onto the forearm (home: -π/2, -π/2)
+    target[3], target[4] = 1.5, 0.0
+    meshes = Meshes(robot)
+    closest, shaped, _ = _drive_toward(robot, meshes, pair, target)
+    assert shaped, "the pair's row never shaped a tick: the drive missed it"
     assert closest >= BOUND, closest
+    unchecked, _, _ = _drive_toward(robot, meshes, pair, target, _srdfs(robot))
+    assert unchecked <= 1e-3, unchecked  # with the SRDF's pairs: contact

@@ -46,10 +46,22 @@ violated (:math:`b > 0`, e.g. the base capsule, which reaches 2.3 cm below the
 base plane on the JACO, against a floor zone at z = 0) the violation is
 unavoidable and its label is reported in ``Rows.unavoidable``: exclude such pairs
 with ``ignore`` (e.g. ``ignore=[("j2s6s200_link_base", "*")]``).
+
+Self pairs that are always near. Some self pairs of a loaded robot are within
+the detection distance in every configuration of
+:mod:`qpslide.self_collision`'s sweep (``farthest`` plus the pair's allowance
+below :math:`d_i`: the UR5's ``forearm_link`` / ``wrist_2_link``, jaco6's wrist
+pairs, the Panda's ``panda_link2`` / ``panda_link4``). With the ``"paper"``
+activation their rows would say :math:`b = 0` everywhere, forbidding any
+approach of the two links anywhere in the joint space (three of them at the
+UR5's home leave a plain upward push no joint velocity). Their rows are the
+``"damper"``'s of the same distances and gain: the approach slows to zero at
+the safety distance instead, which keeps the same guarantee.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 
 import numpy as np
@@ -107,6 +119,8 @@ class ContactLimitation:
         self.ignore = frozenset(pairs)
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
         self._radii = [float(c.radius) for c in robot.capsules]
+        self._near = _always_near(robot, activation)  # (capsule, other) indices
+        self._damper = dataclasses.replace(activation, mode="damper")
         # (kind, link, other) -> (capsule, other capsule or None, label)
         self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
 
@@ -172,6 +186,7 @@ class ContactLimitation:
         items += _end_items(items, tick.state.segments, self._radii, d_i)
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
+        near, damped = self._near, self._damper.offset
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) M, J_P from data.J (the numpy calls
             # would cost more than the arithmetic at these sizes).
@@ -185,9 +200,10 @@ class ContactLimitation:
                 if c_other is not None:  # minus the other capsule's point velocity
                     other = jacobian(c_other, coords[3:6], n)
                     w = [x - y for x, y in zip(w, other, strict=True)]
+                b = (damped if (c, c_other) in near else offset)(distance, dt)
                 if joint_space:
                     normals.append(tuple(w))
-                    offsets.append(offset(distance, dt))
+                    offsets.append(b)
                     continue
                 ax = ay = az = 0.0
                 for wk, (r0, r1, r2) in zip(w, inverse, strict=True):
@@ -195,7 +211,7 @@ class ContactLimitation:
                     ay += wk * r1
                     az += wk * r2
                 normals.append((ax, ay, az))
-                offsets.append(offset(distance, dt))
+                offsets.append(b)
             return Rows.of_floats(normals, offsets, labels)
         idx = [c for c, _, _, _, _ in items]
         selves = [k for k, item in enumerate(items) if item[1] is not None]
@@ -206,8 +222,32 @@ class ContactLimitation:
             jac[selves] -= state.capsule_point_jacobians(other_idx, coords[selves, 1])
         w = np.matmul(coords[:, 2:3], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
-        b = np.array([offset(item[4], dt) for item in items])
+        b = np.array(
+            [
+                (damped if (item[0], item[1]) in near else offset)(item[4], dt)
+                for item in items
+            ]
+        )
         return Rows.build(a, b, labels)
+
+
+def _always_near(robot: Robot, activation: Activation) -> frozenset[tuple[int, int]]:
+    """Self pairs within ``d_i`` everywhere (module docstring), as index pairs.
+
+    Empty unless the activation is ``"paper"`` and ``robot.pair_selection``
+    swept the pairs.
+    """
+    selection = robot.pair_selection
+    if activation.mode != "paper" or selection is None:
+        return frozenset()
+    index = {c.name: i for i, c in enumerate(robot.capsules)}
+    d_i = activation.detection_distance
+    out = set()
+    for pair, farthest in selection.farthest.items():
+        if farthest + selection.allowances.get(pair, 0.0) < d_i:
+            i, j = index[pair[0]], index[pair[1]]
+            out.update(((i, j), (j, i)))
+    return frozenset(out)
 
 
 #: An end closer than this to the witness's segment point [m] is the witness's
