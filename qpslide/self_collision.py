@@ -12,13 +12,14 @@ for the capsules of a (possibly reduced) model:
    relative to each other (after locking joints, e.g. the links of a locked
    wrist ride on the elbow joint). Not checked.
 2. *Never near* (``"never"``): the capsules stay at least ``clearance`` apart
-   at every sample. ``clearance`` is the controller's default detection
-   distance (:data:`SWEEP_CLEARANCE` = 0.05 m), so a row on the pair would
-   never be built. A pair that only meets in a sliver of the joint space could
-   be missed, but it would have to come from 5 cm to the safety distance
-   (1 cm) between samples: with 3000 samples no pair of jaco6, the UR5, the
-   Panda, the UR10 or the xArm7 dropped here comes closer than 3 cm in 30,000
-   samples of another seed (a slow test checks it).
+   everywhere. ``clearance`` is the controller's default detection distance
+   (:data:`SWEEP_CLEARANCE` = 0.05 m), so a row on the pair would never be
+   built. Random samples alone miss slivers (the Panda's ``panda_link0`` /
+   ``panda_link4`` are 57.8 mm apart at best in the 3000 samples, in contact
+   with joints 2 and 4 near their limits), so every smallest gap a decision
+   rests on is refined by a local search from the pair's
+   :data:`REFINE_STARTS` nearest samples (:func:`refined_closest`). A slow test
+   checks the dropped pairs again from 30,000 samples of another seed.
 3. *Adjacent* links (the two capsules' joints are parent and child: the links
    are joined at that joint, and it alone moves one relative to the other, so
    the sweep's samples are that many samples of one angle, ~2 mrad apart on a
@@ -35,40 +36,62 @@ for the capsules of a (possibly reduced) model:
    row that could only slow joint 7). An adjacent pair that crosses the safety
    distance within its joint's range is kept (the z1's ``link02`` /
    ``link03``, -52 to +38 mm).
-4. *Inseparable* (``"inseparable"``): links that are *not* adjacent whose
-   capsules are closer than :data:`SWEEP_SAFETY` at :data:`INSEPARABLE_SHARE`
-   (half) of the samples or more. A row could be satisfied nowhere, or in less
-   than half of the joint space, and would hold the arm in recovery in the
-   rest (the UR10's ``forearm_link`` / ``wrist_2_link`` are clear at 8 % of the
-   samples, ``wrist_1_link`` / ``wrist_3_link`` at 34 %, and the two together
-   at none of 3000; every pair kept on the five arms is clear at more than half
-   of them). No row is built, and nothing in qpslide then keeps their meshes
-   apart: :attr:`PairSelection.unprotected` lists them.
-   On the UR5 ``wrist_1_link`` / ``wrist_3_link`` (capsules 6-10 mm
-   apart, meshes 13.7 mm at least: the wrist_2 joint between them keeps the
-   meshes apart); on the UR5 ``forearm_link`` / ``wrist_2_link`` (capsules at
-   most 7.5 mm apart, 1.3 mm at home, but the meshes touch when wrist_1 turns
-   wrist_2 back onto the forearm) and ``base_link`` / ``upper_arm_link``
-   (capsules overlap everywhere; the upper arm swung down beside the base
-   reaches it, below the plane the base is mounted on: a floor obstacle keeps
-   them apart); on the Panda ``panda_link5`` / ``panda_link7`` (at most
-   8.7 mm; meshes touch with joint 6 folded). One capsule per link is too loose
-   for these wrists: a tighter geometry for the pair is what would protect
-   them (two or three capsules per link were tried: no better). The UR10's
-   ``base_link`` / ``upper_arm_link`` meshes stay 11 mm apart (its shoulder
-   offset keeps the upper arm beside the base), ``wrist_1_link`` /
-   ``wrist_3_link`` 18 mm; its ``forearm_link`` / ``wrist_2_link`` touch, as
-   the UR5's.
+4. *Inseparable* links: not adjacent, capsules closer than
+   :data:`SWEEP_SAFETY` at :data:`INSEPARABLE_SHARE` (half) of the samples or
+   more. A row keeping the safety distance could be satisfied nowhere, or in
+   less than half of the joint space, and would hold the arm in recovery in
+   the rest (the UR10's ``forearm_link`` / ``wrist_2_link`` are clear at 8 % of
+   the samples, ``wrist_1_link`` / ``wrist_3_link`` at 34 %, the two together
+   at none of 3000). One capsule per link is too loose there (the UR wrists'
+   L-shaped links, the Panda's link 5; two or three capsules per link fitted
+   by k-means were tried: no better), so the pair is judged on the URDF's
+   meshes (:class:`LinkMeshes`, coal) and gets an *allowance*
+   :math:`\delta` [m]: its row keeps the capsule gap at least
+   :math:`d_s - \delta` instead of :math:`d_s` (the proximity step takes
+   :math:`\delta` off the second capsule's radius for that pair only, so the
+   record, the rows and ``step.min_clearance`` see :math:`d + \delta`). The
+   kept gap :math:`g = d_s - \delta` is the first of :data:`ALLOWED_GAPS`
+   (0, -5, ... -20 mm) that home and half the samples satisfy and at whose
+   :data:`MESH_CHECKS` nearest samples (the smallest gaps :math:`\ge g`) the
+   meshes are at least :math:`d_s` + :data:`MESH_MARGIN` apart: where the row
+   lets the capsules come, the meshes were measured apart. Measured, not
+   proven: a test checks each allowance again on 60 samples of another seed,
+   and the closed loops judge the meshes every tick. The five arms' pairs:
+
+   ========  ==============================  =========  ======================
+   robot     pair                            allowance  meshes, capsules
+   ========  ==============================  =========  ======================
+   UR5       forearm_link / wrist_2_link     10 mm      touch as wrist_1 folds
+                                                        wrist_2 back; 13.4 mm
+                                                        where the gap is 0
+   UR5       base_link / upper_arm_link      30 mm      touch with the upper
+                                                        arm down beside the
+                                                        base; 13.7 mm at -2 cm
+   Panda     panda_link5 / panda_link7       10 mm      touch with joint 6
+                                                        folded; 19.4 mm at 0
+   UR10      forearm_link / wrist_2_link     15 mm      as the UR5's
+   UR10      base_link / upper_arm_link      30 mm      11 mm apart at least
+   ========  ==============================  =========  ======================
+
+   A pair whose capsules never come to :math:`g` anywhere is dropped
+   (``"never binds"``: the UR5's and UR10's ``wrist_1_link`` /
+   ``wrist_3_link``, 6 mm apart on the capsules at least, 13.7 and 18 mm on
+   the meshes: the wrist_2 joint between them keeps them apart). With no
+   allowance that works, or without meshes (``meshes=None``, capsules given by
+   hand with no URDF geometry), the pair is dropped as ``"inseparable"`` and
+   listed in :attr:`PairSelection.unprotected`: nothing in qpslide keeps its
+   meshes apart (none on the five arms).
 
 Every other pair is kept, including pairs that stay within the detection
 distance over a whole joint's range (jaco6's ``link_3`` / ``link_5`` and
 ``link_4`` / ``link_6``, 4.3 and 4.9 cm apart at every joint-5 angle in
-[1.5, 4.8] rad, which meet only with joint 5 near its limits: with
-``activation="damper"`` their rows only slow the approach; with the paper's
-activation they forbid it, see :mod:`qpslide.experiment.task`) and pairs
-closer than the safety distance at home (none at the homes of
-:mod:`qpslide.robots`; a kept pair violated at a start is left as a violation
-would be, by the recovery).
+[1.5, 4.8] rad, which meet only with joint 5 near its limits). A pair within
+the detection distance at every sample would, with the paper's activation
+(:math:`b = 0` once detected), forbid its approach everywhere:
+:mod:`qpslide.limitations.contact` gives those the damper's rows instead.
+No kept pair is closer than the safety distance (allowance included) at the
+homes of :mod:`qpslide.robots`; one violated at another start is left to the
+recovery, as any violation.
 
 An SRDF's ``<disable_collisions>`` list does not decide anything: it was
 computed for the meshes, by sampling, and the capsules are not the meshes (the
@@ -77,8 +100,13 @@ UR5's and Panda's lists disable ``forearm_link`` / ``wrist_2_link`` and
 reporting: :attr:`PairSelection.srdf_kept` lists the pairs it disables that
 the sweep keeps.
 
-Cost (2-core machine, busy): the sweep of 3000 samples takes 25-45 ms per
-robot (jaco6, UR5, Panda, UR10, xArm7), done once per :func:`load_robot` call.
+Cost (2-core machine, load average 2.7 from other jobs; medians of 5
+interleaved runs): 60-180 ms per robot for the sweep of 3000 samples and the
+local searches (jaco6, UR5, Panda, UR10, xArm7; the Panda's 13 refined pairs
+the most); the meshes are loaded only when an inseparable pair needs them
+(UR5, Panda, UR10: +50-90 ms, loading and 20-60 BVH distances; the first
+load of a URDF's meshes in a process more). Done once per :func:`load_robot`
+call.
 """
 
 from __future__ import annotations
@@ -114,6 +142,10 @@ closer than the safety distance at this share of the samples or more."""
 ALLOWED_GAPS = (0.0, -0.005, -0.01, -0.015, -0.02)
 """[m] The capsule gaps an inseparable pair's row may be given, tried in order
 (its allowance is the safety distance minus the first that works)."""
+REFINE_STARTS = 3
+"""Samples each smallest gap's local search starts from (the pair's nearest)."""
+MAX_ROUNDS = 60
+"""Rounds of that search at most."""
 MESH_CHECKS = 20
 """Samples at which the meshes judge an allowed gap (the pair's nearest)."""
 MESH_MARGIN = 0.002
@@ -235,23 +267,43 @@ def self_collision_pairs(
         )
     )
     gaps = capsule_gaps(model, capsules, joints, angles, candidates)
-    closest, farthest = gaps.min(axis=0), gaps.max(axis=0)
     within = (gaps < safety).mean(axis=0)
+    closest, farthest = gaps.min(axis=0), gaps.max(axis=0)
+    # the decisions resting on a smallest gap: refine it by a local search
+    # from each pair's nearest samples (the Panda's link0 / link4: 57.8 mm in
+    # the samples, in contact in a sliver of joints 2 and 4)
+    adjacent = np.array(
+        [
+            model.parents[joints[i]] == joints[j]
+            or model.parents[joints[j]] == joints[i]
+            for i, j in candidates
+        ],
+        bool,
+    ).reshape(-1)
+    check = np.flatnonzero(
+        (closest >= clearance)
+        | (adjacent & (closest >= safety))
+        | (~adjacent & (within >= INSEPARABLE_SHARE) & (closest >= ALLOWED_GAPS[-1]))
+    )
+    if check.size:
+        nearest = np.argsort(gaps[:, check], axis=0)[:REFINE_STARTS].T
+        refined, _ = refined_closest(
+            model, capsules, joints, angles[nearest], [candidates[k] for k in check]
+        )
+        closest[check] = np.minimum(closest[check], refined)
     pairs, near, far, allowances = [], {}, {}, {}
     for column, ((i, j), low, high, share) in enumerate(
         zip(candidates, closest, farthest, within, strict=True)
     ):
         key = (capsules[i].name, capsules[j].name)
         near[key], far[key] = float(low), float(high)
-        ja, jb = joints[i], joints[j]
-        adjacent = model.parents[ja] == jb or model.parents[jb] == ja
         if low >= clearance:
             dropped[key] = "never"
-        elif adjacent and high < safety:
+        elif adjacent[column] and high < safety:
             dropped[key] = "adjacent"
-        elif adjacent and low >= safety:
+        elif adjacent[column] and low >= safety:
             dropped[key] = "adjacent apart"
-        elif not adjacent and share >= INSEPARABLE_SHARE:
+        elif not adjacent[column] and share >= INSEPARABLE_SHARE:
             allowed = None
             if meshes is not None:
                 allowed = _allowed_gap(
@@ -384,6 +436,12 @@ def _configuration(model: pin.Model, angles: np.ndarray) -> np.ndarray:
 
 def _samples(model: pin.Model, rng: np.random.Generator, n: int) -> np.ndarray:
     """``n`` joint-angle vectors uniform within the limits. Shape (n, nv)."""
+    lo, hi = _limits(model)
+    return rng.uniform(lo, hi, (n, model.nv))
+
+
+def _limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """Each dof's angle range, ``[-pi, pi]`` if continuous. Shapes (nv,)."""
     lo, hi = np.empty(model.nv), np.empty(model.nv)
     for j in range(1, model.njoints):
         jm = model.joints[j]
@@ -392,7 +450,7 @@ def _samples(model: pin.Model, rng: np.random.Generator, n: int) -> np.ndarray:
         else:
             lo[jm.idx_v] = model.lowerPositionLimit[jm.idx_q]
             hi[jm.idx_v] = model.upperPositionLimit[jm.idx_q]
-    return rng.uniform(lo, hi, (n, model.nv))
+    return lo, hi
 
 
 def joint_angles(model: pin.Model, q: np.ndarray) -> np.ndarray:
@@ -475,14 +533,99 @@ def capsule_gaps(
     """
     if not pairs:
         return np.zeros((len(angles), 0))
-    rot, tr = joint_placements(model, angles)
-    local = np.array([[c.p0, c.p1] for c in capsules])  # (k, 2, 3)
-    slot = np.array(joints)
-    world = np.einsum("skab,kmb->skma", rot[:, slot], local) + tr[:, slot, None, :]
+    world = _world_segments(model, capsules, joints, angles)
     i, j = np.array(pairs).T
     radii = np.array([c.radius for c in capsules])
     d = segment_distance(world[:, i, 0], world[:, i, 1], world[:, j, 0], world[:, j, 1])
     return d - radii[i] - radii[j]
+
+
+def _world_segments(
+    model: pin.Model,
+    capsules: Sequence[Capsule],
+    joints: Sequence[int],
+    angles: np.ndarray,
+) -> np.ndarray:
+    """Capsule axis ends in the world, shape (n, len(capsules), 2, 3) [m]."""
+    rot, tr = joint_placements(model, angles)
+    local = np.array([[c.p0, c.p1] for c in capsules])  # (k, 2, 3)
+    slot = np.array(joints)
+    return np.einsum("skab,kmb->skma", rot[:, slot], local) + tr[:, slot, None, :]
+
+
+def refined_closest(
+    model: pin.Model,
+    capsules: Sequence[Capsule],
+    joints: Sequence[int],
+    starts: np.ndarray,
+    pairs: Sequence[tuple[int, int]],
+    *,
+    step: float = 0.2,
+    smallest: float = 5e-3,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Smallest gap of each pair by a local search from its own starts [m].
+
+    A compass search, batched over every (pair, start): at each round each
+    state tries :math:`\pm h` along every joint (clipped to the limits), moves
+    to the best trial if it lowers its pair's gap, else halves :math:`h`, from
+    ``step`` down to ``smallest`` [rad or m].
+
+    Args:
+        model: The model.
+        capsules: Capsules in their carrying joints' frames.
+        joints: The carrying joint of each capsule.
+        starts: Start angles, shape (len(pairs), k, nv): k per pair.
+        pairs: Index pairs into ``capsules``.
+        step: First step [rad or m].
+        smallest: Last step [rad or m].
+
+    Returns:
+        ``(gap, angles)``: each pair's smallest gap found, shape (len(pairs),),
+        and where, shape (len(pairs), nv).
+    """
+    n_pairs, k, nv = starts.shape
+    lo, hi = _limits(model)
+    states = starts.reshape(-1, nv).copy()
+    owner = np.repeat(np.arange(n_pairs), k)
+    i, j = np.array(pairs)[owner].T
+    radii = np.array([c.radius for c in capsules])
+
+    local = np.array([[c.p0, c.p1] for c in capsules])  # (k, 2, 3)
+    slot = np.array(joints)
+
+    def gaps(angles: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        rot, tr = joint_placements(model, angles)
+        n, a, b = np.arange(len(angles)), i[rows], j[rows]
+        ends = []
+        for c in (a, b):  # only the two capsules of each row's pair
+            ja = slot[c]
+            ends.append(
+                np.einsum("nab,nmb->nma", rot[n, ja], local[c]) + tr[n, ja][:, None]
+            )
+        d = segment_distance(ends[0][:, 0], ends[0][:, 1], ends[1][:, 0], ends[1][:, 1])
+        return d - radii[a] - radii[b]
+
+    everyone = np.arange(len(states))
+    value = gaps(states, everyone)
+    h = np.full(len(states), step)
+    moves = np.vstack((np.eye(nv), -np.eye(nv)))  # (2 nv, nv)
+    for _ in range(MAX_ROUNDS):
+        if not np.any(h >= smallest):
+            break
+        live = np.flatnonzero(h >= smallest)
+        trials = states[live, None, :] + h[live, None, None] * moves[None]
+        trials = np.clip(trials, lo, hi).reshape(-1, nv)
+        tried = gaps(trials, np.repeat(live, len(moves))).reshape(len(live), -1)
+        best = tried.argmin(axis=1)
+        better = tried[np.arange(len(live)), best] < value[live]
+        moved = live[better]
+        states[moved] = trials.reshape(len(live), -1, nv)[better, best[better]]
+        value[moved] = tried[better, best[better]]
+        h[live[~better]] *= 0.5
+    per_pair = value.reshape(n_pairs, k)
+    pick = per_pair.argmin(axis=1)
+    where = states.reshape(n_pairs, k, nv)[np.arange(n_pairs), pick]
+    return per_pair[np.arange(n_pairs), pick], where
 
 
 def segment_distance(

@@ -44,6 +44,7 @@ from qpslide.self_collision import (
     LinkMeshes,
     _samples,
     capsule_gaps,
+    refined_closest,
     segment_distance,
     self_collision_pairs,
     srdf_disabled_pairs,
@@ -80,7 +81,7 @@ ARMS = {
 COUNTS = {
     "jaco6": (30, 9, 6, 0, 0, 0),
     "ur5": (19, 0, 7, 0, 1, 0),
-    "panda": (28, 13, 7, 1, 0, 0),
+    "panda": (29, 12, 7, 1, 0, 0),
     "ur10": (19, 0, 7, 0, 1, 0),
     "xarm7": (18, 3, 7, 0, 0, 0),
 }
@@ -296,6 +297,46 @@ def test_pairs_are_dropped_only_for_the_sweeps_reasons(arms, name):
     for pair in sel.pairs:
         assert sel.closest[pair] < SWEEP_CLEARANCE <= sel.closest[pair] + 1.0
         assert sel.farthest[pair] + sel.allowances.get(pair, 0.0) >= SWEEP_SAFETY
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(ARMS))
+def test_dropped_pairs_hold_in_a_sweep_ten_times_denser(arms, name):
+    """30,000 samples of another seed, refined from each pair's 8 nearest to
+    1 mrad: no pair dropped for its smallest gap comes below its threshold."""
+    robot = _arm(arms, name)
+    sel = robot.pair_selection
+    model = robot.model
+    names = [c.name for c in robot.capsules]
+    joints = [model.frames[model.getFrameId(n)].parentJoint for n in names]
+    threshold = {"never": SWEEP_CLEARANCE, "adjacent apart": SWEEP_SAFETY}
+    threshold["never binds"] = 0.0  # the allowed gap of the five arms' pairs
+    dropped = [p for p, why in sel.dropped.items() if why in threshold]
+    if not dropped:
+        pytest.skip("no pair dropped for its smallest gap")
+    index = [(names.index(a), names.index(b)) for a, b in dropped]
+    samples = _samples(model, np.random.default_rng(12345), 30000)
+    gaps = capsule_gaps(model, robot.capsules, joints, samples, index)
+    starts = np.stack([samples[np.argsort(g)[:8]] for g in gaps.T])
+    refined, _ = refined_closest(
+        model, robot.capsules, joints, starts, index, smallest=1e-3
+    )
+    for pair, low in zip(dropped, np.minimum(refined, gaps.min(axis=0)), strict=True):
+        assert low >= threshold[sel.dropped[pair]], (pair, low)
+
+
+def test_the_sweep_refines_a_sliver_the_samples_miss(arms):
+    """The Panda's link0 / link4 are 57.8 mm apart at best in the 3000
+    samples; the local search finds them in contact, so the pair is kept."""
+    robot = _arm(arms, "panda")
+    pair = ("panda_link0", "panda_link4")
+    samples = qpslide.self_collision.joint_angles(robot.model, robot.home)[None]
+    samples = np.vstack(
+        (samples, _samples(robot.model, np.random.default_rng(0), 3000))
+    )
+    assert _pair_gaps(robot, pair, samples).min() > SWEEP_CLEARANCE
+    assert pair in robot.self_collision_pairs
+    assert robot.pair_selection.closest[pair] < 0.0
 
 
 def test_an_srdf_decides_nothing(arms):
