@@ -94,8 +94,10 @@ class Judge:
                 shape, bound = coal.Sphere(o.radius), float(o.radius)
             self.obstacles.append((o.name, centre, bound, shape))
         names = [c.name for c in robot.capsules]
+        allow = robot.self_pair_allowances  # qpslide.self_collision
         self.self_pairs = [
-            (names.index(a), names.index(b)) for a, b in robot.self_collision_pairs
+            (names.index(a), names.index(b), allow.get((a, b), 0.0))
+            for a, b in robot.self_collision_pairs
         ]
         self.lower, self.upper = np.asarray(robot.lower), np.asarray(robot.upper)
         self.speeds = np.asarray(robot.velocity_limits, dtype=float)
@@ -152,13 +154,13 @@ class Judge:
                         "joints": (joint, 0),
                     }
                 )
-        for i, j in self.self_pairs:
+        for i, j, allowance in self.self_pairs:
             (n1, j1, *_, s1), (n2, j2, *_, s2) = self.capsules[i], self.capsules[j]
             d, w1, w2 = self._distance(s1, placed[i][2], s2, placed[j][2])
             out.append(
                 {
                     "pair": (n1, n2),
-                    "distance": d,
+                    "distance": d + allowance,  # as qpslide's record of the pair
                     "points": (w1, w2),
                     "joints": (j1, j2),
                 }

@@ -96,6 +96,18 @@ class QpslideArm:
         return self.robot.angles(self.q)
 
 
+def _plain_self_pairs(robot: qpslide.Robot) -> list[tuple[str, str]]:
+    """The self pairs checked on the capsules as they are.
+
+    Pairs with an allowance (``robot.self_pair_allowances``, the UR wrists',
+    the Panda's link 5 / link 7) are qpslide's alone: pink's and mink's
+    barriers cannot thin a capsule for one pair, and on the plain capsules
+    those pairs are within their ``d_min`` in most of the joint space.
+    """
+    allow = robot.self_pair_allowances
+    return [p for p in robot.self_collision_pairs if p not in allow]
+
+
 def _segment_placement(p0: np.ndarray, p1: np.ndarray):  # -> pin.SE3
     """The placement of a coal capsule (axis z, centred) on the segment p0-p1."""
     import pinocchio as pin
@@ -136,7 +148,7 @@ class PinkArm:
             for j in range(n, n + len(obstacles)):
                 geometry.addCollisionPair(pin.CollisionPair(i, j))
         names = [c.name for c in robot.capsules]
-        for a, b in robot.self_collision_pairs:
+        for a, b in _plain_self_pairs(robot):
             geometry.addCollisionPair(pin.CollisionPair(names.index(a), names.index(b)))
         self.q = robot.home
         self.configuration = pink.Configuration(
@@ -268,7 +280,7 @@ class MinkArm:
         )
         moving = [robot.capsules[i].name for i in moving_capsules(robot)]
         pairs = [(moving, [o.name for o in obstacles])]
-        pairs += [([a], [b]) for a, b in robot.self_collision_pairs]
+        pairs += [([a], [b]) for a, b in _plain_self_pairs(robot)]
         speeds = dict(
             zip(robot.joint_names, robot.velocity_limits.tolist(), strict=True)
         )
