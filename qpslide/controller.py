@@ -418,8 +418,9 @@ class SlidingController:
             and shoulder rows.
         self_pairs: Capsule pairs checked for self-collision; ``None``:
             ``robot.self_collision_pairs`` (for ``jaco3``
-            ``JACO3_SELF_COLLISION_PAIRS``; for a loaded URDF, from its SRDF or
-            adjacency and a sweep, :mod:`qpslide.self_collision`).
+            ``JACO3_SELF_COLLISION_PAIRS``; for a loaded URDF, from a sweep of
+            its capsules, :mod:`qpslide.self_collision`, each with its
+            ``robot.self_pair_allowances`` entry if any).
         ignore: ``(link, other)`` proximity pairs to skip (``other`` may be
             ``"*"``), see :class:`~qpslide.limitations.contact.ContactLimitation`.
         extra: More limitations (anything with ``rows(tick) -> Rows``).

@@ -535,3 +535,26 @@ def test_the_ur5s_forearm_and_wrist_2_stop_at_the_safety_distance(arms):
     assert closest >= BOUND, closest
     unchecked, _, _ = _drive_toward(robot, meshes, pair, target, _srdfs(robot))
     assert unchecked <= 1e-3, unchecked  # with the SRDF's pairs: contact
+
+
+def test_always_near_pairs_get_the_dampers_rows_under_the_paper_activation(arms):
+    """The UR5's forearm / wrist_2 are within the detection distance in every
+    configuration: with ``activation="paper"`` its row is the damper's
+    (``b < 0``: a slow approach), the forearm / wrist_3 row (farther apart
+    somewhere) keeps the paper's ``b = 0``."""
+    robot = _arm(arms, "ur5")
+    sel = robot.pair_selection
+    near, far = ("forearm_link", "wrist_2_link"), ("forearm_link", "wrist_3_link")
+    assert sel.farthest[near] + sel.allowances[near] < DETECTION_DISTANCE
+    assert sel.farthest[far] > DETECTION_DISTANCE
+    controller = qpslide.SlidingController(robot, qpslide.Scene())
+    rows = controller.contact.rows(controller.tick_input(robot.home, DT))
+    offsets = dict(zip(rows.labels, np.asarray(rows.offsets).tolist(), strict=True))
+    assert offsets["self forearm_link/wrist_3_link"] == 0.0
+    damper = qpslide.SlidingController(robot, qpslide.Scene(), activation="damper")
+    expected = damper.contact.rows(damper.tick_input(robot.home, DT))
+    b = dict(zip(expected.labels, np.asarray(expected.offsets).tolist(), strict=True))
+    assert (
+        offsets["self forearm_link/wrist_2_link"] == b["self forearm_link/wrist_2_link"]
+    )
+    assert offsets["self forearm_link/wrist_2_link"] < 0.0
