@@ -373,12 +373,15 @@ class LinkMeshes:
 
     def _load(self) -> pin.GeometryModel:
         if self._geometry is None:
-            self._geometry = pin.buildGeomFromUrdf(
-                self._model,
-                self._urdf,
-                pin.GeometryType.COLLISION,
-                package_dirs=self._dirs,
-            )
+            try:
+                self._geometry = pin.buildGeomFromUrdf(
+                    self._model,
+                    self._urdf,
+                    pin.GeometryType.COLLISION,
+                    package_dirs=self._dirs,
+                )
+            except (ValueError, RuntimeError, OSError):  # no meshes to judge on
+                self._geometry = pin.GeometryModel()
             self._links: dict[str, list[int]] = {}
             for k, obj in enumerate(self._geometry.geometryObjects):
                 name = self._model.frames[obj.parentFrame].name
@@ -392,8 +395,15 @@ class LinkMeshes:
             angles: Joint angles, shape (nv,) (continuous joints as angles).
             a: A link with collision geometry.
             b: Another.
+
+        Returns:
+            The distance; ``-inf`` (nothing proven) if either link has no
+            geometry that loaded (e.g. a capsule given by hand for several
+            links).
         """
         geometry = self._load()
+        if not (self._links.get(a) and self._links.get(b)):
+            return -math.inf
         model, data = self._model, self._model.createData()
         pin.forwardKinematics(model, data, _configuration(model, angles))
         out = math.inf
