@@ -418,8 +418,9 @@ class SlidingController:
             and shoulder rows.
         self_pairs: Capsule pairs checked for self-collision; ``None``:
             ``robot.self_collision_pairs`` (for ``jaco3``
-            ``JACO3_SELF_COLLISION_PAIRS``; for a loaded URDF, from its SRDF or
-            adjacency and a sweep, :mod:`qpslide.self_collision`).
+            ``JACO3_SELF_COLLISION_PAIRS``; for a loaded URDF, from a sweep of
+            its capsules, :mod:`qpslide.self_collision`, each with its
+            ``robot.self_pair_allowances`` entry if any).
         ignore: ``(link, other)`` proximity pairs to skip (``other`` may be
             ``"*"``), see :class:`~qpslide.limitations.contact.ContactLimitation`.
         extra: More limitations (anything with ``rows(tick) -> Rows``).
@@ -494,9 +495,7 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive(
-            "posture_gain", posture_gain, "1/s", zero_ok=True
-        )
+        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -604,6 +603,10 @@ class SlidingController:
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
             [c.name for c in robot.capsules], self.self_pairs
+        )
+        allow = robot.self_pair_allowances  # [m], see qpslide.self_collision
+        self._self_allowances = tuple(
+            allow.get((a, b), allow.get((b, a), 0.0)) for a, b in self.self_pairs
         )
         self._identity = tuple(
             tuple(1.0 if j == k else 0.0 for j in range(robot.nv))
@@ -713,6 +716,7 @@ class SlidingController:
             self._d_i,
             self._self_indices,
             self._proximity,
+            self._self_allowances,
         )
 
     def _tick(
@@ -847,9 +851,7 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [
-                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
-            ]
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         status, reason = "ok", ""

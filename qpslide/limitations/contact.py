@@ -46,10 +46,22 @@ violated (:math:`b > 0`, e.g. the base capsule, which reaches 2.3 cm below the
 base plane on the JACO, against a floor zone at z = 0) the violation is
 unavoidable and its label is reported in ``Rows.unavoidable``: exclude such pairs
 with ``ignore`` (e.g. ``ignore=[("j2s6s200_link_base", "*")]``).
+
+Self pairs that are always near. Some self pairs of a loaded robot are within
+the detection distance in every configuration of
+:mod:`qpslide.self_collision`'s sweep (``farthest`` plus the pair's allowance
+below :math:`d_i`: the UR5's ``forearm_link`` / ``wrist_2_link``, jaco6's wrist
+pairs, the Panda's ``panda_link2`` / ``panda_link4``). With the ``"paper"``
+activation their rows would say :math:`b = 0` everywhere, forbidding any
+approach of the two links anywhere in the joint space (three of them at the
+UR5's home leave a plain upward push no joint velocity). Their rows are the
+``"damper"``'s of the same distances and gain: the approach slows to zero at
+the safety distance instead, which keeps the same guarantee.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 
 import numpy as np
@@ -107,6 +119,8 @@ class ContactLimitation:
         self.ignore = frozenset(pairs)
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
         self._radii = [float(c.radius) for c in robot.capsules]
+        self._near = _always_near(robot, activation)  # (capsule, other) indices
+        self._damper = dataclasses.replace(activation, mode="damper")
         # (kind, link, other) -> (capsule, other capsule or None, label)
         self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
 
@@ -172,11 +186,15 @@ class ContactLimitation:
         items += _end_items(items, tick.state.segments, self._radii, d_i)
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
+        near, damped = self._near, self._damper.offset
+        # a self pair within d_i everywhere is damped (module docstring)
+        offsets = [
+            (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
+        ]
         if isinstance(state, KinematicState) and tick.joint_space:
             # Python floats: g = J_P^T n from data.J, arrays at the end (the
             # joint-space solver reads arrays)
             normals = _joint_normals(items, state.columns, state.capsule_mask_rows)
-            offsets = [offset(item[4], dt) for item in items]
             return Rows.build(normals, offsets, labels)
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) M, J_P from data.J (the numpy calls
@@ -187,7 +205,6 @@ class ContactLimitation:
                 state.capsule_mask_rows,
                 tick.jacobian_inverse_rows,
             )
-            offsets = [offset(item[4], dt) for item in items]
             return Rows.of_floats(normals, offsets, labels)
         idx = [c for c, _, _, _, _ in items]
         selves = [k for k, item in enumerate(items) if item[1] is not None]
@@ -198,8 +215,7 @@ class ContactLimitation:
             jac[selves] -= state.capsule_point_jacobians(other_idx, coords[selves, 1])
         w = np.matmul(coords[:, 2:3], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
-        b = np.array([offset(item[4], dt) for item in items])
-        return Rows.build(a, b, labels)
+        return Rows.build(a, np.array(offsets), labels)
 
 
 def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
@@ -292,6 +308,25 @@ def _end_effector_normals(items, columns, masks, inverse):  # type: ignore[no-un
                 az += wk * r2
         normals.append((ax, ay, az))
     return normals
+
+
+def _always_near(robot: Robot, activation: Activation) -> frozenset[tuple[int, int]]:
+    """Self pairs within ``d_i`` everywhere (module docstring), as index pairs.
+
+    Empty unless the activation is ``"paper"`` and ``robot.pair_selection``
+    swept the pairs.
+    """
+    selection = robot.pair_selection
+    if activation.mode != "paper" or selection is None:
+        return frozenset()
+    index = {c.name: i for i, c in enumerate(robot.capsules)}
+    d_i = activation.detection_distance
+    out = set()
+    for pair, farthest in selection.farthest.items():
+        if farthest + selection.allowances.get(pair, 0.0) < d_i:
+            i, j = index[pair[0]], index[pair[1]]
+            out.update(((i, j), (j, i)))
+    return frozenset(out)
 
 
 #: An end closer than this to the witness's segment point [m] is the witness's
