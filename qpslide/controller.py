@@ -72,11 +72,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide import safe_answer
 from qpslide._frozen import positional_maker
 from qpslide.errors import (
     ConcurrentUseError,
     ConfigurationError,
     InvalidInputError,
+    QPSlideError,
     SolverFailedError,
 )
 from qpslide.halfspaces import HalfSpaces, as_vector
@@ -125,6 +127,11 @@ SECONDARIES = ("least speed", "posture")
 MAX_POSTURE_GAIN = 100.0
 #: Share of each post-solve bound the posture velocity may take by itself.
 POSTURE_SHARE = 0.25
+#: What a tick's stages 3-5 may raise on valid input when no route certifies an
+#: answer (solver failures, rows a solver refuses, rounding at the floats' edge):
+#: a controller that is not ``strict`` returns the safe answer instead. Other
+#: exceptions (TypeError ...) are bugs and are not caught.
+_UNCERTIFIED = (QPSlideError, ArithmeticError, np.linalg.LinAlgError)
 
 
 class SingularJacobianError(ConfigurationError):
@@ -436,6 +443,12 @@ class SlidingController:
             leaves it by at most :math:`\tfrac12 \Omega^2 R\, dt^2`
             (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
             A tick is scaled so that this stays below :math:`E`.
+        strict: ``False`` (default): on valid input :meth:`step` never raises;
+            a tick no route certifies returns the safe answer (``step.status``
+            ``"recovering"`` or ``"held"``, ``step.reason`` says why).
+            ``True``: it raises instead (``SolverFailedError``,
+            ``SingularJacobianError`` in the 3-D case), for callers who handle
+            failures themselves.
 
     After the solve every tick is scaled by one factor :math:`\alpha \le 1`
     into four bounds (:mod:`qpslide.tick_bounds`, ``controller.bounds``): the
@@ -483,6 +496,7 @@ class SlidingController:
         max_speed: float = 0.25,
         velocity_limit_scale: float = 1.0,
         max_tick_error: float = 5e-4,
+        strict: bool = False,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
@@ -494,9 +508,7 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive(
-            "posture_gain", posture_gain, "1/s", zero_ok=True
-        )
+        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -618,6 +630,10 @@ class SlidingController:
         )
         # What proximity keeps between ticks (thread safety: _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+        if not isinstance(strict, (bool, np.bool_)):
+            raise InvalidInputError("strict", f"expected True or False, got {strict!r}")
+        #: Whether a tick no route certifies raises instead of answering safely.
+        self.strict = bool(strict)
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -651,17 +667,7 @@ class SlidingController:
                 3-D case only: in joint space nothing is inverted).
         """
         if self.joint_space:
-            state = self.robot.kinematics(q)
-            return TickInput._of(
-                state,
-                self.robot.angle_values(q),
-                self._identity,
-                math.nan,
-                self._proximities(state),
-                dt,
-                self.task.jacobian(state),
-                True,
-            )
+            return self._joint_tick(q, dt)
         state, J_inv, det = self._kinematics(q)
         return self._tick(q, state, J_inv, det, self._proximities(state), dt)
 
@@ -830,9 +836,7 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [
-                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
-            ]
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         status, reason = "ok", ""
@@ -864,6 +868,17 @@ class SlidingController:
     def step(self, q: np.ndarray, v_user: ArrayLike, dt: float) -> ControllerStep:
         """One control tick.
 
+        On valid input (``q`` within the limits, ``v_user`` k finite numbers,
+        ``0 < dt <= 1``) a tick never raises unless the controller is
+        ``strict``: when no route certifies an answer (a solver failure, a
+        least-violation answer that would take a violated limitation deeper),
+        the tick returns the safe answer of :mod:`qpslide.safe_answer`: a
+        bounded recovery checked on every row (``step.status ==
+        "recovering"``) or the zero joint velocity (``"held"``), with
+        ``step.reason`` quoting the solver. In the 3-D case a singular
+        :math:`J` (nothing to invert) solves that tick in joint space instead
+        (``step.joint_space`` is then True).
+
         Args:
             q: Configuration, shape (nq,) (``robot.configuration(angles)``).
             v_user: User's task velocity :math:`v_u`, base frame: the
@@ -876,22 +891,137 @@ class SlidingController:
 
         Raises:
             ConfigurationError: ``q`` of the wrong size, NaN, outside the limits.
-            SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``.
             InvalidInputError: ``v_user`` not k finite numbers; ``dt`` not finite
                 and > 0.
-            SolverFailedError: The QP backend failed and no fallback applied.
             ConcurrentUseError: Another thread is inside ``step`` of this
                 controller.
+            SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``
+                (``strict`` only).
+            SolverFailedError: No route certified an answer (``strict`` only).
         """
         q, v_u, dt = self._check(q, v_user, dt)
         command, clamped = self.task.clamp(v_u, self.max_speed)
-        tick = self.tick_input(q, dt)
+        if self.strict:
+            return self._certified(self.tick_input(q, dt), v_u, command, clamped)
+        try:
+            tick = self.tick_input(q, dt)
+        except SingularJacobianError:
+            tick = self._joint_tick(q, dt)  # the same rows over q̇: nothing inverted
+        try:
+            return self._certified(tick, v_u, command, clamped)
+        except _UNCERTIFIED as err:
+            return self._safe(tick, v_u, command, f"{type(err).__name__}: {err}")
+
+    def _certified(
+        self, tick: TickInput, v_u: np.ndarray, command: np.ndarray, clamped: bool
+    ) -> ControllerStep:
+        """Stages 3-5 of ``tick``: the solved, bounded, safe-ruled tick.
+
+        Raises:
+            SolverFailedError: The answer takes a violated limitation deeper
+                (:func:`qpslide.safe_answer.deeper`), or no route answered.
+        """
         rows, problem = self.build(tick)
         if tick.joint_space:
             result = self._solve_joint(tick, problem, command)
         else:
             result = self._solve(problem, command)
-        return self._output(tick, rows, problem, result, v_u, clamped)
+        out = self._output(tick, rows, problem, result, v_u, clamped)
+        if problem.m and problem.offsets.max() > 0.0:  # a violation: not deeper
+            joint_rows = out.joint_rows
+            k = safe_answer.deeper(joint_rows.normals, joint_rows.offsets, out.qdot)
+            if k >= 0:
+                raise SolverFailedError(
+                    out.result.method,
+                    f"its least-violation answer takes the violated limitation "
+                    f"{problem.labels[k]!r} deeper (rate "
+                    f"{float(joint_rows.normals[k] @ out.qdot):.3g} < 0)",
+                    advice="the tick returns the safe answer instead",
+                )
+        return out
+
+    def _joint_tick(self, q: np.ndarray, dt: float) -> TickInput:
+        """The joint-space tick input of a checked ``q`` (rows over q̇)."""
+        state = self.robot.kinematics(q)
+        return TickInput._of(
+            state,
+            self.robot.angle_values(q),
+            self._identity,
+            math.nan,
+            self._proximities(state),
+            dt,
+            self.task.jacobian(state),
+            True,
+        )
+
+    def _safe(
+        self, tick: TickInput, v_u: np.ndarray, command: np.ndarray, why: str
+    ) -> ControllerStep:
+        """The safe answer of ``tick`` (:mod:`qpslide.safe_answer`), and why.
+
+        A bounded recovery checked on every row when one exists, else the
+        zero joint velocity. Rows that cannot even be built (a limitation
+        refusing its tick) leave only the zero velocity.
+        """
+        J = tick.jacobian
+        try:
+            rows, problem = self.build(tick)
+        except _UNCERTIFIED as err:
+            rows, problem = Rows.empty(), HalfSpaces.empty(self.robot.nv)
+            why = f"{why}; the rows could not be built ({err})"
+        if tick.joint_space:
+            G, h = problem.normals, problem.offsets
+        else:
+            G, h = problem.normals @ J, problem.offsets
+        qdot, status, alpha, limited = np.zeros(self.robot.nv), "held", 1.0, ()
+        for candidate in safe_answer.recoveries(G, h):
+            rates, alpha, limited = self.bounds.scaled(
+                candidate.tolist(), self.task.norm(J @ candidate), tick.dt, False
+            )
+            if safe_answer.broken(G, h, np.array(rates)) < 0:
+                qdot, status = np.array(rates), "recovering"
+                break
+        else:
+            alpha, limited = 1.0, ()
+        if status == "held":
+            reason = f"{why}; held still (zero joint velocity)"
+        else:
+            reason = f"{why}; leaving the violated limitations instead"
+        velocity = J @ qdot
+        slack = G @ qdot - h
+        active = tuple(np.flatnonzero(np.abs(slack) <= 1e-9).tolist())
+        result = JointResult(
+            qdot=qdot,
+            velocity=velocity,
+            v_user=command,
+            active=active,
+            active_labels=tuple(problem.labels[i] for i in active),
+            method=status,
+            solver=None,
+            certificate=None,
+            relaxation=np.zeros(problem.m),
+            fallback=True,
+            fallback_reason=why,
+        )
+        return _step_of(
+            qdot,
+            velocity,
+            v_u,
+            result.active_labels,
+            self._clearance(tick.proximities),
+            result,
+            problem,
+            tick.proximities,
+            rows.unavoidable,
+            tick.det_jacobian,
+            rows.slowed,
+            alpha,
+            limited,
+            J,
+            tick.joint_space,
+            status,
+            reason,
+        )
 
     def rollout(
         self, q0: np.ndarray, v_user: ArrayLike, dt: float, steps: int

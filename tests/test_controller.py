@@ -127,10 +127,23 @@ def test_bad_dt_raises(robot, dt):
         SlidingController(robot, Scene()).step(robot.home, [0, 0, 0.1], dt)
 
 
-def test_singular_jacobian_raises(robot):
+def test_singular_jacobian_raises_when_strict(robot):
     q = robot.configuration([0.0, 2.0, math.pi])  # arm stretched
     with pytest.raises(SingularJacobianError, match="singular"):
-        SlidingController(robot, Scene()).step(q, [0, 0, 0.1], DT)
+        SlidingController(robot, Scene(), strict=True).step(q, [0, 0, 0.1], DT)
+
+
+def test_singular_jacobian_solved_in_joint_space(robot):
+    """Not strict: a stretched jaco3 (det J = 0) is a valid q; the tick's rows
+    are solved over q̇, where nothing is inverted, and the elbow row moves the
+    arm back out of the singular set."""
+    q = robot.configuration([0.0, 2.0, math.pi])
+    ctrl = SlidingController(robot, Scene())
+    step = ctrl.step(q, [0, 0, 0.1], DT)
+    assert step.joint_space and step.status in ("ok", "slowed", "recovering")
+    rates = step.joint_rows.normals @ step.qdot
+    assert np.all(rates >= np.minimum(step.joint_rows.offsets, 0.0) - 1e-12)
+    assert step.qdot[2] != 0.0  # the elbow leaves pi
 
 
 @pytest.mark.parametrize(

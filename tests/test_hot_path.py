@@ -277,9 +277,15 @@ def test_a_limitation_with_a_nan_row_stops_the_tick(robot):
         def rows(self, tick):
             return Rows.of_floats([(math.nan, 0.0, 0.0)], [0.0], ["broken"])
 
-    ctrl = qpslide.SlidingController(robot, qpslide.Scene(), extra=[Broken()])
+    strict = qpslide.SlidingController(
+        robot, qpslide.Scene(), extra=[Broken()], strict=True
+    )
     with pytest.raises(InvalidInputError, match="normals"):
-        ctrl.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
+        strict.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
+    ctrl = qpslide.SlidingController(robot, qpslide.Scene(), extra=[Broken()])
+    step = ctrl.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
+    assert step.status == "held" and "normals" in step.reason
+    assert not step.qdot.any()
 
 
 def test_tick_input_floats_are_its_arrays(robot):

@@ -1,0 +1,110 @@
+r"""The safe answer of a tick: what leaves the controller when no route certifies one.
+
+A tick's rows over joint velocities are :math:`g_i^T \dot q \ge h_i` (shape
+(m, nv) and (m,), ``ControllerStep.joint_rows``). A row with :math:`h_i \le 0`
+is a limitation that may not be approached faster than it allows; a row with
+:math:`h_i > 0` is a *violated* limitation (a capsule inside its safety
+distance, a joint past its limit) asking to be left. The safe rule every
+velocity leaving the controller obeys, whatever a solver reported, is
+
+.. math::  g_i^T \dot q \;\ge\; \min(h_i, 0) \quad \text{for every row } i:
+
+nothing that holds is broken, and nothing violated goes deeper. The zero joint
+velocity always obeys it (:math:`g_i^T 0 = 0 \ge \min(h_i, 0)`), so it is the
+answer of last resort ("held"). A least-violation answer may not: relaxing two
+contradicting recoveries can push one of them the wrong way (a joint at its
+limit pushed past it by a singular-value recovery), which :func:`deeper`
+detects on the certified answer.
+
+When a tick is inside a margin (some :math:`h_i > 0`), the safe answer tries a
+bounded recovery before holding still (:func:`recoveries`): for the violated
+rows :math:`P` together, then for each alone (the most violated first), the
+least-norm joint velocity meeting each row's own recovery,
+
+.. math::  \dot q_r = \sum_{i \in P} \frac{h_i}{\|g_i\|^2}\, g_i ,
+
+accepted only if it obeys the safe rule on every row and reduces at least one
+violation (:math:`g_i^T \dot q_r > 0` for some :math:`i \in P`). The caller
+scales it into the tick's post-solve bounds (:mod:`qpslide.tick_bounds`): a
+factor :math:`\alpha \in (0, 1]` keeps the rule (:math:`\alpha\, g_i^T \dot q
+\ge \alpha \min(h_i, 0) \ge \min(h_i, 0)`), and it is checked once more after.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+#: Rounding allowed on the safe rule of a constructed answer, relative to
+#: :math:`\|g_i\| \|\dot q\|` (a joint limit's row moves the joint by less
+#: than 1e-12 of its rate times the tick: 1e-14 rad at 1 rad/s and 100 Hz).
+SAFE_RTOL = 1e-12
+
+
+def _tolerances(normals: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """``SAFE_RTOL * ||g_i|| * ||q̇||``, shape (m,)."""
+    return SAFE_RTOL * np.linalg.norm(normals, axis=1) * float(np.linalg.norm(qdot))
+
+
+def deeper(normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray) -> int:
+    r"""The first violated row (:math:`h_i > 0`) that ``qdot`` makes worse, or -1.
+
+    "Worse" is :math:`g_i^T \dot q < 0` beyond rounding: the limitation's
+    clearance shrinks further. Rows with :math:`h_i \le 0` are the solver's
+    gate's business (it certified them); this is the part of the safe rule a
+    least-violation relaxation can break.
+
+    Args:
+        normals: :math:`g_i`, shape (m, nv).
+        offsets: :math:`h_i`, shape (m,).
+        qdot: :math:`\dot q`, shape (nv,) [rad/s].
+    """
+    violated = np.flatnonzero(offsets > 0.0)
+    if not violated.size:
+        return -1
+    rates = normals[violated] @ qdot
+    worse = np.flatnonzero(~(rates >= -_tolerances(normals[violated], qdot)))
+    return int(violated[worse[0]]) if worse.size else -1
+
+
+def broken(normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray) -> int:
+    r"""The first row ``qdot`` breaks the safe rule on, or -1 (module docstring).
+
+    Args:
+        normals: :math:`g_i`, shape (m, nv).
+        offsets: :math:`h_i`, shape (m,).
+        qdot: :math:`\dot q`, shape (nv,) [rad/s].
+    """
+    if not offsets.size:
+        return -1
+    floor = np.minimum(offsets, 0.0) - _tolerances(normals, qdot)
+    bad = np.flatnonzero(~(normals @ qdot >= floor))  # (NaN too)
+    return int(bad[0]) if bad.size else -1
+
+
+def recoveries(normals: np.ndarray, offsets: np.ndarray) -> Iterator[np.ndarray]:
+    r"""Candidate recoveries :math:`\dot q_r`, shape (nv,), best first.
+
+    The violated rows together, then each alone by decreasing
+    :math:`h_i / \|g_i\|` (module docstring). Only candidates that obey the
+    safe rule on every row and reduce a violation are yielded. Rows whose
+    normal is zero cannot be reduced by any joint velocity and are skipped.
+    """
+    lengths = np.einsum("ij,ij->i", normals, normals)
+    violated = np.flatnonzero((offsets > 0.0) & (lengths > 0.0))
+    if not violated.size:
+        return
+    pushes = normals[violated] * (offsets[violated] / lengths[violated])[:, None]
+    order = np.argsort(-offsets[violated] / np.sqrt(lengths[violated]), kind="stable")
+    candidates = [pushes.sum(axis=0)] if violated.size > 1 else []
+    candidates.extend(pushes[k] for k in order)
+    for qdot in candidates:
+        if not np.isfinite(qdot).all():
+            continue
+        reduces = normals[violated] @ qdot > _tolerances(normals[violated], qdot)
+        if reduces.any() and broken(normals, offsets, qdot) < 0:
+            yield qdot
+
+
+__all__ = ["SAFE_RTOL", "broken", "deeper", "recoveries"]
