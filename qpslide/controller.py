@@ -63,6 +63,7 @@ more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import threading
@@ -132,6 +133,9 @@ POSTURE_SHARE = 0.25
 #: a controller that is not ``strict`` returns the safe answer instead. Other
 #: exceptions (TypeError ...) are bugs and are not caught.
 _UNCERTIFIED = (QPSlideError, ArithmeticError, np.linalg.LinAlgError)
+#: Shares of their recovery speeds the safe answer asks of violated limitations
+#: when the full ones contradict each other (:meth:`SlidingController._safe`).
+RECOVERY_SHARES = (0.5, 0.1)
 
 
 class SingularJacobianError(ConfigurationError):
@@ -634,6 +638,7 @@ class SlidingController:
             raise InvalidInputError("strict", f"expected True or False, got {strict!r}")
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = bool(strict)
+        self._limits = (robot.lower.tolist(), robot.upper.tolist())
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -902,34 +907,57 @@ class SlidingController:
         q, v_u, dt = self._check(q, v_user, dt)
         command, clamped = self.task.clamp(v_u, self.max_speed)
         if self.strict:
-            return self._certified(self.tick_input(q, dt), v_u, command, clamped)
+            tick = self.tick_input(q, dt)
+            rows, problem = self.build(tick)
+            out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
+            return self._within_limits(tick, out)
         try:
             tick = self.tick_input(q, dt)
         except SingularJacobianError:
             tick = self._joint_tick(q, dt)  # the same rows over q̇: nothing inverted
         try:
-            return self._certified(tick, v_u, command, clamped)
+            rows, problem = self.build(tick)
+            out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
         except _UNCERTIFIED as err:
-            return self._safe(tick, v_u, command, f"{type(err).__name__}: {err}")
+            why = f"{type(err).__name__}: {err}"
+            out = self._safe(tick, v_u, command, clamped, why)
+        return self._within_limits(tick, out)
 
     def _certified(
-        self, tick: TickInput, v_u: np.ndarray, command: np.ndarray, clamped: bool
+        self,
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        solved: HalfSpaces,
+        v_u: np.ndarray,
+        command: np.ndarray,
+        clamped: bool,
     ) -> ControllerStep:
-        """Stages 3-5 of ``tick``: the solved, bounded, safe-ruled tick.
+        """Stages 4-5 of ``tick``: the solved, bounded, safe-ruled tick.
+
+        ``solved`` is the problem solved: ``problem`` itself, or (the safe
+        answer's recoveries) ``problem`` with its violated offsets shrunk; the
+        answer is held to ``problem`` (nothing violated goes deeper).
 
         Raises:
             SolverFailedError: The answer takes a violated limitation deeper
                 (:func:`qpslide.safe_answer.deeper`), or no route answered.
         """
-        rows, problem = self.build(tick)
         if tick.joint_space:
-            result = self._solve_joint(tick, problem, command)
+            result = self._solve_joint(tick, solved, command)
         else:
-            result = self._solve(problem, command)
-        out = self._output(tick, rows, problem, result, v_u, clamped)
+            result = self._solve(solved, command)
+        out = self._output(tick, rows, solved, result, v_u, clamped)
         if problem.m and problem.offsets.max() > 0.0:  # a violation: not deeper
-            joint_rows = out.joint_rows
-            k = safe_answer.deeper(joint_rows.normals, joint_rows.offsets, out.qdot)
+            joint_rows = (
+                out.joint_rows if solved is problem else self._joint(tick, problem)
+            )
+            k = safe_answer.deeper(
+                joint_rows.normals,
+                joint_rows.offsets,
+                out.qdot,
+                getattr(result, "scale", 0.0),
+            )
             if k >= 0:
                 raise SolverFailedError(
                     out.result.method,
@@ -939,6 +967,30 @@ class SlidingController:
                     advice="the tick returns the safe answer instead",
                 )
         return out
+
+    def _within_limits(self, tick: TickInput, out: ControllerStep) -> ControllerStep:
+        """``out`` scaled so that no joint leaves its limits over the tick.
+
+        The exact gate of :func:`qpslide.safe_answer.limit_scale`: the joint
+        limit rows ask the same, this holds it whatever the solver's rounding.
+        """
+        alpha, k = safe_answer.limit_scale(
+            tick.angle_values, out.qdot.tolist(), tick.dt, *self._limits
+        )
+        if alpha == 1.0:
+            return out
+        label = f"joint {k + 1} limit"
+        status = "slowed" if out.status == "ok" else out.status
+        reason = f"scaled by {alpha:.3g} to keep {label}"
+        return dataclasses.replace(
+            out,
+            qdot=out.qdot * alpha,
+            velocity=out.velocity * alpha,
+            scale=out.scale * alpha,
+            limited=(*out.limited, label),
+            status=status,
+            reason=f"{out.reason}; {reason}" if out.reason else reason,
+        )
 
     def _joint_tick(self, q: np.ndarray, dt: float) -> TickInput:
         """The joint-space tick input of a checked ``q`` (rows over q̇)."""
@@ -954,25 +1006,55 @@ class SlidingController:
             True,
         )
 
+    def _joint(self, tick: TickInput, problem: HalfSpaces) -> HalfSpaces:
+        """``problem`` over joint velocities (``ControllerStep.joint_rows``)."""
+        if tick.joint_space:
+            return problem
+        normals = problem.normals @ tick.jacobian
+        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
+
     def _safe(
-        self, tick: TickInput, v_u: np.ndarray, command: np.ndarray, why: str
+        self,
+        tick: TickInput,
+        v_u: np.ndarray,
+        command: np.ndarray,
+        clamped: bool,
+        why: str,
     ) -> ControllerStep:
         """The safe answer of ``tick`` (:mod:`qpslide.safe_answer`), and why.
 
-        A bounded recovery checked on every row when one exists, else the
-        zero joint velocity. Rows that cannot even be built (a limitation
-        refusing its tick) leave only the zero velocity.
+        Inside a margin, a bounded recovery held to every row: first the
+        user's command solved on the rows with the violated offsets shrunk to
+        ``RECOVERY_SHARES`` of theirs (a slower recovery that the rows can
+        meet together, sliding the command as usual), then the plain pushes of
+        :func:`~qpslide.safe_answer.recoveries`. Else the zero joint velocity.
+        Rows that cannot even be built (a limitation refusing its tick) leave
+        only the zero velocity.
         """
-        J = tick.jacobian
         try:
             rows, problem = self.build(tick)
         except _UNCERTIFIED as err:
             rows, problem = Rows.empty(), HalfSpaces.empty(self.robot.nv)
             why = f"{why}; the rows could not be built ({err})"
-        if tick.joint_space:
-            G, h = problem.normals, problem.offsets
-        else:
-            G, h = problem.normals @ J, problem.offsets
+        violated = problem.offsets > 0.0
+        for share in RECOVERY_SHARES if violated.any() else ():
+            offsets = np.where(violated, share * problem.offsets, problem.offsets)
+            solved = HalfSpaces(problem.normals, offsets, problem.labels, n=problem.n)
+            try:
+                out = self._certified(
+                    tick, rows, problem, solved, v_u, command, clamped
+                )
+            except _UNCERTIFIED:
+                continue
+            return dataclasses.replace(
+                out,
+                status="recovering",
+                reason=f"{why}; leaving the violated limitations at {share:g} "
+                "of their recovery speeds instead",
+            )
+        J = tick.jacobian
+        joint_rows = self._joint(tick, problem)
+        G, h = joint_rows.normals, joint_rows.offsets
         qdot, status, alpha, limited = np.zeros(self.robot.nv), "held", 1.0, ()
         for candidate in safe_answer.recoveries(G, h):
             rates, alpha, limited = self.bounds.scaled(

@@ -32,14 +32,19 @@ factor :math:`\alpha \in (0, 1]` keeps the rule (:math:`\alpha\, g_i^T \dot q
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import numpy as np
+
+from qpslide.sliding import FEAS_RTOL
 
 #: Rounding allowed on the safe rule of a constructed answer, relative to
 #: :math:`\|g_i\| \|\dot q\|` (a joint limit's row moves the joint by less
 #: than 1e-12 of its rate times the tick: 1e-14 rad at 1 rad/s and 100 Hz).
 SAFE_RTOL = 1e-12
+#: How far past a limit [rad or m] a joint inside its limits may go in a tick
+#: (:func:`limit_scale`): rounding, far below ``JOINT_LIMIT_TOLERANCE`` (1e-6).
+LIMIT_SLACK = 1e-9
 
 
 def _tolerances(normals: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -47,10 +52,13 @@ def _tolerances(normals: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     return SAFE_RTOL * np.linalg.norm(normals, axis=1) * float(np.linalg.norm(qdot))
 
 
-def deeper(normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray) -> int:
+def deeper(
+    normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray, scale: float = 0.0
+) -> int:
     r"""The first violated row (:math:`h_i > 0`) that ``qdot`` makes worse, or -1.
 
-    "Worse" is :math:`g_i^T \dot q < 0` beyond rounding: the limitation's
+    "Worse" is :math:`g_i^T \dot q < 0` beyond the solver's own rounding
+    (``FEAS_RTOL`` of :math:`\|g_i\| \max(\|\dot q\|, s)`): the limitation's
     clearance shrinks further. Rows with :math:`h_i \le 0` are the solver's
     gate's business (it certified them); this is the part of the safe rule a
     least-violation relaxation can break.
@@ -59,13 +67,61 @@ def deeper(normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray) -> int:
         normals: :math:`g_i`, shape (m, nv).
         offsets: :math:`h_i`, shape (m,).
         qdot: :math:`\dot q`, shape (nv,) [rad/s].
+        scale: :math:`s`, the solver's velocity scale [rad/s] (0 if unknown).
     """
     violated = np.flatnonzero(offsets > 0.0)
     if not violated.size:
         return -1
-    rates = normals[violated] @ qdot
-    worse = np.flatnonzero(~(rates >= -_tolerances(normals[violated], qdot)))
+    rows = normals[violated]
+    size = max(float(np.linalg.norm(qdot)), scale)
+    tolerance = FEAS_RTOL * size * np.linalg.norm(rows, axis=1)
+    worse = np.flatnonzero(~(rows @ qdot >= -tolerance))
     return int(violated[worse[0]]) if worse.size else -1
+
+
+def limit_scale(
+    angles: Sequence[float],
+    rates: Sequence[float],
+    dt: float,
+    lower: Sequence[float],
+    upper: Sequence[float],
+) -> tuple[float, int]:
+    r"""``(alpha, k)``: the largest :math:`\alpha \le 1` keeping the joints in.
+
+    A joint angle is linear in its rate over a tick, :math:`\theta_k + \alpha
+    \dot q_k \Delta t`, so this holds exactly (to the last bit of the sum): it
+    stays at or above :math:`\min(\theta_k, l_k - \epsilon)` and at or below
+    :math:`\max(\theta_k, u_k + \epsilon)`, :math:`\epsilon` =
+    ``LIMIT_SLACK``. A joint inside its limits never leaves them by more than
+    :math:`\epsilon`; one already beyond (``check_configuration`` accepts
+    ``JOINT_LIMIT_TOLERANCE``) never goes further. The joint-limit rows
+    already ask this; it is the gate that holds whatever the solver's
+    tolerance at a large velocity scale let through.
+
+    Args:
+        angles: :math:`\theta`, nv floats [rad or m].
+        rates: :math:`\dot q`, nv floats [rad/s or m/s].
+        dt: The tick [s].
+        lower: :math:`l`, nv floats (``-inf`` for continuous joints).
+        upper: :math:`u`, nv floats (``+inf``).
+
+    Returns:
+        :math:`\alpha \in [0, 1]` and the joint that bound it (-1 if none).
+    """
+    alpha, joint = 1.0, -1
+    for k, (theta, rate, lo, hi) in enumerate(
+        zip(angles, rates, lower, upper, strict=True)
+    ):
+        if rate < 0.0:
+            room = theta - min(theta, lo - LIMIT_SLACK)
+        elif rate > 0.0:
+            room = max(theta, hi + LIMIT_SLACK) - theta
+        else:
+            continue
+        move = abs(rate) * dt
+        if move * alpha > room:
+            alpha, joint = room / move, k
+    return alpha, joint
 
 
 def broken(normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray) -> int:
@@ -107,4 +163,4 @@ def recoveries(normals: np.ndarray, offsets: np.ndarray) -> Iterator[np.ndarray]
             yield qdot
 
 
-__all__ = ["SAFE_RTOL", "broken", "deeper", "recoveries"]
+__all__ = ["LIMIT_SLACK", "SAFE_RTOL", "broken", "deeper", "limit_scale", "recoveries"]
