@@ -1,0 +1,184 @@
+"""The safe answer: nothing violated goes deeper, joints stay in, no tick raises.
+
+Unit checks of :mod:`qpslide.safe_answer`, the UR5 wrist_2 reproducer of issue
+19, and closed loops from starts at, just inside and just beyond every joint
+limit (``check_configuration`` accepts ``JOINT_LIMIT_TOLERANCE`` beyond).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import qpslide
+from qpslide import SlidingController
+from qpslide.robot import JOINT_LIMIT_TOLERANCE
+from qpslide.safe_answer import (
+    LIMIT_SLACK,
+    broken,
+    deeper,
+    limit_scale,
+    recoveries,
+)
+
+# --- the module's rules, on small made-up rows ---------------------------------
+
+
+def test_deeper_names_the_violated_row_that_shrinks():
+    G = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    h = np.array([0.1, -1.0, 0.0])  # row 0 violated, rows 1, 2 hold
+    assert deeper(G, h, np.array([0.0, -0.5])) == -1  # row 0's rate is 0
+    assert deeper(G, h, np.array([-1e-3, 5.0])) == 0
+    assert deeper(G, h, np.zeros(2)) == -1
+
+
+def test_broken_is_the_safe_rule_on_every_row():
+    G = np.array([[1.0, 0.0], [0.0, 1.0]])
+    h = np.array([0.1, -1.0])
+    assert broken(G, h, np.array([0.0, -1.0])) == -1  # on row 1, row 0 not worse
+    assert broken(G, h, np.array([0.0, -1.01])) == 1
+    assert broken(G, h, np.array([-1e-9, 0.0])) == 0
+    assert broken(G, h, np.array([math.nan, 0.0])) == 0
+    assert broken(G, h, np.zeros(2)) == -1  # the zero velocity always obeys it
+
+
+def test_recoveries_obey_the_rule_and_reduce_a_violation():
+    G = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    h = np.array([0.2, 0.05, -0.3])  # rows 0 and 1 violated, row 2 holds
+    found = list(recoveries(G, h))
+    np.testing.assert_allclose(found[0], [0.2, 0.05])  # both pushes together
+    for qdot in found:
+        assert broken(G, h, qdot) == -1
+        assert (G[:2] @ qdot > 0).any()
+    # two exactly opposite violations: nothing reduces one without the other
+    assert not list(recoveries(np.array([[1.0], [-1.0]]), np.array([0.1, 0.1])))
+
+
+@pytest.mark.parametrize(
+    ("theta", "rate", "alpha"),
+    [
+        (0.0, -1.0, LIMIT_SLACK / 0.01),  # at the limit: 1e-9 rad at most
+        (0.5, -1.0, 1.0),  # far inside
+        (0.005, -1.0, (0.005 + LIMIT_SLACK) / 0.01),
+        (-5e-7, -1.0, 0.0),  # already beyond: never further
+        (-5e-7, 1.0, 1.0),  # coming back in
+    ],
+)
+def test_limit_scale_keeps_a_joint_in(theta, rate, alpha):
+    got, joint = limit_scale([theta], [rate], 0.01, [0.0], [1.0])
+    assert got == pytest.approx(alpha, rel=1e-12, abs=1e-15)
+    assert joint == (-1 if alpha == 1.0 else 0)
+    assert theta + got * rate * 0.01 >= min(theta, -LIMIT_SLACK) - 1e-18
+
+
+def test_limit_scale_ignores_continuous_joints():
+    inf = math.inf
+    assert limit_scale([3.0], [100.0], 0.05, [-inf], [inf]) == (1.0, -1)
+
+
+# --- the reproducer of issue 19 ------------------------------------------------
+
+WRIST_2_AT_LIMIT = [0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -6.28318620718, 0.0]
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return qpslide.robots.ur5()
+
+
+@pytest.mark.parametrize("v_user", [np.zeros(6), [0.1, 0, 0, 0, 0, 0.3]])
+def test_ur5_at_its_wrist_limit_never_crosses_it(ur5, v_user):
+    """The joint starts 9e-7 rad beyond its limit (accepted): no tick takes it
+    further, and every configuration the loop makes is accepted by the next."""
+    q = ur5.configuration(WRIST_2_AT_LIMIT)
+    start = ur5.angles(q)[4]
+    ctrl = SlidingController(ur5, qpslide.Scene(), task="pose")
+    for _ in range(30):
+        step = ctrl.step(q, v_user, 0.01)
+        q = ur5.integrate(q, step.qdot, 0.01)
+        assert ur5.angles(q)[4] >= start
+        ur5.check_configuration(q)
+
+
+def test_ur5_at_its_wrist_limit_says_why_it_holds(ur5):
+    q = ur5.configuration(WRIST_2_AT_LIMIT)
+    step = SlidingController(ur5, qpslide.Scene(), task="pose").step(
+        q, np.zeros(6), 0.01
+    )
+    assert step.status in ("held", "recovering")
+    assert "joint 5 lower limit" in step.reason and "deeper" in step.reason
+    rows = step.joint_rows
+    assert broken(rows.normals, rows.offsets, step.qdot) == -1
+    strict = SlidingController(ur5, qpslide.Scene(), task="pose", strict=True)
+    with pytest.raises(qpslide.SolverFailedError, match="deeper"):
+        strict.step(q, np.zeros(6), 0.01)
+
+
+def test_strict_is_a_bool(ur5):
+    with pytest.raises(qpslide.InvalidInputError, match="strict"):
+        SlidingController(ur5, qpslide.Scene(), strict="yes")
+
+
+# --- closed loops from the edges of the joint limits ---------------------------
+
+ARMS = {
+    "jaco3": (qpslide.robots.jaco3, ("position",)),
+    "jaco6": (qpslide.robots.jaco6, ("position", "pose")),
+    "ur5": (qpslide.robots.ur5, ("position", "pose")),
+    "panda": (qpslide.robots.panda, ("position", "pose")),
+}
+#: Where a start puts a joint relative to a limit [rad], inward positive.
+EDGES = (0.0, 1e-6, 1e-7, -1e-7, -JOINT_LIMIT_TOLERANCE)
+
+
+def edge_start(robot, rng):
+    """Random angles within the limits, one or two joints at an edge of EDGES."""
+    lo, hi = robot.lower, robot.upper
+    bounded = np.flatnonzero(np.isfinite(lo) & np.isfinite(hi))
+    angles = rng.uniform(-math.pi, math.pi, robot.nv)
+    angles[bounded] = rng.uniform(lo[bounded], hi[bounded])
+    for k in rng.choice(bounded, size=min(2, bounded.size), replace=False):
+        inward = EDGES[rng.integers(len(EDGES))]
+        angles[k] = lo[k] + inward if rng.integers(2) else hi[k] - inward
+    return robot.configuration(angles)
+
+
+def run_edges(name, task, runs, ticks, seed):
+    factory, _ = ARMS[name]
+    robot = factory()
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.lower, robot.upper
+    bounded = np.isfinite(lo)
+    k = 3 if task == "position" else 6
+    for _ in range(runs):
+        ctrl = SlidingController(robot, qpslide.Scene(), task=task)
+        q = robot.check_configuration(edge_start(robot, rng))
+        theta0 = robot.angles(q)
+        floor = np.minimum(theta0, lo) - LIMIT_SLACK * (1 + 1e-6)
+        ceiling = np.maximum(theta0, hi) + LIMIT_SLACK * (1 + 1e-6)
+        dt = float(rng.uniform(1e-3, 0.05))
+        v = rng.normal(size=k) * rng.choice([0.05, 0.25, 2.0])
+        for _ in range(ticks):
+            step = ctrl.step(q, v, dt)  # raises nothing: the test fails if it does
+            q = robot.integrate(q, step.qdot, dt)
+            theta = robot.angles(q)
+            assert np.all(theta[bounded] >= floor[bounded]), (theta - lo, step)
+            assert np.all(theta[bounded] <= ceiling[bounded]), (hi - theta, step)
+            if rng.random() < 0.05:
+                v = rng.normal(size=k) * rng.choice([0.05, 0.25, 2.0])
+
+
+CASES = [(name, task) for name, (_, tasks) in ARMS.items() for task in tasks]
+
+
+@pytest.mark.parametrize(("name", "task"), CASES)
+def test_joint_limits_hold_from_the_edges(name, task):
+    run_edges(name, task, runs=3, ticks=120, seed=19)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "task"), CASES)
+def test_joint_limits_hold_from_the_edges_long(name, task):
+    run_edges(name, task, runs=40, ticks=400, seed=1919)
