@@ -73,8 +73,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide import safe_answer
+from qpslide import checks, safe_answer
 from qpslide._frozen import positional_maker
+from qpslide.checks import positive as _positive
 from qpslide.errors import (
     ConcurrentUseError,
     ConfigurationError,
@@ -249,26 +250,6 @@ class ControllerStep:
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
 _step_of = positional_maker(ControllerStep)
-
-
-def _positive(name: str, value: object, unit: str, zero_ok: bool = False) -> float:
-    """``value`` as a finite float > 0 (>= 0 with ``zero_ok``), else a qpslide error.
-
-    Bools and strings are refused: ``float(True)`` is 1.0 and ``float("1")``
-    is 1.0, and neither is a quantity.
-    """
-    if isinstance(value, (bool, str, bytes)):
-        raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, f"expected a number [{unit}]") from None
-    if not (math.isfinite(x) and (x > 0.0 or (zero_ok and x == 0.0))):
-        bound = ">= 0" if zero_ok else "> 0"
-        raise InvalidInputError(
-            name, f"expected a finite number {bound} [{unit}], got {x}"
-        )
-    return x
 
 
 def _limitations(extra: object) -> list[Limitation]:
@@ -546,12 +527,18 @@ class SlidingController:
             recovery_speed,
         )
         margin = _positive("joint_margin", joint_margin, "rad")
+        joint_damper_gain = _positive("joint_damper_gain", joint_damper_gain, "rad/s")
+        joint_recovery_speed = _positive(
+            "joint_recovery_speed", joint_recovery_speed, "rad/s", zero_ok=True
+        )
         limits = Activation(
             activation, margin, 0.0, joint_damper_gain, joint_recovery_speed
         )
         self.activation = metric
-        self.self_pairs = tuple(
-            robot.self_collision_pairs if self_pairs is None else self_pairs
+        self.self_pairs = (
+            tuple(robot.self_collision_pairs)
+            if self_pairs is None
+            else checks.pairs("self_pairs", self_pairs)
         )
         names = {c.name for c in robot.capsules}
         for pair in self.self_pairs:
@@ -634,10 +621,8 @@ class SlidingController:
         )
         # What proximity keeps between ticks (thread safety: _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
-        if not isinstance(strict, (bool, np.bool_)):
-            raise InvalidInputError("strict", f"expected True or False, got {strict!r}")
         #: Whether a tick no route certifies raises instead of answering safely.
-        self.strict = bool(strict)
+        self.strict = checks.flag("strict", strict)
         self._limits = (robot.lower.tolist(), robot.upper.tolist())
 
     def _singular_activation(self, given: object, mode: str) -> Activation:

@@ -32,6 +32,7 @@ import coal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide.checks import as_array, positive
 from qpslide.errors import InvalidInputError
 
 _ROTATION_TOL = 1e-6
@@ -45,25 +46,12 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 def _vector(argument: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a read-only float array of ``shape`` with finite entries."""
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise InvalidInputError(argument, f"expected numbers, got {value!r}") from error
-    if array.shape != shape:
-        raise InvalidInputError(
-            argument, f"expected shape {shape}, got {array.shape}; reshape the input"
-        )
-    if not np.isfinite(array).all():
-        raise InvalidInputError(argument, f"entries must be finite, got {array}")
-    return _frozen(array)
+    return _frozen(as_array(value, argument, shape))
 
 
 def _positive(argument: str, value: object) -> float:
-    """Return ``value`` as a finite float > 0."""
-    number = _vector(argument, value, ())
-    if number <= 0.0:
-        raise InvalidInputError(argument, f"must be > 0 [m], got {float(number)}")
-    return float(number)
+    """Return ``value`` as a finite float > 0 [m]."""
+    return positive(argument, value, "m")
 
 
 def _unit(argument: str, value: ArrayLike) -> np.ndarray:

@@ -23,6 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide.checks import as_vector  # noqa: F401  (re-exported: its old home)
+from qpslide.checks import real_array as _as_real_array
 from qpslide.errors import InvalidInputError
 
 #: Rows whose normal is shorter than this are rejected as "zero normals".
@@ -36,41 +38,6 @@ def _named(labels: object, rows: Sequence[int]) -> str:
     return " (" + ", ".join(repr(str(labels[i])) for i in rows[:5]) + ")"
 
 
-def as_vector(value: ArrayLike, argument: str, n: int | None = None) -> np.ndarray:
-    """Validate a finite real vector and return it as a float64 array.
-
-    Args:
-        value: Anything numpy reads as a 1-D array of reals.
-        argument: Name used in the error message.
-        n: Required length, or ``None`` for any length >= 1.
-
-    Returns:
-        A new float64 array of shape (n,).
-
-    Raises:
-        InvalidInputError: Not 1-D, wrong length, complex, or not finite.
-    """
-    if (
-        type(value) is np.ndarray
-        and value.dtype == np.float64
-        and value.ndim == 1
-        and value.size
-        and (n is None or value.shape[0] == n)
-        and math.isfinite(sum(value.tolist()))  # else: the checks below
-    ):
-        return value.copy()
-    array = _as_real_array(value, argument)
-    if array.ndim != 1 or array.size == 0:
-        raise InvalidInputError(
-            argument, f"expected a 1-D vector, got shape {array.shape}"
-        )
-    if n is not None and array.shape[0] != n:
-        raise InvalidInputError(argument, f"expected length {n}, got {array.shape[0]}")
-    if not np.isfinite(array).all():
-        raise InvalidInputError(argument, "contains NaN or inf")
-    return array
-
-
 def _dimension(n: object) -> int:
     """``n`` of ``HalfSpaces([], n=n)``: a whole number >= 1."""
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
@@ -80,25 +47,6 @@ def _dimension(n: object) -> int:
             "HalfSpaces([], n=3), or use HalfSpaces.empty(n) or np.zeros((0, n))",
         )
     return int(n)
-
-
-def _as_real_array(value: ArrayLike, argument: str) -> np.ndarray:
-    try:
-        kind = np.asarray(value).dtype.kind
-    except (TypeError, ValueError, OverflowError):
-        kind = "f"  # (ragged input: numpy's own error below words it)
-    if kind not in "fiu":  # bools, strings, complex, objects: not quantities
-        dtype = np.asarray(value).dtype
-        raise InvalidInputError(
-            argument, f"expected real numbers, got {value!r} ({dtype})"
-        )
-    try:
-        array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as err:  # (ints beyond floats)
-        raise InvalidInputError(
-            argument, f"not an array of real numbers ({err})"
-        ) from err
-    return array
 
 
 #: The element types :func:`plain_unit_rows` reads (``bool`` is left to numpy).

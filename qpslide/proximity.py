@@ -68,9 +68,10 @@ from numpy.typing import ArrayLike
 
 from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
+from qpslide.checks import positive
 from qpslide.errors import ConcurrentUseError, InvalidInputError, QPSlideError
 from qpslide.geometry import Box, Obstacle, frame_from_z
-from qpslide.scene import Scene, _positive_float
+from qpslide.scene import Scene
 
 Kind = Literal["obstacle", "zone", "self"]
 _SLACK = 1e-6  # [m] added to the culling reach: covers rounding of the expansion
@@ -756,7 +757,7 @@ def _distance(scene: Scene, value: float | None) -> float:
         )
     if value is None:
         return scene.detection_distance
-    return _positive_float("detection_distance", value)
+    return positive("detection_distance", value, "m")
 
 
 def cull(caps: _Capsules, cache: _SceneCache, d: float) -> list[tuple[int, int]]:
@@ -1140,7 +1141,7 @@ def self_proximities(
         InvalidInputError: Bad capsules, a pair naming an unknown capsule or the
             same capsule twice, or a bad detection distance.
     """
-    d = _positive_float("detection_distance", detection_distance)
+    d = positive("detection_distance", detection_distance, "m")
     return tuple(_self(_Capsules(capsules), pairs, d))
 
 

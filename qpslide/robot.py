@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from qpslide import checks
 from qpslide.capsule import Capsule
 from qpslide.capsule_fit import CAPSULE_MARGIN, link_capsules
 from qpslide.errors import ConfigurationError, InvalidInputError, ModelError
@@ -36,6 +37,8 @@ from qpslide.self_collision import (
     srdf_disabled_pairs,
 )
 
+MAX_CAPSULE_MARGIN = 1.0
+"""Largest ``capsule_margin`` [m] :func:`load_robot` accepts (exclusive)."""
 JOINT_LIMIT_TOLERANCE = 1e-6
 """Slack [rad or m] beyond a joint limit still accepted by ``check_configuration``."""
 NORM_TOLERANCE = 1e-6
@@ -136,10 +139,7 @@ class Robot:
             limits = np.array(self.model.velocityLimit, dtype=float)
             source = "the URDF gives"
         else:
-            try:
-                limits = np.array(given, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                limits = np.full(0, np.nan)
+            limits = checks.real_array(given, "velocity_limits").reshape(-1)
             source = "velocity_limits gives"
         if limits.shape != (self.nv,) or not np.all(np.isfinite(limits) & (limits > 0)):
             raise ModelError(
@@ -219,7 +219,8 @@ class Robot:
         parent = frame_id(m, frame)
         if parent is None:
             raise ModelError(
-                f"end-effector frame {frame!r} not in the model; choose one of "
+                f"end_effector_frame: {frame!r} is not a frame of the model; choose "
+                "one of "
                 f"{', '.join(f.name for f in m.frames)}"
             )
         f = m.frames[parent]
@@ -234,11 +235,11 @@ class Robot:
             out = i[(a[i] < lo[i]) | (a[i] > hi[i])]
             a[out] = 0.5 * (lo[out] + hi[out])
         else:
-            a = np.asarray(home_angles, dtype=float)
+            a = checks.as_vector(home_angles, "home_angles")
         try:
             return _frozen(self.check_configuration(self.configuration(a)))
         except (ConfigurationError, InvalidInputError) as e:
-            raise ModelError(f"invalid home posture: {e}") from e
+            raise ModelError(f"home_angles: invalid home posture: {e}") from e
 
     def angles(self, q: np.ndarray) -> np.ndarray:
         """Joint angles of a configuration: ``θ_k = q_k`` or ``atan2(s_k, c_k)``.
@@ -274,16 +275,7 @@ class Robot:
         Raises:
             InvalidInputError: Not numbers, wrong shape or non-finite entries.
         """
-        try:
-            a = np.asarray(angles, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidInputError(
-                "angles", f"expected {self.nv} finite numbers, got {angles!r}"
-            ) from None
-        if a.shape != (self.nv,) or not np.all(np.isfinite(a)):
-            raise InvalidInputError(
-                "angles", f"expected {self.nv} finite numbers, got {angles!r}"
-            )
+        a = checks.as_vector(angles, "angles", self.nv)
         q = np.empty(self.nq)
         q[self._plain_q] = a[self._plain_v]
         q[self._cont_c] = np.cos(a[self._cont_v])
@@ -379,20 +371,18 @@ class Robot:
             ConfigurationError: ``q`` of the wrong size, not finite, or a
                 (cos, sin) pair off the unit circle.
             InvalidInputError: ``qdot`` not nv finite numbers; ``dt`` not one
-                finite number.
+                finite number, or so long that ``qdot * dt`` overflows.
         """
         q = self._as_q(q)
         if not self._on_circle_fast(q.tolist()):
             self._check_on_circle(q)
-        try:
-            v = np.asarray(qdot, dtype=float)
-        except (TypeError, ValueError):
-            v = None
-        if v is None or v.shape != (self.nv,) or not np.all(np.isfinite(v)):
+        v = checks.as_vector(qdot, "qdot", self.nv)
+        step = v * _duration(dt)
+        if not math.isfinite(sum(step.tolist())):
             raise InvalidInputError(
-                "qdot", f"expected {self.nv} finite numbers [rad/s], got {qdot!r}"
+                "dt", f"qdot * dt overflows (dt = {dt!r} s): give a tick of seconds"
             )
-        return pin.integrate(self.model, q, v * _duration(dt))
+        return pin.integrate(self.model, q, step)
 
     def _on_circle_fast(self, values: list[float]) -> bool:
         """True if ``values`` is clearly finite and on the circle (as _valid_fast)."""
@@ -408,15 +398,19 @@ class Robot:
         """The kinematics of one control tick (one forward pass, all cached).
 
         Args:
-            q: Configuration. Shape (nq,). Only its size is checked here (hot
-                path): call :meth:`check_configuration` for NaN and limits.
+            q: Configuration. Shape (nq,). Only its size and finiteness are
+                checked here (hot path): call :meth:`check_configuration` for
+                the limits and the (cos, sin) pairs.
 
         Returns:
             End-effector position (3,) and Jacobian (3, nv), link capsules in the
             world frame, cheap point Jacobians. Overwrites ``self.data`` (the
             calling thread's).
         """
-        return KinematicState(self._layout, self._as_q(q))
+        q = self._as_q(q)
+        if not math.isfinite(sum(q.tolist())):  # ~0.2 us: else NaN placements
+            raise ConfigurationError("q", f"non-finite entries in {q}")
+        return KinematicState(self._layout, q)
 
     def end_effector_position(self, q: np.ndarray) -> np.ndarray:
         """End-effector point in the world frame [m]. Shape (3,), a new array."""
@@ -522,15 +516,31 @@ def load_robot(
             capsule pair.
         InvalidInputError: ``capsule_margin`` negative or not finite.
     """
-    path = Path(urdf_path)
+    path = checks.path("urdf_path", urdf_path)
     if not path.is_file():
-        raise ModelError(f"URDF file {str(path)!r} does not exist; check the path")
+        raise ModelError(
+            f"urdf_path: URDF file {str(path)!r} does not exist; check the path"
+        )
+    end_effector_frame = checks.text("end_effector_frame", end_effector_frame)
+    locks = checks.values_by_name("locked_joints", locked_joints, "rad or m")
+    end_effector_offset = checks.as_array(
+        end_effector_offset, "end_effector_offset", (3,)
+    )
+    margin = checks.positive("capsule_margin", capsule_margin, "m", zero_ok=True)
+    if not margin < MAX_CAPSULE_MARGIN:
+        raise InvalidInputError(
+            "capsule_margin",
+            f"expected a margin below {MAX_CAPSULE_MARGIN:g} m, got {margin:g}: "
+            "every capsule would enclose far more than its link",
+        )
+    _check_loading_options(
+        package_dirs, capsules, srdf, self_pairs, home_angles, name, velocity_limits
+    )
     try:
         full = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError) as e:
-        raise ModelError(f"could not parse URDF {str(path)!r}: {e}") from e
+        raise ModelError(f"urdf_path: could not parse URDF {str(path)!r}: {e}") from e
     q_ref = pin.neutral(full)
-    locks = locked_joints or {}
     ids = [_lock(full, q_ref, joint, value) for joint, value in locks.items()]
     try:
         reduced = pin.buildReducedModel(full, ids, q_ref) if ids else full
@@ -540,15 +550,6 @@ def load_robot(
             "joint that shares its name with a link cannot be locked by "
             "Pinocchio 4: rename one of them in the URDF"
         ) from e
-    try:
-        margin = float(capsule_margin)
-    except (TypeError, ValueError):
-        margin = math.nan
-    if not (math.isfinite(margin) and margin >= 0.0):
-        raise InvalidInputError(
-            "capsule_margin",
-            f"expected a finite margin >= 0 [m], got {capsule_margin!r}",
-        )
     links = _urdf_links(path)
     unprotected = _unprotected(links, unprotected_links)
     dirs = [str(p) for p in package_dirs] if package_dirs else _ancestors(path)
@@ -577,6 +578,43 @@ def load_robot(
         )
         robot.self_collision_pairs = robot.pair_selection.pairs
     return robot
+
+
+def _check_loading_options(  # type: ignore[no-untyped-def]
+    package_dirs, capsules, srdf, self_pairs, home_angles, name, velocity_limits
+) -> None:
+    """The types of :func:`load_robot`'s other arguments (their values: later)."""
+    if package_dirs is not None:
+        if isinstance(package_dirs, (str, bytes, Mapping)) or not isinstance(
+            package_dirs, Iterable
+        ):
+            raise InvalidInputError(
+                "package_dirs", f"expected a list of directories, got {package_dirs!r}"
+            )
+        for directory in package_dirs:
+            checks.path("package_dirs", directory)
+    if capsules is not None:
+        if isinstance(capsules, (str, bytes, Mapping)) or not isinstance(
+            capsules, Iterable
+        ):
+            raise InvalidInputError(
+                "capsules", f"expected a list of qpslide Capsules, got {capsules!r}"
+            )
+        for capsule in capsules:
+            if not isinstance(capsule, Capsule):
+                raise InvalidInputError(
+                    "capsules", f"{capsule!r:.80} is not a qpslide Capsule"
+                )
+    if srdf is not None and not checks.path("srdf", srdf).is_file():
+        raise ModelError(f"srdf: SRDF file {str(srdf)!r} does not exist")
+    if self_pairs is not None:
+        checks.pairs("self_pairs", self_pairs)
+    if home_angles is not None:
+        checks.as_vector(home_angles, "home_angles")
+    if name is not None:
+        checks.text("name", name)
+    if velocity_limits is not None:
+        checks.as_vector(velocity_limits, "velocity_limits")
 
 
 def _pairs_of(
@@ -621,8 +659,9 @@ def _unprotected(
     links: Mapping[str, tuple[bool, bool]], names: Sequence[str]
 ) -> tuple[str, ...]:
     """``unprotected_links`` checked against the URDF's links."""
-    if isinstance(names, str):
-        names = (names,)
+    names = (
+        (names,) if isinstance(names, str) else checks.names("unprotected_links", names)
+    )
     unknown = [n for n in names if n not in links]
     if unknown:
         raise ModelError(
@@ -678,7 +717,8 @@ def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
     """Write the locked value of ``joint`` into ``q_ref``; return the joint id."""
     if not model.existJointName(joint):
         raise ModelError(
-            f"cannot lock unknown joint {joint!r}; joints: {', '.join(model.names[1:])}"
+            f"locked_joints: cannot lock unknown joint {joint!r}; joints: "
+            f"{', '.join(model.names[1:])}"
         )
     j = model.getJointId(joint)
     jm, v = model.joints[j], float(value)
@@ -690,13 +730,15 @@ def _lock(model: pin.Model, q_ref: np.ndarray, joint: str, value: float) -> int:
         lo, hi = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
         if not lo - JOINT_LIMIT_TOLERANCE <= v <= hi + JOINT_LIMIT_TOLERANCE:
             raise ModelError(
-                f"lock value {v} of {joint!r} is outside its limits [{lo}, {hi}]; "
+                f"locked_joints: lock value {v} of {joint!r} is outside its limits "
+                f"[{lo}, {hi}]; "
                 "lock it at a value inside them"
             )
         q_ref[jm.idx_q] = v
     else:
         raise ModelError(
-            f"cannot lock joint {joint!r} of type {jm.shortname()}: only revolute, "
+            f"locked_joints: cannot lock joint {joint!r} of type {jm.shortname()}: "
+            "only revolute, "
             "prismatic and continuous joints can be locked at a value"
         )
     return j

@@ -97,6 +97,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from qpslide import checks
 from qpslide.capsule import Capsule
 from qpslide.errors import ModelError
 from qpslide.robot import Robot, load_robot
@@ -275,7 +276,7 @@ def jaco6(locked_joints: Mapping[str, float] | None = None) -> Robot:
         "jaco6",
         JACO3_END_EFFECTOR_FRAME,
         JACO6_HOME,
-        dict(locked_joints or {}),
+        checks.values_by_name("locked_joints", locked_joints, "rad"),
         None,
     )
 
@@ -301,7 +302,7 @@ def ur5(locked_joints: Mapping[str, float] | None = None) -> Robot:
         "ur5",
         "tool0",
         UR5_HOME,
-        dict(locked_joints or {}),
+        checks.values_by_name("locked_joints", locked_joints, "rad"),
         share / _UR5_SRDF,
     )
 
@@ -322,7 +323,10 @@ def panda(locked_joints: Mapping[str, float] | None = None) -> Robot:
         The robot; home: ``PANDA_HOME`` of the joints left unlocked.
     """
     urdf, share = example_robot_data(_PANDA)
-    locks = {**PANDA_FINGERS, **(locked_joints or {})}
+    locks = {
+        **PANDA_FINGERS,
+        **checks.values_by_name("locked_joints", locked_joints, "rad"),
+    }
     return _arm(
         urdf, share, "panda", "panda_hand_tcp", PANDA_HOME, locks, share / _PANDA_SRDF
     )

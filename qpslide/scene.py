@@ -15,11 +15,11 @@ results, link transforms, the temporal culling's bounds) belongs to the caller
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Iterable, Iterator
 
 import numpy as np
 
+from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import Obstacle, Zone, _frozen
 
@@ -125,12 +125,12 @@ class Scene:
                     f"item {index} is a {type(item).__name__}; pass "
                     "qpslide.geometry obstacles and zones only",
                 )
-        self._detection_distance = _positive_float(
-            "detection_distance", detection_distance
+        self._detection_distance = positive(
+            "detection_distance", detection_distance, "m"
         )
         self._tolerances = (
-            _positive_float("gjk_tolerance", gjk_tolerance),
-            _positive_float("epa_tolerance", epa_tolerance),
+            positive("gjk_tolerance", gjk_tolerance, "m"),
+            positive("epa_tolerance", epa_tolerance, "m"),
         )
         if not 1e-7 <= self._tolerances[1] <= 1e-2:
             raise InvalidInputError(
@@ -239,15 +239,3 @@ class Scene:
             f"Scene({len(self._obstacles)} obstacles, {len(self._zones)} zones, "
             f"detection_distance={self._detection_distance})"
         )
-
-
-def _positive_float(argument: str, value: object) -> float:
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as error:
-        raise InvalidInputError(
-            argument, f"expected a number, got {value!r}"
-        ) from error
-    if not math.isfinite(number) or number <= 0.0:
-        raise InvalidInputError(argument, f"must be finite and > 0 [m], got {number}")
-    return number

@@ -54,6 +54,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide import checks
 from qpslide.errors import (
     InfeasibleLimitationsError,
     InvalidInputError,
@@ -199,6 +200,8 @@ def solve(
         InfeasibleLimitationsError: The rows contradict each other and
             ``on_infeasible="raise"``.
     """
+    if fallback is not True and fallback is not False:
+        checks.flag("fallback", fallback)  # raises unless a numpy bool
     if (
         method == "enumeration"
         and solver is None

@@ -107,10 +107,18 @@ class Task:
         return math.hypot(*values[:3], *(self.length * w for w in values[3:]))
 
     def clamp(self, v_user: np.ndarray, max_speed: float) -> tuple[np.ndarray, bool]:
-        """``v_user`` scaled to ``max_speed`` in the metric, and whether it was."""
+        """``v_user`` scaled to ``max_speed`` in the metric, and whether it was.
+
+        In its own direction, also when its norm overflows (entries near the
+        floats' largest, 1.8e308): ``[1.7e308, 1.7e308, 0]`` becomes
+        ``max_speed * [1, 1, 0] / sqrt(2)``, not zero.
+        """
         speed = self.norm(v_user)
         if speed <= max_speed:
             return v_user, False
+        if speed == math.inf:  # finite entries whose norm overflows: in units of
+            v_user = v_user / float(np.abs(v_user).max())  # the largest entry
+            speed = self.norm(v_user)
         return v_user * (max_speed / speed), True
 
     def jacobian(self, state: KinematicState) -> np.ndarray:

@@ -507,8 +507,7 @@ def test_loader_without_locks_gives_the_six_dof_arm() -> None:
     [
         ({"locked_joints": {"no_such_joint": 0.0}}, "unknown joint"),
         ({"locked_joints": {J + "2": 0.0}}, "outside"),
-        ({"locked_joints": {J + "4": math.nan}}, "finite"),
-        ({"end_effector_frame": "no_such_frame"}, "end-effector frame"),
+        ({"end_effector_frame": "no_such_frame"}, "end_effector_frame"),
         ({"capsules": [Capsule("nowhere", np.zeros(3), np.ones(3), 0.1)]}, "nowhere"),
         (
             {"capsules": [SHOULDER_CAPSULE, SHOULDER_CAPSULE]},
@@ -518,6 +517,7 @@ def test_loader_without_locks_gives_the_six_dof_arm() -> None:
     ],
 )
 def test_loader_model_errors(kwargs: dict, match: str) -> None:
+    """Values the model refuses (a NaN lock is bad input: tests/test_bad_input.py)."""
     args = {
         "locked_joints": robots.JACO3_LOCKED_WRIST,
         "end_effector_frame": "j2s6s200_end_effector",

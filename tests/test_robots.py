@@ -225,9 +225,11 @@ def test_load_robot_checks_margin_and_pairs(tmp_path: Path) -> None:
     for bad in (-1e-3, math.nan):
         with pytest.raises(qpslide.InvalidInputError, match="capsule_margin"):
             load_robot(urdf, end_effector_frame="tool", capsule_margin=bad)
-    for pairs in ([("base", "nope")], [("link1", "link1")], ["base"]):
+    for pairs in ([("base", "nope")], [("link1", "link1")]):
         with pytest.raises(ModelError, match="self_pairs"):
             load_robot(urdf, end_effector_frame="tool", self_pairs=pairs)
+    with pytest.raises(qpslide.InvalidInputError, match="self_pairs"):  # not a pair
+        load_robot(urdf, end_effector_frame="tool", self_pairs=["base"])
     wide = load_robot(urdf, end_effector_frame="tool", capsule_margin=0.01)
     thin = load_robot(urdf, end_effector_frame="tool", capsule_margin=0.0)
     for a, b in zip(wide.capsules, thin.capsules, strict=True):

@@ -48,11 +48,11 @@ real clearance differ by :math:`O(\Delta t^2)` per tick.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 
 MODES = ("paper", "damper")
@@ -60,14 +60,7 @@ MODES = ("paper", "damper")
 
 def _finite(name: str, value: object, *, zero_ok: bool) -> float:
     """``value`` as a float, finite and > 0 (>= 0 if ``zero_ok``), else raise."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, f"expected a number, got {value!r}") from None
-    if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not zero_ok):
-        need = ">= 0" if zero_ok else "> 0"
-        raise InvalidInputError(name, f"expected a finite number {need}, got {value!r}")
-    return x
+    return positive(name, value, "m, rad or per second", zero_ok=zero_ok)
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from qpslide import checks
 from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import Rows, TickInput
@@ -92,18 +93,12 @@ class ContactLimitation:
         names = [c.name for c in robot.capsules]
         self._index = {name: i for i, name in enumerate(names)}
         pairs = set()
-        for pair in ignore:
-            try:
-                link, other = pair
-            except (TypeError, ValueError):
-                raise InvalidInputError(
-                    "ignore", f"expected (link, other) pairs, got {pair!r}"
-                ) from None
+        for link, other in checks.pairs("ignore", ignore):
             if link not in self._index:
                 raise InvalidInputError(
                     "ignore", f"{link!r} is not a capsule of {robot.name!r}: {names}"
                 )
-            pairs.add((str(link), str(other)))
+            pairs.add((link, other))
         self.ignore = frozenset(pairs)
         self._ignored_links = frozenset(lk for lk, other in pairs if other == "*")
         self._radii = [float(c.radius) for c in robot.capsules]

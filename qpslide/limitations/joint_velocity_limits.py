@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 
+from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.limitations import Rows, TickInput
 from qpslide.robot import Robot
@@ -52,11 +53,8 @@ class JointVelocityLimits:
     def __init__(
         self, robot: Robot, scale: float = 1.0, speed: float = math.inf
     ) -> None:
-        try:
-            fraction = math.nan if isinstance(scale, bool) else float(scale)
-        except (TypeError, ValueError):
-            fraction = math.nan
-        if not 0.0 < fraction <= 1.0:
+        fraction = positive("velocity_limit_scale", scale, "1")
+        if not fraction <= 1.0:
             raise InvalidInputError(
                 "velocity_limit_scale",
                 f"expected a fraction of the URDF's speed limits in (0, 1], got "

@@ -36,6 +36,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import Rows, TickInput
@@ -118,11 +119,7 @@ class ShoulderSingularity:
         axis_point: Sequence[float],
         axis_direction: Sequence[float],
     ) -> None:
-        r = float(radius)
-        if not math.isfinite(r) or r < 0.0:
-            raise InvalidInputError(
-                "shoulder_radius", f"expected a finite radius >= 0 [m], got {radius!r}"
-            )
+        r = positive("shoulder_radius", radius, "m", zero_ok=True)
         o = np.asarray(axis_point, dtype=float).reshape(-1)
         u = np.asarray(axis_direction, dtype=float).reshape(-1)
         if o.shape != (3,) or u.shape != (3,) or not np.isfinite([*o, *u]).all():
