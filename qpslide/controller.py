@@ -59,6 +59,14 @@ the solve whatever a relaxed recovery asked. The user's command is clamped to
 joint farther than ``joint_margin``. Leaving a violated limitation never asks
 more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
 ``step.scale`` and ``step.limited`` say when and why a tick was slowed.
+
+Failures. On valid input (``q`` within the limits, finite ``v_user``, ``0 <
+dt <= 1``) ``step`` does not raise: a tick no route certifies, or whose
+least-violation answer would take a violated limitation deeper, returns the
+safe answer of :mod:`qpslide.safe_answer` (``step.status`` ``"recovering"``
+or ``"held"``, ``step.reason``); ``strict=True`` raises instead. Last of all
+the tick is scaled so that no joint leaves its limits (``"joint k limit"`` in
+``step.limited``): the controller's output is always accepted by its next tick.
 """
 
 from __future__ import annotations
@@ -144,7 +152,10 @@ class SingularJacobianError(ConfigurationError):
 
     The singularity limitations keep a controlled arm away from this; it can
     still happen when the controller is started at (or moved by other means
-    into) a singular configuration.
+    into) a singular configuration. Such a ``q`` is valid input (it is within
+    the joint limits): :meth:`SlidingController.step` then solves the tick in
+    joint space, where nothing is inverted, and raises this only when the
+    controller is ``strict`` (``tick_input`` always does).
 
     Attributes:
         argument: ``"q"``.

@@ -28,6 +28,11 @@ violation (:math:`g_i^T \dot q_r > 0` for some :math:`i \in P`). The caller
 scales it into the tick's post-solve bounds (:mod:`qpslide.tick_bounds`): a
 factor :math:`\alpha \in (0, 1]` keeps the rule (:math:`\alpha\, g_i^T \dot q
 \ge \alpha \min(h_i, 0) \ge \min(h_i, 0)`), and it is checked once more after.
+
+Joint limits are held exactly, after everything else (:func:`limit_scale`): a
+joint angle is linear in its rate over a tick, so one factor on the whole tick
+keeps every joint within :data:`LIMIT_SLACK` of its limits, or no further out
+than it started, whatever rounding the solver's tolerance allowed.
 """
 
 from __future__ import annotations
