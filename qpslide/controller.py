@@ -634,7 +634,9 @@ class SlidingController:
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
-        self._limits = (robot.lower.tolist(), robot.upper.tolist())
+        self._limits = safe_answer.joint_bounds(
+            robot.lower.tolist(), robot.upper.tolist()
+        )
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -944,7 +946,8 @@ class SlidingController:
         else:
             result = self._solve(solved, command)
         out = self._output(tick, rows, solved, result, v_u, clamped)
-        if problem.m and problem.offsets.max() > 0.0:  # a violation: not deeper
+        offsets = rows.floats()[1]  # (Python floats: the arrays may not exist)
+        if offsets and max(offsets) > 0.0:  # a violation: it may not go deeper
             joint_rows = (
                 out.joint_rows if solved is problem else self._joint(tick, problem)
             )
@@ -971,7 +974,7 @@ class SlidingController:
         limit rows ask the same, this holds it whatever the solver's rounding.
         """
         alpha, k = safe_answer.limit_scale(
-            tick.angle_values, out.qdot.tolist(), tick.dt, *self._limits
+            tick.angle_values, out.qdot.tolist(), tick.dt, self._limits
         )
         if alpha == 1.0:
             return out

@@ -37,6 +37,7 @@ than it started, whatever rounding the solver's tolerance allowed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -84,12 +85,25 @@ def deeper(
     return int(violated[worse[0]]) if worse.size else -1
 
 
+def joint_bounds(
+    lower: Sequence[float], upper: Sequence[float]
+) -> tuple[tuple[int, float, float], ...]:
+    """``(k, l_k - LIMIT_SLACK, u_k + LIMIT_SLACK)`` of each bounded joint.
+
+    The ``limits`` of :func:`limit_scale`, built once per robot.
+    """
+    return tuple(
+        (k, lo - LIMIT_SLACK, hi + LIMIT_SLACK)
+        for k, (lo, hi) in enumerate(zip(lower, upper, strict=True))
+        if math.isfinite(lo) or math.isfinite(hi)
+    )
+
+
 def limit_scale(
     angles: Sequence[float],
     rates: Sequence[float],
     dt: float,
-    lower: Sequence[float],
-    upper: Sequence[float],
+    limits: Sequence[tuple[int, float, float]],
 ) -> tuple[float, int]:
     r"""``(alpha, k)``: the largest :math:`\alpha \le 1` keeping the joints in.
 
@@ -107,25 +121,19 @@ def limit_scale(
         angles: :math:`\theta`, nv floats [rad or m].
         rates: :math:`\dot q`, nv floats [rad/s or m/s].
         dt: The tick [s].
-        lower: :math:`l`, nv floats (``-inf`` for continuous joints).
-        upper: :math:`u`, nv floats (``+inf``).
+        limits: :func:`joint_bounds` of the robot's limits.
 
     Returns:
         :math:`\alpha \in [0, 1]` and the joint that bound it (-1 if none).
     """
     alpha, joint = 1.0, -1
-    for k, (theta, rate, lo, hi) in enumerate(
-        zip(angles, rates, lower, upper, strict=True)
-    ):
-        if rate < 0.0:
-            room = theta - min(theta, lo - LIMIT_SLACK)
-        elif rate > 0.0:
-            room = max(theta, hi + LIMIT_SLACK) - theta
-        else:
-            continue
-        move = abs(rate) * dt
-        if move * alpha > room:
-            alpha, joint = room / move, k
+    for k, low, high in limits:
+        theta, move = angles[k], rates[k] * dt
+        after = theta + alpha * move
+        if after < low and after < theta:  # moving down, past the floor
+            alpha, joint = max(0.0, theta - low) / -move, k
+        elif after > high and after > theta:  # moving up, past the ceiling
+            alpha, joint = max(0.0, high - theta) / move, k
     return alpha, joint
 
 
@@ -168,4 +176,12 @@ def recoveries(normals: np.ndarray, offsets: np.ndarray) -> Iterator[np.ndarray]
             yield qdot
 
 
-__all__ = ["LIMIT_SLACK", "SAFE_RTOL", "broken", "deeper", "limit_scale", "recoveries"]
+__all__ = [
+    "LIMIT_SLACK",
+    "SAFE_RTOL",
+    "broken",
+    "deeper",
+    "joint_bounds",
+    "limit_scale",
+    "recoveries",
+]

@@ -19,6 +19,7 @@ from qpslide.safe_answer import (
     LIMIT_SLACK,
     broken,
     deeper,
+    joint_bounds,
     limit_scale,
     recoveries,
 )
@@ -64,18 +65,24 @@ def test_recoveries_obey_the_rule_and_reduce_a_violation():
         (0.005, -1.0, (0.005 + LIMIT_SLACK) / 0.01),
         (-5e-7, -1.0, 0.0),  # already beyond: never further
         (-5e-7, 1.0, 1.0),  # coming back in
+        (-5e-7, 1e-5, 1.0),  # coming back in, still beyond after the tick
+        (1.0, 1e-5, LIMIT_SLACK / 1e-7),  # at the upper limit
+        (1.0 + 5e-7, -1e-5, 1.0),
+        (1.0 + 5e-7, 1e-5, 0.0),
     ],
 )
 def test_limit_scale_keeps_a_joint_in(theta, rate, alpha):
-    got, joint = limit_scale([theta], [rate], 0.01, [0.0], [1.0])
-    assert got == pytest.approx(alpha, rel=1e-12, abs=1e-15)
+    got, joint = limit_scale([theta], [rate], 0.01, joint_bounds([0.0], [1.0]))
+    assert got == pytest.approx(alpha, rel=1e-6, abs=1e-15)  # (1 + 1e-9 rounds)
     assert joint == (-1 if alpha == 1.0 else 0)
-    assert theta + got * rate * 0.01 >= min(theta, -LIMIT_SLACK) - 1e-18
+    after = theta + got * rate * 0.01
+    assert min(theta, -LIMIT_SLACK) - 1e-18 <= after <= max(theta, 1 + LIMIT_SLACK)
 
 
 def test_limit_scale_ignores_continuous_joints():
     inf = math.inf
-    assert limit_scale([3.0], [100.0], 0.05, [-inf], [inf]) == (1.0, -1)
+    assert joint_bounds([-inf], [inf]) == ()
+    assert limit_scale([3.0], [100.0], 0.05, joint_bounds([-inf], [inf])) == (1.0, -1)
 
 
 # --- the reproducer of issue 19 ------------------------------------------------
