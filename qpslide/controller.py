@@ -107,6 +107,7 @@ from qpslide.limitations.singular_value import (
     recommended_activation,
 )
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
+from qpslide.methods.qp import get_backend
 from qpslide.proximity import (
     Proximity,
     ProximityState,
@@ -520,6 +521,8 @@ class SlidingController:
                 "activation", f"unknown activation {activation!r}; choose {MODES}"
             )
         check_options(method, solver, "least_violation")  # raises now if bad
+        if method == "enumeration" and not (robot.nv == 3 and self.task.size == 3):
+            get_backend("daqp")  # the joint fallback's: imported now, not in a tick
         if method == "paper":
             raise InvalidInputError(
                 "method",

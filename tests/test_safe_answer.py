@@ -8,6 +8,9 @@ limit (``check_configuration`` accepts ``JOINT_LIMIT_TOLERANCE`` beyond).
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +26,8 @@ from qpslide.safe_answer import (
     limit_scale,
     recoveries,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # --- the module's rules, on small made-up rows ---------------------------------
 
@@ -189,3 +194,17 @@ def test_joint_limits_hold_from_the_edges(name, task):
 @pytest.mark.parametrize(("name", "task"), CASES)
 def test_joint_limits_hold_from_the_edges_long(name, task):
     run_edges(name, task, runs=40, ticks=400, seed=1919)
+
+
+def test_heavy_imports_happen_at_construction():
+    """The joint route's QP fallback (daqp through qpslide.methods.qp, which
+    reads qpsolvers' list) is imported by the constructor: the first tick that
+    falls back to it once cost ~150 ms of imports."""
+    code = (
+        "import sys, qpslide, qpslide.robots\n"
+        "robot = qpslide.robots.ur5()\n"
+        "assert 'qpsolvers' not in sys.modules\n"
+        "qpslide.SlidingController(robot, qpslide.Scene(), task='pose')\n"
+        "assert {'qpsolvers', 'daqp'} <= set(sys.modules), sorted(sys.modules)\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
