@@ -17,7 +17,11 @@ limit pushed past it by a singular-value recovery), which :func:`deeper`
 detects on the certified answer.
 
 When a tick is inside a margin (some :math:`h_i > 0`), the safe answer tries a
-bounded recovery before holding still (:func:`recoveries`): for the violated
+bounded recovery before holding still. The controller first solves the user's
+command on the rows with the violated offsets shrunk (``RECOVERY_SHARES`` of
+:mod:`qpslide.controller`: slower recoveries that may agree where the full
+ones contradict each other); then come the plain pushes of
+:func:`recoveries`: for the violated
 rows :math:`P` together, then for each alone (the most violated first), the
 least-norm joint velocity meeting each row's own recovery,
 
