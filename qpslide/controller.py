@@ -59,10 +59,19 @@ the solve whatever a relaxed recovery asked. The user's command is clamped to
 joint farther than ``joint_margin``. Leaving a violated limitation never asks
 more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
 ``step.scale`` and ``step.limited`` say when and why a tick was slowed.
+
+Failures. On valid input (``q`` within the limits, finite ``v_user``, ``0 <
+dt <= 1``) ``step`` does not raise: a tick no route certifies, or whose
+least-violation answer would take a violated limitation deeper, returns the
+safe answer of :mod:`qpslide.safe_answer` (``step.status`` ``"recovering"``
+or ``"held"``, ``step.reason``); ``strict=True`` raises instead. Last of all
+the tick is scaled so that no joint leaves its limits (``"joint k limit"`` in
+``step.limited``): the controller's output is always accepted by its next tick.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import threading
@@ -72,11 +81,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide import checks, safe_answer
 from qpslide._frozen import positional_maker
+from qpslide.checks import positive as _positive
 from qpslide.errors import (
     ConcurrentUseError,
     ConfigurationError,
     InvalidInputError,
+    QPSlideError,
     SolverFailedError,
 )
 from qpslide.halfspaces import HalfSpaces, as_vector
@@ -95,6 +107,7 @@ from qpslide.limitations.singular_value import (
     recommended_activation,
 )
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
+from qpslide.methods.qp import get_backend
 from qpslide.proximity import (
     Proximity,
     ProximityState,
@@ -125,6 +138,14 @@ SECONDARIES = ("least speed", "posture")
 MAX_POSTURE_GAIN = 100.0
 #: Share of each post-solve bound the posture velocity may take by itself.
 POSTURE_SHARE = 0.25
+#: What a tick's stages 3-5 may raise on valid input when no route certifies an
+#: answer (solver failures, rows a solver refuses, rounding at the floats' edge):
+#: a controller that is not ``strict`` returns the safe answer instead. Other
+#: exceptions (TypeError ...) are bugs and are not caught.
+_UNCERTIFIED = (QPSlideError, ArithmeticError, np.linalg.LinAlgError)
+#: Shares of their recovery speeds the safe answer asks of violated limitations
+#: when the full ones contradict each other (:meth:`SlidingController._safe`).
+RECOVERY_SHARES = (0.5, 0.1)
 
 
 class SingularJacobianError(ConfigurationError):
@@ -132,7 +153,10 @@ class SingularJacobianError(ConfigurationError):
 
     The singularity limitations keep a controlled arm away from this; it can
     still happen when the controller is started at (or moved by other means
-    into) a singular configuration.
+    into) a singular configuration. Such a ``q`` is valid input (it is within
+    the joint limits): :meth:`SlidingController.step` then solves the tick in
+    joint space, where nothing is inverted, and raises this only when the
+    controller is ``strict`` (``tick_input`` always does).
 
     Attributes:
         argument: ``"q"``.
@@ -238,26 +262,6 @@ class ControllerStep:
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
 _step_of = positional_maker(ControllerStep)
-
-
-def _positive(name: str, value: object, unit: str, zero_ok: bool = False) -> float:
-    """``value`` as a finite float > 0 (>= 0 with ``zero_ok``), else a qpslide error.
-
-    Bools and strings are refused: ``float(True)`` is 1.0 and ``float("1")``
-    is 1.0, and neither is a quantity.
-    """
-    if isinstance(value, (bool, str, bytes)):
-        raise InvalidInputError(name, f"expected a number [{unit}], got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, f"expected a number [{unit}]") from None
-    if not (math.isfinite(x) and (x > 0.0 or (zero_ok and x == 0.0))):
-        bound = ">= 0" if zero_ok else "> 0"
-        raise InvalidInputError(
-            name, f"expected a finite number {bound} [{unit}], got {x}"
-        )
-    return x
 
 
 def _limitations(extra: object) -> list[Limitation]:
@@ -437,6 +441,12 @@ class SlidingController:
             leaves it by at most :math:`\tfrac12 \Omega^2 R\, dt^2`
             (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
             A tick is scaled so that this stays below :math:`E`.
+        strict: ``False`` (default): on valid input :meth:`step` never raises;
+            a tick no route certifies returns the safe answer (``step.status``
+            ``"recovering"`` or ``"held"``, ``step.reason`` says why).
+            ``True``: it raises instead (``SolverFailedError``,
+            ``SingularJacobianError`` in the 3-D case), for callers who handle
+            failures themselves.
 
     After the solve every tick is scaled by one factor :math:`\alpha \le 1`
     into four bounds (:mod:`qpslide.tick_bounds`, ``controller.bounds``): the
@@ -484,6 +494,7 @@ class SlidingController:
         max_speed: float = 0.25,
         velocity_limit_scale: float = 1.0,
         max_tick_error: float = 5e-4,
+        strict: bool = False,
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
@@ -509,6 +520,8 @@ class SlidingController:
                 "activation", f"unknown activation {activation!r}; choose {MODES}"
             )
         check_options(method, solver, "least_violation")  # raises now if bad
+        if method == "enumeration" and not (robot.nv == 3 and self.task.size == 3):
+            get_backend("daqp")  # the joint fallback's: imported now, not in a tick
         if method == "paper":
             raise InvalidInputError(
                 "method",
@@ -529,12 +542,18 @@ class SlidingController:
             recovery_speed,
         )
         margin = _positive("joint_margin", joint_margin, "rad")
+        joint_damper_gain = _positive("joint_damper_gain", joint_damper_gain, "rad/s")
+        joint_recovery_speed = _positive(
+            "joint_recovery_speed", joint_recovery_speed, "rad/s", zero_ok=True
+        )
         limits = Activation(
             activation, margin, 0.0, joint_damper_gain, joint_recovery_speed
         )
         self.activation = metric
-        self.self_pairs = tuple(
-            robot.self_collision_pairs if self_pairs is None else self_pairs
+        self.self_pairs = (
+            tuple(robot.self_collision_pairs)
+            if self_pairs is None
+            else checks.pairs("self_pairs", self_pairs)
         )
         names = {c.name for c in robot.capsules}
         for pair in self.self_pairs:
@@ -621,6 +640,11 @@ class SlidingController:
         )
         # What proximity keeps between ticks (thread safety: _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+        #: Whether a tick no route certifies raises instead of answering safely.
+        self.strict = checks.flag("strict", strict)
+        self._limits = safe_answer.joint_bounds(
+            robot.lower.tolist(), robot.upper.tolist()
+        )
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -654,10 +678,7 @@ class SlidingController:
                 3-D case only: in joint space nothing is inverted).
         """
         if self.joint_space:
-            state, angles, jacobian = self._joint_kinematics(q)
-            return self._joint_tick(
-                state, angles, jacobian, self._proximities(state), dt
-            )
+            return self._joint_input(q, dt)
         state, J_inv, det = self._kinematics(q)
         return self._tick(q, state, J_inv, det, self._proximities(state), dt)
 
@@ -883,6 +904,17 @@ class SlidingController:
     def step(self, q: np.ndarray, v_user: ArrayLike, dt: float) -> ControllerStep:
         """One control tick.
 
+        On valid input (``q`` within the limits, ``v_user`` k finite numbers,
+        ``0 < dt <= 1``) a tick never raises unless the controller is
+        ``strict``: when no route certifies an answer (a solver failure, a
+        least-violation answer that would take a violated limitation deeper),
+        the tick returns the safe answer of :mod:`qpslide.safe_answer`: a
+        bounded recovery checked on every row (``step.status ==
+        "recovering"``) or the zero joint velocity (``"held"``), with
+        ``step.reason`` quoting the solver. In the 3-D case a singular
+        :math:`J` (nothing to invert) solves that tick in joint space instead
+        (``step.joint_space`` is then True).
+
         Args:
             q: Configuration, shape (nq,) (``robot.configuration(angles)``).
             v_user: User's task velocity :math:`v_u`, base frame: the
@@ -895,22 +927,206 @@ class SlidingController:
 
         Raises:
             ConfigurationError: ``q`` of the wrong size, NaN, outside the limits.
-            SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``.
             InvalidInputError: ``v_user`` not k finite numbers; ``dt`` not finite
                 and > 0.
-            SolverFailedError: The QP backend failed and no fallback applied.
             ConcurrentUseError: Another thread is inside ``step`` of this
                 controller.
+            SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``
+                (``strict`` only).
+            SolverFailedError: No route certified an answer (``strict`` only).
         """
         q, v_u, dt = self._check(q, v_user, dt)
         command, clamped = self.task.clamp(v_u, self.max_speed)
-        tick = self.tick_input(q, dt)
-        rows, problem = self.build(tick)
+        if self.strict:
+            tick = self.tick_input(q, dt)
+            rows, problem = self.build(tick)
+            out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
+            return self._within_limits(tick, out)
+        try:
+            tick = self.tick_input(q, dt)
+        except SingularJacobianError:
+            tick = self._joint_input(q, dt)  # the same rows over q̇: nothing inverted
+        try:
+            rows, problem = self.build(tick)
+            out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
+        except _UNCERTIFIED as err:
+            why = f"{type(err).__name__}: {err}"
+            out = self._safe(tick, v_u, command, clamped, why)
+        return self._within_limits(tick, out)
+
+    def _certified(
+        self,
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        solved: HalfSpaces,
+        v_u: np.ndarray,
+        command: np.ndarray,
+        clamped: bool,
+    ) -> ControllerStep:
+        """Stages 4-5 of ``tick``: the solved, bounded, safe-ruled tick.
+
+        ``solved`` is the problem solved: ``problem`` itself, or (the safe
+        answer's recoveries) ``problem`` with its violated offsets shrunk; the
+        answer is held to ``problem`` (nothing violated goes deeper).
+
+        Raises:
+            SolverFailedError: The answer takes a violated limitation deeper
+                (:func:`qpslide.safe_answer.deeper`), or no route answered.
+        """
         if tick.joint_space:
-            result = self._solve_joint(tick, problem, command)
+            result = self._solve_joint(tick, solved, command)
         else:
-            result = self._solve(problem, command)
-        return self._output(tick, rows, problem, result, v_u, clamped)
+            result = self._solve(solved, command)
+        out = self._output(tick, rows, solved, result, v_u, clamped)
+        offsets = rows.floats()[1]  # (Python floats: the arrays may not exist)
+        if offsets and max(offsets) > 0.0:  # a violation: it may not go deeper
+            joint_rows = (
+                out.joint_rows if solved is problem else self._joint(tick, problem)
+            )
+            k = safe_answer.deeper(
+                joint_rows.normals,
+                joint_rows.offsets,
+                out.qdot,
+                getattr(result, "scale", 0.0),
+            )
+            if k >= 0:
+                raise SolverFailedError(
+                    out.result.method,
+                    f"its least-violation answer takes the violated limitation "
+                    f"{problem.labels[k]!r} deeper (rate "
+                    f"{float(joint_rows.normals[k] @ out.qdot):.3g} < 0)",
+                    advice="the tick returns the safe answer instead",
+                )
+        return out
+
+    def _within_limits(self, tick: TickInput, out: ControllerStep) -> ControllerStep:
+        """``out`` scaled so that no joint leaves its limits over the tick.
+
+        The exact gate of :func:`qpslide.safe_answer.limit_scale`: the joint
+        limit rows ask the same, this holds it whatever the solver's rounding.
+        """
+        alpha, k = safe_answer.limit_scale(
+            tick.angle_values, out.qdot.tolist(), tick.dt, self._limits
+        )
+        if alpha == 1.0:
+            return out
+        label = f"joint {k + 1} limit"
+        status = "slowed" if out.status == "ok" else out.status
+        reason = f"scaled by {alpha:.3g} to keep {label}"
+        return dataclasses.replace(
+            out,
+            qdot=out.qdot * alpha,
+            velocity=out.velocity * alpha,
+            scale=out.scale * alpha,
+            limited=(*out.limited, label),
+            status=status,
+            reason=f"{out.reason}; {reason}" if out.reason else reason,
+        )
+
+    def _joint_input(self, q: np.ndarray, dt: float) -> TickInput:
+        """The joint-space tick input of a checked ``q`` (rows over q̇)."""
+        state, angles, jacobian = self._joint_kinematics(q)
+        return self._joint_tick(state, angles, jacobian, self._proximities(state), dt)
+
+    def _joint(self, tick: TickInput, problem: HalfSpaces) -> HalfSpaces:
+        """``problem`` over joint velocities (``ControllerStep.joint_rows``)."""
+        if tick.joint_space:
+            return problem
+        normals = problem.normals @ tick.jacobian
+        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
+
+    def _safe(
+        self,
+        tick: TickInput,
+        v_u: np.ndarray,
+        command: np.ndarray,
+        clamped: bool,
+        why: str,
+    ) -> ControllerStep:
+        """The safe answer of ``tick`` (:mod:`qpslide.safe_answer`), and why.
+
+        Inside a margin, a bounded recovery held to every row: first the
+        user's command solved on the rows with the violated offsets shrunk to
+        ``RECOVERY_SHARES`` of theirs (a slower recovery that the rows can
+        meet together, sliding the command as usual), then the plain pushes of
+        :func:`~qpslide.safe_answer.recoveries`. Else the zero joint velocity.
+        Rows that cannot even be built (a limitation refusing its tick) leave
+        only the zero velocity.
+        """
+        try:
+            rows, problem = self.build(tick)
+        except _UNCERTIFIED as err:
+            rows, problem = Rows.empty(), HalfSpaces.empty(self.robot.nv)
+            why = f"{why}; the rows could not be built ({err})"
+        violated = problem.offsets > 0.0
+        for share in RECOVERY_SHARES if violated.any() else ():
+            offsets = np.where(violated, share * problem.offsets, problem.offsets)
+            solved = HalfSpaces(problem.normals, offsets, problem.labels, n=problem.n)
+            try:
+                out = self._certified(
+                    tick, rows, problem, solved, v_u, command, clamped
+                )
+            except _UNCERTIFIED:
+                continue
+            return dataclasses.replace(
+                out,
+                status="recovering",
+                reason=f"{why}; leaving the violated limitations at {share:g} "
+                "of their recovery speeds instead",
+            )
+        J = tick.jacobian
+        joint_rows = self._joint(tick, problem)
+        G, h = joint_rows.normals, joint_rows.offsets
+        qdot, status, alpha, limited = np.zeros(self.robot.nv), "held", 1.0, ()
+        for candidate in safe_answer.recoveries(G, h):
+            rates, alpha, limited = self.bounds.scaled(
+                candidate.tolist(), self.task.norm(J @ candidate), tick.dt, False
+            )
+            if safe_answer.broken(G, h, np.array(rates)) < 0:
+                qdot, status = np.array(rates), "recovering"
+                break
+        else:
+            alpha, limited = 1.0, ()
+        if status == "held":
+            reason = f"{why}; held still (zero joint velocity)"
+        else:
+            reason = f"{why}; leaving the violated limitations instead"
+        velocity = J @ qdot
+        slack = G @ qdot - h
+        active = tuple(np.flatnonzero(np.abs(slack) <= 1e-9).tolist())
+        result = JointResult(
+            qdot=qdot,
+            velocity=velocity,
+            v_user=command,
+            active=active,
+            active_labels=tuple(problem.labels[i] for i in active),
+            method=status,
+            solver=None,
+            certificate=None,
+            relaxation=np.zeros(problem.m),
+            fallback=True,
+            fallback_reason=why,
+        )
+        return _step_of(
+            qdot,
+            velocity,
+            v_u,
+            result.active_labels,
+            self._clearance(tick.proximities),
+            result,
+            problem,
+            tick.proximities,
+            rows.unavoidable,
+            tick.det_jacobian,
+            rows.slowed,
+            alpha,
+            limited,
+            J,
+            tick.joint_space,
+            status,
+            reason,
+        )
 
     def rollout(
         self, q0: np.ndarray, v_user: ArrayLike, dt: float, steps: int
