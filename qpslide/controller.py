@@ -112,6 +112,7 @@ from qpslide.scene import DETECTION_DISTANCE, Scene
 from qpslide.sliding import check_options, solve
 from qpslide.task import CHARACTERISTIC_LENGTH, Task
 from qpslide.tick_bounds import TickBounds
+from qpslide.tick_error import tick_error_model
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
@@ -494,9 +495,7 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive(
-            "posture_gain", posture_gain, "1/s", zero_ok=True
-        )
+        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -548,8 +547,13 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
+        tick_error = _positive("max_tick_error", max_tick_error, "m")
         self._speeds = JointVelocityLimits(
-            robot, velocity_limit_scale, max(self.max_speed, self.max_recovery_speed)
+            robot,
+            velocity_limit_scale,
+            max(self.max_speed, self.max_recovery_speed),
+            tick_error_model(robot, self.self_pairs, tick_error),
+            metric.detection_distance,
         )
         self.limitations: list[Limitation] = [
             self._contact,
@@ -593,13 +597,14 @@ class SlidingController:
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
         self.bounds = TickBounds(
+            robot,
             self._speeds.limits,
-            robot.reach_radii.tolist(),
             max_speed=self.max_speed,
             max_recovery_speed=self.max_recovery_speed,
             max_displacement=metric.detection_distance - metric.safety_distance,
             joint_margin=margin,
-            max_tick_error=_positive("max_tick_error", max_tick_error, "m"),
+            max_tick_error=tick_error,
+            self_pairs=self.self_pairs,
         )
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
@@ -830,11 +835,17 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [
-                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
-            ]
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
+        rates, alpha, limited = self.bounds.scaled(
+            rates,
+            speed,
+            tick.dt,
+            clamped,
+            tick.state,
+            tick.proximities,
+            self._d_i,
+        )
         status, reason = "ok", ""
         if alpha != 1.0:
             velocity = velocity * alpha

@@ -1,29 +1,63 @@
 r"""The bounds every control tick obeys after the solve: speeds and how far it moves.
 
 The sliding velocity :math:`v_m` is the exact projection of the user's command on
-the tick's rows, all first-order statements about the next tick. Four things
+the tick's rows, all first-order statements about the next tick. Five things
 are then bounded by scaling the whole tick by one factor :math:`\alpha \in (0,
 1]`, which keeps every row with :math:`b \le 0` satisfied (:math:`a^T \alpha v
-\ge \alpha b \ge b`) and slows a recovery (:math:`b > 0`) without reversing it:
+\ge \alpha b \ge b`) and slows a recovery (:math:`b > 0`) without reversing it.
+Each acts only on a tick that needs it: a free command within ``max_speed`` at
+100 Hz meets all of them on every arm of :mod:`qpslide.robots` (tested on
+jaco6, UR5, Panda, UR10 and xArm7).
 
-* the end-effector speed, :math:`\alpha \|v_m\| \le V = \max(` ``max_speed,
+* The end-effector speed, :math:`\alpha \|v_m\| \le V = \max(` ``max_speed,
   max_recovery_speed`` :math:`)`: without a violated limitation
   :math:`\|v_m\| \le \|v_u\| \le` ``max_speed`` already, as the projection on a
-  set holding 0 does not lengthen a vector; only a recovery can ask for more;
-* each joint speed, :math:`\alpha |\dot q_k| \le w_k` (the URDF's limits; the
+  set holding 0 does not lengthen a vector; only a recovery can ask for more.
+* Each joint speed, :math:`\alpha |\dot q_k| \le w_k` (the URDF's limits; the
   rows of :mod:`qpslide.limitations.joint_velocity_limits` already hold them
-  unless a conflicting recovery was relaxed);
-* the tick's displacement: no point of any capsule moves farther than
-  :math:`d_i - d_s` in the tick, what proximity looked at, since every point
-  moves at most at :math:`\sum_k |\dot q_k| R_k`
-  (:func:`qpslide.kinematics.reach_radii`);
-* the tick's second-order error: with constant joint rates a point leaves the
-  tangent of its path by at most :math:`\tfrac12 \Omega^2 R\, dt^2`,
-  :math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k` (every second
-  derivative of a point with respect to two joint angles has norm at most
-  :math:`R`); :math:`\Omega\, dt \le \theta_{max} = \min(` ``joint_margin``
-  :math:`, \sqrt{2 E / R})` keeps it below :math:`E` = ``max_tick_error``, and
-  keeps every joint within the band its limit row watches.
+  unless a conflicting recovery was relaxed; a rate above :math:`w_k` by
+  rounding only is clipped, not scaled).
+* Each joint's travel, :math:`\alpha |\dot q_k|\, \Delta t \le` ``joint_margin``
+  for a joint with limits: a joint angle is linear in :math:`\dot q` over the
+  tick, so its limit row is exact; it only must not jump across the band it
+  watches.
+* The tick's displacement. Capsule :math:`c` is moved by the joints of its
+  chain; a point :math:`x` of it moves at :math:`\|v_x\| = \|v_O + \omega
+  \times x\|` (the capsule's twist :math:`\sum_k \dot q_k S_k` at the world
+  origin), at most :math:`s_c = \max(\|v_{e_0}\|, \|v_{e_1}\|) + r\|\omega\|`
+  over the capsule at the tick's start, and its speed changes at most at the
+  acceleration bound :math:`A_c` below. So no point of :math:`c` moves farther
+  than :math:`D_c = s_c \Delta t + \tfrac12 A_c \Delta t^2` in the tick. What
+  proximity did not record is at least :math:`d_i` away: :math:`D_c \le d_i -
+  d_s` for every capsule (obstacles, zones) and :math:`D_a + D_b \le d_i - d_s`
+  for every self pair keep it at least :math:`d_s` away.
+* The tick's second-order error. With constant joint rates the rows are exact
+  along the tangent of each point's path; a point of capsule :math:`c` leaves
+  it by at most :math:`e_c = \tfrac12 A_c \Delta t^2`, with (serial chain,
+  revolute joints, :math:`\partial^2 x / \partial q_j \partial q_k = z_j \times
+  (z_k \times (x - o_k))` for :math:`j` before :math:`k`, of norm at most the
+  lever :math:`L_{k,c}` of the joint nearer the point)
+
+  .. math::  A_c = \sum_{j,k} |\dot q_j|\,|\dot q_k| \min(L_{j,c}, L_{k,c}),
+
+  :math:`L_{k,c}` a bound on the distance of any point of :math:`c` from joint
+  :math:`k`'s origin in every configuration: the capsule's reach from its own
+  joint plus the lengths of the links between (:func:`chain_levers`), so the
+  wrist joints have short levers. Only a capsule with a proximity record
+  within :math:`d_i` needs it (any other is at least :math:`d_i` away and the
+  displacement bound covers it): :math:`e_c \le E` = ``max_tick_error``. For a
+  self pair :math:`(a, b)` the row watches :math:`a`'s points in :math:`b`'s
+  frame, moved by the joints between the two links (the path from one to the
+  other through their common parent, the levers measured along it): the same
+  sum over those joints bounds that error.
+
+The first four are checked first on the configuration-free bounds
+(:attr:`TickBounds.joints`): :math:`\sum_k |\dot q_k| R_k \Delta t \le (d_i -
+d_s)/2` and :math:`\tfrac12 \Omega^2 R \Delta t^2 \le E`, :math:`\Omega =
+\sum_k |\dot q_k|`, :math:`R = \max_k R_k` (:func:`qpslide.kinematics.
+reach_radii`), which hold on most ticks; only a tick that fails them reads the
+capsules' twists. A robot with a prismatic joint keeps those bounds alone
+(:math:`R \ge 1`).
 
 The user's command itself is clamped to ``max_speed`` before the solve, in the
 task's metric (:meth:`qpslide.task.Task.clamp`).
@@ -35,19 +69,35 @@ import math
 from collections.abc import Sequence
 
 from qpslide.errors import InvalidInputError
+from qpslide.kinematics import KinematicState
+from qpslide.proximity import Proximity
+from qpslide.robot import Robot
+from qpslide.tick_error import TickError, acceleration, chain_levers
+
+#: A rate above its joint's limit by at most this share is rounding: clipped.
+ROUNDING = 1e-9
 
 
 class TickBounds:
     r"""The post-solve bounds of one controller (module docstring).
 
     Args:
+        robot: The arm (its capsules, chain and ``reach_radii``).
         limits: :math:`w_k` [rad/s], one per joint.
-        reach: :math:`R_k` [m] (``robot.reach_radii``), one per joint.
         max_speed: Largest user speed acted on [m/s].
         max_recovery_speed: Largest end-effector speed a recovery asks [m/s].
         max_displacement: :math:`d_i - d_s` [m].
         joint_margin: The joint limits' detection band [rad].
         max_tick_error: :math:`E` [m].
+        self_pairs: The capsule pairs checked for self-collision.
+
+    Attributes:
+        joints: ``(w_k, R_k, label)`` per joint.
+        max_rotation: :math:`\theta = \min(` ``joint_margin`` :math:`,
+            \sqrt{2E/R})` [rad]: a tick with :math:`\Omega \Delta t \le \theta`
+            and :math:`\sum_k |\dot q_k| R_k \Delta t \le (d_i - d_s)/2` meets
+            the displacement, travel and error bounds whatever the
+            configuration (the quick test).
 
     Raises:
         InvalidInputError: A reach radius that is not finite (a prismatic joint
@@ -56,16 +106,17 @@ class TickBounds:
 
     def __init__(
         self,
+        robot: Robot,
         limits: Sequence[float],
-        reach: Sequence[float],
         *,
         max_speed: float,
         max_recovery_speed: float,
         max_displacement: float,
         joint_margin: float,
         max_tick_error: float,
+        self_pairs: Sequence[tuple[str, str]] = (),
     ) -> None:
-        reach = [float(r) for r in reach]
+        reach = [float(r) for r in robot.reach_radii.tolist()]
         if not all(math.isfinite(r) for r in reach):
             raise InvalidInputError(
                 "robot",
@@ -75,23 +126,38 @@ class TickBounds:
         self.max_speed = max_speed
         #: V, the largest end-effector speed a tick commands [m/s].
         self.max_ee_speed = max(max_speed, max_recovery_speed)
-        #: (w_k, R_k, label) per joint.
         self.joints = tuple(
             (w, r, f"joint {k + 1} velocity limit")
             for k, (w, r) in enumerate(zip(limits, reach, strict=True))
         )
         self.max_displacement = max_displacement
-        #: θ_max, the joint rotation sum_k |q̇_k| dt a tick may make [rad].
+        self.max_tick_error = max_tick_error
+        self.joint_margin = joint_margin
         self.max_rotation = min(
-            joint_margin, math.sqrt(2.0 * max_tick_error / max(reach))
+            joint_margin, math.sqrt(2.0 * max_tick_error / max(max(reach), 1.0))
         )
+        self._bounded = tuple(
+            math.isfinite(lo) or math.isfinite(hi)
+            for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
+        )
+        #: The error model (:mod:`qpslide.tick_error`); ``None`` for a robot
+        #: with a prismatic joint, which keeps the quick bounds alone.
+        self.error = (
+            None
+            if chain_levers(robot) is None
+            else TickError(robot, self_pairs, max_tick_error)
+        )
+        self._masks = robot._layout.capsule_mask_rows
+        self._radii = tuple(float(c.radius) for c in robot.capsules)
+        index = {c.name: i for i, c in enumerate(robot.capsules)}
+        self._self = tuple((index[a], index[b]) for a, b in self_pairs)
 
     def load(self, qdot: Sequence[float], dt: float) -> float:
-        r"""How much of the joint bounds ``qdot`` uses, the largest share.
+        r"""How much of the quick bounds ``qdot`` uses, the largest share.
 
-        :math:`\max(\max_k |\dot q_k| / w_k,\ \sum_k |\dot q_k| R_k dt /
-        (d_i - d_s),\ \sum_k |\dot q_k| dt / \theta_{max})`: 1 means a
-        bound is just met.
+        :math:`\max(\max_k |\dot q_k| / w_k,\ \sum_k |\dot q_k| R_k \Delta t
+        / ((d_i - d_s)/2),\ \Omega \Delta t / \theta)`: 1 means a bound is
+        just met; at most 1 on each, no post-solve bound scales the tick.
 
         Args:
             qdot: nv floats [rad/s].
@@ -105,57 +171,175 @@ class TickBounds:
             rotation += speed
         return max(
             share,
-            displacement * dt / self.max_displacement,
+            2.0 * displacement * dt / self.max_displacement,
             rotation * dt / self.max_rotation,
         )
 
     def scaled(
-        self, qdot: list[float], speed: float, dt: float, clamped: bool
+        self,
+        qdot: list[float],
+        speed: float,
+        dt: float,
+        clamped: bool,
+        state: KinematicState | None = None,
+        records: Sequence[Proximity] = (),
+        detection_distance: float = math.inf,
     ) -> tuple[list[float], float, tuple[str, ...]]:
         r"""``(q̇, α, limited)``: the joint velocities scaled into the bounds.
 
-        :math:`\alpha` is the largest factor <= 1 meeting the four bounds of
+        :math:`\alpha` is the largest factor <= 1 meeting the five bounds of
         the module docstring; each :math:`\alpha \dot q_k` is then clipped to
         :math:`\pm w_k` (rounding of the product).
 
         Args:
-            qdot: :math:`J^{-1} v_m`, nv floats [rad/s].
+            qdot: The solve's joint velocities, nv floats [rad/s].
             speed: :math:`\|v_m\|` [m/s].
             dt: The tick [s].
             clamped: Whether the user's velocity was clamped to ``max_speed``.
+            state: The tick's kinematics (the capsules' twists); ``None``: the
+                quick bounds alone.
+            records: The tick's proximity records (which capsules and self
+                pairs the error bound watches).
+            detection_distance: :math:`d_i` [m]; records at or beyond it are
+                not watched.
 
         Returns:
             The scaled joint velocities (nv floats), :math:`\alpha`, and what
             bound it: ``"user speed"`` (``clamped``), ``"end-effector speed"``,
-            ``"joint k velocity limit"``, ``"tick displacement"``, ``"tick
-            rotation"``, in that order.
+            ``"joint k velocity limit"``, ``"joint travel"``, ``"tick
+            displacement"``, ``"tick error"``, in that order.
         """
         alpha, limited = 1.0, ["user speed"] if clamped else []
         if speed > self.max_ee_speed:  # only a recovery can ask for that
             alpha = self.max_ee_speed / speed
             limited.append("end-effector speed")
-        displacement = rotation = 0.0
-        for rate, (w, reach, label) in zip(qdot, self.joints, strict=True):
-            speed = abs(rate)
-            if speed * alpha > w:
-                alpha = w / speed
+        displacement = rotation = travel = 0.0
+        for rate, (w, reach, label), bounded in zip(
+            qdot, self.joints, self._bounded, strict=True
+        ):
+            rate = abs(rate)
+            if rate * alpha > w * (1.0 + ROUNDING):
+                alpha = w / rate
                 limited.append(label)
-            displacement += speed * reach
-            rotation += speed
+            displacement += rate * reach
+            rotation += rate
+            if bounded and rate > travel:
+                travel = rate
+        if travel * dt * alpha > self.joint_margin:
+            alpha = self.joint_margin / (travel * dt)
+            limited.append("joint travel")
+        quick = (
+            2.0 * displacement * dt * alpha <= self.max_displacement
+            and rotation * dt * alpha <= self.max_rotation
+        )
+        if not quick:
+            if self.error is None or state is None:
+                alpha = self._quick(alpha, displacement, rotation, dt, limited)
+            else:
+                alpha = self._exact(
+                    qdot, alpha, dt, state, records, detection_distance, limited
+                )
+        if alpha == 1.0:
+            return _clipped(qdot, self.joints), 1.0, tuple(limited)
+        out = [rate * alpha for rate in qdot]
+        return _clipped(out, self.joints), alpha, tuple(limited)
+
+    def _quick(
+        self,
+        alpha: float,
+        displacement: float,
+        rotation: float,
+        dt: float,
+        limited: list[str],
+    ) -> float:
+        """``alpha`` within the configuration-free bounds (prismatic robots)."""
         for size, bound, label in (
-            (displacement * dt, self.max_displacement, "tick displacement"),
-            (rotation * dt, self.max_rotation, "tick rotation"),
+            (2.0 * displacement * dt, self.max_displacement, "tick displacement"),
+            (rotation * dt, self.max_rotation, "tick error"),
         ):
             if size * alpha > bound:
                 alpha = bound / size
                 limited.append(label)
-        if alpha == 1.0:
-            return qdot, 1.0, tuple(limited)
-        out = []
-        for rate, (w, _, _) in zip(qdot, self.joints, strict=True):
-            rate *= alpha
-            out.append(w if rate > w else -w if rate < -w else rate)
-        return out, alpha, tuple(limited)
+        return alpha
+
+    def _exact(
+        self,
+        qdot: list[float],
+        alpha: float,
+        dt: float,
+        state: KinematicState,
+        records: Sequence[Proximity],
+        detection_distance: float,
+        limited: list[str],
+    ) -> float:
+        """``alpha`` within the per-capsule displacement and error bounds."""
+        columns, segments = state.columns, state.segments
+        half = 0.5 * dt * dt
+        moves = []  # (s_c dt, A_c dt^2 / 2) per capsule
+        for levers, mask, radius, (x0, y0, z0, x1, y1, z1) in zip(
+            self.error.capsules, self._masks, self._radii, segments, strict=True
+        ):
+            vx = vy = vz = wx = wy = wz = 0.0
+            for rate, on, (a, b, c, d, e, f) in zip(qdot, mask, columns, strict=True):
+                if on:
+                    vx += rate * a
+                    vy += rate * b
+                    vz += rate * c
+                    wx += rate * d
+                    wy += rate * e
+                    wz += rate * f
+            fastest = 0.0
+            for x, y, z in ((x0, y0, z0), (x1, y1, z1)):
+                px = vx + wy * z - wz * y
+                py = vy + wz * x - wx * z
+                pz = vz + wx * y - wy * x
+                fastest = max(fastest, px * px + py * py + pz * pz)
+            spin = math.sqrt(wx * wx + wy * wy + wz * wz)
+            moves.append(
+                (
+                    (math.sqrt(fastest) + radius * spin) * dt,
+                    half * acceleration(qdot, levers),
+                )
+            )
+        budget = self.max_displacement
+        need = max(alpha * s + alpha * alpha * a for s, a in moves)
+        for ia, ib in self._self:
+            (sa, aa), (sb, ab) = moves[ia], moves[ib]
+            need = max(need, alpha * (sa + sb) + alpha * alpha * (aa + ab))
+        if need > budget:
+            alpha = min(
+                [_root(s, a, budget) for s, a in moves]
+                + [
+                    _root(
+                        moves[ia][0] + moves[ib][0], moves[ia][1] + moves[ib][1], budget
+                    )
+                    for ia, ib in self._self
+                ]
+                + [alpha]
+            )
+            limited.append("tick displacement")
+        error = self.error.error(qdot, records, detection_distance, dt)
+        if error * alpha * alpha > self.max_tick_error:
+            alpha = math.sqrt(self.max_tick_error / error)
+            limited.append("tick error")
+        return alpha
 
 
-__all__ = ["TickBounds"]
+def _root(s: float, a: float, budget: float) -> float:
+    r"""The largest :math:`\alpha` with :math:`\alpha s + \alpha^2 a \le` budget."""
+    if a <= 0.0:
+        return budget / s if s > 0.0 else math.inf
+    return 2.0 * budget / (s + math.sqrt(s * s + 4.0 * a * budget))
+
+
+def _clipped(
+    qdot: list[float], joints: Sequence[tuple[float, float, str]]
+) -> list[float]:
+    """Each rate within its joint's limit (a rate above it by rounding only)."""
+    out = []
+    for rate, (w, _, _) in zip(qdot, joints, strict=True):
+        out.append(w if rate > w else -w if rate < -w else rate)
+    return out
+
+
+__all__ = ["ROUNDING", "TickBounds"]

@@ -157,7 +157,13 @@ def test_a_big_tick_is_scaled_to_what_proximity_looked_at():
     )
     d = ctrl.activation
     assert moved.max() <= d.detection_distance - d.safety_distance
-    assert np.abs(step.qdot).max() * dt <= ctrl.bounds.max_rotation + 1e-15
+    # each joint within the band its limit row watches, and the second-order
+    # error of every capsule that has a record within the bound
+    assert np.abs(step.qdot).max() * dt <= ctrl.bounds.joint_margin + 1e-15
+    error = ctrl.bounds.error.error(
+        step.qdot.tolist(), step.proximities, d.detection_distance, dt
+    )
+    assert error <= ctrl.bounds.max_tick_error * (1 + 1e-12)
     np.testing.assert_allclose(
         step.velocity, step.scale * step.result.velocity, rtol=1e-15
     )
@@ -174,9 +180,8 @@ def test_the_displacement_bound_binds_when_the_error_bound_allows_big_ticks():
         capsule_points(ROBOT.integrate(q, step.qdot, dt)) - capsule_points(q), axis=1
     )
     d = ctrl.activation
-    bound = dt * np.abs(step.qdot) @ ROBOT.reach_radii  # what the scaling bounds
-    assert bound == pytest.approx(d.detection_distance - d.safety_distance, 1e-12)
-    assert moved.max() <= bound
+    assert step.scale < 1.0
+    assert moved.max() <= d.detection_distance - d.safety_distance
 
 
 PUSHES = [[0, 0, -0.25], [0.1, -0.2, -0.1], [0, -0.25, 0], [-0.2, -0.1, -0.1]]

@@ -31,16 +31,24 @@ import math
 from qpslide.errors import InvalidInputError
 from qpslide.limitations import Rows, TickInput
 from qpslide.robot import Robot
+from qpslide.tick_error import TickError
 
 
 class JointVelocityLimits:
-    """Rows keeping each joint's speed within its limit.
+    r"""Rows keeping each joint's speed within its limit.
 
     Args:
         robot: The robot; its ``velocity_limits`` [rad/s or m/s] are used.
         scale: Fraction of those limits allowed, in (0, 1].
         speed: :math:`V` [m/s], the largest end-effector speed the caller
             commands; ``inf`` (default): every joint's rows, always.
+        tick_error: The second-order error model of the tick
+            (:class:`~qpslide.tick_error.TickError`); with it, on a joint-space
+            tick whose records a capsule's error bound watches, every limit is
+            narrowed to :math:`\gamma w_k` (:meth:`TickError.speed_share
+            <qpslide.tick_error.TickError.speed_share>`), so that no velocity
+            the rows allow needs scaling after the solve.
+        detection_distance: :math:`d_i` [m] of those records.
 
     Attributes:
         limits: The enforced limits :math:`w_k`, nv floats [rad/s or m/s].
@@ -50,7 +58,12 @@ class JointVelocityLimits:
     """
 
     def __init__(
-        self, robot: Robot, scale: float = 1.0, speed: float = math.inf
+        self,
+        robot: Robot,
+        scale: float = 1.0,
+        speed: float = math.inf,
+        tick_error: TickError | None = None,
+        detection_distance: float = math.inf,
     ) -> None:
         try:
             fraction = math.nan if isinstance(scale, bool) else float(scale)
@@ -74,6 +87,7 @@ class JointVelocityLimits:
             for k in range(robot.nv)
         )
         self._box = self._joint_box(robot.nv)
+        self._error, self._d_i = tick_error, detection_distance
 
     def rows(self, tick: TickInput) -> Rows:
         r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them.
@@ -84,7 +98,13 @@ class JointVelocityLimits:
         moving the hand).
         """
         if tick.joint_space:
-            return self._box
+            error = self._error
+            if error is None or not tick.proximities:
+                return self._box
+            share = error.speed_share(self.limits, tick.proximities, self._d_i, tick.dt)
+            return (
+                self._box if share >= 1.0 else self._joint_box(len(self.limits), share)
+            )
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
@@ -102,13 +122,13 @@ class JointVelocityLimits:
             return Rows.empty()
         return Rows.of_floats(normals, offsets, labels)
 
-    def _joint_box(self, nv: int) -> Rows:
-        r"""The joint-space rows :math:`\pm e_k^T \dot q \ge -w_k` (immutable)."""
+    def _joint_box(self, nv: int, share: float = 1.0) -> Rows:
+        r"""The joint-space rows :math:`\pm e_k^T \dot q \ge -\gamma w_k`."""
         normals, offsets, labels = [], [], []
         for k, (w, pair) in enumerate(zip(self.limits, self._labels, strict=True)):
             e = tuple(1.0 if j == k else 0.0 for j in range(nv))
             normals += [e, tuple(-x for x in e)]
-            offsets += [-w, -w]
+            offsets += [-w * share, -w * share]
             labels += list(pair)
         return Rows.of_floats(normals, offsets, labels)
 
