@@ -101,6 +101,7 @@ from qpslide.proximity import (
     segment_proximities,
     self_pair_indices,
 )
+from qpslide.recovery import Recovery
 from qpslide.result import SlidingResult
 from qpslide.robot import Robot
 from qpslide.robots import (
@@ -521,12 +522,16 @@ class SlidingController:
         is_jaco = robot.name == "jaco3"
         self.robot, self.scene = robot, scene
         self.method, self.solver = method, solver
+        # the documented gap E: half for each tick's second-order error
+        # (qpslide.tick_error), half the band below d_s that is not pushed out
+        tick_error = _positive("max_tick_error", max_tick_error, "m")
         metric = Activation(
             activation,
             detection_distance,
             safety_distance,
             damper_gain,
             recovery_speed,
+            0.5 * tick_error,
         )
         margin = _positive("joint_margin", joint_margin, "rad")
         limits = Activation(
@@ -547,12 +552,11 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
-        tick_error = _positive("max_tick_error", max_tick_error, "m")
         self._speeds = JointVelocityLimits(
             robot,
             velocity_limit_scale,
             max(self.max_speed, self.max_recovery_speed),
-            tick_error_model(robot, self.self_pairs, tick_error),
+            tick_error_model(robot, self.self_pairs, 0.5 * tick_error),
             metric.detection_distance,
         )
         self.limitations: list[Limitation] = [
@@ -603,7 +607,7 @@ class SlidingController:
             max_recovery_speed=self.max_recovery_speed,
             max_displacement=metric.detection_distance - metric.safety_distance,
             joint_margin=margin,
-            max_tick_error=tick_error,
+            max_tick_error=0.5 * tick_error,
             self_pairs=self.self_pairs,
         )
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
@@ -614,15 +618,20 @@ class SlidingController:
             tuple(1.0 if j == k else 0.0 for j in range(robot.nv))
             for k in range(robot.nv)
         )
-        #: sqrt(sum w_k^2): the largest |q̇| within the joints' speed limits.
-        self._joint_speed = math.sqrt(sum(w * w for w in self._speeds.limits))
         self._home = robot.angle_values(robot.home)
         self._wraps = tuple(
             not (math.isfinite(lo) or math.isfinite(hi))
             for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
         )
-        # What proximity keeps between ticks (thread safety: _exclusive).
+        # What proximity and the recoveries keep between ticks (thread safety:
+        # _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+        self._recovery = Recovery(
+            robot.reach_radii.tolist(),
+            self.max_recovery_speed,
+            metric.safety_distance,
+            tick_error,
+        )
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -636,7 +645,7 @@ class SlidingController:
         name = self.robot.name if self.robot.name in RECOMMENDED else "jaco6"
         if self.task.kind not in RECOMMENDED[name]:
             name = "jaco6"
-        return recommended_activation(name, self.task.kind, mode)
+        return recommended_activation(name, self.task.kind, mode, self.task.length)
 
     @property
     def contact(self) -> ContactLimitation:
@@ -737,11 +746,8 @@ class SlidingController:
         (:meth:`Rows.capped <qpslide.limitations.Rows.capped>`).
         """
         rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
-        if tick.joint_space:  # a recovery asks at most the joints' whole speed
-            rows = rows.capped(self._joint_speed)
-            return rows, rows.halfspaces(self.robot.nv)
-        rows = rows.capped(self.max_recovery_speed)
-        return rows, rows.halfspaces()
+        rows = self._recovery.rows(rows, tick)  # bounded, or held (qpslide.recovery)
+        return rows, rows.halfspaces(self.robot.nv if tick.joint_space else 3)
 
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
         """The exact projection, least violation if infeasible (stage 4)."""
@@ -851,6 +857,22 @@ class SlidingController:
             velocity = velocity * alpha
             status = "slowed"
             reason = f"scaled by {alpha:.3g} after the solve: {', '.join(limited)}"
+        recovery = self._recovery
+        recovery.executed(
+            rows, rates if tick.joint_space else velocity.tolist(), tick.dt
+        )
+        done = recovery.last
+        if done.held:
+            status = "held"
+            reason = "; ".join(
+                f"{label} cannot be left: {why}" for label, why in done.held
+            )
+        elif done.recovering:
+            status = "recovering"
+            reason = (
+                f"leaving {', '.join(done.recovering)} (no point faster than "
+                f"{self.max_recovery_speed:g} m/s)"
+            )
         return _step_of(
             np.array(rates),
             velocity,

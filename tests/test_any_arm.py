@@ -125,20 +125,19 @@ def test_a_diagonal_push_into_a_wall_slides_along_it(arm):
     end = arm.kinematics(q).ee_position
     moved = end - start
     assert touched, "the wall never shaped the answer"
-    # it slid: the sideways command was kept, the approach stopped; the UR5
-    # keeps only ~40 %: orientation free, its wrist turns the tool point
-    # toward the wall while the flange slides, at the joints' speed limits,
-    # and the tick's rotation bound slows the whole tick (in the pose task it
-    # keeps all of it, test below)
-    kept = {"ur5": 0.35}.get(arm.name, 0.9)
+    # it slid: the sideways command was kept, the approach stopped (the UR5's
+    # wrist turns the tool point toward the wall while the flange slides; the
+    # tick's bounds no longer scale that away, tests/test_exact_ticks.py)
+    kept = 0.9
     assert moved @ side > kept * 2.5 * 0.1 / math.sqrt(2.0), moved
     face = (np.asarray(wall.center) - start) @ out - 0.025  # the wall's face
     assert moved @ out < face - SAFETY, (moved, face)
     assert _mesh_clearance(arm, geom, q, wall) >= SAFETY - TICK_ERROR
     assert step.velocity @ side > kept * 0.05, step.velocity
     # hardly toward the wall any more (0.0707 m/s asked): the damper lets a
-    # capsule point approach slowly, and the hand may turn while it does
-    assert step.velocity @ out < 0.01, step.velocity
+    # capsule point approach slowly, and the hand may turn while it does (the
+    # UR5's tool point still gains ~10 mm/s by turning its wrist)
+    assert step.velocity @ out < 0.25 * 0.0707, step.velocity
 
 
 def test_in_the_pose_task_a_push_into_the_wall_slides_along_it(arm):
@@ -154,10 +153,7 @@ def test_in_the_pose_task_a_push_into_the_wall_slides_along_it(arm):
         q = arm.integrate(q, step.qdot, DT)
         assert step.min_clearance >= SAFETY - TICK_ERROR
     moved = arm.kinematics(q).ee_position - start
-    # the Panda keeps about 60 %: its link 6 meets the wall first, and holding
-    # the hand's orientation leaves one null direction, the elbow's swing, at
-    # joint 1's speed limit (the tick's bounds then slow it)
-    kept = {"panda": 0.5}.get(arm.name, 0.9)
+    kept = 0.9
     assert moved @ side > kept * 2.5 * 0.1 / math.sqrt(2.0), moved
     face = (np.asarray(wall.center) - start) @ out - 0.025  # the wall's face
     assert moved @ out < face - SAFETY, (moved, face)

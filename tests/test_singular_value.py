@@ -223,13 +223,15 @@ def test_offsets_follow_the_activation(arm, mode):
         _, b, _ = SingularValueLimitation(activation).joint_rows(
             arm.kinematics(q), 0.02
         )
-        assert b[0] == pytest.approx(activation.offset(s, 0.02), abs=1e-15)
-        assert (b[0] > 0) == (s < safety)
-        if mode == "paper" and s >= safety:
+        # a band, never a push: inside it the row only forbids going deeper
+        expected = min(activation.offset(s, 0.02), 0.0)
+        assert b[0] == pytest.approx(expected, abs=1e-15)
+        assert b[0] <= 0.0
+        if s < safety or mode == "paper":
             assert b[0] == 0.0
 
 
-def test_recovery_row_at_the_singularity_points_out():
+def test_the_row_at_the_singularity_points_out():
     """At σ = 0 (jaco6's straight wrist, pose task) +g increases σ."""
     robot = _robot("jaco6")
     angles = robot.angles(robot.home)
@@ -240,7 +242,7 @@ def test_recovery_row_at_the_singularity_points_out():
         recommended_activation("jaco6", "pose"), task="pose"
     )
     G, b, _ = limitation.joint_rows(robot.kinematics(q), 0.01)
-    assert b[0] > 0.0
+    assert b[0] == 0.0  # not deeper; it never pushes
     g = G[0]
     eps = 1e-4
     moved = sigmas(robot, robot.integrate(q, eps * g, 1.0), "pose")[-1]

@@ -27,7 +27,13 @@ and capped by ``recovery_speed`` :math:`\rho` [unit/s],
 .. math::  b = \min\Big(\rho,\; \max\Big(\rho\,\frac{d_s - d}{d_i - d_s},\;
            \frac{d_s - d}{\Delta t}\Big)\Big) > 0,
 
-continuous at :math:`d_s` (:math:`b = 0` there). The second term asks a small
+continuous at :math:`d_s` (:math:`b = 0` there). Within ``tolerance``
+:math:`\tau` of :math:`d_s` (:math:`d_s - \tau \le d < d_s`) the row is
+:math:`b = 0` instead: such a violation is the first-order rows' own
+second-order error (the controller sets :math:`\tau` to half its
+``max_tick_error``, and keeps each tick's error below the other half), so
+it is not approached further but not pushed out either: a zero command leaves
+the arm still there. The second term asks a small
 violation (below :math:`\rho\,\Delta t`) to be undone within the tick: the
 second-order error of each tick (:math:`e`, always toward the surface while
 sliding along it) then cannot pile up over ticks, and a clearance settles at
@@ -82,6 +88,8 @@ class Activation:
             (``"damper"`` only; ignored by ``"paper"``).
         recovery_speed: :math:`\rho` [unit/s], >= 0: largest speed asked to leave
             a violated limitation (:math:`d < d_s`).
+        tolerance: :math:`\tau` [unit], >= 0: a violation this shallow gives
+            :math:`b = 0` (no push; module docstring).
 
     Raises:
         InvalidInputError: Unknown mode, non-finite or out-of-range numbers,
@@ -93,6 +101,7 @@ class Activation:
     safety_distance: float = 0.01
     gain: float = 0.1
     recovery_speed: float = 0.02
+    tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -109,10 +118,12 @@ class Activation:
             )
         gain = _finite("damper_gain", self.gain, zero_ok=False)
         rec = _finite("recovery_speed", self.recovery_speed, zero_ok=True)
+        tol = _finite("tolerance", self.tolerance, zero_ok=True)
         object.__setattr__(self, "detection_distance", d_i)
         object.__setattr__(self, "safety_distance", d_s)
         object.__setattr__(self, "gain", gain)
         object.__setattr__(self, "recovery_speed", rec)
+        object.__setattr__(self, "tolerance", tol)
 
     def offsets(self, distances: np.ndarray, dt: float) -> np.ndarray:
         r"""Offsets :math:`b(d)` for clearances below :math:`d_i`.
@@ -130,6 +141,7 @@ class Activation:
         excess = d - d_s
         rec = self.recovery_speed
         inside = np.minimum(rec, np.maximum(rec * (-excess) / span, -excess / dt))
+        inside = np.where(excess >= -self.tolerance, 0.0, inside)
         if self.mode == "paper":
             outside = np.zeros_like(d)
         else:
@@ -141,6 +153,8 @@ class Activation:
         excess = distance - self.safety_distance
         span = self.detection_distance - self.safety_distance
         if excess < 0.0:
+            if excess >= -self.tolerance:  # the rows' own error: not pushed
+                return 0.0
             rec = self.recovery_speed
             return min(rec, max(rec * (-excess) / span, -excess / dt))
         if self.mode == "paper":

@@ -75,11 +75,14 @@ The rows
 Every singular value below the detection threshold :math:`\sigma_d`
 (``activation.detection_distance``) gives one row over joint velocities,
 
-.. math::  \dot\sigma_i = g_i^T \dot q \ \ge\ b(\sigma_i),
+.. math::  \dot\sigma_i = g_i^T \dot q \ \ge\ \min(b(\sigma_i), 0),
 
 :math:`b` from the :class:`~qpslide.limitations.activation.Activation`
-(distances in m/rad, ``safety_distance`` = :math:`\sigma_s`, ``gain`` and
-``recovery_speed`` in m/(rad s)). The row is returned over the solve's
+(distances in m/rad, ``safety_distance`` = :math:`\sigma_s`, ``gain`` in
+m/(rad s)). A singular-value band is not a violation that pushes the arm:
+below :math:`\sigma_s` the row only forbids going deeper (:math:`b = 0`, the
+``recovery_speed`` is not used), so a zero command leaves the arm still
+wherever it is. The row is returned over the solve's
 variable :math:`u`, with :math:`\dot q = M u` and :math:`M` =
 ``tick.jacobian_inverse`` of shape (nv, n_u): :math:`a_i = M^T g_i`. For a
 3-joint arm solved in end-effector velocities :math:`M = J^{-1}`; in joint mode
@@ -118,7 +121,8 @@ Thresholds. :data:`RECOMMENDED` holds the values measured on each arm of
 :func:`recommended_activation` turns them into an
 :class:`~qpslide.limitations.activation.Activation`. Position task: stop at
 0.03 m/rad (cond J 36-44), detect at 0.10; pose task (L = 0.1 m): stop at
-0.01 (cond ~100), detect at 0.02.
+0.01 (cond ~100), detect at 0.02, scaled with the characteristic length
+(:func:`pose_threshold_scale`).
 """
 
 from __future__ import annotations
@@ -187,8 +191,13 @@ _POSITION = Thresholds(0.03, 0.10, 0.1, 0.02)
 #   (sweeping one joint from home: jaco6 0.01 with joint 5 0.26 rad from pi,
 #   ur5 0.01 with wrist 2 0.17 rad from 0).
 # Stop at 0.01 (cond ~100), start at 0.02 (cond ~50, below jaco6's home value).
-# The wrist's singular values scale about like L (x1.8-1.9 from L = 0.1 to
-# 0.2): these numbers hold for L = 0.1 only.
+# The wrist's singular values scale like L below 0.1 m: sigma_min / L at home
+# for L = 0.001, 0.01, 0.1 m: jaco6 0.2995, 0.2994, 0.2945; ur5 0.7519,
+# 0.7517, 0.7277; panda 0.7502, 0.7499, 0.7212 (UR10 0.79, xArm7 0.75 alike).
+# Above it the end-effector point's own directions take over: sigma_min at
+# home 0.14-0.32 m/rad for L = 1 and 0.16-0.33 for L = 10 on the same arms.
+# So the thresholds are L / 0.1 times these below 0.1 m, these above
+# (pose_threshold_scale); the recovery speed is not used (module docstring).
 _POSE = Thresholds(0.01, 0.02, 0.02, 0.005)
 RECOMMENDED: Mapping[str, Mapping[str, Thresholds]] = MappingProxyType(
     {
@@ -199,24 +208,48 @@ RECOMMENDED: Mapping[str, Mapping[str, Thresholds]] = MappingProxyType(
 )
 """Measured thresholds by robot name (``robot.name``) and task (comments above).
 
-The pose values are for ``characteristic_length = 0.1`` m.
+The pose values are for ``characteristic_length = 0.1`` m
+(:func:`pose_threshold_scale` for another).
 """
 
 
+def pose_threshold_scale(characteristic_length: float) -> float:
+    r"""The factor of the pose thresholds for :math:`L`: :math:`\min(L, 0.1) / 0.1`.
+
+    Near a wrist singularity the pose task Jacobian's smallest singular value
+    is :math:`L` times the angular one (measured, beside :data:`RECOMMENDED`),
+    so thresholds measured at 0.1 m mean the same posture at any :math:`L
+    \le 0.1` m once scaled; above 0.1 m the point's own directions take over
+    and the 0.1 m values are kept (they then stop the arm nearer a wrist
+    singularity, never farther).
+
+    Raises:
+        InvalidInputError: A length not finite and > 0.
+    """
+    _, length = _check_task("pose", characteristic_length)
+    return min(length, DEFAULT_CHARACTERISTIC_LENGTH) / DEFAULT_CHARACTERISTIC_LENGTH
+
+
 def recommended_activation(
-    robot_name: str, task: str = "position", mode: str = "damper"
+    robot_name: str,
+    task: str = "position",
+    mode: str = "damper",
+    characteristic_length: float = DEFAULT_CHARACTERISTIC_LENGTH,
 ) -> Activation:
     """The measured :data:`RECOMMENDED` thresholds of a robot as an Activation.
 
     Args:
         robot_name: ``"jaco6"``, ``"ur5"``, ``"panda"`` or ``"jaco3"``
             (``robot.name`` of :mod:`qpslide.robots`).
-        task: ``"position"`` or ``"pose"`` (``characteristic_length`` 0.1 m).
+        task: ``"position"`` or ``"pose"``.
         mode: ``"damper"`` or ``"paper"`` (see
             :class:`~qpslide.limitations.activation.Activation`).
+        characteristic_length: :math:`L` [m] of the pose metric; the pose
+            thresholds (and gain) are scaled by :func:`pose_threshold_scale`.
 
     Raises:
-        InvalidInputError: No measurement for that robot and task.
+        InvalidInputError: No measurement for that robot and task; a length
+            not finite and > 0.
     """
     try:
         t = RECOMMENDED[robot_name][task]
@@ -228,8 +261,13 @@ def recommended_activation(
             f"{task!r} (measured: {known}); measure sigma_min along a push to "
             "the singularity (singular_values()) and build an Activation",
         ) from None
+    k = pose_threshold_scale(characteristic_length) if task == "pose" else 1.0
     return Activation(
-        mode, t.detection_distance, t.safety_distance, t.gain, t.recovery_speed
+        mode,
+        k * t.detection_distance,
+        k * t.safety_distance,
+        k * t.gain,
+        k * t.recovery_speed,
     )
 
 
@@ -514,7 +552,7 @@ def row_label(task: str, rank: int) -> str:
 class SingularValueLimitation:
     r"""Keep the task Jacobian's singular values at least ``safety_distance``.
 
-    One row :math:`(M^T g_i)^T u \ge b(\sigma_i)` per singular value
+    One row :math:`(M^T g_i)^T u \ge \min(b(\sigma_i), 0)` per singular value
     :math:`\sigma_i` below ``activation.detection_distance``, smallest first
     (module docstring).
 
@@ -522,8 +560,8 @@ class SingularValueLimitation:
         activation: The offset rule, in the units of :math:`\sigma`:
             ``safety_distance`` :math:`\sigma_s` [m/rad] > 0 (the smallest
             allowed value), ``detection_distance`` [m/rad] where the rows start,
-            ``gain`` and ``recovery_speed`` [m/(rad s)]. Measured values:
-            :func:`recommended_activation`.
+            ``gain`` [m/(rad s)] (``recovery_speed`` is not used: the rows
+            never push). Measured values: :func:`recommended_activation`.
         task: ``"position"`` (3 x nv Jacobian of the end-effector point) or
             ``"pose"`` (6 x nv, angular rows times ``characteristic_length``).
         characteristic_length: :math:`L` [m] > 0, pose task only.
@@ -624,7 +662,10 @@ class SingularValueLimitation:
         if not which.size:
             return np.zeros((0, len(state.columns))), np.zeros(0), ()
         gradients = _gradients(c, w, u[:, which], wt[which], length)
-        offsets = np.array([self.activation.offset(float(s[i]), step) for i in which])
+        # never a push: below sigma_s the row only forbids going deeper
+        offsets = np.array(
+            [min(self.activation.offset(float(s[i]), step), 0.0) for i in which]
+        )
         return gradients, offsets, self._labels[: which.size]
 
 
@@ -638,6 +679,7 @@ __all__ = [
     "SingularValues",
     "Thresholds",
     "clear_of",
+    "pose_threshold_scale",
     "recommended_activation",
     "row_label",
     "singular_values",
