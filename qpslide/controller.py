@@ -851,6 +851,7 @@ class SlidingController:
             tick.state,
             tick.proximities,
             self._d_i,
+            bool(self._recovery.last.recovering),
         )
         status, reason = "ok", ""
         if alpha != 1.0:

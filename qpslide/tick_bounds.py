@@ -124,6 +124,8 @@ class TickBounds:
                 f"links unbounded ({reach}): give it limits",
             )
         self.max_speed = max_speed
+        #: V_r, the fastest any point of the arm moves to leave a violation.
+        self.max_recovery_speed = max_recovery_speed
         #: V, the largest end-effector speed a tick commands [m/s].
         self.max_ee_speed = max(max_speed, max_recovery_speed)
         self.joints = tuple(
@@ -184,6 +186,7 @@ class TickBounds:
         state: KinematicState | None = None,
         records: Sequence[Proximity] = (),
         detection_distance: float = math.inf,
+        recovering: bool = False,
     ) -> tuple[list[float], float, tuple[str, ...]]:
         r"""``(q̇, α, limited)``: the joint velocities scaled into the bounds.
 
@@ -202,12 +205,15 @@ class TickBounds:
                 pairs the error bound watches).
             detection_distance: :math:`d_i` [m]; records at or beyond it are
                 not watched.
+            recovering: Whether the tick leaves a violated limitation: then
+                no point of the arm moves faster than ``max_recovery_speed``
+                (:mod:`qpslide.recovery`).
 
         Returns:
             The scaled joint velocities (nv floats), :math:`\alpha`, and what
             bound it: ``"user speed"`` (``clamped``), ``"end-effector speed"``,
-            ``"joint k velocity limit"``, ``"joint travel"``, ``"tick
-            displacement"``, ``"tick error"``, in that order.
+            ``"joint k velocity limit"``, ``"joint travel"``, ``"recovery
+            speed"``, ``"tick displacement"``, ``"tick error"``, in that order.
         """
         alpha, limited = 1.0, ["user speed"] if clamped else []
         if speed > self.max_ee_speed:  # only a recovery can ask for that
@@ -228,6 +234,15 @@ class TickBounds:
         if travel * dt * alpha > self.joint_margin:
             alpha = self.joint_margin / (travel * dt)
             limited.append("joint travel")
+        moves = None
+        if recovering and displacement * alpha > self.max_recovery_speed:
+            fastest = displacement  # sum_k |q̇_k| R_k bounds every point's speed
+            if self.error is not None and state is not None:
+                moves = self._moves(qdot, dt, state)
+                fastest = max(s for s, _ in moves) / dt
+            if fastest * alpha > self.max_recovery_speed:
+                alpha = self.max_recovery_speed / fastest
+                limited.append("recovery speed")
         quick = (
             2.0 * displacement * dt * alpha <= self.max_displacement
             and rotation * dt * alpha <= self.max_rotation
@@ -237,7 +252,7 @@ class TickBounds:
                 alpha = self._quick(alpha, displacement, rotation, dt, limited)
             else:
                 alpha = self._exact(
-                    qdot, alpha, dt, state, records, detection_distance, limited
+                    qdot, alpha, dt, state, records, detection_distance, limited, moves
                 )
         if alpha == 1.0:
             return _clipped(qdot, self.joints), 1.0, tuple(limited)
@@ -271,8 +286,38 @@ class TickBounds:
         records: Sequence[Proximity],
         detection_distance: float,
         limited: list[str],
+        moves: list[tuple[float, float]] | None = None,
     ) -> float:
         """``alpha`` within the per-capsule displacement and error bounds."""
+        if moves is None:
+            moves = self._moves(qdot, dt, state)
+        budget = self.max_displacement
+        need = max(alpha * s + alpha * alpha * a for s, a in moves)
+        for ia, ib in self._self:
+            (sa, aa), (sb, ab) = moves[ia], moves[ib]
+            need = max(need, alpha * (sa + sb) + alpha * alpha * (aa + ab))
+        if need > budget:
+            alpha = min(
+                [_root(s, a, budget) for s, a in moves]
+                + [
+                    _root(
+                        moves[ia][0] + moves[ib][0], moves[ia][1] + moves[ib][1], budget
+                    )
+                    for ia, ib in self._self
+                ]
+                + [alpha]
+            )
+            limited.append("tick displacement")
+        error = self.error.error(qdot, records, detection_distance, dt)
+        if error * alpha * alpha > self.max_tick_error:
+            alpha = math.sqrt(self.max_tick_error / error)
+            limited.append("tick error")
+        return alpha
+
+    def _moves(
+        self, qdot: Sequence[float], dt: float, state: KinematicState
+    ) -> list[tuple[float, float]]:
+        r"""``(s_c \Delta t, \tfrac12 A_c \Delta t^2)`` [m] of each capsule."""
         columns, segments = state.columns, state.segments
         half = 0.5 * dt * dt
         moves = []  # (s_c dt, A_c dt^2 / 2) per capsule
@@ -301,28 +346,7 @@ class TickBounds:
                     half * acceleration(qdot, levers),
                 )
             )
-        budget = self.max_displacement
-        need = max(alpha * s + alpha * alpha * a for s, a in moves)
-        for ia, ib in self._self:
-            (sa, aa), (sb, ab) = moves[ia], moves[ib]
-            need = max(need, alpha * (sa + sb) + alpha * alpha * (aa + ab))
-        if need > budget:
-            alpha = min(
-                [_root(s, a, budget) for s, a in moves]
-                + [
-                    _root(
-                        moves[ia][0] + moves[ib][0], moves[ia][1] + moves[ib][1], budget
-                    )
-                    for ia, ib in self._self
-                ]
-                + [alpha]
-            )
-            limited.append("tick displacement")
-        error = self.error.error(qdot, records, detection_distance, dt)
-        if error * alpha * alpha > self.max_tick_error:
-            alpha = math.sqrt(self.max_tick_error / error)
-            limited.append("tick error")
-        return alpha
+        return moves
 
 
 def _root(s: float, a: float, budget: float) -> float:
