@@ -44,7 +44,9 @@ Guarantees (see :mod:`qpslide.limitations.activation`): with
 zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
 ``elbow_margin`` [rad]; shoulder: ``shoulder_radius + safety_distance``) stays
 above it: exactly for the angular ones, and for the distances to within the
-tick's second-order error, at most ``max_tick_error`` (0.5 mm by default). Every
+tick's second-order error, at most ``max_tick_error`` (0.5 mm by default: half
+for each tick's error, :mod:`qpslide.tick_error`, half a band below the safety
+distance that is not pushed out, :mod:`qpslide.limitations.activation`). Every
 point of a capsule is covered, not only the witness point: each capsule end
 near a record's supporting plane has a row (:mod:`qpslide.limitations.contact`).
 With ``activation="paper"`` a detected limitation is not approached any further
@@ -56,9 +58,15 @@ is the exact projection respecting them, and the tick is scaled into them after
 the solve whatever a relaxed recovery asked. The user's command is clamped to
 ``max_speed``; no tick moves a capsule point farther than ``detection_distance
 - safety_distance`` (so nothing is met that proximity had not looked at), or a
-joint farther than ``joint_margin``. Leaving a violated limitation never asks
-more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
-``step.scale`` and ``step.limited`` say when and why a tick was slowed.
+joint farther than ``joint_margin``; ``step.scale`` and ``step.limited`` say
+when and why a tick was slowed (:mod:`qpslide.tick_bounds`: only a tick that
+needs it, never a free command within ``max_speed`` at 100 Hz).
+
+No motion without a command, except to leave a real violation: leaving it moves
+no point of the arm faster than ``max_recovery_speed`` (``step.slowed`` names
+the rows lowered for it), outward, and stops once out; a recovery that cannot
+work is held at its depth and says so (``step.status``, :mod:`qpslide.recovery`).
+A singular-value band never pushes the arm.
 """
 
 from __future__ import annotations
@@ -189,18 +197,19 @@ class ControllerStep:
             longer than ``max_speed``, clamped before the solve),
             ``"end-effector speed"`` (a recovery asking more than
             ``max(max_speed, max_recovery_speed)``), ``"joint k velocity
-            limit"``, ``"tick displacement"``, ``"tick rotation"`` (see
-            :class:`SlidingController`).
+            limit"``, ``"joint travel"``, ``"recovery speed"``, ``"tick
+            displacement"``, ``"tick error"`` (:mod:`qpslide.tick_bounds`).
         jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
         joint_space: Whether the tick was solved in joint space (``problem``
             is then over :math:`\dot q`; else over the end-effector velocity).
         status: What the tick executed, one word: ``"ok"`` (the certified
             answer, as solved), ``"slowed"`` (the certified answer scaled by
             ``scale`` < 1 into a post-solve bound: ``limited`` says which),
-            ``"recovering"`` (leaving a violated limitation, bounded by
-            ``max_recovery_speed``), ``"held"`` (the zero joint velocity: no
-            route certified an answer, or a recovery could not reduce the
-            violation). ``reason`` says why when it is not ``"ok"``.
+            ``"recovering"`` (leaving a violated limitation, no point faster
+            than ``max_recovery_speed``), ``"held"`` (a violation a recovery
+            could not reduce is held at its depth, :mod:`qpslide.recovery`: with
+            a zero command the zero joint velocity; a command still slides
+            along it, never deeper). ``reason`` says why when it is not ``"ok"``.
         reason: One sentence saying why ``status`` is not ``"ok"`` (empty
             when it is).
     """
@@ -393,10 +402,11 @@ class SlidingController:
             singularity (rows start this far from the limit).
         joint_damper_gain: Angular :math:`\xi` [rad/s] > 0 (``"damper"``).
         joint_recovery_speed: [rad/s] >= 0.
-        max_recovery_speed: Largest end-effector speed [m/s] > 0 that leaving
-            a violated limitation may ask: where the end-effector barely moves
-            the limitation's point, its recovery is slowed to this instead of
-            an unbounded speed (``step.slowed`` names those limitations).
+        max_recovery_speed: Largest speed [m/s] > 0 of any point of the arm
+            (of the end-effector for ``jaco3``) while leaving a violated
+            limitation: where the arm barely moves the limitation's point, its
+            recovery is slowed to this instead of an unbounded speed
+            (``step.slowed`` names those limitations; :mod:`qpslide.recovery`).
         elbow_margin: Closest allowed :math:`|\theta_3 - \pi|` [rad] > 0;
             ``None`` disables the elbow limitation. Used for ``jaco3`` only
             (the robot whose singular set is known); for another robot, pass an
@@ -432,20 +442,21 @@ class SlidingController:
         velocity_limit_scale: Fraction in (0, 1] of the robot's joint speed
             limits (``robot.velocity_limits``, from the URDF) the controller
             may command.
-        max_tick_error: :math:`E` [m] > 0, the largest second-order error a
-            tick may make: the first-order rows are exact along the tangent of
-            each point's path, and a point moving with constant joint rates
-            leaves it by at most :math:`\tfrac12 \Omega^2 R\, dt^2`
-            (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
-            A tick is scaled so that this stays below :math:`E`.
+        max_tick_error: :math:`E` [m] > 0, the documented gap: a clearance
+            kept by the damper never goes below its safety distance minus
+            :math:`E`. The first-order rows are exact along the tangent of each
+            point's path; the tick's second-order error (of the capsules with a
+            record, :mod:`qpslide.tick_error`) is kept below :math:`E/2`, and a
+            violation shallower than :math:`E/2` is not pushed out.
 
-    After the solve every tick is scaled by one factor :math:`\alpha \le 1`
-    into four bounds (:mod:`qpslide.tick_bounds`, ``controller.bounds``): the
-    end-effector speed, each joint's speed limit, a displacement of at most
-    :math:`d_i - d_s` for every capsule point (so that no limitation is met
-    that proximity had not looked at), and the second-order error bound above.
-    On an ordinary 100 Hz tick none of them binds; a big tick is slowed
-    (``step.scale``, ``step.limited``).
+    After the solve a tick is scaled by one factor :math:`\alpha \le 1` into
+    the bounds of :mod:`qpslide.tick_bounds` (``controller.bounds``): the
+    end-effector speed, each joint's speed limit and travel, the recovery speed,
+    a displacement of at most :math:`d_i - d_s` for every capsule point (so
+    that no limitation is met that proximity had not looked at), and the
+    second-order error bound above. A free command within ``max_speed`` at
+    100 Hz meets all of them; a long tick is slowed (``step.scale``,
+    ``step.limited``).
 
     Thread safety: a controller keeps per-tick state; use one per thread.
 

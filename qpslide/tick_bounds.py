@@ -1,7 +1,7 @@
 r"""The bounds every control tick obeys after the solve: speeds and how far it moves.
 
 The sliding velocity :math:`v_m` is the exact projection of the user's command on
-the tick's rows, all first-order statements about the next tick. Five things
+the tick's rows, all first-order statements about the next tick. Six things
 are then bounded by scaling the whole tick by one factor :math:`\alpha \in (0,
 1]`, which keeps every row with :math:`b \le 0` satisfied (:math:`a^T \alpha v
 \ge \alpha b \ge b`) and slows a recovery (:math:`b > 0`) without reversing it.
@@ -26,38 +26,30 @@ jaco6, UR5, Panda, UR10 and xArm7).
   \times x\|` (the capsule's twist :math:`\sum_k \dot q_k S_k` at the world
   origin), at most :math:`s_c = \max(\|v_{e_0}\|, \|v_{e_1}\|) + r\|\omega\|`
   over the capsule at the tick's start, and its speed changes at most at the
-  acceleration bound :math:`A_c` below. So no point of :math:`c` moves farther
-  than :math:`D_c = s_c \Delta t + \tfrac12 A_c \Delta t^2` in the tick. What
-  proximity did not record is at least :math:`d_i` away: :math:`D_c \le d_i -
-  d_s` for every capsule (obstacles, zones) and :math:`D_a + D_b \le d_i - d_s`
-  for every self pair keep it at least :math:`d_s` away.
-* The tick's second-order error. With constant joint rates the rows are exact
-  along the tangent of each point's path; a point of capsule :math:`c` leaves
-  it by at most :math:`e_c = \tfrac12 A_c \Delta t^2`, with (serial chain,
-  revolute joints, :math:`\partial^2 x / \partial q_j \partial q_k = z_j \times
-  (z_k \times (x - o_k))` for :math:`j` before :math:`k`, of norm at most the
-  lever :math:`L_{k,c}` of the joint nearer the point)
+  acceleration bound :math:`A_c` of :mod:`qpslide.tick_error`. So no point of
+  :math:`c` moves farther than :math:`D_c = s_c \Delta t + \tfrac12 A_c
+  \Delta t^2` in the tick. What proximity did not record is at least
+  :math:`d_i` away: :math:`D_c \le d_i - d_s` for every capsule (obstacles,
+  zones) and :math:`D_a + D_b \le d_i - d_s` for every self pair keep it at
+  least :math:`d_s` away.
+* The recovery speed: on a tick leaving a violated limitation, :math:`\alpha
+  s_c \le` ``max_recovery_speed`` for every capsule (:mod:`qpslide.recovery`).
+* The tick's second-order error (:mod:`qpslide.tick_error`): every capsule
+  with a proximity record within :math:`d_i`, and every such self pair, leaves
+  the tangent its rows are exact on by at most :math:`e = \tfrac12 A \Delta
+  t^2 \le E` (:math:`E` = ``max_tick_error`` given here: the controller gives
+  half of its own). In joint space the joints' speed rows of such a tick are
+  already narrowed to keep it (:meth:`TickError.speed_share
+  <qpslide.tick_error.TickError.speed_share>`), so this bound only acts when a
+  relaxed recovery or the 3-D case asks for more.
 
-  .. math::  A_c = \sum_{j,k} |\dot q_j|\,|\dot q_k| \min(L_{j,c}, L_{k,c}),
-
-  :math:`L_{k,c}` a bound on the distance of any point of :math:`c` from joint
-  :math:`k`'s origin in every configuration: the capsule's reach from its own
-  joint plus the lengths of the links between (:func:`chain_levers`), so the
-  wrist joints have short levers. Only a capsule with a proximity record
-  within :math:`d_i` needs it (any other is at least :math:`d_i` away and the
-  displacement bound covers it): :math:`e_c \le E` = ``max_tick_error``. For a
-  self pair :math:`(a, b)` the row watches :math:`a`'s points in :math:`b`'s
-  frame, moved by the joints between the two links (the path from one to the
-  other through their common parent, the levers measured along it): the same
-  sum over those joints bounds that error.
-
-The first four are checked first on the configuration-free bounds
-(:attr:`TickBounds.joints`): :math:`\sum_k |\dot q_k| R_k \Delta t \le (d_i -
-d_s)/2` and :math:`\tfrac12 \Omega^2 R \Delta t^2 \le E`, :math:`\Omega =
-\sum_k |\dot q_k|`, :math:`R = \max_k R_k` (:func:`qpslide.kinematics.
-reach_radii`), which hold on most ticks; only a tick that fails them reads the
-capsules' twists. A robot with a prismatic joint keeps those bounds alone
-(:math:`R \ge 1`).
+The displacement and error bounds are checked first on configuration-free
+bounds (:attr:`TickBounds.joints`): :math:`2 \sum_k |\dot q_k| R_k \Delta t
+\le d_i - d_s` and :math:`\Omega \Delta t \le` :attr:`TickBounds.max_rotation`,
+:math:`\Omega = \sum_k |\dot q_k|` (:math:`R_k`:
+:func:`qpslide.kinematics.reach_radii`), which hold on most ticks; only a
+tick that fails them reads the capsules' twists. A robot with a prismatic
+joint keeps those bounds alone.
 
 The user's command itself is clamped to ``max_speed`` before the solve, in the
 task's metric (:meth:`qpslide.task.Task.clamp`).
@@ -72,7 +64,7 @@ from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
 from qpslide.robot import Robot
-from qpslide.tick_error import TickError, acceleration, chain_levers
+from qpslide.tick_error import acceleration, tick_error_model
 
 #: A rate above its joint's limit by at most this share is rounding: clipped.
 ROUNDING = 1e-9
@@ -94,10 +86,15 @@ class TickBounds:
     Attributes:
         joints: ``(w_k, R_k, label)`` per joint.
         max_rotation: :math:`\theta = \min(` ``joint_margin`` :math:`,
-            \sqrt{2E/R})` [rad]: a tick with :math:`\Omega \Delta t \le \theta`
-            and :math:`\sum_k |\dot q_k| R_k \Delta t \le (d_i - d_s)/2` meets
-            the displacement, travel and error bounds whatever the
-            configuration (the quick test).
+            \sqrt{2E/L})` [rad], :math:`L` the longest lever (of a capsule or
+            along a self pair's path, at least every :math:`R_k` and 1 m): a
+            tick with :math:`\Omega \Delta t \le \theta` and :math:`\sum_k
+            |\dot q_k| R_k \Delta t \le (d_i - d_s)/2` meets the displacement
+            and error bounds whatever the configuration (the quick test).
+        error: The second-order error model
+            (:class:`~qpslide.tick_error.TickError`), ``None`` for a robot with
+            a prismatic joint.
+        max_recovery_speed: :math:`V_r` [m/s].
 
     Raises:
         InvalidInputError: A reach radius that is not finite (a prismatic joint
@@ -135,19 +132,19 @@ class TickBounds:
         self.max_displacement = max_displacement
         self.max_tick_error = max_tick_error
         self.joint_margin = joint_margin
-        self.max_rotation = min(
-            joint_margin, math.sqrt(2.0 * max_tick_error / max(max(reach), 1.0))
-        )
+        error = tick_error_model(robot, self_pairs, max_tick_error)
+        #: The error model (:mod:`qpslide.tick_error`); ``None`` for a robot
+        #: with a prismatic joint, which keeps the quick bounds alone.
+        self.error = error
+        # every lever, of a capsule or along a self pair's path, is at most
+        # this: then A <= Omega^2 lever and the quick test below is sufficient
+        lever = max([1.0, *reach])
+        if error is not None:
+            lever = max([lever, *(r for lv in error.pairs.values() for _, r in lv)])
+        self.max_rotation = min(joint_margin, math.sqrt(2.0 * max_tick_error / lever))
         self._bounded = tuple(
             math.isfinite(lo) or math.isfinite(hi)
             for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
-        )
-        #: The error model (:mod:`qpslide.tick_error`); ``None`` for a robot
-        #: with a prismatic joint, which keeps the quick bounds alone.
-        self.error = (
-            None
-            if chain_levers(robot) is None
-            else TickError(robot, self_pairs, max_tick_error)
         )
         self._masks = robot._layout.capsule_mask_rows
         self._radii = tuple(float(c.radius) for c in robot.capsules)
@@ -190,7 +187,7 @@ class TickBounds:
     ) -> tuple[list[float], float, tuple[str, ...]]:
         r"""``(q̇, α, limited)``: the joint velocities scaled into the bounds.
 
-        :math:`\alpha` is the largest factor <= 1 meeting the five bounds of
+        :math:`\alpha` is the largest factor <= 1 meeting the six bounds of
         the module docstring; each :math:`\alpha \dot q_k` is then clipped to
         :math:`\pm w_k` (rounding of the product).
 
