@@ -249,7 +249,15 @@ class TickBounds:
                 alpha = self._quick(alpha, displacement, rotation, dt, limited)
             else:
                 alpha = self._exact(
-                    qdot, alpha, dt, state, records, detection_distance, limited, moves
+                    qdot,
+                    alpha,
+                    dt,
+                    state,
+                    records,
+                    detection_distance,
+                    limited,
+                    displacement,
+                    moves,
                 )
         if alpha == 1.0:
             return _clipped(qdot, self.joints), 1.0, tuple(limited)
@@ -283,12 +291,15 @@ class TickBounds:
         records: Sequence[Proximity],
         detection_distance: float,
         limited: list[str],
+        displacement: float,
         moves: list[tuple[float, float]] | None = None,
     ) -> float:
         """``alpha`` within the per-capsule displacement and error bounds."""
+        budget = self.max_displacement
+        if 2.0 * displacement * dt * alpha <= budget:  # the quick bound holds
+            return self._error(qdot, alpha, dt, records, detection_distance, limited)
         if moves is None:
             moves = self._moves(qdot, dt, state)
-        budget = self.max_displacement
         need = max(alpha * s + alpha * alpha * a for s, a in moves)
         for ia, ib in self._self:
             (sa, aa), (sb, ab) = moves[ia], moves[ib]
@@ -305,7 +316,22 @@ class TickBounds:
                 + [alpha]
             )
             limited.append("tick displacement")
-        error = self.error.error(qdot, records, detection_distance, dt)
+        return self._error(qdot, alpha, dt, records, detection_distance, limited)
+
+    def _error(
+        self,
+        qdot: list[float],
+        alpha: float,
+        dt: float,
+        records: Sequence[Proximity],
+        detection_distance: float,
+        limited: list[str],
+    ) -> float:
+        """``alpha`` within the error bound of the capsules with records."""
+        model = self.error
+        if model is None:  # (the quick bounds were applied instead)
+            return alpha
+        error = model.error(qdot, records, detection_distance, dt)
         if error * alpha * alpha > self.max_tick_error:
             alpha = math.sqrt(self.max_tick_error / error)
             limited.append("tick error")

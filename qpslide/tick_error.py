@@ -204,6 +204,9 @@ class TickError:
         self.capsules = tuple(_sorted(lv) for lv in levers)
         self.index = {c.name: i for i, c in enumerate(robot.capsules)}
         self.pairs: dict[tuple[str, str], Levers] = {}
+        # speed_share's A at the limits of each body (the limits it was given)
+        self._limits: Sequence[float] | None = None
+        self._at_limits: dict[Levers, float] = {}
         capsules = robot.capsules
         for a, b in self_pairs:
             ia, ib = self.index[a], self.index[b]
@@ -270,7 +273,15 @@ class TickError:
             detection_distance: :math:`d_i` [m].
             dt: The tick [s].
         """
-        worst = self.error(limits, records, detection_distance, dt)
+        if limits is not self._limits:  # A at the limits, per body, kept
+            self._limits, self._at_limits = limits, {}
+        at_limits, worst = self._at_limits, 0.0
+        for lv in self.watched(records, detection_distance):
+            a = at_limits.get(lv)
+            if a is None:
+                a = at_limits[lv] = acceleration(limits, lv)
+            worst = max(worst, a)
+        worst *= 0.5 * dt * dt
         if worst <= self.max_tick_error:
             return 1.0
         return math.sqrt(self.max_tick_error / worst) * (1.0 - 1e-9)

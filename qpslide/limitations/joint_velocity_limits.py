@@ -102,9 +102,11 @@ class JointVelocityLimits:
             if error is None or not tick.proximities:
                 return self._box
             share = error.speed_share(self.limits, tick.proximities, self._d_i, tick.dt)
-            return (
-                self._box if share >= 1.0 else self._joint_box(len(self.limits), share)
-            )
+            if share >= 1.0:
+                return self._box
+            normals, offsets = self._box.floats()
+            narrowed = tuple(b * share for b in offsets)  # the same rows, narrower
+            return Rows._of((normals, narrowed), self._box.labels)
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
@@ -122,13 +124,13 @@ class JointVelocityLimits:
             return Rows.empty()
         return Rows.of_floats(normals, offsets, labels)
 
-    def _joint_box(self, nv: int, share: float = 1.0) -> Rows:
-        r"""The joint-space rows :math:`\pm e_k^T \dot q \ge -\gamma w_k`."""
+    def _joint_box(self, nv: int) -> Rows:
+        r"""The joint-space rows :math:`\pm e_k^T \dot q \ge -w_k` (immutable)."""
         normals, offsets, labels = [], [], []
         for k, (w, pair) in enumerate(zip(self.limits, self._labels, strict=True)):
             e = tuple(1.0 if j == k else 0.0 for j in range(nv))
             normals += [e, tuple(-x for x in e)]
-            offsets += [-w * share, -w * share]
+            offsets += [-w, -w]
             labels += list(pair)
         return Rows.of_floats(normals, offsets, labels)
 
