@@ -184,9 +184,7 @@ def test_a_twist_is_tracked_in_the_pose_task(arm):
     data = arm.model.createData()
     pin.computeJointJacobians(arm.model, data, arm.home)
     pin.updateFramePlacements(arm.model, data)
-    reference = pin.getFrameJacobian(
-        arm.model, data, frame, pin.LOCAL_WORLD_ALIGNED
-    )
+    reference = pin.getFrameJacobian(arm.model, data, frame, pin.LOCAL_WORLD_ALIGNED)
     np.testing.assert_allclose(step.jacobian, reference, atol=1e-12)
 
 
@@ -224,9 +222,7 @@ def test_the_step_velocity_is_an_independent_qp_on_its_joint_rows(name):
             assert step.joint_rows.normals.shape[1] == robot.nv
             assert step.joint_space == (name != "jaco3")
             reference = _independent_velocity(step, v_user, np.ones(3))
-            np.testing.assert_allclose(
-                step.velocity / step.scale, reference, atol=1e-6
-            )
+            np.testing.assert_allclose(step.velocity / step.scale, reference, atol=1e-6)
         q = robot.integrate(q, step.qdot, DT)
     assert step.active, "the wall was never met: the comparison would be trivial"
 
@@ -315,7 +311,6 @@ def test_the_posture_never_slows_the_users_command():
                 continue
             assert step.scale == 1.0, (step.limited, angles)
             np.testing.assert_allclose(step.velocity, v_user, atol=1e-10)
-
 
 
 def test_a_tick_given_as_a_string_is_refused():

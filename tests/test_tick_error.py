@@ -1,0 +1,105 @@
+"""The second-order error bound of a tick (qpslide.tick_error) holds, and is tight.
+
+With constant joint rates over a tick, every capsule end leaves the tangent of
+its path by at most 1/2 A dt^2 (in the world for obstacles, in the other link's
+frame for a self pair); checked against Pinocchio's exact motion on random
+configurations and rates of the five arms, and compared with the old bound
+1/2 (sum_k |q_dot_k|)^2 R dt^2 it replaces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from arms import ARMS
+
+from qpslide.tick_error import TickError, acceleration, chain_levers
+
+
+@pytest.fixture(scope="module", params=list(ARMS))
+def arm(request):
+    return ARMS[request.param]()
+
+
+def _ends(robot, q, joint=None):
+    """Capsule axis ends, shape (K, 2, 3), in the world or in ``joint``'s frame."""
+    ends = np.array([[c.p0, c.p1] for c in robot.kinematics(q).capsules_world])
+    if joint is None:
+        return ends
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    placement = data.oMi[joint]
+    return (ends - placement.translation) @ placement.rotation
+
+
+def _deviation(robot, q, qdot, dt, joint=None):
+    """|x(dt) - x(0) - dt x'(0)| of every capsule end [m], shape (K, 2)."""
+    h = 1e-6
+    rate = (
+        _ends(robot, robot.integrate(q, qdot, h), joint)
+        - _ends(robot, robot.integrate(q, qdot, -h), joint)
+    ) / (2 * h)
+    moved = _ends(robot, robot.integrate(q, qdot, dt), joint) - _ends(robot, q, joint)
+    return np.linalg.norm(moved - dt * rate, axis=-1)
+
+
+def _samples(robot, count, seed):
+    rng = np.random.default_rng(seed)
+    lower = np.maximum(robot.lower, -np.pi)
+    upper = np.minimum(robot.upper, np.pi)
+    for _ in range(count):
+        q = robot.configuration(rng.uniform(lower, upper))
+        qdot = rng.uniform(-1.0, 1.0, robot.nv) * robot.velocity_limits
+        yield q, qdot
+
+
+def test_the_levers_bound_every_point_of_every_capsule(arm):
+    levers, _, _ = chain_levers(arm)
+    model = arm.model
+    for q, _ in _samples(arm, 20, 0):
+        data = model.createData()
+        pin.forwardKinematics(model, data, q)
+        ends = _ends(arm, q)
+        for c, (lv, capsule) in enumerate(zip(levers, arm.capsules, strict=True)):
+            for joint in range(1, model.njoints):
+                k = model.joints[joint].idx_v
+                if k not in lv:
+                    continue
+                origin = data.oMi[joint].translation
+                farthest = np.linalg.norm(ends[c] - origin, axis=-1).max()
+                assert farthest + capsule.radius <= lv[k] + 1e-9
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.05])
+def test_no_capsule_end_leaves_its_tangent_by_more_than_the_bound(arm, dt):
+    model = TickError(arm, arm.self_collision_pairs, 5e-4)
+    worst_ratio, old_ratio = 0.0, np.inf
+    for q, qdot in _samples(arm, 15, 1):
+        deviation = _deviation(arm, q, qdot, dt)
+        rates = qdot.tolist()
+        old = 0.5 * np.abs(qdot).sum() ** 2 * arm.reach_radii.max() * dt * dt
+        for c, levers in enumerate(model.capsules):
+            bound = 0.5 * acceleration(rates, levers) * dt * dt
+            assert deviation[c].max() <= bound * (1 + 1e-6) + 1e-12, (c, bound)
+            if bound > 0.0:
+                worst_ratio = max(worst_ratio, deviation[c].max() / bound)
+                old_ratio = min(old_ratio, old / bound)
+    assert worst_ratio > 0.3  # tight: measured 0.61-0.83 of the bound is reached
+    assert old_ratio >= 1.0  # never looser than the old bound
+
+
+def test_a_self_pair_is_bounded_in_the_other_links_frame(arm):
+    model = TickError(arm, arm.self_collision_pairs, 5e-4)
+    _, _, joints = chain_levers(arm)
+    index = {c.name: i for i, c in enumerate(arm.capsules)}
+    dt, checked = 0.05, 0
+    for q, qdot in _samples(arm, 6, 2):
+        rates = qdot.tolist()
+        for (a, b), levers in model.pairs.items():
+            ia, jb = index[a], joints[index[b]]
+            deviation = _deviation(arm, q, qdot, dt, joint=jb)[ia]
+            bound = 0.5 * acceleration(rates, levers) * dt * dt
+            assert deviation.max() <= bound * (1 + 1e-6) + 1e-12, (a, b, bound)
+            checked += 1
+    assert checked > 0
