@@ -32,10 +32,12 @@ the violation's depth, when
   (a shallower one is the rows' own second-order error, which the recovery
   keeps undoing).
 
-A held violation's row becomes :math:`g^T u \ge (d - d_h) / \Delta t` with
+A held violation's row becomes :math:`g^T u \ge (d_h - d) / \Delta t` with
 :math:`d_h` its clearance when it was given up: no velocity takes it deeper
 (a drift below :math:`d_h` is undone, one above it may come back to it), and a
-zero command leaves the arm still. It is retried once the clearance has risen
+zero command leaves the arm still. A clearance found more than
+``max_tick_error`` below :math:`d_h` (the arm was moved there by other means)
+is held where it is, not pushed back. It is retried once the clearance has risen
 by :data:`RETRY` of its depth (the user moved the arm out), and forgotten once
 it is no longer violated. ``step.status`` is then ``"held"`` and
 ``step.reason`` names the violation. Joint limits are linear in :math:`q`:
@@ -149,6 +151,8 @@ class Recovery:
                 if why:
                     if watch.held is None:
                         watch.held, watch.why = clearance, why
+                    elif clearance < watch.held - self.max_tick_error:
+                        watch.held = clearance  # moved deeper by other means
                     why = watch.why
                     b = (watch.held - clearance) / dt
                     held.append((label, why))

@@ -150,7 +150,7 @@ def test_a_big_tick_is_scaled_to_what_proximity_looked_at():
     dt = 0.5
     q = ROBOT.home
     step = ctrl.step(q, [0.25, 0.0, 0.0], dt)
-    assert "tick displacement" in step.limited or "tick rotation" in step.limited
+    assert "tick displacement" in step.limited or "tick error" in step.limited
     assert step.scale < 1.0
     moved = np.linalg.norm(
         capsule_points(ROBOT.integrate(q, step.qdot, dt)) - capsule_points(q), axis=1
