@@ -533,8 +533,9 @@ class SlidingController:
         is_jaco = robot.name == "jaco3"
         self.robot, self.scene = robot, scene
         self.method, self.solver = method, solver
-        # the documented gap E: half for each tick's second-order error
-        # (qpslide.tick_error), half the band below d_s that is not pushed out
+        # the documented gap E: a band of E/2 below d_s is not pushed out, and
+        # each tick's second-order error keeps the clearance above d_s - E
+        # (qpslide.tick_error)
         tick_error = _positive("max_tick_error", max_tick_error, "m")
         metric = Activation(
             activation,
@@ -563,12 +564,12 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
+        errors = tick_error_model(robot, self.self_pairs, tick_error, metric)
         self._speeds = JointVelocityLimits(
             robot,
             velocity_limit_scale,
             max(self.max_speed, self.max_recovery_speed),
-            tick_error_model(robot, self.self_pairs, 0.5 * tick_error),
-            metric.detection_distance,
+            errors,
         )
         self.limitations: list[Limitation] = [
             self._contact,
@@ -618,8 +619,9 @@ class SlidingController:
             max_recovery_speed=self.max_recovery_speed,
             max_displacement=metric.detection_distance - metric.safety_distance,
             joint_margin=margin,
-            max_tick_error=0.5 * tick_error,
+            max_tick_error=tick_error,
             self_pairs=self.self_pairs,
+            error=errors,
         )
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
@@ -861,7 +863,6 @@ class SlidingController:
             clamped,
             tick.state,
             tick.proximities,
-            self._d_i,
             bool(self._recovery.last.recovering),
         )
         status, reason = "ok", ""

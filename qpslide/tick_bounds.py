@@ -39,8 +39,8 @@ jaco6, UR5, Panda, UR10 and xArm7).
   the tangent its rows are exact on by at most :math:`e = \tfrac12 A \Delta
   t^2 \le E` (:math:`E` = ``max_tick_error`` given here: the controller gives
   half of its own). In joint space the joints' speed rows of such a tick are
-  already narrowed to keep it (:meth:`TickError.speed_share
-  <qpslide.tick_error.TickError.speed_share>`), so this bound only acts when a
+  already narrowed to keep it (:meth:`TickError.speed_caps
+  <qpslide.tick_error.TickError.speed_caps>`), so this bound only acts when a
   relaxed recovery or the 3-D case asks for more.
 
 The displacement and error bounds are checked first on configuration-free
@@ -64,7 +64,7 @@ from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
 from qpslide.robot import Robot
-from qpslide.tick_error import acceleration, tick_error_model
+from qpslide.tick_error import TickError, acceleration
 
 #: A rate above its joint's limit by at most this share is rounding: clipped.
 ROUNDING = 1e-9
@@ -80,13 +80,15 @@ class TickBounds:
         max_recovery_speed: Largest end-effector speed a recovery asks [m/s].
         max_displacement: :math:`d_i - d_s` [m].
         joint_margin: The joint limits' detection band [rad].
-        max_tick_error: :math:`E` [m].
+        max_tick_error: :math:`E` [m], the documented gap.
         self_pairs: The capsule pairs checked for self-collision.
+        error: The robot's error model (:func:`qpslide.tick_error.
+            tick_error_model`); ``None``: the quick bounds alone.
 
     Attributes:
         joints: ``(w_k, R_k, label)`` per joint.
         max_rotation: :math:`\theta = \min(` ``joint_margin`` :math:`,
-            \sqrt{2E/L})` [rad], :math:`L` the longest lever (of a capsule or
+            \sqrt{E/L})` [rad], :math:`L` the longest lever (of a capsule or
             along a self pair's path, at least every :math:`R_k` and 1 m): a
             tick with :math:`\Omega \Delta t \le \theta` and :math:`\sum_k
             |\dot q_k| R_k \Delta t \le (d_i - d_s)/2` meets the displacement
@@ -112,6 +114,7 @@ class TickBounds:
         joint_margin: float,
         max_tick_error: float,
         self_pairs: Sequence[tuple[str, str]] = (),
+        error: TickError | None = None,
     ) -> None:
         reach = [float(r) for r in robot.reach_radii.tolist()]
         if not all(math.isfinite(r) for r in reach):
@@ -132,7 +135,6 @@ class TickBounds:
         self.max_displacement = max_displacement
         self.max_tick_error = max_tick_error
         self.joint_margin = joint_margin
-        error = tick_error_model(robot, self_pairs, max_tick_error)
         #: The error model (:mod:`qpslide.tick_error`); ``None`` for a robot
         #: with a prismatic joint, which keeps the quick bounds alone.
         self.error = error
@@ -141,7 +143,8 @@ class TickBounds:
         lever = max([1.0, *reach])
         if error is not None:
             lever = max([lever, *(r for lv in error.pairs.values() for _, r in lv)])
-        self.max_rotation = min(joint_margin, math.sqrt(2.0 * max_tick_error / lever))
+        # E/2: the least error a record not being left allows (TickError.watched)
+        self.max_rotation = min(joint_margin, math.sqrt(max_tick_error / lever))
         self._bounded = tuple(
             math.isfinite(lo) or math.isfinite(hi)
             for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
@@ -182,7 +185,6 @@ class TickBounds:
         clamped: bool,
         state: KinematicState | None = None,
         records: Sequence[Proximity] = (),
-        detection_distance: float = math.inf,
         recovering: bool = False,
     ) -> tuple[list[float], float, tuple[str, ...]]:
         r"""``(q̇, α, limited)``: the joint velocities scaled into the bounds.
@@ -200,8 +202,6 @@ class TickBounds:
                 quick bounds alone.
             records: The tick's proximity records (which capsules and self
                 pairs the error bound watches).
-            detection_distance: :math:`d_i` [m]; records at or beyond it are
-                not watched.
             recovering: Whether the tick leaves a violated limitation: then
                 no point of the arm moves faster than ``max_recovery_speed``
                 (:mod:`qpslide.recovery`).
@@ -240,7 +240,7 @@ class TickBounds:
             if fastest * alpha > self.max_recovery_speed:
                 alpha = self.max_recovery_speed / fastest
                 limited.append("recovery speed")
-        quick = (
+        quick = not recovering and (  # a record being left allows less
             2.0 * displacement * dt * alpha <= self.max_displacement
             and rotation * dt * alpha <= self.max_rotation
         )
@@ -254,7 +254,6 @@ class TickBounds:
                     dt,
                     state,
                     records,
-                    detection_distance,
                     limited,
                     displacement,
                     moves,
@@ -289,7 +288,6 @@ class TickBounds:
         dt: float,
         state: KinematicState,
         records: Sequence[Proximity],
-        detection_distance: float,
         limited: list[str],
         displacement: float,
         moves: list[tuple[float, float]] | None = None,
@@ -297,7 +295,7 @@ class TickBounds:
         """``alpha`` within the per-capsule displacement and error bounds."""
         budget = self.max_displacement
         if 2.0 * displacement * dt * alpha <= budget:  # the quick bound holds
-            return self._error(qdot, alpha, dt, records, detection_distance, limited)
+            return self._error(qdot, alpha, dt, state, records, limited)
         if moves is None:
             moves = self._moves(qdot, dt, state)
         need = max(alpha * s + alpha * alpha * a for s, a in moves)
@@ -316,24 +314,24 @@ class TickBounds:
                 + [alpha]
             )
             limited.append("tick displacement")
-        return self._error(qdot, alpha, dt, records, detection_distance, limited)
+        return self._error(qdot, alpha, dt, state, records, limited)
 
     def _error(
         self,
         qdot: list[float],
         alpha: float,
         dt: float,
+        state: KinematicState,
         records: Sequence[Proximity],
-        detection_distance: float,
         limited: list[str],
     ) -> float:
-        """``alpha`` within the error bound of the capsules with records."""
+        """``alpha`` within the error each watched body may make this tick."""
         model = self.error
         if model is None:  # (the quick bounds were applied instead)
             return alpha
-        error = model.error(qdot, records, detection_distance, dt)
-        if error * alpha * alpha > self.max_tick_error:
-            alpha = math.sqrt(self.max_tick_error / error)
+        excess = model.excess(qdot, model.watched(records, state, dt), dt)
+        if excess * alpha * alpha > 1.0:
+            alpha = math.sqrt(1.0 / excess)
             limited.append("tick error")
         return alpha
 

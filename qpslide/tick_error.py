@@ -24,14 +24,16 @@ over those joints, with levers measured along the path, bounds that error.
 
 Only a capsule with a proximity record within the detection distance
 :math:`d_i` needs the bound (any other is at least :math:`d_i` away, and the
-displacement bound of :mod:`qpslide.tick_bounds` covers it):
-:meth:`TickError.error` is the largest :math:`e` over the tick's records, and
-:meth:`TickError.speed_share` the share :math:`\gamma \le 1` of the joints'
-speed limits within which every joint velocity keeps it below ``max_tick_error``
-:math:`E` (:math:`e` grows like :math:`\gamma^2`). The joints' speed rows of
-the tick are narrowed to :math:`\gamma w_k`
+displacement bound of :mod:`qpslide.tick_bounds` covers it), and only as much
+as its record's clearance needs: :meth:`TickError.watched` gives each watched
+body the error :math:`\bar e` it may make without its clearance going below
+:math:`d_s - E` (``max_tick_error``, the documented gap), which is large far
+from the safety distance. :meth:`TickError.excess` says by how much a joint
+velocity exceeds it, and :meth:`TickError.speed_caps` gives joint speed caps
+:math:`c_k \le w_k` within which no joint velocity does. The joints' speed
+rows of the tick are narrowed to them
 (:mod:`qpslide.limitations.joint_velocity_limits`), so the exact projection
-itself gives up what would need the wrist to spin, and the tick keeps the rest
+itself gives up what would need the arm to spin, and the tick keeps the rest
 unscaled.
 
 A robot with a prismatic joint has no levers here (:func:`chain_levers` returns
@@ -45,6 +47,8 @@ import math
 from collections.abc import Sequence
 
 from qpslide.capsule import Capsule
+from qpslide.kinematics import KinematicState
+from qpslide.limitations.activation import Activation
 from qpslide.proximity import Proximity
 from qpslide.robot import Robot
 
@@ -176,7 +180,9 @@ class TickError:
     Args:
         robot: A robot of revolute joints.
         self_pairs: The capsule pairs checked for self-collision.
-        max_tick_error: :math:`E` [m] > 0.
+        max_tick_error: :math:`E` [m] > 0, the documented gap.
+        activation: The contact limitation's offset rule (its :math:`d_i`,
+            :math:`d_s` and :math:`b(d)`).
 
     Attributes:
         capsules: The levers of each capsule (``robot.capsules``' order).
@@ -184,6 +190,7 @@ class TickError:
             orders of every self pair.
         index: Capsule name → its position.
         max_tick_error: :math:`E` [m].
+        activation: As given.
 
     Raises:
         ValueError: A robot with a prismatic joint (check :func:`chain_levers`
@@ -195,16 +202,19 @@ class TickError:
         robot: Robot,
         self_pairs: Sequence[tuple[str, str]],
         max_tick_error: float,
+        activation: Activation,
     ) -> None:
         chains = chain_levers(robot)
         if chains is None:
             raise ValueError("a robot with a prismatic joint has no levers")
         levers, reaches, joints = chains
         self.max_tick_error = max_tick_error
+        self.activation = activation
         self.capsules = tuple(_sorted(lv) for lv in levers)
         self.index = {c.name: i for i, c in enumerate(robot.capsules)}
+        self._radii = tuple(float(c.radius) for c in robot.capsules)
         self.pairs: dict[tuple[str, str], Levers] = {}
-        # speed_share's A at the limits of each body (the limits it was given)
+        # A at the speed limits of each body (for the limits last given)
         self._limits: Sequence[float] | None = None
         self._at_limits: dict[Levers, float] = {}
         capsules = robot.capsules
@@ -218,82 +228,136 @@ class TickError:
             )
 
     def watched(
-        self, records: Sequence[Proximity], detection_distance: float
-    ) -> list[Levers]:
-        """The levers of every capsule or self pair a record within d_i names."""
-        out, seen = [], set()
+        self, records: Sequence[Proximity], state: KinematicState, dt: float
+    ) -> dict[Levers, float]:
+        r"""Each watched body's levers → the error :math:`\bar e` [m] it may make.
+
+        A record within :math:`d_i` has rows for its witness and for each
+        capsule end whose plane distance :math:`h_k` is below :math:`d_i`
+        (:mod:`qpslide.limitations.contact`); with :math:`m` the smallest of
+        those distances, the rows keep the clearance at least :math:`m +
+        \Delta t\, b(m)` to first order (:math:`m + \Delta t\, b(m)` grows
+        with :math:`m`), so the clearance stays above :math:`d_s - E` when
+
+        .. math::  e \le \bar e = \max\big(m + \Delta t\, b(m) - (d_s - E),\;
+                   \tfrac12 \Delta t\, b(m)\big),
+
+        the second term for a violation deeper than the gap, which then still
+        recovers at half its first-order rate. A record far from its safety
+        distance allows a large error; only a tick near contact needs the
+        bound. A body with several records takes the smallest.
+        """
+        act = self.activation
+        d_i, d_s, offset = act.detection_distance, act.safety_distance, act.offset
+        floor = d_s - self.max_tick_error
+        segments, radii = state.segments, self._radii
+        out: dict[Levers, float] = {}
         for p in records:
-            if not p.distance < detection_distance:
+            m = p.distance
+            if not m < d_i:
                 continue
-            key = (p.link, p.other) if p.kind == "self" else (p.link, "")
-            if key in seen:
-                continue
-            seen.add(key)
+            c = self.index[p.link]
+            if m >= 0.0:  # the ends near the record's supporting plane
+                _, _, _, qx, qy, qz, nx, ny, nz = p.coordinates
+                x0, y0, z0, x1, y1, z1 = segments[c]
+                r = radii[c]
+                for ex, ey, ez in ((x0, y0, z0), (x1, y1, z1)):
+                    h = nx * (ex - qx) + ny * (ey - qy) + nz * (ez - qz) - r
+                    if h < m:
+                        m = h
+            b = offset(m, dt)
+            allowed = max(m + dt * b - floor, 0.5 * dt * b)
             if p.kind != "self":
-                out.append(self.capsules[self.index[p.link]])
-            elif key in self.pairs:
-                out.append(self.pairs[key])
-            else:  # a pair given by hand: both capsules' world bounds
-                out.append(self.capsules[self.index[p.link]])
-                out.append(self.capsules[self.index[p.other]])
+                bodies = (self.capsules[c],)
+            elif (p.link, p.other) in self.pairs:
+                bodies = (self.pairs[p.link, p.other],)
+            else:  # a pair not given: both capsules' world bounds, halved
+                bodies = (self.capsules[c], self.capsules[self.index[p.other]])
+                allowed *= 0.5
+            for lv in bodies:
+                if allowed < out.get(lv, math.inf):
+                    out[lv] = allowed
         return out
 
-    def error(
-        self,
-        qdot: Sequence[float],
-        records: Sequence[Proximity],
-        detection_distance: float,
-        dt: float,
+    def excess(
+        self, qdot: Sequence[float], watched: dict[Levers, float], dt: float
     ) -> float:
-        r"""The largest :math:`e = \tfrac12 A \Delta t^2` [m] of the watched bodies."""
-        half = 0.5 * dt * dt
-        return max(
-            (
-                half * acceleration(qdot, lv)
-                for lv in self.watched(records, detection_distance)
-            ),
-            default=0.0,
-        )
+        r"""The largest :math:`e / \bar e` of the watched bodies (1: just met)."""
+        half, worst = 0.5 * dt * dt, 0.0
+        for lv, allowed in watched.items():
+            e = half * acceleration(qdot, lv)
+            if e > 0.0:
+                worst = max(worst, e / allowed if allowed > 0.0 else math.inf)
+        return worst
 
-    def speed_share(
-        self,
-        limits: Sequence[float],
-        records: Sequence[Proximity],
-        detection_distance: float,
-        dt: float,
-    ) -> float:
-        r"""The share :math:`\gamma \le 1` of the speed limits keeping :math:`e \le E`.
+    def speed_caps(
+        self, limits: Sequence[float], watched: dict[Levers, float], dt: float
+    ) -> tuple[float, ...] | None:
+        r"""Joint speed caps :math:`c_k \le w_k` that keep every :math:`e \le \bar e`.
 
-        Every :math:`|\dot q_k| \le \gamma w_k` keeps the error of every
-        watched body below :math:`E`; 1 when the limits already do.
+        The caps are :math:`c_k = \min(w_k, \kappa / \sqrt{L_k})`,
+        :math:`L_k` the longest lever of joint :math:`k` over the bodies whose
+        bound the limits would break (a joint that moves none keeps
+        :math:`w_k`), with the largest :math:`\kappa` that keeps them all
+        (bisection, 30 steps): a wrist joint, of short levers, keeps more of its
+        speed than a shoulder joint.
 
         Args:
             limits: :math:`w_k` [rad/s].
-            records: The tick's proximity records.
-            detection_distance: :math:`d_i` [m].
+            watched: :meth:`watched`'s answer for the tick.
             dt: The tick [s].
+
+        Returns:
+            nv caps [rad/s], or ``None`` when the limits already keep it (the
+            common tick: nothing near its safety distance).
         """
-        if limits is not self._limits:  # A at the limits, per body, kept
+        if not watched:
+            return None
+        if limits is not self._limits:
             self._limits, self._at_limits = limits, {}
-        at_limits, worst = self._at_limits, 0.0
-        for lv in self.watched(records, detection_distance):
+        at_limits, scale = self._at_limits, 2.0 / (dt * dt)
+        tight = []
+        for lv, allowed in watched.items():
             a = at_limits.get(lv)
             if a is None:
                 a = at_limits[lv] = acceleration(limits, lv)
-            worst = max(worst, a)
-        worst *= 0.5 * dt * dt
-        if worst <= self.max_tick_error:
-            return 1.0
-        return math.sqrt(self.max_tick_error / worst) * (1.0 - 1e-9)
+            if a > allowed * scale:
+                tight.append((lv, allowed * scale))
+        if not tight:
+            return None
+        lever = [0.0] * len(limits)
+        for lv, _ in tight:
+            for k, length in lv:
+                lever[k] = max(lever[k], length)
+        roots = [math.sqrt(x) for x in lever]
+
+        def capped(kappa: float) -> list[float]:
+            return [
+                w if r == 0.0 else min(w, kappa / r)
+                for w, r in zip(limits, roots, strict=True)
+            ]
+
+        low, high = 0.0, max(w * r for w, r in zip(limits, roots, strict=True))
+        for _ in range(30):
+            middle = 0.5 * (low + high)
+            caps = capped(middle)
+            if all(acceleration(caps, lv) <= budget for lv, budget in tight):
+                low = middle
+            else:
+                high = middle
+        return tuple(capped(low))
 
 
 def tick_error_model(
-    robot: Robot, self_pairs: Sequence[tuple[str, str]], max_tick_error: float
+    robot: Robot,
+    self_pairs: Sequence[tuple[str, str]],
+    max_tick_error: float,
+    activation: Activation,
 ) -> TickError | None:
     """The robot's :class:`TickError`, ``None`` for a robot with a prismatic joint."""
     if chain_levers(robot) is None:
         return None
-    return TickError(robot, self_pairs, max_tick_error)
+    return TickError(robot, self_pairs, max_tick_error, activation)
 
 
 __all__ = ["Levers", "TickError", "acceleration", "chain_levers", "tick_error_model"]

@@ -160,10 +160,10 @@ def test_a_big_tick_is_scaled_to_what_proximity_looked_at():
     # each joint within the band its limit row watches, and the second-order
     # error of every capsule that has a record within the bound
     assert np.abs(step.qdot).max() * dt <= ctrl.bounds.joint_margin + 1e-15
-    error = ctrl.bounds.error.error(
-        step.qdot.tolist(), step.proximities, d.detection_distance, dt
-    )
-    assert error <= ctrl.bounds.max_tick_error * (1 + 1e-12)
+    model = ctrl.bounds.error
+    state = ROBOT.kinematics(q)
+    watched = model.watched(step.proximities, state, dt)
+    assert model.excess(step.qdot.tolist(), watched, dt) <= 1.0 + 1e-12
     np.testing.assert_allclose(
         step.velocity, step.scale * step.result.velocity, rtol=1e-15
     )

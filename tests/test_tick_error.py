@@ -9,11 +9,16 @@ configurations and rates of the five arms, and compared with the old bound
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
 from arms import ARMS
+from test_any_arm import _wall
 
+import qpslide
+from qpslide.limitations.activation import Activation
 from qpslide.tick_error import TickError, acceleration, chain_levers
 
 
@@ -73,7 +78,7 @@ def test_the_levers_bound_every_point_of_every_capsule(arm):
 
 @pytest.mark.parametrize("dt", [0.01, 0.05])
 def test_no_capsule_end_leaves_its_tangent_by_more_than_the_bound(arm, dt):
-    model = TickError(arm, arm.self_collision_pairs, 5e-4)
+    model = TickError(arm, arm.self_collision_pairs, 5e-4, Activation())
     worst_ratio, old_ratio = 0.0, np.inf
     for q, qdot in _samples(arm, 15, 1):
         deviation = _deviation(arm, q, qdot, dt)
@@ -90,7 +95,7 @@ def test_no_capsule_end_leaves_its_tangent_by_more_than_the_bound(arm, dt):
 
 
 def test_a_self_pair_is_bounded_in_the_other_links_frame(arm):
-    model = TickError(arm, arm.self_collision_pairs, 5e-4)
+    model = TickError(arm, arm.self_collision_pairs, 5e-4, Activation())
     _, _, joints = chain_levers(arm)
     index = {c.name: i for i, c in enumerate(arm.capsules)}
     dt, checked = 0.05, 0
@@ -103,3 +108,33 @@ def test_a_self_pair_is_bounded_in_the_other_links_frame(arm):
             assert deviation.max() <= bound * (1 + 1e-6) + 1e-12, (a, b, bound)
             checked += 1
     assert checked > 0
+
+
+def test_within_the_speed_caps_no_joint_velocity_exceeds_the_allowed_error(arm):
+    """Ticks of a push into a wall: any q_dot within the caps keeps every bound."""
+    wall, out, side = _wall(arm, gap=0.03)
+    controller = qpslide.SlidingController(
+        arm, qpslide.Scene([wall]), activation="damper"
+    )
+    model, limits = controller.bounds.error, controller._speeds.limits
+    rng = np.random.default_rng(4)
+    q, capped, dt = arm.home, 0, 0.05  # a long tick: the caps bind near the wall
+    for _ in range(60):
+        tick = controller.tick_input(q, dt)
+        watched = model.watched(tick.proximities, tick.state, dt)
+        caps = model.speed_caps(limits, watched, dt)
+        if caps is not None:
+            capped += 1
+            assert all(0.0 <= c <= w for c, w in zip(caps, limits, strict=True))
+            for _ in range(20):
+                qdot = rng.uniform(-1.0, 1.0, arm.nv) * np.array(caps)
+                j = rng.integers(arm.nv)
+                qdot[j] = caps[j]  # one joint at its cap
+                assert model.excess(qdot.tolist(), watched, dt) <= 1.0 + 1e-9
+            corner = [
+                c * s for c, s in zip(caps, rng.choice([-1, 1], arm.nv), strict=True)
+            ]
+            assert model.excess(corner, watched, dt) <= 1.0 + 1e-9
+        step = controller.step(q, 0.1 * (out + side) / math.sqrt(2.0), dt)
+        q = arm.integrate(q, step.qdot, dt)
+    assert capped > 0  # the caps were exercised

@@ -44,11 +44,10 @@ class JointVelocityLimits:
             commands; ``inf`` (default): every joint's rows, always.
         tick_error: The second-order error model of the tick
             (:class:`~qpslide.tick_error.TickError`); with it, on a joint-space
-            tick whose records a capsule's error bound watches, every limit is
-            narrowed to :math:`\gamma w_k` (:meth:`TickError.speed_share
-            <qpslide.tick_error.TickError.speed_share>`), so that no velocity
+            tick whose records a capsule's error bound watches, the limits are
+            narrowed to :meth:`TickError.speed_caps
+            <qpslide.tick_error.TickError.speed_caps>`, so that no velocity
             the rows allow needs scaling after the solve.
-        detection_distance: :math:`d_i` [m] of those records.
 
     Attributes:
         limits: The enforced limits :math:`w_k`, nv floats [rad/s or m/s].
@@ -63,7 +62,6 @@ class JointVelocityLimits:
         scale: float = 1.0,
         speed: float = math.inf,
         tick_error: TickError | None = None,
-        detection_distance: float = math.inf,
     ) -> None:
         try:
             fraction = math.nan if isinstance(scale, bool) else float(scale)
@@ -87,7 +85,7 @@ class JointVelocityLimits:
             for k in range(robot.nv)
         )
         self._box = self._joint_box(robot.nv)
-        self._error, self._d_i = tick_error, detection_distance
+        self._error = tick_error
 
     def rows(self, tick: TickInput) -> Rows:
         r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them.
@@ -101,12 +99,12 @@ class JointVelocityLimits:
             error = self._error
             if error is None or not tick.proximities:
                 return self._box
-            share = error.speed_share(self.limits, tick.proximities, self._d_i, tick.dt)
-            if share >= 1.0:
+            watched = error.watched(tick.proximities, tick.state, tick.dt)
+            caps = error.speed_caps(self.limits, watched, tick.dt)
+            if caps is None:
                 return self._box
-            normals, offsets = self._box.floats()
-            narrowed = tuple(b * share for b in offsets)  # the same rows, narrower
-            return Rows._of((normals, narrowed), self._box.labels)
+            narrowed = tuple(-c for c in caps for _ in "+-")  # the same rows
+            return Rows._of((self._box.floats()[0], narrowed), self._box.labels)
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
