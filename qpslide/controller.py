@@ -44,9 +44,11 @@ Guarantees (see :mod:`qpslide.limitations.activation`): with
 zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
 ``elbow_margin`` [rad]; shoulder: ``shoulder_radius + safety_distance``) stays
 above it: exactly for the angular ones, and for the distances to within the
-tick's second-order error, at most ``max_tick_error`` (0.5 mm by default: half
-for each tick's error, :mod:`qpslide.tick_error`, half a band below the safety
-distance that is not pushed out, :mod:`qpslide.limitations.activation`). Every
+tick's second-order error, at most ``max_tick_error`` (0.5 mm by default): each
+tick's error is kept within what the clearance can spare above the safety
+distance minus that gap (:mod:`qpslide.tick_error`), and a band of half of it
+below the safety distance is not pushed out (:mod:`qpslide.limitations.
+activation`). Every
 point of a capsule is covered, not only the witness point: each capsule end
 near a record's supporting plane has a row (:mod:`qpslide.limitations.contact`).
 With ``activation="paper"`` a detected limitation is not approached any further
@@ -446,7 +448,8 @@ class SlidingController:
             kept by the damper never goes below its safety distance minus
             :math:`E`. The first-order rows are exact along the tangent of each
             point's path; the tick's second-order error (of the capsules with a
-            record, :mod:`qpslide.tick_error`) is kept below :math:`E/2`, and a
+            record, :mod:`qpslide.tick_error`) is kept within what each
+            record's clearance can spare above :math:`d_s - E`, and a
             violation shallower than :math:`E/2` is not pushed out.
 
     After the solve a tick is scaled by one factor :math:`\alpha \le 1` into

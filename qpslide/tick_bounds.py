@@ -37,8 +37,10 @@ jaco6, UR5, Panda, UR10 and xArm7).
 * The tick's second-order error (:mod:`qpslide.tick_error`): every capsule
   with a proximity record within :math:`d_i`, and every such self pair, leaves
   the tangent its rows are exact on by at most :math:`e = \tfrac12 A \Delta
-  t^2 \le E` (:math:`E` = ``max_tick_error`` given here: the controller gives
-  half of its own). In joint space the joints' speed rows of such a tick are
+  t^2 \le \bar e`, the error its record's clearance can spare above
+  :math:`d_s - E` (:meth:`TickError.watched
+  <qpslide.tick_error.TickError.watched>`, :math:`E` = ``max_tick_error``).
+  In joint space the joints' speed rows of such a tick are
   already narrowed to keep it (:meth:`TickError.speed_caps
   <qpslide.tick_error.TickError.speed_caps>`), so this bound only acts when a
   relaxed recovery or the 3-D case asks for more.
@@ -143,7 +145,8 @@ class TickBounds:
         lever = max([1.0, *reach])
         if error is not None:
             lever = max([lever, *(r for lv in error.pairs.values() for _, r in lv)])
-        # E/2: the least error a record not being left allows (TickError.watched)
+        # E/2: the least error a record not being left allows (TickError.watched;
+        # a record being left is always checked in full)
         self.max_rotation = min(joint_margin, math.sqrt(max_tick_error / lever))
         self._bounded = tuple(
             math.isfinite(lo) or math.isfinite(hi)
