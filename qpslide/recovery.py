@@ -197,12 +197,17 @@ class Recovery:
                 watch.promised = dt * sum(x * y for x, y in zip(a, u, strict=True))
 
     def _violations(self, tick: TickInput) -> dict[str, float]:
-        """Label of each violated contact witness row → its clearance [m]."""
-        d_s = self.safety_distance
+        """Label of each violated contact witness row → its clearance [m].
+
+        A violation within half the gap of :math:`d_s` is not one: its row
+        is not pushed out (:class:`~qpslide.limitations.activation.Activation`
+        ``tolerance``), there is nothing to leave or hold.
+        """
+        inside = self.safety_distance - 0.5 * self.max_tick_error
         return {
             contact_label(p.kind, p.link, p.other): p.distance
             for p in tick.proximities
-            if p.distance < d_s
+            if p.distance < inside
         }
 
     def _hopeless(
