@@ -56,8 +56,9 @@ def _still_configurations(robot, count, seed=0):
     return out
 
 
+@pytest.mark.parametrize("activation", ["paper", "damper"])
 @pytest.mark.parametrize("task", ["position", "pose"])
-def test_a_zero_command_leaves_the_arm_still(arm, task):
+def test_a_zero_command_leaves_the_arm_still(arm, task, activation):
     size = 3 if task == "position" else 6
     configurations = _still_configurations(arm, 4)
     for length in (0.01, 0.1, 1.0):
@@ -66,12 +67,20 @@ def test_a_zero_command_leaves_the_arm_still(arm, task):
             qpslide.Scene(),
             task=task,
             characteristic_length=length,
-            activation="damper",
+            activation=activation,
         )
         for q in configurations:
             step = controller.step(q, np.zeros(size), DT)
             assert np.abs(step.qdot).max() <= 1e-12, (length, step.active)
             assert step.status == "ok", step.reason
+    # a wall 2 cm from the hand: detected, not violated
+    wall, _, _ = _wall(arm, gap=0.02)
+    controller = qpslide.SlidingController(
+        arm, qpslide.Scene([wall]), task=task, activation=activation
+    )
+    step = controller.step(arm.home, np.zeros(size), DT)
+    assert any(p.other == "wall" for p in step.proximities)
+    assert np.abs(step.qdot).max() <= 1e-12 and step.status == "ok"
 
 
 def _free_commands(rng, size, length, count):
