@@ -44,7 +44,11 @@ Guarantees (see :mod:`qpslide.limitations.activation`): with
 zone, self pair: ``safety_distance`` [m]; joint limit: the limit; elbow:
 ``elbow_margin`` [rad]; shoulder: ``shoulder_radius + safety_distance``) stays
 above it: exactly for the angular ones, and for the distances to within the
-tick's second-order error, at most ``max_tick_error`` (0.5 mm by default). Every
+tick's second-order error, at most ``max_tick_error`` (0.5 mm by default): each
+tick's error is kept within what the clearance can spare above the safety
+distance minus that gap (:mod:`qpslide.tick_error`), and a band of half of it
+below the safety distance is not pushed out (:mod:`qpslide.limitations.
+activation`). Every
 point of a capsule is covered, not only the witness point: each capsule end
 near a record's supporting plane has a row (:mod:`qpslide.limitations.contact`).
 With ``activation="paper"`` a detected limitation is not approached any further
@@ -56,15 +60,21 @@ is the exact projection respecting them, and the tick is scaled into them after
 the solve whatever a relaxed recovery asked. The user's command is clamped to
 ``max_speed``; no tick moves a capsule point farther than ``detection_distance
 - safety_distance`` (so nothing is met that proximity had not looked at), or a
-joint farther than ``joint_margin``. Leaving a violated limitation never asks
-more than ``max_recovery_speed`` of the end-effector (``step.slowed``);
-``step.scale`` and ``step.limited`` say when and why a tick was slowed.
+joint farther than ``joint_margin``; ``step.scale`` and ``step.limited`` say
+when and why a tick was slowed (:mod:`qpslide.tick_bounds`: only a tick that
+needs it, never a free command within ``max_speed`` at 100 Hz).
+
+No motion without a command, except to leave a real violation: leaving it moves
+no point of the arm faster than ``max_recovery_speed`` (``step.slowed`` names
+the rows lowered for it), outward, and stops once out; a recovery that cannot
+work is held at its depth and says so (``step.status``, :mod:`qpslide.recovery`).
+A singular-value band never pushes the arm.
 
 Failures. On valid input (``q`` within the limits, finite ``v_user``, ``0 <
 dt <= 1``) ``step`` does not raise: a tick no route certifies, or whose
 least-violation answer would take a violated limitation deeper, returns the
 safe answer of :mod:`qpslide.safe_answer` (``step.status`` ``"recovering"``
-or ``"held"``, ``step.reason``); ``strict=True`` raises instead. Last of all
+or ``"stopped"``, ``step.reason``); ``strict=True`` raises instead. Last of all
 the tick is scaled so that no joint leaves its limits (``"joint k limit"`` in
 ``step.limited``): the controller's output is always accepted by its next tick.
 """
@@ -114,6 +124,7 @@ from qpslide.proximity import (
     segment_proximities,
     self_pair_indices,
 )
+from qpslide.recovery import Recovery
 from qpslide.result import SlidingResult
 from qpslide.robot import Robot
 from qpslide.robots import (
@@ -125,6 +136,7 @@ from qpslide.scene import DETECTION_DISTANCE, Scene
 from qpslide.sliding import check_options, solve
 from qpslide.task import CHARACTERISTIC_LENGTH, Task
 from qpslide.tick_bounds import TickBounds
+from qpslide.tick_error import tick_error_model
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
@@ -211,18 +223,22 @@ class ControllerStep:
             longer than ``max_speed``, clamped before the solve),
             ``"end-effector speed"`` (a recovery asking more than
             ``max(max_speed, max_recovery_speed)``), ``"joint k velocity
-            limit"``, ``"tick displacement"``, ``"tick rotation"`` (see
-            :class:`SlidingController`).
+            limit"``, ``"joint travel"``, ``"recovery speed"``, ``"tick
+            displacement"``, ``"tick error"`` (:mod:`qpslide.tick_bounds`).
         jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
         joint_space: Whether the tick was solved in joint space (``problem``
             is then over :math:`\dot q`; else over the end-effector velocity).
         status: What the tick executed, one word: ``"ok"`` (the certified
             answer, as solved), ``"slowed"`` (the certified answer scaled by
             ``scale`` < 1 into a post-solve bound: ``limited`` says which),
-            ``"recovering"`` (leaving a violated limitation, bounded by
-            ``max_recovery_speed``), ``"held"`` (the zero joint velocity: no
-            route certified an answer, or a recovery could not reduce the
-            violation). ``reason`` says why when it is not ``"ok"``.
+            ``"recovering"`` (leaving a violated limitation, no point faster
+            than ``max_recovery_speed``), ``"held"`` (a violation a recovery
+            could not reduce is held at its depth, :mod:`qpslide.recovery`: with
+            a zero command the zero joint velocity; a command still slides
+            along it, never deeper), ``"stopped"`` (the zero joint velocity:
+            no route certified an answer and no bounded recovery could be
+            checked on every row, :mod:`qpslide.safe_answer`). ``reason`` says
+            why when it is not ``"ok"``.
         reason: One sentence saying why ``status`` is not ``"ok"`` (empty
             when it is).
     """
@@ -395,10 +411,11 @@ class SlidingController:
             singularity (rows start this far from the limit).
         joint_damper_gain: Angular :math:`\xi` [rad/s] > 0 (``"damper"``).
         joint_recovery_speed: [rad/s] >= 0.
-        max_recovery_speed: Largest end-effector speed [m/s] > 0 that leaving
-            a violated limitation may ask: where the end-effector barely moves
-            the limitation's point, its recovery is slowed to this instead of
-            an unbounded speed (``step.slowed`` names those limitations).
+        max_recovery_speed: Largest speed [m/s] > 0 of any point of the arm
+            (of the end-effector for ``jaco3``) while leaving a violated
+            limitation: where the arm barely moves the limitation's point, its
+            recovery is slowed to this instead of an unbounded speed
+            (``step.slowed`` names those limitations; :mod:`qpslide.recovery`).
         elbow_margin: Closest allowed :math:`|\theta_3 - \pi|` [rad] > 0;
             ``None`` disables the elbow limitation. Used for ``jaco3`` only
             (the robot whose singular set is known); for another robot, pass an
@@ -435,26 +452,28 @@ class SlidingController:
         velocity_limit_scale: Fraction in (0, 1] of the robot's joint speed
             limits (``robot.velocity_limits``, from the URDF) the controller
             may command.
-        max_tick_error: :math:`E` [m] > 0, the largest second-order error a
-            tick may make: the first-order rows are exact along the tangent of
-            each point's path, and a point moving with constant joint rates
-            leaves it by at most :math:`\tfrac12 \Omega^2 R\, dt^2`
-            (:math:`\Omega = \sum_k |\dot q_k|`, :math:`R = \max_k R_k`).
-            A tick is scaled so that this stays below :math:`E`.
+        max_tick_error: :math:`E` [m] > 0, the documented gap: a clearance
+            kept by the damper never goes below its safety distance minus
+            :math:`E`. The first-order rows are exact along the tangent of each
+            point's path; the tick's second-order error (of the capsules with a
+            record, :mod:`qpslide.tick_error`) is kept within what each
+            record's clearance can spare above :math:`d_s - E`, and a
+            violation shallower than :math:`E/2` is not pushed out.
         strict: ``False`` (default): on valid input :meth:`step` never raises;
             a tick no route certifies returns the safe answer (``step.status``
-            ``"recovering"`` or ``"held"``, ``step.reason`` says why).
+            ``"recovering"`` or ``"stopped"``, ``step.reason`` says why).
             ``True``: it raises instead (``SolverFailedError``,
             ``SingularJacobianError`` in the 3-D case), for callers who handle
             failures themselves.
 
-    After the solve every tick is scaled by one factor :math:`\alpha \le 1`
-    into four bounds (:mod:`qpslide.tick_bounds`, ``controller.bounds``): the
-    end-effector speed, each joint's speed limit, a displacement of at most
-    :math:`d_i - d_s` for every capsule point (so that no limitation is met
-    that proximity had not looked at), and the second-order error bound above.
-    On an ordinary 100 Hz tick none of them binds; a big tick is slowed
-    (``step.scale``, ``step.limited``).
+    After the solve a tick is scaled by one factor :math:`\alpha \le 1` into
+    the bounds of :mod:`qpslide.tick_bounds` (``controller.bounds``): the
+    end-effector speed, each joint's speed limit and travel, the recovery speed,
+    a displacement of at most :math:`d_i - d_s` for every capsule point (so
+    that no limitation is met that proximity had not looked at), and the
+    second-order error bound above. A free command within ``max_speed`` at
+    100 Hz meets all of them; a long tick is slowed (``step.scale``,
+    ``step.limited``).
 
     Thread safety: a controller keeps per-tick state; use one per thread.
 
@@ -534,12 +553,17 @@ class SlidingController:
         is_jaco = robot.name == "jaco3"
         self.robot, self.scene = robot, scene
         self.method, self.solver = method, solver
+        # the documented gap E: a band of E/2 below d_s is not pushed out, and
+        # each tick's second-order error keeps the clearance above d_s - E
+        # (qpslide.tick_error)
+        tick_error = _positive("max_tick_error", max_tick_error, "m")
         metric = Activation(
             activation,
             detection_distance,
             safety_distance,
             damper_gain,
             recovery_speed,
+            0.5 * tick_error,
         )
         margin = _positive("joint_margin", joint_margin, "rad")
         joint_damper_gain = _positive("joint_damper_gain", joint_damper_gain, "rad/s")
@@ -566,8 +590,12 @@ class SlidingController:
         self.max_recovery_speed = _positive(
             "max_recovery_speed", max_recovery_speed, "m/s"
         )
+        errors = tick_error_model(robot, self.self_pairs, tick_error, metric)
         self._speeds = JointVelocityLimits(
-            robot, velocity_limit_scale, max(self.max_speed, self.max_recovery_speed)
+            robot,
+            velocity_limit_scale,
+            max(self.max_speed, self.max_recovery_speed),
+            errors,
         )
         self.limitations: list[Limitation] = [
             self._contact,
@@ -611,13 +639,15 @@ class SlidingController:
         self.limitations.extend(extra)
         self._d_i = metric.detection_distance
         self.bounds = TickBounds(
+            robot,
             self._speeds.limits,
-            robot.reach_radii.tolist(),
             max_speed=self.max_speed,
             max_recovery_speed=self.max_recovery_speed,
             max_displacement=metric.detection_distance - metric.safety_distance,
             joint_margin=margin,
-            max_tick_error=_positive("max_tick_error", max_tick_error, "m"),
+            max_tick_error=tick_error,
+            self_pairs=self.self_pairs,
+            error=errors,
         )
         self._radii = [float(c.radius) for c in robot.capsules]  # layout order
         self._self_indices = self_pair_indices(
@@ -631,19 +661,24 @@ class SlidingController:
             tuple(1.0 if j == k else 0.0 for j in range(robot.nv))
             for k in range(robot.nv)
         )
-        #: sqrt(sum w_k^2): the largest |q̇| within the joints' speed limits.
-        self._joint_speed = math.sqrt(sum(w * w for w in self._speeds.limits))
         self._home = robot.angle_values(robot.home)
         self._wraps = tuple(
             not (math.isfinite(lo) or math.isfinite(hi))
             for lo, hi in zip(robot.lower.tolist(), robot.upper.tolist(), strict=True)
         )
-        # What proximity keeps between ticks (thread safety: _exclusive).
+        # What proximity and the recoveries keep between ticks (thread safety:
+        # _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
         self._limits = safe_answer.joint_bounds(
             robot.lower.tolist(), robot.upper.tolist()
+        )
+        self._recovery = Recovery(
+            robot.reach_radii.tolist(),
+            self.max_recovery_speed,
+            metric.safety_distance,
+            tick_error,
         )
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
@@ -658,7 +693,7 @@ class SlidingController:
         name = self.robot.name if self.robot.name in RECOMMENDED else "jaco6"
         if self.task.kind not in RECOMMENDED[name]:
             name = "jaco6"
-        return recommended_activation(name, self.task.kind, mode)
+        return recommended_activation(name, self.task.kind, mode, self.task.length)
 
     @property
     def contact(self) -> ContactLimitation:
@@ -774,11 +809,8 @@ class SlidingController:
         (:meth:`Rows.capped <qpslide.limitations.Rows.capped>`).
         """
         rows = Rows.concatenate([lim.rows(tick) for lim in self.limitations])
-        if tick.joint_space:  # a recovery asks at most the joints' whole speed
-            rows = rows.capped(self._joint_speed)
-            return rows, rows.halfspaces(self.robot.nv)
-        rows = rows.capped(self.max_recovery_speed)
-        return rows, rows.halfspaces()
+        rows = self._recovery.rows(rows, tick)  # bounded, or held (qpslide.recovery)
+        return rows, rows.halfspaces(self.robot.nv if tick.joint_space else 3)
 
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
         """The exact projection, least violation if infeasible (stage 4)."""
@@ -874,12 +906,32 @@ class SlidingController:
             vx, vy, vz = velocity.tolist()
             rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
+        rates, alpha, limited = self.bounds.scaled(
+            rates,
+            speed,
+            tick.dt,
+            clamped,
+            tick.state,
+            tick.proximities,
+            bool(self._recovery.last.recovering),
+        )
         status, reason = "ok", ""
         if alpha != 1.0:
             velocity = velocity * alpha
             status = "slowed"
             reason = f"scaled by {alpha:.3g} after the solve: {', '.join(limited)}"
+        done = self._recovery.last
+        if done.held:
+            status = "held"
+            reason = "; ".join(
+                f"{label} cannot be left: {why}" for label, why in done.held
+            )
+        elif done.recovering:
+            status = "recovering"
+            reason = (
+                f"leaving {', '.join(done.recovering)} (no point faster than "
+                f"{self.max_recovery_speed:g} m/s)"
+            )
         return _step_of(
             np.array(rates),
             velocity,
@@ -910,7 +962,7 @@ class SlidingController:
         least-violation answer that would take a violated limitation deeper),
         the tick returns the safe answer of :mod:`qpslide.safe_answer`: a
         bounded recovery checked on every row (``step.status ==
-        "recovering"``) or the zero joint velocity (``"held"``), with
+        "recovering"``) or the zero joint velocity (``"stopped"``), with
         ``step.reason`` quoting the solver. In the 3-D case a singular
         :math:`J` (nothing to invert) solves that tick in joint space instead
         (``step.joint_space`` is then True).
@@ -941,18 +993,25 @@ class SlidingController:
             tick = self.tick_input(q, dt)
             rows, problem = self.build(tick)
             out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
-            return self._within_limits(tick, out)
-        try:
-            tick = self.tick_input(q, dt)
-        except SingularJacobianError:
-            tick = self._joint_input(q, dt)  # the same rows over q̇: nothing inverted
-        try:
-            rows, problem = self.build(tick)
-            out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
-        except _UNCERTIFIED as err:
-            why = f"{type(err).__name__}: {err}"
-            out = self._safe(tick, v_u, command, clamped, why)
-        return self._within_limits(tick, out)
+        else:
+            try:
+                tick = self.tick_input(q, dt)
+            except SingularJacobianError:  # the same rows over q̇: nothing inverted
+                tick = self._joint_input(q, dt)
+            built = None
+            try:
+                built = rows, problem = self.build(tick)
+                out = self._certified(
+                    tick, rows, problem, problem, v_u, command, clamped
+                )
+            except _UNCERTIFIED as err:
+                why = f"{type(err).__name__}: {err}"
+                out, rows = self._safe(tick, built, v_u, command, clamped, why)
+        out = self._within_limits(tick, out)
+        # what the executed velocity promised each violation (qpslide.recovery)
+        executed = out.qdot if out.joint_space else out.velocity
+        self._recovery.executed(rows, executed.tolist(), dt)
+        return out
 
     def _certified(
         self,
@@ -1039,12 +1098,17 @@ class SlidingController:
     def _safe(
         self,
         tick: TickInput,
+        built: tuple[Rows, HalfSpaces] | None,
         v_u: np.ndarray,
         command: np.ndarray,
         clamped: bool,
         why: str,
-    ) -> ControllerStep:
+    ) -> tuple[ControllerStep, Rows]:
         """The safe answer of ``tick`` (:mod:`qpslide.safe_answer`), and why.
+
+        ``built`` is the tick's ``(rows, problem)`` when :meth:`build` gave
+        them (``None``: it raised, and is tried once more here). Returns the
+        step and the rows it was held to.
 
         Inside a margin, a bounded recovery held to every row: first the
         user's command solved on the rows with the violated offsets shrunk to
@@ -1055,7 +1119,7 @@ class SlidingController:
         only the zero velocity.
         """
         try:
-            rows, problem = self.build(tick)
+            rows, problem = built if built is not None else self.build(tick)
         except _UNCERTIFIED as err:
             rows, problem = Rows.empty(), HalfSpaces.empty(self.robot.nv)
             why = f"{why}; the rows could not be built ({err})"
@@ -1069,26 +1133,33 @@ class SlidingController:
                 )
             except _UNCERTIFIED:
                 continue
-            return dataclasses.replace(
+            recovering = dataclasses.replace(
                 out,
                 status="recovering",
                 reason=f"{why}; leaving the violated limitations at {share:g} "
                 "of their recovery speeds instead",
             )
+            return recovering, rows
         J = tick.jacobian
         joint_rows = self._joint(tick, problem)
         G, h = joint_rows.normals, joint_rows.offsets
-        qdot, status, alpha, limited = np.zeros(self.robot.nv), "held", 1.0, ()
+        qdot, status, alpha, limited = np.zeros(self.robot.nv), "stopped", 1.0, ()
         for candidate in safe_answer.recoveries(G, h):
             rates, alpha, limited = self.bounds.scaled(
-                candidate.tolist(), self.task.norm(J @ candidate), tick.dt, False
+                candidate.tolist(),
+                self.task.norm(J @ candidate),
+                tick.dt,
+                False,
+                tick.state,
+                tick.proximities,
+                True,
             )
             if safe_answer.broken(G, h, np.array(rates)) < 0:
                 qdot, status = np.array(rates), "recovering"
                 break
         else:
             alpha, limited = 1.0, ()
-        if status == "held":
+        if status == "stopped":
             reason = f"{why}; held still (zero joint velocity)"
         else:
             reason = f"{why}; leaving the violated limitations instead"
@@ -1108,7 +1179,7 @@ class SlidingController:
             fallback=True,
             fallback_reason=why,
         )
-        return _step_of(
+        stopped = _step_of(
             qdot,
             velocity,
             v_u,
@@ -1127,6 +1198,7 @@ class SlidingController:
             status,
             reason,
         )
+        return stopped, rows
 
     def rollout(
         self, q0: np.ndarray, v_user: ArrayLike, dt: float, steps: int

@@ -11,10 +11,10 @@ velocity leaving the controller obeys, whatever a solver reported, is
 
 nothing that holds is broken, and nothing violated goes deeper. The zero joint
 velocity always obeys it (:math:`g_i^T 0 = 0 \ge \min(h_i, 0)`), so it is the
-answer of last resort ("held"). A least-violation answer may not: relaxing two
-contradicting recoveries can push one of them the wrong way (a joint at its
-limit pushed past it by a singular-value recovery), which :func:`deeper`
-detects on the certified answer.
+answer of last resort (``step.status == "stopped"``). A least-violation answer
+may not: relaxing two contradicting recoveries can push one of them the wrong
+way (a joint at its limit pushed past it by a singular-value recovery), which
+:func:`deeper` detects on the certified answer.
 
 When a tick is inside a margin (some :math:`h_i > 0`), the safe answer tries a
 bounded recovery before holding still. The controller first solves the user's

@@ -2,7 +2,7 @@
 
 Shared by tests/test_random_ticks.py (a few hundred ticks per arm by default,
 10,000 per arm and task under ``-m slow``); ``python3 tests/random_ticks.py``
-prints how many ticks of each arm ended "held" / "recovering".
+prints how many ticks of each arm ended "held" / "stopped" / "recovering".
 """
 
 from __future__ import annotations

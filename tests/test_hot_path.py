@@ -362,7 +362,7 @@ def test_a_limitation_with_a_nan_row_stops_the_tick(robot):
         strict.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
     ctrl = qpslide.SlidingController(robot, qpslide.Scene(), extra=[Broken()])
     step = ctrl.step(robot.home, np.array([0.1, 0.0, 0.0]), 0.01)
-    assert step.status == "held" and "normals" in step.reason
+    assert step.status == "stopped" and "normals" in step.reason
     assert not step.qdot.any()
 
 

@@ -5,7 +5,7 @@ spheres around the arm, any command (zero, within ``max_speed`` and 20 times
 beyond it), any tick in (0, 0.05] s, closed loops of 50 ticks from fresh
 starts (:mod:`random_ticks`). Every tick also obeys the safe rule (no violated
 limitation goes deeper) and the joint limits. A tick no route certifies ends
-"held" or "recovering" instead of raising: the default run counts a few
+"stopped" or "recovering" instead of raising: the default run counts a few
 hundred ticks per arm and task, ``-m slow`` 10,000.
 """
 
@@ -27,7 +27,7 @@ def _robot(name):
 def test_random_valid_ticks_never_raise(name, task):
     counts = run(name, task, ticks=200, seed=19, robot=_robot(name))
     assert sum(counts.values()) == 200
-    assert set(counts) <= {"ok", "slowed", "recovering", "held"}
+    assert set(counts) <= {"ok", "slowed", "recovering", "held", "stopped"}
 
 
 @pytest.mark.slow

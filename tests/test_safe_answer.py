@@ -119,7 +119,7 @@ def test_ur5_at_its_wrist_limit_says_why_it_holds(ur5):
     step = SlidingController(ur5, qpslide.Scene(), task="pose").step(
         q, np.zeros(6), 0.01
     )
-    assert step.status in ("held", "recovering")
+    assert step.status in ("stopped", "recovering")
     assert "joint 5 lower limit" in step.reason and "deeper" in step.reason
     rows = step.joint_rows
     assert broken(rows.normals, rows.offsets, step.qdot) == -1

@@ -32,16 +32,23 @@ from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.limitations import Rows, TickInput
 from qpslide.robot import Robot
+from qpslide.tick_error import TickError
 
 
 class JointVelocityLimits:
-    """Rows keeping each joint's speed within its limit.
+    r"""Rows keeping each joint's speed within its limit.
 
     Args:
         robot: The robot; its ``velocity_limits`` [rad/s or m/s] are used.
         scale: Fraction of those limits allowed, in (0, 1].
         speed: :math:`V` [m/s], the largest end-effector speed the caller
             commands; ``inf`` (default): every joint's rows, always.
+        tick_error: The second-order error model of the tick
+            (:class:`~qpslide.tick_error.TickError`); with it, on a joint-space
+            tick whose records a capsule's error bound watches, the limits are
+            narrowed to :meth:`TickError.speed_caps
+            <qpslide.tick_error.TickError.speed_caps>`, so that no velocity
+            the rows allow needs scaling after the solve.
 
     Attributes:
         limits: The enforced limits :math:`w_k`, nv floats [rad/s or m/s].
@@ -51,7 +58,11 @@ class JointVelocityLimits:
     """
 
     def __init__(
-        self, robot: Robot, scale: float = 1.0, speed: float = math.inf
+        self,
+        robot: Robot,
+        scale: float = 1.0,
+        speed: float = math.inf,
+        tick_error: TickError | None = None,
     ) -> None:
         fraction = positive("velocity_limit_scale", scale, "1")
         if not fraction <= 1.0:
@@ -72,6 +83,7 @@ class JointVelocityLimits:
             for k in range(robot.nv)
         )
         self._box = self._joint_box(robot.nv)
+        self._error = tick_error
 
     def rows(self, tick: TickInput) -> Rows:
         r"""The rows :math:`\pm r_k^T v \ge -w_k` of each joint that may reach them.
@@ -82,7 +94,15 @@ class JointVelocityLimits:
         moving the hand).
         """
         if tick.joint_space:
-            return self._box
+            error = self._error
+            if error is None or not tick.proximities:
+                return self._box
+            watched = error.watched(tick.proximities, tick.state, tick.dt)
+            caps = error.speed_caps(self.limits, watched, tick.dt)
+            if caps is None:
+                return self._box
+            narrowed = tuple(-c for c in caps for _ in "+-")  # the same rows
+            return Rows._of((self._box.floats()[0], narrowed), self._box.labels)
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
