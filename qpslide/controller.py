@@ -95,6 +95,7 @@ from qpslide.limitations.singular_value import (
     recommended_activation,
 )
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
+from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.proximity import (
     Proximity,
     ProximityState,
@@ -494,9 +495,7 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive(
-            "posture_gain", posture_gain, "1/s", zero_ok=True
-        )
+        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -618,6 +617,8 @@ class SlidingController:
         )
         # What proximity keeps between ticks (thread safety: _exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+        # The joint-space solve's daqp workspace and last face (also _exclusive).
+        self._workspace = JointWorkspace()
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -771,8 +772,12 @@ class SlidingController:
                 on_infeasible="least_violation",
             )
         try:
+            # daqp's face, warm-started from the last tick's, solved exactly
+            # and certified; else the exact active set (step.result.fallback)
             return solve_joint(
-                joint_problem, method="active_set", on_infeasible="least_violation"
+                joint_problem,
+                workspace=self._workspace,
+                on_infeasible="least_violation",
             )
         except SolverFailedError:
             # The exact method refused its own answer (its certificate or its
@@ -830,9 +835,7 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [
-                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
-            ]
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         status, reason = "ok", ""

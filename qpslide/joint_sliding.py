@@ -105,9 +105,10 @@ from qpslide.errors import (
 )
 from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
-from qpslide.methods import active_set, joint_certificate, joint_qp
+from qpslide.methods import active_set, joint_certificate, joint_face, joint_qp
 from qpslide.methods import qp as qp_backends
 from qpslide.methods.active_set import nnls, norm
+from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.sliding import (
     ACTIVE_RTOL,
     CONFLICT_RTOL,
@@ -117,7 +118,7 @@ from qpslide.sliding import (
     MAX_SCALE,
 )
 
-METHODS = ("active_set", "qp")
+METHODS = ("face", "active_set", "qp")
 ON_INFEASIBLE = ("raise", "least_violation")
 #: Largest relative KKT residual the certificate accepts (both levels).
 KKT_RTOL = 1e-8
@@ -143,6 +144,8 @@ PIN_RTOL = 1e-9
 PIN_RANK_MIN = 1e-12
 #: Least violations at most this (relative) are rounding: the rows are consistent.
 HAIR_RTOL = FEAS_RTOL / 10
+#: Face solves allowed to the face search of ``"face"`` per joint (plus 4).
+FACE_STEPS_PER_JOINT = 3
 #: Offsets below ``-FAR`` (scaled) are clipped there (no overflow; never binding).
 FAR = 1e200
 
@@ -169,20 +172,28 @@ class _Scaled:
 def solve_joint(
     problem: JointProblem,
     *,
-    method: str = "active_set",
+    method: str = "face",
     solver: str | None = None,
     fallback: bool = True,
     on_infeasible: str = "raise",
+    workspace: JointWorkspace | None = None,
 ) -> JointResult:
     """Solve a joint-space sliding problem exactly, and say what shaped it.
 
     Args:
         problem: The :class:`~qpslide.joint_problem.JointProblem`.
-        method: ``"active_set"`` (exact, numpy) or ``"qp"``.
+        method: ``"face"`` (daqp's face, solved exactly and certified from
+            its multipliers; the exact method when it is not), ``"active_set"``
+            (exact, numpy) or ``"qp"``.
         solver: The QP backend of ``method="qp"`` (default ``"daqp"``).
         fallback: With ``method="qp"``, answer by ``"active_set"`` when the
-            backend fails or its answer is rejected.
+            backend fails or its answer is rejected. (``"face"`` always falls
+            back: its own route never answers uncertified.)
         on_infeasible: ``"raise"`` or ``"least_violation"``.
+        workspace: With ``method="face"``, the
+            :class:`~qpslide.methods.daqp_joint.JointWorkspace` to reuse and
+            warm-start from (one per caller and thread: a controller keeps
+            one); ``None``: a new one, cold.
 
     Returns:
         A :class:`~qpslide.joint_result.JointResult` whose ``qdot`` violates
@@ -201,6 +212,10 @@ def solve_joint(
     if not isinstance(problem, JointProblem):
         raise InvalidInputError("problem", "expected a qpslide.JointProblem")
     solver = _check_options(method, solver, fallback, on_infeasible)
+    if workspace is not None and not isinstance(workspace, JointWorkspace):
+        raise InvalidInputError(
+            "workspace", "expected a qpslide.methods.daqp_joint.JointWorkspace"
+        )
     rows = problem.rows
     U1, sigma, V = problem.decomposition()
     r, nv, m = sigma.shape[0], problem.nv, rows.m
@@ -229,8 +244,12 @@ def solve_joint(
         D=D,
     )
     b = np.maximum(rows.unit_offsets / unit, -FAR)
-    b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
     why = ""
+    if method == "face":
+        answer, why = _face_route(problem, data, b, unit, scale, workspace)
+        if answer is not None:
+            return answer
+    b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
     if method == "qp":
         try:
             xi, error = _qp_route(data, b, solver)  # type: ignore[arg-type]
@@ -261,6 +280,70 @@ def solve_joint(
     if not cert.accepted:
         raise SolverFailedError("active_set", f"answer {cert.reason}")
     return _finish(problem, q, scale, relaxation, method, solver, why, cert)
+
+
+def _face_route(  # type: ignore[no-untyped-def]
+    problem, data, b, unit, scale, workspace
+) -> tuple[JointResult | None, str]:
+    """The face daqp proposes, searched and solved exactly, certified from multipliers.
+
+    Returns:
+        ``(result, "")``, or ``(None, why)`` when daqp failed, its face is
+        degenerate or the certificate refused the answer (the caller's exact
+        route answers then).
+    """
+    if workspace is None:
+        workspace = JointWorkspace()
+    labels = problem.rows.labels
+    args = (data.A, b, data.sigma, data.c, data.xi_p, labels)
+    proposal = workspace.propose(*args)
+    if proposal is None and workspace.warm:
+        proposal = workspace.propose(*args, warm=False)
+    if proposal is None:
+        return None, "daqp found no answer (inconsistent rows, or it failed)"
+    searched = joint_face.search(
+        data.A,
+        b,
+        data.sigma,
+        data.c,
+        data.xi_p,
+        proposal[1],
+        proposal[0],
+        feas_tol=FEAS_RTOL * scale / unit,
+        max_steps=FACE_STEPS_PER_JOINT * problem.nv + 4,
+    )
+    if searched is None:
+        workspace.forget()
+        return None, "no face found from daqp's (degenerate rows)"
+    face, found = searched
+    workspace.keep(labels, face)
+    V, r = problem.decomposition()[2], data.r
+    q = V @ found.xi * unit
+    if not np.linalg.norm(q) <= MAX_ANSWER * scale:
+        return None, "daqp's face gives a velocity beyond MAX_ANSWER"
+    rows = problem.rows
+    root = np.sqrt(problem.weights)
+    cert = joint_certificate.from_multipliers(
+        root[:, None] * problem.jacobian,
+        root * problem.v_user,
+        problem.qdot_target,
+        V[:, r:],
+        rows.unit_normals,
+        rows.unit_offsets,
+        q,
+        face,
+        found.lam * unit,
+        None if found.beta is None else found.beta * unit,
+        top=float(data.sigma[0]) if r else 0.0,
+        scale=scale,
+        feas_tol=FEAS_RTOL * scale,
+        kkt_rtol=KKT_RTOL,
+    )
+    if not cert.accepted:
+        workspace.forget()
+        return None, f"daqp's face: answer {cert.reason}"
+    m = rows.m
+    return _finish(problem, q, scale, np.zeros(m), "face", None, "", cert), ""
 
 
 def _check_options(

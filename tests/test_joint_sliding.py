@@ -24,7 +24,7 @@ from qpslide.methods import joint_qp
 
 SHAPES = [(3, 3), (3, 6), (3, 7), (6, 6), (6, 7)]
 QP_SOLVERS = [s for s in ("daqp", "proxqp", "osqp") if s in qpslide.installed_solvers()]
-ROUTES = [("active_set", None, True)] + [
+ROUTES = [("active_set", None, True), ("face", None, True)] + [
     ("qp", s, f) for s in QP_SOLVERS for f in (True, False)
 ]
 if "quadprog" in qpslide.installed_solvers():

@@ -28,6 +28,13 @@ The residuals are backward errors: divided by ``max(1, |M| |lambda|)`` too, so
 that the rounding of huge multipliers (a level-2 set that is nearly a point)
 is not taken for a defect. The answer is accepted when the violation is within
 ``feas_tol`` and both residuals within ``kkt_rtol``.
+
+:func:`certify` finds the multipliers itself (least squares, then NNLS);
+:func:`from_multipliers` is given them by the route that solved a face
+(:mod:`qpslide.methods.joint_face`) and checks the same three tests, with
+``T`` the face (its rows solved as equalities, so tight to rounding) and the
+multipliers clipped at 0 (a negative one then shows as a residual): a few
+array products, no fit.
 """
 
 from __future__ import annotations
@@ -193,3 +200,112 @@ def _backward(M: np.ndarray, x: np.ndarray, gradient: np.ndarray) -> float:
     """
     size = max(1.0, float(np.sqrt(np.vdot(M, M))) * float(np.sqrt(np.vdot(x, x))))
     return float(np.linalg.norm(gradient - M @ x)) / size
+
+
+def from_multipliers(
+    weighted_jacobian: np.ndarray,
+    weighted_v_user: np.ndarray,
+    qdot_target: np.ndarray,
+    null_space: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    qdot: np.ndarray,
+    face: np.ndarray,
+    lam: np.ndarray,
+    beta: np.ndarray | None,
+    *,
+    top: float,
+    scale: float,
+    feas_tol: float,
+    kkt_rtol: float,
+) -> JointCertificate:
+    r"""Check ``qdot`` with given multipliers on a face (module docstring).
+
+    Args:
+        weighted_jacobian: :math:`W^{1/2} J`, shape (k, nv).
+        weighted_v_user: :math:`W^{1/2} v_u`, shape (k,).
+        qdot_target: :math:`\dot q_p`, shape (nv,).
+        null_space: Orthonormal basis of :math:`\ker J`, shape (nv, nv - r).
+        G: Unit rows, shape (m, nv).
+        h: Unit offsets, shape (m,).
+        qdot: The answer, shape (nv,).
+        face: The rows the answer was solved on, shape (w,).
+        lam: Level 1's multipliers on the face, joint-space units (those of
+            :math:`J^T W (J \dot q - v_u) = \hat G_F^T \lambda`), shape (w,).
+        beta: Level 2's, :math:`N^T(\dot q - \dot q_p) = N^T \hat G_F^T
+            \beta`, shape (w,); ``None`` when the route found none.
+        top: :math:`\sigma_{max}(W^{1/2} J)`.
+        scale: The problem's velocity scale ``s`` [rad/s].
+        feas_tol: Largest accepted violation [rad/s].
+        kkt_rtol: Largest accepted relative KKT residual.
+
+    Returns:
+        The :class:`JointCertificate` (``error`` 0: the face's answer is the
+        one certified).
+    """
+    m = h.shape[0]
+    multipliers, level2_multipliers = np.zeros(m), np.zeros(m)
+    if not np.isfinite(qdot).all():
+        return JointCertificate(
+            np.inf,
+            np.inf,
+            np.inf,
+            multipliers,
+            level2_multipliers,
+            0.0,
+            False,
+            "answer not finite",
+        )
+    slack = G @ qdot - h
+    violation = float(max(0.0, -slack.min())) if m else 0.0
+    loose = float(np.abs(slack[face]).max()) if face.size else 0.0
+    task = weighted_jacobian @ qdot
+    size1 = top * (_length(task) + _length(weighted_v_user) + top * scale)
+    size1 = size1 if size1 > 0.0 else 1.0
+    lam = np.maximum(lam, 0.0)
+    GF = G[face]
+    gradient = weighted_jacobian.T @ (task - weighted_v_user)
+    level1 = _length(gradient - GF.T @ lam) / size1
+    level1 /= max(1.0, _length(GF) * _length(lam) / size1)
+    multipliers[face] = lam
+    level2 = 0.0
+    if null_space.shape[1]:
+        if beta is None:
+            level2 = np.inf
+        else:
+            size2 = max(_length(qdot), _length(qdot_target), scale)
+            size2 = size2 if size2 > 0.0 else 1.0
+            beta = np.maximum(beta, 0.0)
+            M = (GF @ null_space).T
+            g2 = null_space.T @ (qdot - qdot_target)
+            level2 = _length(g2 - M @ beta) / size2
+            level2 /= max(1.0, _length(M) * _length(beta) / size2)
+            level2_multipliers[face] = beta
+    reason = ""
+    if violation > feas_tol:
+        reason = f"violates a row by {violation:.3g} > {feas_tol:.3g}"
+    elif loose > feas_tol:
+        reason = f"leaves its face by {loose:.3g} > {feas_tol:.3g}"
+    elif not level1 <= kkt_rtol:
+        reason = f"level-1 KKT residual {level1:.3g} > {kkt_rtol:.3g} (not optimal)"
+    elif not level2 <= kkt_rtol:
+        reason = (
+            "no level-2 multipliers >= 0 on its face"
+            if beta is None
+            else f"level-2 KKT residual {level2:.3g} > {kkt_rtol:.3g} (not optimal)"
+        )
+    return JointCertificate(
+        violation,
+        level1,
+        level2,
+        multipliers,
+        level2_multipliers,
+        0.0,
+        not reason,
+        reason,
+    )
+
+
+def _length(v: np.ndarray) -> float:
+    """Euclidean (Frobenius) norm, cheaply."""
+    return float(np.sqrt(np.vdot(v, v)))

@@ -1,0 +1,136 @@
+r"""A face for the joint-space sliding problem, proposed by daqp from a kept workspace.
+
+Both levels of :mod:`qpslide.joint_sliding` (coordinates :math:`\xi = (x, z)`,
+:math:`D = [\Sigma\ 0]`) are put into one strictly convex QP,
+
+.. math::  \min_\xi \|D\xi - c\|^2 + \varepsilon \|\xi - \xi_p\|^2
+           \quad \text{s.t.} \quad \hat A \xi \ge \hat b,
+           \qquad \varepsilon = \mathtt{REGULARISATION}\ \sigma_1^2,
+
+whose Hessian :math:`2(\mathrm{diag}(\Sigma^2, 0) + \varepsilon I)` is diagonal
+and definite, the case daqp's dual active-set method is exact for. As
+:math:`\varepsilon \to 0` its answer tends to the lexicographic one (level 2
+the least :math:`\|\xi - \xi_p\|` among level 1's minimisers), and for small
+:math:`\varepsilon` its active set is that answer's face. Only the face is
+kept: the answer is then solved on it exactly
+(:mod:`qpslide.methods.joint_face`) and certified from its multipliers; a
+wrong face fails the certificate, never reaches the robot.
+
+**The workspace** (:class:`JointWorkspace`) keeps one ``daqp.Model`` (set up
+again only when the number of rows changes) and the labels of the previous
+answer's face: the rows carrying them are marked active (daqp's ``sense`` 1)
+before the next solve, so that a tick whose contacts persist starts on the
+right face (typically 1-2 iterations instead of one per active row). The
+labels, not the indices, carry over: rows come and go between ticks. A
+workspace serves one thread (the controller's ``step`` is exclusive).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import daqp
+import numpy as np
+
+#: :math:`\varepsilon / \sigma_1^2` of the combined QP (module docstring).
+REGULARISATION = 1e-9
+#: daqp's primal tolerance: rows violated by less are taken as met. (The face
+#: is solved again exactly; this only decides which rows daqp adds.)
+PRIMAL_TOL = 1e-10
+#: A daqp bound this large is no bound.
+_INF = 1e30
+
+
+class JointWorkspace:
+    """One daqp workspace and the last face's labels, kept from tick to tick.
+
+    Attributes:
+        warm: Whether the last proposal started from a previous face.
+        iterations: daqp's iterations on the last proposal.
+    """
+
+    __slots__ = ("_face_labels", "_m", "_model", "_nv", "iterations", "warm")
+
+    def __init__(self) -> None:
+        self._model = daqp.Model()
+        self._m = self._nv = -1
+        self._face_labels: frozenset[str] = frozenset()
+        self.warm = False
+        self.iterations = 0
+
+    def forget(self) -> None:
+        """Start the next proposal cold (no previous face)."""
+        self._face_labels = frozenset()
+
+    def propose(
+        self,
+        A: np.ndarray,
+        b: np.ndarray,
+        sigma: np.ndarray,
+        c: np.ndarray,
+        xi_p: np.ndarray,
+        labels: Sequence[str],
+        *,
+        warm: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        r"""The combined QP's answer and face by daqp (module docstring), or ``None``.
+
+        Args:
+            A: Unit rows :math:`\hat A`, shape (m, nv).
+            b: Offsets :math:`\hat b`, shape (m,).
+            sigma: :math:`\Sigma`'s diagonal, shape (r,).
+            c: Level 1's target, shape (r,).
+            xi_p: Level 2's target, shape (nv,).
+            labels: The rows' labels, length m (the warm start's key).
+            warm: Start from the previous face's labels.
+
+        Returns:
+            ``(xi, face)``: daqp's answer, shape (nv,), and the indices of the
+            rows it ended with active, increasing; or ``None`` when daqp
+            failed (infeasible rows, cycling, a limit).
+        """
+        m, nv = A.shape
+        r = sigma.shape[0]
+        top = float(sigma[0]) if r else 1.0
+        eps = REGULARISATION * top * top
+        diagonal = np.full(nv, eps)
+        diagonal[:r] += sigma * sigma
+        H = np.diag(diagonal)
+        f = -eps * xi_p
+        f[:r] -= sigma * c
+        previous = self._face_labels if warm else frozenset()
+        sense = np.zeros(m, dtype=np.int32)
+        if previous:
+            for i, label in enumerate(labels):
+                if label in previous:
+                    sense[i] = 1
+        self.warm = bool(sense.any())
+        if m == 0:
+            self._face_labels, self.iterations = frozenset(), 0
+            xi = np.zeros(nv)
+            xi[:r] = c / sigma
+            xi[r:] = xi_p[r:]
+            return xi, np.zeros(0, dtype=np.intp)
+        A = np.ascontiguousarray(A)
+        upper = np.full(m, _INF)
+        if (m, nv) != (self._m, self._nv):
+            exitflag = self._model.setup(H, f, A, upper, b, sense)[0]
+            self._model.settings = {"primal_tol": PRIMAL_TOL}
+            self._m, self._nv = m, nv
+        else:
+            exitflag = self._model.update(H, f, A, upper, b, sense)
+        if exitflag < 0:
+            self._m = -1  # set up again next time
+            return None
+        xi, _, exitflag, info = self._model.solve()
+        self.iterations = int(info["iterations"])
+        if exitflag < 1:
+            self._face_labels = frozenset()
+            return None
+        face = np.flatnonzero(info["lam"])
+        self._face_labels = frozenset(labels[i] for i in face)
+        return np.asarray(xi, dtype=np.float64), face
+
+    def keep(self, labels: Sequence[str], face: np.ndarray) -> None:
+        """Start the next proposal from ``face`` (the face that was certified)."""
+        self._face_labels = frozenset(labels[i] for i in face)

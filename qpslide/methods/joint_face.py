@@ -1,0 +1,267 @@
+r"""The joint-space sliding answer on one face, and its multipliers, in closed form.
+
+In the coordinates of :mod:`qpslide.joint_sliding` (:math:`\xi = (x, z)`,
+``x`` the first ``r`` entries, :math:`D = [\Sigma\ 0]`, unit rows :math:`\hat A
+\xi \ge \hat b`), a **face** is a set ``F`` of linearly independent rows. Its
+lexicographic answer solves both levels with the rows of ``F`` as equalities:
+
+.. math::
+
+    \xi_F = \arg\min \|\xi - \xi_p\|^2 \ \text{over}\
+    \arg\min_{\hat A_F \xi = \hat b_F} \|D \xi - c\|^2 .
+
+With the complete QR factorisation :math:`\hat A_F^T = [Q_1\ Q_2] \binom{R}{0}`
+(:math:`R` upper triangular, :math:`w \times w`), every point of the face is
+:math:`\xi = \xi_0 + Q_2 u`, :math:`\xi_0 = Q_1 R^{-T} \hat b_F`, so that
+
+.. math::
+
+    u = u_p + M^+ (e - M u_p), \qquad M = D Q_2,\ e = c - D \xi_0,\
+    u_p = Q_2^T \xi_p
+
+(:math:`M^+` the pseudo-inverse: the least-squares solutions of :math:`M u = e`
+nearest :math:`u_p`, i.e. level 2 on level 1's solutions; :math:`\|\xi -
+\xi_p\|^2 = \|u - u_p\|^2 + \text{const}` as :math:`Q_2^T \xi_0 = 0`).
+
+**Multipliers.** Level 1's gradient :math:`g_1 = D^T (D \xi_F - c)` is
+:math:`\hat A_F^T \lambda` with the unique :math:`\lambda = R^{-1} Q_1^T g_1`
+(its part :math:`Q_2^T g_1 = M^T(Mu - e)` vanishes: the normal equations).
+Level 2's KKT condition on the face is :math:`\xi_F - \xi_p = D^T \mu + \hat
+A_F^T \beta`, i.e. on the null-space coordinates :math:`z`,
+
+.. math::  B \beta = g_z, \qquad B = \hat A_{F,z}^T,\ g_z = z_F - z_p,
+
+with :math:`\beta \ge 0` required of a certificate. A row with
+:math:`\lambda_i > 0` is tight at every level-1 optimum and its
+:math:`\beta_i` takes any sign (:math:`B \lambda = 0`, the z-part of
+:math:`g_1`: adding :math:`t \lambda` changes nothing); the others' are found
+off the span of those rows (:func:`_level2_multipliers`). Nothing here
+decides: :func:`qpslide.methods.joint_certificate.from_multipliers` checks the
+answer and the multipliers in the problem's own units. :func:`search` corrects
+a proposed face that is not the answer's by a primal active-set search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: A face whose :math:`|R_{ii}|` (unit rows) falls below this is dependent.
+FACE_RANK_MIN = 1e-9
+#: ``rcond`` of the pseudo-inverse of :math:`M` and of :math:`B` (relative).
+RCOND = 1e-12
+#: Level-1 multipliers above this (relative to :math:`\sigma_1^2 +
+#: \sigma_1 |c|`, the gradient's size) are positive.
+PIN_RTOL = 1e-9
+#: A row blocks a step only when :math:`\hat a_i^T p < -` this times ``|p|``.
+DIRECTION_RTOL = 1e-12
+
+
+@dataclass(frozen=True)
+class FaceAnswer:
+    r"""The lexicographic answer on a face and its multipliers (``xi`` coordinates).
+
+    Attributes:
+        xi: :math:`\xi_F`, shape (nv,).
+        lam: Level 1's multipliers :math:`\lambda` on the face, shape (w,).
+        beta: Level 2's :math:`\beta \ge 0` where one was found, shape (w,);
+            ``None`` when none was.
+        drop: When ``beta`` is ``None``, the face position of the row whose
+            :math:`\beta_i < 0` says it should leave (``-1``: undecided).
+    """
+
+    xi: np.ndarray
+    lam: np.ndarray
+    beta: np.ndarray | None
+    drop: int = -1
+
+
+def solve_face(
+    A: np.ndarray,
+    b: np.ndarray,
+    sigma: np.ndarray,
+    c: np.ndarray,
+    xi_p: np.ndarray,
+    face: np.ndarray,
+    pin: float,
+) -> FaceAnswer | None:
+    r"""Both levels on the face ``face`` (module docstring), or ``None``.
+
+    Args:
+        A: Unit rows :math:`\hat A`, shape (m, nv).
+        b: Offsets :math:`\hat b`, shape (m,).
+        sigma: :math:`\Sigma`'s diagonal, shape (r,), decreasing, > 0.
+        c: Level 1's target, shape (r,).
+        xi_p: Level 2's target :math:`\xi_p`, shape (nv,).
+        face: Row indices, shape (w,), ``w <= nv``.
+        pin: Level-1 multipliers above this are positive (see
+            :func:`_level2_multipliers`).
+
+    Returns:
+        The :class:`FaceAnswer`, or ``None`` when the face's rows are
+        (numerically) dependent.
+    """
+    nv, r, w = A.shape[1], sigma.shape[0], face.shape[0]
+    if w > nv:
+        return None
+    AF = A[face]
+    if w:
+        Q, R = np.linalg.qr(AF.T, mode="complete")
+        R = R[:w]
+        diagonal = np.abs(np.diagonal(R))
+        if not diagonal.min() > FACE_RANK_MIN:
+            return None
+        Q1, Q2 = Q[:, :w], Q[:, w:]
+        xi = Q1 @ np.linalg.solve(R.T, b[face])
+    else:
+        Q1, Q2, R = np.zeros((nv, 0)), np.eye(nv), np.zeros((0, 0))
+        xi = np.zeros(nv)
+    if w < nv:
+        u_p = Q2.T @ xi_p
+        if r:
+            M = sigma[:, None] * Q2[:r]
+            e = c - sigma * xi[:r] - M @ u_p
+            u_p = u_p + np.linalg.lstsq(M, e, rcond=RCOND)[0]
+        xi = xi + Q2 @ u_p
+    if not w:
+        return FaceAnswer(xi, np.zeros(0), np.zeros(0))
+    g1 = np.zeros(nv)
+    g1[:r] = sigma * (sigma * xi[:r] - c)
+    lam = np.linalg.solve(R, Q1.T @ g1)
+    if r == nv:  # level 2 has nothing to choose
+        return FaceAnswer(xi, lam, np.zeros(w))
+    beta, drop = _level2_multipliers(AF[:, r:], xi[r:] - xi_p[r:], lam, pin)
+    return FaceAnswer(xi, lam, beta, drop)
+
+
+def _level2_multipliers(
+    Az: np.ndarray, gz: np.ndarray, lam: np.ndarray, pin: float
+) -> tuple[np.ndarray | None, int]:
+    r"""Level 2's :math:`\beta` on a face: :math:`A_z^T \beta = g_z`, or why not.
+
+    Rows with :math:`\lambda_i >` ``pin`` (``P``, tight at every level-1
+    optimum) take any sign: :math:`B_P \lambda_P = 0` to rounding (:math:`B =
+    A_z^T`), so :math:`\beta_P + t \lambda_P \ge 0` for ``t`` large enough
+    changes nothing. The others (``U``) need :math:`\beta_U \ge 0`: with
+    :math:`\Pi` the projector off the range of :math:`B_P`, :math:`\Pi B_U
+    \beta_U = \Pi g_z`, unique when :math:`\Pi B_U` has full column rank.
+
+    Returns:
+        ``(beta, -1)`` with :math:`\beta \ge 0`; ``(None, i)``: row ``i`` of
+        the face (in ``U``) has the most negative :math:`\beta_i`, the row to
+        drop; ``(None, -1)``: :math:`\Pi B_U` is rank-deficient (undecided).
+    """
+    B = Az.T  # (nv - r, w)
+    pinned = lam > pin
+    free = ~pinned
+    beta = np.zeros(lam.shape[0])
+    rest = gz
+    if pinned.any():
+        BP = B[:, pinned]
+        Y, S, _ = np.linalg.svd(BP, full_matrices=False)
+        Y = Y[:, : int(np.count_nonzero(S > RCOND * S[0]))] if S[0] > 0 else Y[:, :0]
+    if free.any():
+        BU, g = B[:, free], gz
+        if pinned.any():
+            BU, g = BU - Y @ (Y.T @ BU), g - Y @ (Y.T @ g)
+        betaU, _, rank, _ = np.linalg.lstsq(BU, g, rcond=RCOND)
+        if betaU.min() < 0.0:
+            if rank < BU.shape[1]:
+                return None, -1
+            return None, int(np.flatnonzero(free)[int(np.argmin(betaU))])
+        beta[free] = betaU
+        rest = gz - B[:, free] @ betaU
+    if pinned.any():
+        betaP = np.linalg.lstsq(BP, rest, rcond=RCOND)[0]
+        lamP = lam[pinned]
+        t = max(0.0, float((-betaP / lamP).max()))
+        beta[pinned] = betaP + t * lamP
+    return beta, -1
+
+
+def search(
+    A: np.ndarray,
+    b: np.ndarray,
+    sigma: np.ndarray,
+    c: np.ndarray,
+    xi_p: np.ndarray,
+    face: np.ndarray,
+    start: np.ndarray,
+    *,
+    feas_tol: float,
+    max_steps: int,
+) -> tuple[np.ndarray, FaceAnswer] | None:
+    r"""The lexicographic answer by a primal active-set search from a proposed face.
+
+    From ``start`` (a point meeting every row to ``feas_tol``, tight on
+    ``face``: daqp's answer), the face's answer :math:`\xi_F`
+    (:func:`solve_face`) is lexicographically no worse than ``start`` (it
+    minimises both levels on an affine set holding ``start``), so every point
+    of the segment towards it is too (level 1 convex, level 2 strictly so).
+
+    * :math:`\xi_F` violates a row: the longest step towards it keeping every
+      row is taken, and the first row to block joins the face;
+    * else :math:`\xi_F` is taken; a row with :math:`\lambda_i < 0` (the most
+      negative) leaves the face, else one with :math:`\lambda_i \approx 0`
+      and :math:`\beta_i < 0` (:func:`_level2_multipliers`); with neither, the
+      face's answer is the candidate, for the caller's certificate.
+
+    A proposed face that is right ends at once (one :func:`solve_face`); one
+    that is not (the regularised QP's face can differ from the lexicographic
+    one where a tiny gain of level 1 needs a long null-space motion) is
+    corrected in a few steps.
+
+    Args:
+        A: Unit rows :math:`\hat A`, shape (m, nv).
+        b: Offsets :math:`\hat b`, shape (m,).
+        sigma: :math:`\Sigma`'s diagonal, shape (r,).
+        c: Level 1's target, shape (r,).
+        xi_p: Level 2's target, shape (nv,).
+        face: The proposed face, shape (w,).
+        start: Shape (nv,).
+        feas_tol: Violation (scaled) taken as rounding.
+        max_steps: Face solves allowed.
+
+    Returns:
+        ``(face, answer)``, or ``None``: a dependent face, an undecided level 2
+        or the step budget spent (the caller's exact route answers).
+    """
+    x, working = np.array(start, dtype=np.float64), [int(i) for i in face]
+    r = sigma.shape[0]
+    pin = PIN_RTOL * (float(sigma[0]) ** 2 + float(sigma[0]) * _size(c)) if r else 0.0
+    for _ in range(max_steps):
+        F = np.array(working, dtype=np.intp)
+        found = solve_face(A, b, sigma, c, xi_p, F, pin)
+        if found is None:
+            return None
+        slack = A @ found.xi - b
+        if slack.size and slack.min() < -feas_tol:
+            p = found.xi - x
+            Ap = A @ p
+            now = np.maximum(A @ x - b, 0.0)
+            moving = Ap < -DIRECTION_RTOL * _size(p)
+            moving[F] = False
+            ratios = np.full(b.shape[0], np.inf)
+            ratios[moving] = now[moving] / -Ap[moving]
+            enter = int(np.argmin(ratios))
+            if not ratios[enter] < 1.0:
+                return None  # (rounding: the face's answer is past a row)
+            x = x + ratios[enter] * p
+            working.append(enter)
+            continue
+        x = found.xi
+        if found.lam.size and found.lam.min() < -pin:
+            working.pop(int(np.argmin(found.lam)))
+            continue
+        if found.beta is None:
+            if found.drop < 0:
+                return None
+            working.pop(found.drop)
+            continue
+        return F, found
+    return None
+
+
+def _size(v: np.ndarray) -> float:
+    return float(np.sqrt(np.vdot(v, v)))
