@@ -300,7 +300,11 @@ def _face_route(  # type: ignore[no-untyped-def]
     if proposal is None and workspace.warm:
         proposal = workspace.propose(*args, warm=False)
     if proposal is None:
-        return None, "daqp found no answer (inconsistent rows, or it failed)"
+        if (b > 0.0).any():
+            return None, "daqp found no answer (inconsistent rows, or it failed)"
+        # (daqp can fail on a degenerate cone, many rows tight at 0;
+        # xi = 0 meets every row: the search starts there, from no face)
+        proposal = np.zeros(problem.nv), np.zeros(0, dtype=np.intp)
     searched = joint_face.search(
         data.A,
         b,

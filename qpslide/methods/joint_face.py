@@ -10,9 +10,10 @@ lexicographic answer solves both levels with the rows of ``F`` as equalities:
     \xi_F = \arg\min \|\xi - \xi_p\|^2 \ \text{over}\
     \arg\min_{\hat A_F \xi = \hat b_F} \|D \xi - c\|^2 .
 
-With the complete QR factorisation :math:`\hat A_F^T = [Q_1\ Q_2] \binom{R}{0}`
-(:math:`R` upper triangular, :math:`w \times w`), every point of the face is
-:math:`\xi = \xi_0 + Q_2 u`, :math:`\xi_0 = Q_1 R^{-T} \hat b_F`, so that
+With the singular value decomposition :math:`\hat A_F = U_a S_a Q_1^T`
+(:math:`[Q_1\ Q_2]` orthogonal, :math:`S_a` of the ``w`` singular values),
+every point of the face is :math:`\xi = \xi_0 + Q_2 u`, :math:`\xi_0 = Q_1
+S_a^{-1} U_a^T \hat b_F`, so that
 
 .. math::
 
@@ -24,8 +25,8 @@ nearest :math:`u_p`, i.e. level 2 on level 1's solutions; :math:`\|\xi -
 \xi_p\|^2 = \|u - u_p\|^2 + \text{const}` as :math:`Q_2^T \xi_0 = 0`).
 
 **Multipliers.** Level 1's gradient :math:`g_1 = D^T (D \xi_F - c)` is
-:math:`\hat A_F^T \lambda` with the unique :math:`\lambda = R^{-1} Q_1^T g_1`
-(its part :math:`Q_2^T g_1 = M^T(Mu - e)` vanishes: the normal equations).
+:math:`\hat A_F^T \lambda` with the unique :math:`\lambda = U_a S_a^{-1} Q_1^T
+g_1` (its part :math:`Q_2^T g_1 = M^T(Mu - e)` vanishes: the normal equations).
 Level 2's KKT condition on the face is :math:`\xi_F - \xi_p = D^T \mu + \hat
 A_F^T \beta`, i.e. on the null-space coordinates :math:`z`,
 
@@ -47,13 +48,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: A face whose :math:`|R_{ii}|` (unit rows) falls below this is dependent.
+#: A face whose smallest singular value (unit rows) is below this is dependent.
 FACE_RANK_MIN = 1e-9
 #: ``rcond`` of the pseudo-inverse of :math:`M` and of :math:`B` (relative).
 RCOND = 1e-12
 #: Level-1 multipliers above this (relative to :math:`\sigma_1^2 +
 #: \sigma_1 |c|`, the gradient's size) are positive.
 PIN_RTOL = 1e-9
+#: Level-1 multipliers above this (same scale) are positive, not rounding:
+#: such a row is pinned when level 2 asks for it (:func:`_level2_multipliers`).
+PIN_FLOOR_RTOL = 1e-13
+#: Level-2 multipliers below ``-`` this times ``1 + |g_z|`` are negative.
+BETA_RTOL = 1e-12
 #: A row blocks a step only when :math:`\hat a_i^T p < -` this times ``|p|``.
 DIRECTION_RTOL = 1e-12
 
@@ -103,20 +109,18 @@ def solve_face(
         (numerically) dependent.
     """
     nv, r, w = A.shape[1], sigma.shape[0], face.shape[0]
+    if w == 0:  # M = D: level 1 fixes x = c / sigma, level 2 keeps z_p
+        xi = np.array(xi_p, dtype=np.float64)
+        xi[:r] = c / sigma
+        return FaceAnswer(xi, np.zeros(0), np.zeros(0))
     if w > nv:
         return None
     AF = A[face]
-    if w:
-        Q, R = np.linalg.qr(AF.T, mode="complete")
-        R = R[:w]
-        diagonal = np.abs(np.diagonal(R))
-        if not diagonal.min() > FACE_RANK_MIN:
-            return None
-        Q1, Q2 = Q[:, :w], Q[:, w:]
-        xi = Q1 @ np.linalg.solve(R.T, b[face])
-    else:
-        Q1, Q2, R = np.zeros((nv, 0)), np.eye(nv), np.zeros((0, 0))
-        xi = np.zeros(nv)
+    Ua, Sa, Vta = np.linalg.svd(AF)  # AF = Ua Sa Q1^T, [Q1 Q2] = Vta^T
+    if not Sa[-1] > FACE_RANK_MIN:
+        return None
+    Q1, Q2 = Vta[:w].T, Vta[w:].T
+    xi = Q1 @ ((Ua.T @ b[face]) / Sa)
     if w < nv:
         u_p = Q2.T @ xi_p
         if r:
@@ -124,11 +128,9 @@ def solve_face(
             e = c - sigma * xi[:r] - M @ u_p
             u_p = u_p + np.linalg.lstsq(M, e, rcond=RCOND)[0]
         xi = xi + Q2 @ u_p
-    if not w:
-        return FaceAnswer(xi, np.zeros(0), np.zeros(0))
     g1 = np.zeros(nv)
     g1[:r] = sigma * (sigma * xi[:r] - c)
-    lam = np.linalg.solve(R, Q1.T @ g1)
+    lam = Ua @ ((Q1.T @ g1) / Sa)
     if r == nv:  # level 2 has nothing to choose
         return FaceAnswer(xi, lam, np.zeros(w))
     beta, drop = _level2_multipliers(AF[:, r:], xi[r:] - xi_p[r:], lam, pin)
@@ -147,32 +149,61 @@ def _level2_multipliers(
     :math:`\Pi` the projector off the range of :math:`B_P`, :math:`\Pi B_U
     \beta_U = \Pi g_z`, unique when :math:`\Pi B_U` has full column rank.
 
+    A row of ``U`` whose :math:`\beta_i < 0` but whose :math:`\lambda_i` is
+    positive beyond rounding (:data:`PIN_FLOOR_RTOL`, below ``pin``) joins
+    ``P`` and the split is solved again (every such row, when :math:`\Pi B_U`
+    is rank-deficient).
+
     Returns:
-        ``(beta, -1)`` with :math:`\beta \ge 0`; ``(None, i)``: row ``i`` of
-        the face (in ``U``) has the most negative :math:`\beta_i`, the row to
-        drop; ``(None, -1)``: :math:`\Pi B_U` is rank-deficient (undecided).
+        ``(beta, -1)`` with :math:`\beta \ge 0`; ``(None, i)``: the row at
+        position ``i`` of the face (in ``U``, :math:`\lambda_i \le 0`) has the
+        most negative :math:`\beta_i`, the row to drop; ``(None, -1)``:
+        :math:`\Pi B_U` is rank-deficient (undecided).
     """
     B = Az.T  # (nv - r, w)
     pinned = lam > pin
+    tol = BETA_RTOL * (1.0 + _size(gz))
+    positive = lam > PIN_FLOOR_RTOL / PIN_RTOL * pin
+    for _ in range(lam.shape[0] + 1):
+        beta, drop = _split(B, gz, lam, pinned, tol)
+        if beta is not None:
+            return beta, -1
+        # a positive level-1 multiplier below ``pin`` (a tiny gain of level
+        # 1, e.g. at a joint's speed limit far along the null space): the row
+        # is tight at every level-1 optimum all the same, so it is pinned
+        if drop >= 0 and positive[drop]:
+            pinned[drop] = True
+        elif drop < 0 and (positive & ~pinned).any():
+            pinned |= positive
+        else:
+            return None, drop
+    return None, -1
+
+
+def _split(
+    B: np.ndarray, gz: np.ndarray, lam: np.ndarray, pinned: np.ndarray, tol: float
+) -> tuple[np.ndarray | None, int]:
+    """:func:`_level2_multipliers` for one choice of the pinned rows."""
     free = ~pinned
     beta = np.zeros(lam.shape[0])
     rest = gz
-    if pinned.any():
+    some_pinned = bool(pinned.any())
+    if some_pinned:
         BP = B[:, pinned]
-        Y, S, _ = np.linalg.svd(BP, full_matrices=False)
-        Y = Y[:, : int(np.count_nonzero(S > RCOND * S[0]))] if S[0] > 0 else Y[:, :0]
     if free.any():
         BU, g = B[:, free], gz
-        if pinned.any():
+        if some_pinned:  # off the range of B_P
+            Y, S, _ = np.linalg.svd(BP, full_matrices=False)
+            Y = Y[:, : int(np.count_nonzero(S > RCOND * S[0]))]
             BU, g = BU - Y @ (Y.T @ BU), g - Y @ (Y.T @ g)
         betaU, _, rank, _ = np.linalg.lstsq(BU, g, rcond=RCOND)
-        if betaU.min() < 0.0:
+        if betaU.min() < -tol:
             if rank < BU.shape[1]:
                 return None, -1
             return None, int(np.flatnonzero(free)[int(np.argmin(betaU))])
         beta[free] = betaU
         rest = gz - B[:, free] @ betaU
-    if pinned.any():
+    if some_pinned:
         betaP = np.linalg.lstsq(BP, rest, rcond=RCOND)[0]
         lamP = lam[pinned]
         t = max(0.0, float((-betaP / lamP).max()))
