@@ -162,11 +162,18 @@ class _Scaled:
     sigma: np.ndarray  # (r,)
     c: np.ndarray  # (r,)
     xi_p: np.ndarray  # (nv,)
-    D: np.ndarray  # (r, nv) = [diag(sigma), 0]
 
     @property
     def r(self) -> int:
         return int(self.sigma.shape[0])
+
+    @property
+    def D(self) -> np.ndarray:  # noqa: N802 (the module docstring's name)
+        r""":math:`D = [\Sigma\ 0]`, shape (r, nv) (built when read)."""
+        r, nv = self.sigma.shape[0], self.A.shape[1]
+        D = np.zeros((r, nv))
+        D[:, :r] = np.diag(self.sigma)
+        return D
 
 
 def solve_joint(
@@ -234,14 +241,11 @@ def solve_joint(
     # the unit of xi: level 1's own scale, so that q_p (level 2 only) changes
     # nothing in level 1, not even its tolerances
     unit = level1_scale if level1_scale > 0.0 else scale
-    D = np.zeros((r, nv))
-    D[:, :r] = np.diag(sigma)
     data = _Scaled(
         A=rows.unit_normals @ V,
         sigma=sigma,
         c=cu / unit,
         xi_p=V.T @ problem.qdot_target / unit,
-        D=D,
     )
     b = np.maximum(rows.unit_offsets / unit, -FAR)
     why = ""

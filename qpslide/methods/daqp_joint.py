@@ -49,11 +49,21 @@ class JointWorkspace:
         iterations: daqp's iterations on the last proposal.
     """
 
-    __slots__ = ("_face_labels", "_m", "_model", "_nv", "iterations", "warm")
+    __slots__ = (
+        "_H",
+        "_face_labels",
+        "_m",
+        "_model",
+        "_nv",
+        "_upper",
+        "iterations",
+        "warm",
+    )
 
     def __init__(self) -> None:
         self._model = daqp.Model()
         self._m = self._nv = -1
+        self._H, self._upper = np.zeros((0, 0)), np.zeros(0)
         self._face_labels: frozenset[str] = frozenset()
         self.warm = False
         self.iterations = 0
@@ -91,46 +101,43 @@ class JointWorkspace:
         """
         m, nv = A.shape
         r = sigma.shape[0]
+        if m == 0:
+            self.warm, self.iterations = False, 0
+            xi = np.array(xi_p, dtype=np.float64)
+            xi[:r] = c / sigma
+            return xi, np.zeros(0, dtype=np.intp)
         top = float(sigma[0]) if r else 1.0
         eps = REGULARISATION * top * top
-        diagonal = np.full(nv, eps)
-        diagonal[:r] += sigma * sigma
-        H = np.diag(diagonal)
+        if (m, nv) != (self._m, self._nv):
+            self._H, self._upper = np.zeros((nv, nv)), np.full(m, _INF)
+        H = self._H
+        H.flat[:: nv + 1] = eps
+        H.flat[: r * (nv + 1) : nv + 1] += sigma * sigma
         f = -eps * xi_p
         f[:r] -= sigma * c
-        previous = self._face_labels if warm else frozenset()
         sense = np.zeros(m, dtype=np.int32)
-        if previous:
+        previous = self._face_labels
+        if warm and previous:
             for i, label in enumerate(labels):
                 if label in previous:
                     sense[i] = 1
         self.warm = bool(sense.any())
-        if m == 0:
-            self._face_labels, self.iterations = frozenset(), 0
-            xi = np.zeros(nv)
-            xi[:r] = c / sigma
-            xi[r:] = xi_p[r:]
-            return xi, np.zeros(0, dtype=np.intp)
         A = np.ascontiguousarray(A)
-        upper = np.full(m, _INF)
         if (m, nv) != (self._m, self._nv):
-            exitflag = self._model.setup(H, f, A, upper, b, sense)[0]
+            exitflag = self._model.setup(H, f, A, self._upper, b, sense)[0]
             self._model.settings = {"primal_tol": PRIMAL_TOL}
             self._m, self._nv = m, nv
         else:
-            exitflag = self._model.update(H, f, A, upper, b, sense)
+            exitflag = self._model.update(H, f, A, self._upper, b, sense)
         if exitflag < 0:
             self._m = -1  # set up again next time
             return None
         xi, _, exitflag, info = self._model.solve()
         self.iterations = int(info["iterations"])
         if exitflag < 1:
-            self._face_labels = frozenset()
             return None
-        face = np.flatnonzero(info["lam"])
-        self._face_labels = frozenset(labels[i] for i in face)
-        return np.asarray(xi, dtype=np.float64), face
+        return xi, np.flatnonzero(info["lam"])
 
     def keep(self, labels: Sequence[str], face: np.ndarray) -> None:
-        """Start the next proposal from ``face`` (the face that was certified)."""
+        """Start the next proposal from ``face`` (the answer's, once certified)."""
         self._face_labels = frozenset(labels[i] for i in face)

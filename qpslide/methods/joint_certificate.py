@@ -39,6 +39,7 @@ array products, no fit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -243,9 +244,11 @@ def from_multipliers(
         The :class:`JointCertificate` (``error`` 0: the face's answer is the
         one certified).
     """
-    m = h.shape[0]
+    m, w = h.shape[0], face.shape[0]
     multipliers, level2_multipliers = np.zeros(m), np.zeros(m)
-    if not np.isfinite(qdot).all():
+    slack = G @ qdot - h
+    violation = float(-slack.min()) if m else 0.0
+    if not violation == violation or not np.isfinite(qdot).all():  # (NaN)
         return JointCertificate(
             np.inf,
             np.inf,
@@ -256,31 +259,34 @@ def from_multipliers(
             False,
             "answer not finite",
         )
-    slack = G @ qdot - h
-    violation = float(max(0.0, -slack.min())) if m else 0.0
-    loose = float(np.abs(slack[face]).max()) if face.size else 0.0
+    violation = max(violation, 0.0)
     task = weighted_jacobian @ qdot
     size1 = top * (_length(task) + _length(weighted_v_user) + top * scale)
     size1 = size1 if size1 > 0.0 else 1.0
-    lam = np.maximum(lam, 0.0)
-    GF = G[face]
-    gradient = weighted_jacobian.T @ (task - weighted_v_user)
-    level1 = _length(gradient - GF.T @ lam) / size1
-    level1 /= max(1.0, _length(GF) * _length(lam) / size1)
-    multipliers[face] = lam
-    level2 = 0.0
+    residual = weighted_jacobian.T @ (task - weighted_v_user)
+    loose, divisor, level2 = 0.0, 1.0, 0.0
+    if w:
+        loose = float(np.abs(slack[face]).max())
+        GF = G[face]
+        lam = np.maximum(lam, 0.0)
+        residual = residual - GF.T @ lam
+        multipliers[face] = lam
+        divisor = max(1.0, _length(GF) * _length(lam) / size1)
+    level1 = _length(residual) / size1 / divisor  # (backward error: _backward)
     if null_space.shape[1]:
+        size2 = max(_length(qdot), _length(qdot_target), scale)
+        size2 = size2 if size2 > 0.0 else 1.0
         if beta is None:
             level2 = np.inf
-        else:
-            size2 = max(_length(qdot), _length(qdot_target), scale)
-            size2 = size2 if size2 > 0.0 else 1.0
+        elif w:
             beta = np.maximum(beta, 0.0)
-            M = (GF @ null_space).T
-            g2 = null_space.T @ (qdot - qdot_target)
-            level2 = _length(g2 - M @ beta) / size2
+            M = GF @ null_space
+            g2 = null_space.T @ (qdot - qdot_target - GF.T @ beta)
+            level2 = _length(g2) / size2
             level2 /= max(1.0, _length(M) * _length(beta) / size2)
             level2_multipliers[face] = beta
+        else:
+            level2 = _length(null_space.T @ (qdot - qdot_target)) / size2
     reason = ""
     if violation > feas_tol:
         reason = f"violates a row by {violation:.3g} > {feas_tol:.3g}"
@@ -308,4 +314,4 @@ def from_multipliers(
 
 def _length(v: np.ndarray) -> float:
     """Euclidean (Frobenius) norm, cheaply."""
-    return float(np.sqrt(np.vdot(v, v)))
+    return math.sqrt(float(np.vdot(v, v)))
