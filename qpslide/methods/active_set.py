@@ -51,6 +51,8 @@ import math
 
 import numpy as np
 
+from qpslide.methods.certificate import nnls as lawson_hanson
+
 #: Steps allowed per row and variable (plus a constant) before the method gives up.
 MAX_STEPS_PER_ROW = 10
 #: A row blocks a step only when :math:`\hat a_i^T p < -` this times ``|p|``.
@@ -251,8 +253,6 @@ def nnls(M: np.ndarray, y: np.ndarray) -> np.ndarray:
     Returns:
         ``x >= 0``, shape (k,).
     """
-    from qpslide.methods.certificate import nnls as lawson_hanson
-
     k = M.shape[1]
     x = lawson_hanson(M, y)
     residual = norm(M @ x - y)

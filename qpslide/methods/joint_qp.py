@@ -24,6 +24,10 @@ only positive *semi*-definite when ``nv > rank J``. Which backends take it
 * Any other qpsolvers name goes through ``qpsolvers.solve_problem`` with the
   settings of :data:`~qpslide.methods.qp.QPSOLVERS_SETTINGS`.
 
+The packages come from :func:`qpslide.methods.qp.native_module`, imported when
+the backend was checked (:func:`qpslide.methods.qp.get_backend`, before any
+solve), not during one.
+
 As everywhere in qpslide a backend only proposes: the caller polishes its
 answer on its active set and certifies it (:mod:`qpslide.joint_sliding`).
 """
@@ -32,6 +36,7 @@ from __future__ import annotations
 
 import warnings
 
+import daqp
 import numpy as np
 
 from qpslide.methods import qp
@@ -72,8 +77,6 @@ def solve_level1(
 
 
 def _daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    import daqp
-
     x, _, exitflag, _ = daqp.solve(
         np.array(H),
         np.array(f),
@@ -88,8 +91,7 @@ def _daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndar
 
 
 def _proxqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    import proxsuite
-
+    proxsuite = qp.native_module("proxsuite")
     n, m = f.shape[0], b.shape[0]
     solver = proxsuite.proxqp.dense.QP(n, 0, m)
     settings = solver.settings
@@ -115,9 +117,7 @@ def _proxqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.nd
 
 
 def _osqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    import osqp
-    from scipy import sparse
-
+    osqp, sparse = qp.native_module("osqp"), qp.native_module("scipy.sparse")
     solver = osqp.OSQP()
     solver.setup(
         sparse.csc_matrix(np.triu(H)),
@@ -140,8 +140,7 @@ def _osqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndar
 
 
 def _quadprog(H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    import quadprog
-
+    quadprog = qp.native_module("quadprog")
     try:
         if b.shape[0]:
             x = quadprog.solve_qp(
@@ -160,12 +159,10 @@ _NATIVE = {"daqp": _daqp, "proxqp": _proxqp, "osqp": _osqp, "quadprog": _quadpro
 def _qpsolvers(
     name: str, H: np.ndarray, f: np.ndarray, A: np.ndarray, b: np.ndarray
 ) -> np.ndarray:
-    import qpsolvers
-
+    qpsolvers = qp.native_module("qpsolvers")
     P, G = H, -A
     if name in qpsolvers.sparse_solvers and name not in qpsolvers.dense_solvers:
-        from scipy import sparse
-
+        sparse = qp.native_module("scipy.sparse")
         P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
     problem = qpsolvers.Problem(
         P, f, G if A.shape[0] else None, -b if A.shape[0] else None

@@ -19,6 +19,7 @@ conflicting ones.
 
 from __future__ import annotations
 
+import daqp
 import numpy as np
 
 from qpslide.errors import SolverFailedError
@@ -53,8 +54,6 @@ def relaxed_offsets(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray
     Raises:
         SolverFailedError: DAQP failed on phase 1.
     """
-    import daqp
-
     m, n = A.shape
     soft = np.flatnonzero(b > 0.0)
     k = soft.size

@@ -27,6 +27,12 @@ A backend returns the solver's primal answer or raises :class:`BackendError`.
 It never decides whether the answer is good: :mod:`qpslide.methods.certificate`
 does, for every backend alike.
 
+Imports: a backend's package is imported when the backend is built
+(:func:`get_backend`: by a controller's construction, or the first
+:func:`qpslide.solve` naming it), never inside a later solve; daqp, the
+default, with this module. :func:`native_module` hands the same packages to
+:mod:`qpslide.methods.joint_qp`.
+
 Threads: the OSQP and ProxQP paths keep one solver workspace per problem shape
 and per thread (updated in place, warm-started from the thread's previous
 solve), so threads never write into each other's workspace. On one thread, an
@@ -37,11 +43,14 @@ quadprog answers depend on the problem only.
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import threading
 import warnings
 from collections.abc import Callable
+from types import ModuleType
 
+import daqp
 import numpy as np
 
 from qpslide.errors import SolverNotInstalledError, UnknownSolverError
@@ -70,9 +79,21 @@ class BackendError(Exception):
     """A backend raised, reported a failure status, or returned no answer."""
 
 
-def _daqp(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
-    import daqp
+def native_module(name: str) -> ModuleType:
+    """The package ``name`` (``"osqp"``, ``"proxsuite"``, ...), imported once.
 
+    Called when a backend is built, so that no solve imports a package.
+    """
+    module = _modules.get(name)
+    if module is None:
+        module = _modules[name] = importlib.import_module(name)
+    return module
+
+
+_modules: dict[str, ModuleType] = {"daqp": daqp}
+
+
+def _daqp(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
     n, m = v_u.shape[0], b.shape[0]
     x, _, exitflag, _ = daqp.solve(
         np.eye(n), -v_u, A, np.full(m, _INF), b, primal_tol=DAQP_PRIMAL_TOL
@@ -82,9 +103,18 @@ def _daqp(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
-def _quadprog(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
-    import quadprog
+def _quadprog_backend() -> Backend:
+    quadprog = native_module("quadprog")
 
+    def backend(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
+        return _quadprog(quadprog, A, b, v_u)
+
+    return backend
+
+
+def _quadprog(
+    quadprog: ModuleType, A: np.ndarray, b: np.ndarray, v_u: np.ndarray
+) -> np.ndarray:
     try:
         x = quadprog.solve_qp(np.eye(v_u.shape[0]), v_u, np.ascontiguousarray(A.T), b)[
             0
@@ -111,22 +141,20 @@ class _OSQP:
 
     def __init__(self) -> None:
         self._workspaces = _Workspaces()
+        self._osqp = native_module("osqp")
+        self._sparse = native_module("scipy.sparse")
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
-        import osqp
-
         n, m = v_u.shape[0], b.shape[0]
         cache = self._workspaces.by_shape
         solver = cache.get((n, m))
         u = np.full(m, np.inf)
         if solver is None:
-            from scipy import sparse
-
-            solver = osqp.OSQP()
+            solver = self._osqp.OSQP()
             solver.setup(
-                sparse.csc_matrix(np.eye(n)),
+                self._sparse.csc_matrix(np.eye(n)),
                 -v_u,
-                _dense_csc(A),
+                _dense_csc(self._sparse, A),
                 b,
                 u,
                 verbose=False,
@@ -149,10 +177,8 @@ class _OSQP:
         return np.array(result.x, dtype=np.float64)
 
 
-def _dense_csc(A: np.ndarray) -> object:
+def _dense_csc(sparse: ModuleType, A: np.ndarray) -> object:
     """A CSC matrix storing every entry of ``A``, zeros included (fixed pattern)."""
-    from scipy import sparse
-
     m, n = A.shape
     indptr = np.arange(0, m * n + 1, m)
     indices = np.tile(np.arange(m), n)
@@ -166,10 +192,10 @@ class _ProxQP:
 
     def __init__(self) -> None:
         self._workspaces = _Workspaces()
+        self._proxsuite = native_module("proxsuite")
 
     def __call__(self, A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
-        import proxsuite
-
+        proxsuite = self._proxsuite
         n, m = v_u.shape[0], b.shape[0]
         cache = self._workspaces.by_shape
         qp = cache.get((n, m))
@@ -237,13 +263,13 @@ QPSOLVERS_SETTINGS: dict[str, dict[str, object]] = {
 
 
 def _via_qpsolvers(name: str) -> Backend:
+    qpsolvers = native_module("qpsolvers")
+    dense = name not in qpsolvers.sparse_solvers or name in qpsolvers.dense_solvers
+    sparse = None if dense else native_module("scipy.sparse")
+
     def backend(A: np.ndarray, b: np.ndarray, v_u: np.ndarray) -> np.ndarray:
-        import qpsolvers
-
         P, G = np.eye(v_u.shape[0]), -A
-        if name in qpsolvers.sparse_solvers and name not in qpsolvers.dense_solvers:
-            from scipy import sparse
-
+        if sparse is not None:
             P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
         problem = qpsolvers.Problem(P, -v_u, G, -b)
         try:
@@ -270,7 +296,7 @@ NATIVE: dict[str, tuple[str, Callable[[], Backend]]] = {
     "daqp": ("daqp", lambda: _daqp),
     "osqp": ("osqp", _OSQP),
     "proxqp": ("proxsuite", _ProxQP),
-    "quadprog": ("quadprog", lambda: _quadprog),
+    "quadprog": ("quadprog", _quadprog_backend),
 }
 _INSTALL = {"quadprog": "quadprog", "clarabel": "clarabel", "piqp": "piqp"}
 _backends: dict[str, Backend] = {}
@@ -310,7 +336,8 @@ def get_backend(solver: str) -> Backend:
         return backend
     through_qpsolvers = solver.startswith("qpsolvers:")
     name = solver.split(":", 1)[1] if through_qpsolvers else solver
-    if name not in known_solvers():
+    # (a native name needs no qpsolvers: its import costs ~0.25 s, measured)
+    if (through_qpsolvers or name not in NATIVE) and name not in known_solvers():
         raise UnknownSolverError(solver, known_solvers())
     if name in NATIVE and not through_qpsolvers:
         module, factory = NATIVE[name]
@@ -318,9 +345,7 @@ def get_backend(solver: str) -> Backend:
             _not_installed(name)
         backend = factory()
     else:
-        import qpsolvers
-
-        if name not in qpsolvers.available_solvers:
+        if name not in native_module("qpsolvers").available_solvers:
             _not_installed(name)
         backend = _via_qpsolvers(name)
     _backends[solver] = backend
