@@ -109,6 +109,7 @@ from qpslide.methods import active_set, joint_certificate, joint_face, joint_qp
 from qpslide.methods import qp as qp_backends
 from qpslide.methods.active_set import nnls, norm
 from qpslide.methods.daqp_joint import JointWorkspace
+from qpslide.methods.joint_least_violation import independent_rows, least_violation
 from qpslide.sliding import (
     ACTIVE_RTOL,
     CONFLICT_RTOL,
@@ -250,7 +251,9 @@ def solve_joint(
     b = np.maximum(rows.unit_offsets / unit, -FAR)
     why = ""
     if method == "face":
-        answer, why = _face_route(problem, data, b, unit, scale, workspace)
+        answer, why = _face_route(
+            problem, data, b, unit, scale, workspace, on_infeasible
+        )
         if answer is not None:
             return answer
     b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
@@ -287,9 +290,15 @@ def solve_joint(
 
 
 def _face_route(  # type: ignore[no-untyped-def]
-    problem, data, b, unit, scale, workspace
+    problem, data, b, unit, scale, workspace, on_infeasible
 ) -> tuple[JointResult | None, str]:
     """The face daqp proposes, searched and solved exactly, certified from multipliers.
+
+    When daqp finds no answer and some offsets are positive, the rows may be
+    inconsistent: with ``on_infeasible="least_violation"``, phase 1 by daqp's
+    face too (:mod:`qpslide.methods.joint_least_violation`) relaxes them, and
+    the search starts from its point; with ``"raise"`` the exact route
+    decides (and names the conflicting rows).
 
     Returns:
         ``(result, "")``, or ``(None, why)`` when daqp failed, its face is
@@ -303,12 +312,35 @@ def _face_route(  # type: ignore[no-untyped-def]
     proposal = workspace.propose(*args)
     if proposal is None and workspace.warm:
         proposal = workspace.propose(*args, warm=False)
+    feas_tol = FEAS_RTOL * scale / unit
+    max_steps = FACE_STEPS_PER_JOINT * problem.nv + 4
+    relaxation = np.zeros(problem.m)
     if proposal is None:
-        if (b > 0.0).any():
-            return None, "daqp found no answer (inconsistent rows, or it failed)"
-        # (daqp can fail on a degenerate cone, many rows tight at 0;
-        # xi = 0 meets every row: the search starts there, from no face)
-        proposal = np.zeros(problem.nv), np.zeros(0, dtype=np.intp)
+        if not (b > 0.0).any():
+            # (daqp can fail on a degenerate cone, many rows tight at 0;
+            # xi = 0 meets every row: the search starts there, from no face)
+            proposal = np.zeros(problem.nv), np.zeros(0, dtype=np.intp)
+        elif on_infeasible != "least_violation":
+            return None, "daqp found no answer (inconsistent rows?)"
+        else:
+            phase1 = least_violation(
+                data.A,
+                b,
+                labels,
+                workspace.phase1,
+                feas_tol=feas_tol,
+                max_steps=max_steps + problem.m,
+            )
+            if phase1 is None:
+                return None, "daqp found no answer, nor the least violation"
+            relaxed, start = phase1
+            lowered = b - relaxed
+            if (lowered > HAIR_RTOL).any():
+                relaxation = lowered * unit * problem.rows.norms
+                b = relaxed
+            else:  # consistent to rounding (as _feasibility)
+                b = np.minimum(b, data.A @ start)
+            proposal = start, independent_rows(data.A, b, start, feas_tol)
     searched = joint_face.search(
         data.A,
         b,
@@ -317,8 +349,8 @@ def _face_route(  # type: ignore[no-untyped-def]
         data.xi_p,
         proposal[1],
         proposal[0],
-        feas_tol=FEAS_RTOL * scale / unit,
-        max_steps=FACE_STEPS_PER_JOINT * problem.nv + 4,
+        feas_tol=feas_tol,
+        max_steps=max_steps,
     )
     if searched is None:
         workspace.forget()
@@ -337,7 +369,7 @@ def _face_route(  # type: ignore[no-untyped-def]
         problem.qdot_target,
         V[:, r:],
         rows.unit_normals,
-        rows.unit_offsets,
+        _offsets(problem, relaxation),
         q,
         face,
         found.lam * unit,
@@ -350,8 +382,7 @@ def _face_route(  # type: ignore[no-untyped-def]
     if not cert.accepted:
         workspace.forget()
         return None, f"daqp's face: answer {cert.reason}"
-    m = rows.m
-    return _finish(problem, q, scale, np.zeros(m), "face", None, "", cert), ""
+    return _finish(problem, q, scale, relaxation, "face", None, "", cert), ""
 
 
 def _check_options(

@@ -38,7 +38,8 @@ def _same(face, exact, J, w, s, v_u):
     dv = np.linalg.norm(root * (face.velocity - exact.velocity))
     assert dv <= v_tol, dv / v_tol
     assert np.linalg.norm(face.qdot - exact.qdot) <= 1e-7 * max(s, 1e-300)
-    np.testing.assert_array_equal(face.relaxation, exact.relaxation)
+    # (the least violation is unique: both phases 1 find it, to rounding)
+    np.testing.assert_allclose(face.relaxation, exact.relaxation, atol=1e-12 * s)
 
 
 # -- (a) random problems -----------------------------------------------------------
@@ -171,7 +172,7 @@ def _infeasible(rng, k, nv):
 @pytest.mark.parametrize("k, nv", [(3, 6), (3, 7), (6, 7)])
 def test_infeasible_rows_get_the_exact_least_violation(k, nv):
     rng = np.random.default_rng(5 + k + nv)
-    workspace = JointWorkspace()
+    workspace, own = JointWorkspace(), 0
     for _ in range(15):
         J, G, h, v_u, w, q_p = _infeasible(rng, k, nv)
         problem = qpslide.JointProblem(
@@ -186,9 +187,10 @@ def test_infeasible_rows_get_the_exact_least_violation(k, nv):
         )
         s = max(exact.scale, 1e-300)
         _same(face, exact, J, w, s, v_u)
-        assert face.fallback and "daqp" in face.fallback_reason  # daqp: infeasible
+        own += not face.fallback  # phase 1 by daqp's face, then the search
         with pytest.raises(qpslide.InfeasibleLimitationsError):
             qpslide.solve_joint(problem, workspace=workspace)
+    assert own >= 12, own
 
 
 # -- the pieces --------------------------------------------------------------------

@@ -55,6 +55,7 @@ class JointWorkspace:
         "_m",
         "_model",
         "_nv",
+        "_phase1",
         "_upper",
         "iterations",
         "warm",
@@ -64,9 +65,21 @@ class JointWorkspace:
         self._model = daqp.Model()
         self._m = self._nv = -1
         self._H, self._upper = np.zeros((0, 0)), np.zeros(0)
+        self._phase1: JointWorkspace | None = None
         self._face_labels: frozenset[str] = frozenset()
         self.warm = False
         self.iterations = 0
+
+    @property
+    def phase1(self) -> JointWorkspace:
+        """The workspace of the least-violation phase 1 (made when first read).
+
+        (:mod:`qpslide.methods.joint_least_violation`: its problem has other
+        dimensions, so it keeps its own model and face.)
+        """
+        if self._phase1 is None:
+            self._phase1 = JointWorkspace()
+        return self._phase1
 
     def forget(self) -> None:
         """Start the next proposal cold (no previous face)."""

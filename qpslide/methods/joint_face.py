@@ -91,6 +91,7 @@ def solve_face(
     xi_p: np.ndarray,
     face: np.ndarray,
     pin: float,
+    level2: bool = True,
 ) -> FaceAnswer | None:
     r"""Both levels on the face ``face`` (module docstring), or ``None``.
 
@@ -103,6 +104,8 @@ def solve_face(
         face: Row indices, shape (w,), ``w <= nv``.
         pin: Level-1 multipliers above this are positive (see
             :func:`_level2_multipliers`).
+        level2: Whether level 2's multipliers are wanted (``False``:
+            ``beta`` is zeros, not computed).
 
     Returns:
         The :class:`FaceAnswer`, or ``None`` when the face's rows are
@@ -131,7 +134,7 @@ def solve_face(
     g1 = np.zeros(nv)
     g1[:r] = sigma * (sigma * xi[:r] - c)
     lam = Ua @ ((Q1.T @ g1) / Sa)
-    if r == nv:  # level 2 has nothing to choose
+    if r == nv or not level2:  # level 2 has nothing to choose, or is not asked
         return FaceAnswer(xi, lam, np.zeros(w))
     beta, drop = _level2_multipliers(AF[:, r:], xi[r:] - xi_p[r:], lam, pin)
     return FaceAnswer(xi, lam, beta, drop)
@@ -222,6 +225,7 @@ def search(
     *,
     feas_tol: float,
     max_steps: int,
+    level2: bool = True,
 ) -> tuple[np.ndarray, FaceAnswer] | None:
     r"""The lexicographic answer by a primal active-set search from a proposed face.
 
@@ -253,6 +257,9 @@ def search(
         start: Shape (nv,).
         feas_tol: Violation (scaled) taken as rounding.
         max_steps: Face solves allowed.
+        level2: ``False``: level 1 only decides (a face is kept whatever
+            level 2's multipliers; the least-violation phase 1, whose ``s``
+            alone matters).
 
     Returns:
         ``(face, answer)``, or ``None``: a dependent face, an undecided level 2
@@ -263,7 +270,7 @@ def search(
     pin = PIN_RTOL * (float(sigma[0]) ** 2 + float(sigma[0]) * _size(c)) if r else 0.0
     for _ in range(max_steps):
         F = np.array(working, dtype=np.intp)
-        found = solve_face(A, b, sigma, c, xi_p, F, pin)
+        found = solve_face(A, b, sigma, c, xi_p, F, pin, level2)
         if found is None:
             return None
         slack = A @ found.xi - b
