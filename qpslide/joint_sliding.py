@@ -147,6 +147,9 @@ PIN_RANK_MIN = 1e-12
 HAIR_RTOL = FEAS_RTOL / 10
 #: Face solves allowed to the face search of ``"face"`` per joint (plus 4).
 FACE_STEPS_PER_JOINT = 3
+#: Relaxed rows whose set is too thin for the face search are lowered by this
+#: fraction of the feasibility tolerance more, and searched again.
+THICKEN = 0.25
 #: Offsets below ``-FAR`` (scaled) are clipped there (no overflow; never binding).
 FAR = 1e200
 
@@ -341,17 +344,16 @@ def _face_route(  # type: ignore[no-untyped-def]
             else:  # consistent to rounding (as _feasibility)
                 b = np.minimum(b, data.A @ start)
             proposal = start, independent_rows(data.A, b, start, feas_tol)
-    searched = joint_face.search(
-        data.A,
-        b,
-        data.sigma,
-        data.c,
-        data.xi_p,
-        proposal[1],
-        proposal[0],
-        feas_tol=feas_tol,
-        max_steps=max_steps,
-    )
+    searched = _search(data, b, proposal, feas_tol, max_steps)
+    if searched is None and relaxation.any():
+        # a relaxed set so thin that a vertex of it misses another relaxed
+        # row by rounding: the relaxed rows THICKEN * tolerance lower, again
+        thin = (relaxation > 0.0) * (THICKEN * feas_tol)
+        b = b - thin
+        relaxation = relaxation + thin * unit * problem.rows.norms
+        start = proposal[0]
+        proposal = start, independent_rows(data.A, b, start, feas_tol)
+        searched = _search(data, b, proposal, feas_tol, max_steps)
     if searched is None:
         workspace.forget()
         return None, "no face found from daqp's (degenerate rows)"
@@ -383,6 +385,23 @@ def _face_route(  # type: ignore[no-untyped-def]
         workspace.forget()
         return None, f"daqp's face: answer {cert.reason}"
     return _finish(problem, q, scale, relaxation, "face", None, "", cert), ""
+
+
+def _search(  # type: ignore[no-untyped-def]
+    data, b, proposal, feas_tol, max_steps
+) -> tuple[np.ndarray, joint_face.FaceAnswer] | None:
+    """:func:`qpslide.methods.joint_face.search` from ``proposal = (xi, face)``."""
+    return joint_face.search(
+        data.A,
+        b,
+        data.sigma,
+        data.c,
+        data.xi_p,
+        proposal[1],
+        proposal[0],
+        feas_tol=feas_tol,
+        max_steps=max_steps,
+    )
 
 
 def _check_options(

@@ -242,6 +242,11 @@ def search(
       and :math:`\beta_i < 0` (:func:`_level2_multipliers`); with neither, the
       face's answer is the candidate, for the caller's certificate.
 
+    A row that blocks a step but depends on the face (so that the grown face
+    is dependent: a degenerate vertex, or a thin relaxed set, at a step of
+    rounding size) leaves it and is left out of later ratio tests; the
+    caller's certificate still checks every row.
+
     A proposed face that is right ends at once (one :func:`solve_face`); one
     that is not (the regularised QP's face can differ from the lexicographic
     one where a tiny gain of level 1 needs a long null-space motion) is
@@ -268,11 +273,21 @@ def search(
     x, working = np.array(start, dtype=np.float64), [int(i) for i in face]
     r = sigma.shape[0]
     pin = PIN_RTOL * (float(sigma[0]) ** 2 + float(sigma[0]) * _size(c)) if r else 0.0
+    ignored = np.zeros(b.shape[0], dtype=bool)
+    entered = -1
     for _ in range(max_steps):
         F = np.array(working, dtype=np.intp)
         found = solve_face(A, b, sigma, c, xi_p, F, pin, level2)
         if found is None:
-            return None
+            if entered < 0:
+                return None
+            # the row that just blocked, at a step of rounding size, depends
+            # on the face (a degenerate vertex, a thin relaxed set): it cannot
+            # block a move on the face, and is left out of the ratio tests
+            working.pop()
+            ignored[entered], entered = True, -1
+            continue
+        entered = -1
         slack = A @ found.xi - b
         if slack.size and slack.min() < -feas_tol:
             p = found.xi - x
@@ -280,6 +295,7 @@ def search(
             now = np.maximum(A @ x - b, 0.0)
             moving = Ap < -DIRECTION_RTOL * _size(p)
             moving[F] = False
+            moving[ignored] = False
             ratios = np.full(b.shape[0], np.inf)
             ratios[moving] = now[moving] / -Ap[moving]
             enter = int(np.argmin(ratios))
@@ -287,6 +303,7 @@ def search(
                 return None  # (rounding: the face's answer is past a row)
             x = x + ratios[enter] * p
             working.append(enter)
+            entered = enter
             continue
         x = found.xi
         if found.lam.size and found.lam.min() < -pin:

@@ -18,7 +18,9 @@ the variables :math:`y = (s, \xi)`: level 1 :math:`\|D y - c\|^2` with
 level 2 (the least :math:`\|y\|`) only picks the point of each face, and is
 not searched for: any :math:`\xi^*` gives the same ``s``.
 So it is solved like the sliding problem: daqp proposes a face (a second
-:class:`~qpslide.methods.daqp_joint.JointWorkspace`, warm-started too),
+:class:`~qpslide.methods.daqp_joint.JointWorkspace`, warm-started too; where
+daqp fails, the search starts from :math:`(s, \xi) = (\hat b_P, 0)`, which
+meets every row),
 :func:`~qpslide.methods.joint_face.search` makes it exact, and its level-1
 KKT conditions are checked: every row met, :math:`\lambda \ge 0`,
 :math:`(s, 0) = A_{1,F}^T \lambda` to rounding.
@@ -82,8 +84,10 @@ def least_violation(
     ones, zeros = np.ones(k), np.zeros(k)
     y_p = np.zeros(k + nv)
     proposal = workspace.propose(A1, b1, ones, zeros, y_p, labels)
-    if proposal is None:
-        return None
+    if proposal is None:  # daqp failed: (s, xi) = (b_P, 0) meets every row
+        start = np.zeros(k + nv)
+        start[:k] = b[P]
+        proposal = start, np.zeros(0, dtype=np.intp)
     searched = joint_face.search(
         A1,
         b1,
