@@ -332,7 +332,7 @@ def _face_route(  # type: ignore[no-untyped-def]
                 labels,
                 workspace.phase1,
                 feas_tol=feas_tol,
-                max_steps=max_steps + problem.m,
+                max_steps=max_steps + FACE_STEPS_PER_JOINT * (b > 0).sum() + problem.m,
             )
             if phase1 is None:
                 return None, "daqp found no answer, nor the least violation"

@@ -92,6 +92,7 @@ def solve_face(
     face: np.ndarray,
     pin: float,
     level2: bool = True,
+    pinned: np.ndarray | None = None,
 ) -> FaceAnswer | None:
     r"""Both levels on the face ``face`` (module docstring), or ``None``.
 
@@ -106,6 +107,8 @@ def solve_face(
             :func:`_level2_multipliers`).
         level2: Whether level 2's multipliers are wanted (``False``:
             ``beta`` is zeros, not computed).
+        pinned: Rows of the face (a mask, shape (w,)) pinned whatever their
+            :math:`\lambda_i` (:func:`search`'s anti-cycling).
 
     Returns:
         The :class:`FaceAnswer`, or ``None`` when the face's rows are
@@ -136,12 +139,16 @@ def solve_face(
     lam = Ua @ ((Q1.T @ g1) / Sa)
     if r == nv or not level2:  # level 2 has nothing to choose, or is not asked
         return FaceAnswer(xi, lam, np.zeros(w))
-    beta, drop = _level2_multipliers(AF[:, r:], xi[r:] - xi_p[r:], lam, pin)
+    beta, drop = _level2_multipliers(AF[:, r:], xi[r:] - xi_p[r:], lam, pin, pinned)
     return FaceAnswer(xi, lam, beta, drop)
 
 
 def _level2_multipliers(
-    Az: np.ndarray, gz: np.ndarray, lam: np.ndarray, pin: float
+    Az: np.ndarray,
+    gz: np.ndarray,
+    lam: np.ndarray,
+    pin: float,
+    forced: np.ndarray | None = None,
 ) -> tuple[np.ndarray | None, int]:
     r"""Level 2's :math:`\beta` on a face: :math:`A_z^T \beta = g_z`, or why not.
 
@@ -165,6 +172,8 @@ def _level2_multipliers(
     """
     B = Az.T  # (nv - r, w)
     pinned = lam > pin
+    if forced is not None:
+        pinned |= forced
     tol = BETA_RTOL * (1.0 + _size(gz))
     positive = lam > PIN_FLOOR_RTOL / PIN_RTOL * pin
     for _ in range(lam.shape[0] + 1):
@@ -209,6 +218,8 @@ def _split(
     if some_pinned:
         betaP = np.linalg.lstsq(BP, rest, rcond=RCOND)[0]
         lamP = lam[pinned]
+        if not (lamP > 0.0).all():  # (a forced row at a multiplier of 0)
+            return None, -1
         t = max(0.0, float((-betaP / lamP).max()))
         beta[pinned] = betaP + t * lamP
     return beta, -1
@@ -274,10 +285,11 @@ def search(
     r = sigma.shape[0]
     pin = PIN_RTOL * (float(sigma[0]) ** 2 + float(sigma[0]) * _size(c)) if r else 0.0
     ignored = np.zeros(b.shape[0], dtype=bool)
-    entered = -1
+    forced = np.zeros(b.shape[0], dtype=bool)
+    entered = dropped = -1
     for _ in range(max_steps):
         F = np.array(working, dtype=np.intp)
-        found = solve_face(A, b, sigma, c, xi_p, F, pin, level2)
+        found = solve_face(A, b, sigma, c, xi_p, F, pin, level2, forced[F])
         if found is None:
             if entered < 0:
                 return None
@@ -299,20 +311,29 @@ def search(
             ratios = np.full(b.shape[0], np.inf)
             ratios[moving] = now[moving] / -Ap[moving]
             enter = int(np.argmin(ratios))
-            if not ratios[enter] < 1.0:
-                return None  # (rounding: the face's answer is past a row)
-            x = x + ratios[enter] * p
-            working.append(enter)
-            entered = enter
-            continue
-        x = found.xi
+            if ratios[enter] < 1.0:
+                if enter == dropped and not ratios[enter] > 0.0:
+                    # level 2 let it go, level 1 takes it back at once: a
+                    # level-1 gain of rounding size along a direction M barely
+                    # sees; the row is tight at level 1's optimum, pinned now
+                    forced[enter] = True
+                x = x + ratios[enter] * p
+                working.append(enter)
+                entered, dropped = enter, -1
+                continue
+            # nothing blocks but rows the face depends on: the face's answer
+            # is past them by rounding of a degenerate vertex; x stays, and
+            # the face's multipliers decide (a row leaves, or the
+            # certificate judges the candidate)
+        else:
+            x = found.xi
         if found.lam.size and found.lam.min() < -pin:
             working.pop(int(np.argmin(found.lam)))
             continue
         if found.beta is None:
             if found.drop < 0:
                 return None
-            working.pop(found.drop)
+            dropped = working.pop(found.drop)
             continue
         return F, found
     return None
