@@ -22,7 +22,8 @@ class JointResult:
         active: Indices of the rows tight at ``qdot`` (slack within
             ``ACTIVE_RTOL * s``), increasing.
         active_labels: Their labels.
-        method: ``"active_set"`` or ``"qp"`` (the method asked for).
+        method: ``"face"``, ``"active_set"`` or ``"qp"`` (the method asked
+            for).
         solver: The QP backend asked for (``None`` with ``"active_set"``).
         certificate: The check the answer passed
             (:class:`~qpslide.methods.joint_certificate.JointCertificate`).
@@ -30,8 +31,9 @@ class JointResult:
             the offsets: zeros unless the rows were infeasible and
             ``on_infeasible="least_violation"`` (only positive offsets are ever
             lowered).
-        fallback: True when the QP route's answer was rejected (or its backend
-            failed) and the exact active-set method answered instead.
+        fallback: True when the route asked for (``"face"``, ``"qp"``) did not
+            produce a certified answer (its solver failed, or its answer was
+            rejected) and the exact active-set method answered instead.
         fallback_reason: Why, when ``fallback`` is True.
         scale: The problem's velocity scale ``s`` [rad/s] of the tolerance
             contract (:mod:`qpslide.joint_sliding`).

@@ -37,7 +37,25 @@ then not thin where two rows of a slab are both tight.
 
 **Methods.**
 
-* ``"active_set"`` (default): exact and finite, numpy only. The primal
+* ``"face"`` (default; the controller's, with the workspace it keeps): daqp
+  (:mod:`qpslide.methods.daqp_joint`, one reused workspace, warm-started from
+  the previous answer's face by the rows' labels) solves both levels merged
+  into one strictly convex QP, whose answer is not taken: only its active set
+  is. That face is made the lexicographic one by a primal active-set search
+  that solves both levels' KKT equalities on each face in closed form
+  (:mod:`qpslide.methods.joint_face`; usually daqp's face is right and one
+  solve ends it), and the answer is certified from the face's own
+  multipliers (:func:`qpslide.methods.joint_certificate.from_multipliers`:
+  every row met, :math:`\lambda, \beta \ge 0`, both stationarity residuals
+  at rounding level; no fit). Inconsistent rows with
+  ``on_infeasible="least_violation"`` get phase 1 the same way
+  (:mod:`qpslide.methods.joint_least_violation`). Whatever fails (daqp, the
+  search, the certificate) is answered by ``"active_set"``
+  (``result.fallback``, ``result.fallback_reason``), which decides
+  infeasibility with ``on_infeasible="raise"``. Measured on the UR5 and
+  Panda wall pushes of ``benchmarks/peers.py``: every tick answered by the
+  face, 4-5x faster than ``"active_set"``; the answers agree to ~1e-12.
+* ``"active_set"``: exact and finite, numpy only (the reference). The primal
   active-set method of :mod:`qpslide.methods.active_set` solves level 1 (from
   :math:`\xi = 0` when :math:`h \le 0`, else from the least-violation point of
   a phase 1 that is the same method on :math:`\min \|s_P\|^2`, :math:`\hat G

@@ -51,7 +51,9 @@ class JointWorkspace:
 
     __slots__ = (
         "_H",
+        "_face",
         "_face_labels",
+        "_labels",
         "_m",
         "_model",
         "_nv",
@@ -67,6 +69,10 @@ class JointWorkspace:
         self._H, self._upper = np.zeros((0, 0)), np.zeros(0)
         self._phase1: JointWorkspace | None = None
         self._face_labels: frozenset[str] = frozenset()
+        # the last face as indices into its rows' labels (reused as they are
+        # when the next tick has the same rows, the common case)
+        self._labels: Sequence[str] = ()
+        self._face = np.zeros(0, dtype=np.intp)
         self.warm = False
         self.iterations = 0
 
@@ -83,7 +89,7 @@ class JointWorkspace:
 
     def forget(self) -> None:
         """Start the next proposal cold (no previous face)."""
-        self._face_labels = frozenset()
+        self._face_labels, self._labels = frozenset(), ()
 
     def propose(
         self,
@@ -131,9 +137,12 @@ class JointWorkspace:
         sense = np.zeros(m, dtype=np.int32)
         previous = self._face_labels
         if warm and previous:
-            for i, label in enumerate(labels):
-                if label in previous:
-                    sense[i] = 1
+            if labels == self._labels:
+                sense[self._face] = 1
+            else:
+                for i, label in enumerate(labels):
+                    if label in previous:
+                        sense[i] = 1
         self.warm = bool(sense.any())
         A = np.ascontiguousarray(A)
         if (m, nv) != (self._m, self._nv):
@@ -154,3 +163,4 @@ class JointWorkspace:
     def keep(self, labels: Sequence[str], face: np.ndarray) -> None:
         """Start the next proposal from ``face`` (the answer's, once certified)."""
         self._face_labels = frozenset(labels[i] for i in face)
+        self._labels, self._face = labels, face
