@@ -372,6 +372,10 @@ def _face_route(  # type: ignore[no-untyped-def]
         start = proposal[0]
         proposal = start, independent_rows(data.A, b, start, feas_tol)
         searched = _search(data, b, proposal, feas_tol, max_steps)
+        if searched is None:  # daqp on the thickened set, cold
+            again = workspace.propose(*args[:1], b, *args[2:], warm=False)
+            if again is not None:
+                searched = _search(data, b, again, feas_tol, max_steps)
     if searched is None:
         workspace.forget()
         return None, "no face found from daqp's (degenerate rows)"
