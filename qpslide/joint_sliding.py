@@ -380,7 +380,6 @@ def _face_route(  # type: ignore[no-untyped-def]
         workspace.forget()
         return None, "no face found from daqp's (degenerate rows)"
     face, found = searched
-    workspace.keep(labels, face)
     V, r = problem.decomposition()[2], data.r
     q = V @ found.xi * unit
     if not np.linalg.norm(q) <= MAX_ANSWER * scale:

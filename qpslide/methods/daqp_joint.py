@@ -18,10 +18,11 @@ wrong face fails the certificate, never reaches the robot.
 
 **The workspace** (:class:`JointWorkspace`) keeps one ``daqp.Model`` (set up
 again only when the number of rows changes) and the labels of the previous
-answer's face: the rows carrying them are marked active (daqp's ``sense`` 1)
+answer's face: the rows carrying them are marked active (daqp's ``sense``)
 before the next solve, so that a tick whose contacts persist starts on the
 right face (typically 1-2 iterations instead of one per active row). The
-labels, not the indices, carry over: rows come and go between ticks. A
+labels, not the indices, carry over: rows come and go between ticks. (Our rows
+are daqp's lower bounds, ``blower = b``: the flag is :data:`ACTIVE_AT_LOWER`.) A
 workspace serves one thread (the controller's ``step`` is exclusive).
 """
 
@@ -37,6 +38,11 @@ REGULARISATION = 1e-9
 #: daqp's primal tolerance: rows violated by less are taken as met. (The face
 #: is solved again exactly; this only decides which rows daqp adds.)
 PRIMAL_TOL = 1e-10
+#: daqp's ``sense`` of a row active at its lower bound: DAQP_ACTIVE (1) |
+#: DAQP_LOWER (2) of daqp's ``constants.h``. (1 alone marks it active at its
+#: upper bound: daqp then takes the warm start apart first, measured: 9
+#: iterations on a UR5 contact tick where the cold start takes 5 and this 1.)
+ACTIVE_AT_LOWER = 3
 #: A daqp bound this large is no bound.
 _INF = 1e30
 
@@ -138,11 +144,11 @@ class JointWorkspace:
         previous = self._face_labels
         if warm and previous:
             if labels == self._labels:
-                sense[self._face] = 1
+                sense[self._face] = ACTIVE_AT_LOWER
             else:
                 for i, label in enumerate(labels):
                     if label in previous:
-                        sense[i] = 1
+                        sense[i] = ACTIVE_AT_LOWER
         self.warm = bool(sense.any())
         A = np.ascontiguousarray(A)
         if (m, nv) != (self._m, self._nv):
@@ -158,9 +164,17 @@ class JointWorkspace:
         self.iterations = int(info["iterations"])
         if exitflag < 1:
             return None
-        return xi, np.flatnonzero(info["lam"])
+        face = np.flatnonzero(info["lam"])
+        self._remember(labels, face)
+        return xi, face
 
-    def keep(self, labels: Sequence[str], face: np.ndarray) -> None:
-        """Start the next proposal from ``face`` (the answer's, once certified)."""
+    def _remember(self, labels: Sequence[str], face: np.ndarray) -> None:
+        """Start the next proposal from daqp's own face of this one.
+
+        (daqp's, not the certified answer's: the merged QP's face can differ
+        from the lexicographic one, and a start on the certified face made
+        daqp take it apart, measured: 5 iterations instead of 1 on most UR5
+        contact ticks.)
+        """
         self._face_labels = frozenset(labels[i] for i in face)
         self._labels, self._face = labels, face

@@ -116,7 +116,6 @@ def least_violation(
     ):
         workspace.forget()
         return None
-    workspace.keep(labels, face)
     xi = y[k:]
     relaxed = np.array(b)
     relaxed[P] = np.minimum(b[P], A[P] @ xi)
