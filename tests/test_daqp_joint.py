@@ -62,7 +62,7 @@ def test_the_face_route_gives_the_exact_answer_on_random_problems(k, nv):
         assert face.method == "face" and face.certificate.accepted
         _same(face, exact, J, w, s, v_u)
         cold = qpslide.solve_joint(problem)
-        np.testing.assert_allclose(cold.qdot, face.qdot, rtol=0, atol=1e-9 * s)
+        _same(cold, face, J, w, s, v_u)  # (different faces: level 2 to 1e-7 s)
         own += not face.fallback
     assert own >= 55, own  # measured: 59-60 of 60 (poisoned rows fall back)
 
