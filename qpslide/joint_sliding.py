@@ -111,7 +111,7 @@ kind reported infeasible).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -165,9 +165,13 @@ PIN_RANK_MIN = 1e-12
 HAIR_RTOL = FEAS_RTOL / 10
 #: Face solves allowed to the face search of ``"face"`` per joint (plus 4).
 FACE_STEPS_PER_JOINT = 3
-#: Relaxed rows whose set is too thin for the face search are lowered by this
-#: fraction of the feasibility tolerance more, and searched again.
-THICKEN = 0.25
+#: The last resort, when the face route and the exact method both failed on a
+#: relaxed set too thin for them: its relaxed rows lowered by these multiples
+#: of the feasibility tolerance more (in turn), and searched again. The least
+#: violation is then exceeded by at most 1e-6 s, on rows that ask for motion
+#: only (never a row that keeps the arm from approaching); the answer is the
+#: exact one of those offsets (result.relaxation says them).
+THICKEN = (0.25, 1000.0)
 #: Offsets below ``-FAR`` (scaled) are clipped there (no overflow; never binding).
 FAR = 1e200
 
@@ -270,13 +274,39 @@ def solve_joint(
         xi_p=V.T @ problem.qdot_target / unit,
     )
     b = np.maximum(rows.unit_offsets / unit, -FAR)
-    why = ""
-    if method == "face":
-        answer, why = _face_route(
-            problem, data, b, unit, scale, workspace, on_infeasible
+    if method != "face":
+        return _exact_routes(
+            problem, data, b, unit, scale, method, solver, fallback, on_infeasible, ""
         )
-        if answer is not None:
-            return answer
+    answer, why = _face_route(problem, data, b, unit, scale, workspace, on_infeasible)
+    if answer is not None:
+        return answer
+    try:
+        return _exact_routes(
+            problem, data, b, unit, scale, method, None, True, on_infeasible, why
+        )
+    except SolverFailedError:
+        if on_infeasible != "least_violation":
+            raise
+        # the last resort: the relaxed rows thickened (THICKEN) for the search
+        answer, _ = _face_route(
+            problem, data, b, unit, scale, workspace, on_infeasible, THICKEN
+        )
+        if answer is None:
+            raise
+        return replace(
+            answer,
+            fallback=True,
+            fallback_reason=f"{why}; the exact method failed too: answered on "
+            "the relaxed rows lowered a little more (result.relaxation)",
+        )
+
+
+def _exact_routes(  # type: ignore[no-untyped-def]
+    problem, data, b, unit, scale, method, solver, fallback, on_infeasible, why
+) -> JointResult:
+    """The exact phase 1, then the QP route (``method="qp"``), then the active set."""
+    V, nv = problem.decomposition()[2], problem.nv
     b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
     if method == "qp":
         try:
@@ -311,7 +341,7 @@ def solve_joint(
 
 
 def _face_route(  # type: ignore[no-untyped-def]
-    problem, data, b, unit, scale, workspace, on_infeasible
+    problem, data, b, unit, scale, workspace, on_infeasible, thicken=()
 ) -> tuple[JointResult | None, str]:
     """The face daqp proposes, searched and solved exactly, certified from multipliers.
 
@@ -319,7 +349,10 @@ def _face_route(  # type: ignore[no-untyped-def]
     inconsistent: with ``on_infeasible="least_violation"``, phase 1 by daqp's
     face too (:mod:`qpslide.methods.joint_least_violation`) relaxes them, and
     the search starts from its point; with ``"raise"`` the exact route
-    decides (and names the conflicting rows).
+    decides (and names the conflicting rows). With ``thicken`` (the last
+    resort, after the exact method too failed), a relaxed set too thin for
+    the search is lowered by those multiples of the tolerance in turn and
+    searched again.
 
     Returns:
         ``(result, "")``, or ``(None, why)`` when daqp failed, its face is
@@ -328,56 +361,85 @@ def _face_route(  # type: ignore[no-untyped-def]
     """
     if workspace is None:
         workspace = JointWorkspace()
+    start = _face_start(problem, data, b, unit, scale, workspace, on_infeasible)
+    if isinstance(start, str):
+        return None, start
+    b, relaxation, proposal = start
+    feas_tol = FEAS_RTOL * scale / unit
+    relaxed_rows = relaxation > 0.0
+    why = ""
+    for thickness in (0.0, *thicken) if relaxed_rows.any() else (0.0,):
+        if thickness:
+            # a relaxed set so thin that a vertex of it misses another
+            # relaxed row by rounding: those rows lowered a little more
+            # (what they were lowered by is in result.relaxation)
+            thin = relaxed_rows * (thickness * feas_tol)
+            b = b - thin
+            relaxation = relaxation + thin * unit * problem.rows.norms
+            xi = proposal[0]
+            proposal = xi, independent_rows(data.A, b, xi, feas_tol)
+        result, why = _face_answer(problem, data, b, unit, scale, proposal, relaxation)
+        if result is None and thickness:  # daqp on the thickened set, cold
+            labels = problem.rows.labels
+            args = (data.A, b, data.sigma, data.c, data.xi_p, labels)
+            again = workspace.propose(*args, warm=False)
+            if again is not None:
+                result, why = _face_answer(
+                    problem, data, b, unit, scale, again, relaxation
+                )
+        if result is not None:
+            return result, ""
+    workspace.forget()
+    return None, why
+
+
+def _face_start(  # type: ignore[no-untyped-def]
+    problem, data, b, unit, scale, workspace, on_infeasible
+) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray]] | str:
+    """``(offsets, relaxation, (xi, face))`` the search starts from, or why none.
+
+    daqp's answer and face (warm, then cold); where daqp fails, on a cone
+    ``xi = 0`` and no face, else phase 1's point and relaxed offsets.
+    """
     labels = problem.rows.labels
     args = (data.A, b, data.sigma, data.c, data.xi_p, labels)
     proposal = workspace.propose(*args)
     if proposal is None and workspace.warm:
         proposal = workspace.propose(*args, warm=False)
-    feas_tol = FEAS_RTOL * scale / unit
-    max_steps = FACE_STEPS_PER_JOINT * problem.nv + 4
     relaxation = np.zeros(problem.m)
-    if proposal is None:
-        if not (b > 0.0).any():
-            # (daqp can fail on a degenerate cone, many rows tight at 0;
-            # xi = 0 meets every row: the search starts there, from no face)
-            proposal = np.zeros(problem.nv), np.zeros(0, dtype=np.intp)
-        elif on_infeasible != "least_violation":
-            return None, "daqp found no answer (inconsistent rows?)"
-        else:
-            phase1 = least_violation(
-                data.A,
-                b,
-                labels,
-                workspace.phase1,
-                feas_tol=feas_tol,
-                max_steps=max_steps + FACE_STEPS_PER_JOINT * (b > 0).sum() + problem.m,
-            )
-            if phase1 is None:
-                return None, "daqp found no answer, nor the least violation"
-            relaxed, start = phase1
-            lowered = b - relaxed
-            if (lowered > HAIR_RTOL).any():
-                relaxation = lowered * unit * problem.rows.norms
-                b = relaxed
-            else:  # consistent to rounding (as _feasibility)
-                b = np.minimum(b, data.A @ start)
-            proposal = start, independent_rows(data.A, b, start, feas_tol)
-    searched = _search(data, b, proposal, feas_tol, max_steps)
-    if searched is None and relaxation.any():
-        # a relaxed set so thin that a vertex of it misses another relaxed
-        # row by rounding: the relaxed rows THICKEN * tolerance lower, again
-        thin = (relaxation > 0.0) * (THICKEN * feas_tol)
-        b = b - thin
-        relaxation = relaxation + thin * unit * problem.rows.norms
-        start = proposal[0]
-        proposal = start, independent_rows(data.A, b, start, feas_tol)
-        searched = _search(data, b, proposal, feas_tol, max_steps)
-        if searched is None:  # daqp on the thickened set, cold
-            again = workspace.propose(*args[:1], b, *args[2:], warm=False)
-            if again is not None:
-                searched = _search(data, b, again, feas_tol, max_steps)
+    if proposal is not None:
+        return b, relaxation, proposal
+    if not (b > 0.0).any():
+        # (daqp can fail on a degenerate cone, many rows tight at 0; xi = 0
+        # meets every row: the search starts there, from no face)
+        return b, relaxation, (np.zeros(problem.nv), np.zeros(0, dtype=np.intp))
+    if on_infeasible != "least_violation":
+        return "daqp found no answer (inconsistent rows?)"
+    feas_tol = FEAS_RTOL * scale / unit
+    steps = FACE_STEPS_PER_JOINT * (problem.nv + int((b > 0).sum())) + problem.m + 4
+    phase1 = least_violation(
+        data.A, b, labels, workspace.phase1, feas_tol=feas_tol, max_steps=steps
+    )
+    if phase1 is None:
+        return "daqp found no answer, nor the least violation"
+    relaxed, xi = phase1
+    lowered = b - relaxed
+    if (lowered > HAIR_RTOL).any():
+        relaxation, b = lowered * unit * problem.rows.norms, relaxed
+    else:  # consistent to rounding (as _feasibility)
+        b = np.minimum(b, data.A @ xi)
+    return b, relaxation, (xi, independent_rows(data.A, b, xi, feas_tol))
+
+
+def _face_answer(  # type: ignore[no-untyped-def]
+    problem, data, b, unit, scale, proposal, relaxation
+) -> tuple[JointResult | None, str]:
+    """The search from ``proposal``, its answer certified and gated (or why not)."""
+    feas_tol = FEAS_RTOL * scale / unit
+    searched = _search(
+        data, b, proposal, feas_tol, FACE_STEPS_PER_JOINT * problem.nv + 4
+    )
     if searched is None:
-        workspace.forget()
         return None, "no face found from daqp's (degenerate rows)"
     face, found = searched
     V, r = problem.decomposition()[2], data.r
@@ -403,7 +465,6 @@ def _face_route(  # type: ignore[no-untyped-def]
         kkt_rtol=KKT_RTOL,
     )
     if not cert.accepted:
-        workspace.forget()
         return None, f"daqp's face: answer {cert.reason}"
     return _finish(problem, q, scale, relaxation, "face", None, "", cert), ""
 
