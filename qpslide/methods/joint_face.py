@@ -329,11 +329,13 @@ def search(
             x = found.xi
         if found.lam.size and found.lam.min() < -pin:
             working.pop(int(np.argmin(found.lam)))
+            ignored[:] = False  # (a smaller face: those rows may block again)
             continue
         if found.beta is None:
             if found.drop < 0:
                 return None
             dropped = working.pop(found.drop)
+            ignored[:] = False
             continue
         return F, found
     return None
