@@ -14,19 +14,21 @@ controller may import a package.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
-from test_joint_sliding import SHAPES, random_problem, velocity_scale
+from test_joint_sliding import SHAPES, random_problem, velocity_scale, worst_violation
 
 import qpslide
 from qpslide.joint_sliding import FEAS_RTOL
 from qpslide.methods import joint_certificate, joint_face
 from qpslide.methods.daqp_joint import JointWorkspace
-from qpslide.robots import panda, ur5
+from qpslide.robots import jaco6, panda, ur5
 
 
 def _same(face, exact, J, w, s, v_u):
@@ -301,3 +303,29 @@ def test_a_tick_imports_nothing():
         [sys.executable, "-c", script], capture_output=True, text=True, check=True
     )
     assert run.stdout.strip() == "[]", run.stdout + run.stderr
+
+
+def test_random_ticks_that_raised_are_answered():
+    # ticks on which the exact active set cycled and then the QP route failed
+    # (SolverFailedError: 30 of 12,000 random valid ticks before the face
+    # route; 29 of them, a fresh controller each, are kept here)
+    path = Path(__file__).parent / "data" / "ticks_that_raised.json"
+    data = json.loads(path.read_text())
+    scene = qpslide.Scene(
+        [
+            qpslide.Box(center=(0.85, 0, 0.5), size=(0.6, 2, 2), name="wall"),
+            qpslide.Box(center=(0.4, 0, 0.05), size=(0.8, 2, 0.3), name="table"),
+        ]
+    )
+    robots = {"jaco6": jaco6(), "ur5": ur5()}
+    for tick in data["ticks"]:
+        robot = robots[tick["robot"]]
+        ctrl = qpslide.SlidingController(robot, scene, task=tick["task"])
+        out = ctrl.step(robot.configuration(tick["angles"]), tick["v_user"], 0.01)
+        result, rows = out.result, out.joint_rows
+        assert result.method == "face" and result.certificate.accepted
+        # the gate, recomputed: every row, relaxed as reported, met
+        h = rows.offsets - result.relaxation
+        assert worst_violation(rows.normals, h, result.qdot) <= FEAS_RTOL * (
+            result.scale
+        )
