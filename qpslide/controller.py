@@ -495,7 +495,9 @@ class SlidingController:
                 "secondary", f"unknown {secondary!r}; choose one of {SECONDARIES}"
             )
         self.secondary = secondary
-        self.posture_gain = _positive("posture_gain", posture_gain, "1/s", zero_ok=True)
+        self.posture_gain = _positive(
+            "posture_gain", posture_gain, "1/s", zero_ok=True
+        )
         if self.posture_gain > MAX_POSTURE_GAIN:
             raise InvalidInputError(
                 "posture_gain",
@@ -835,7 +837,9 @@ class SlidingController:
             rates, speed = result.qdot.tolist(), self.task.norm(velocity)
         else:
             vx, vy, vz = velocity.tolist()
-            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
+            rates = [
+                a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows
+            ]
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         rates, alpha, limited = self.bounds.scaled(rates, speed, tick.dt, clamped)
         status, reason = "ok", ""
