@@ -117,6 +117,7 @@ from qpslide.limitations.singular_value import (
     recommended_activation,
 )
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
+from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.methods.qp import get_backend
 from qpslide.proximity import (
     Proximity,
@@ -680,6 +681,8 @@ class SlidingController:
             metric.safety_distance,
             tick_error,
         )
+        # The joint-space solve's daqp workspace and last face (also _exclusive).
+        self._workspace = JointWorkspace()
 
     def _singular_activation(self, given: object, mode: str) -> Activation:
         """The singular-value limitation's thresholds (``singular_value``)."""
@@ -845,8 +848,12 @@ class SlidingController:
                 on_infeasible="least_violation",
             )
         try:
+            # daqp's face, warm-started from the last tick's, solved exactly
+            # and certified; else the exact active set (step.result.fallback)
             return solve_joint(
-                joint_problem, method="active_set", on_infeasible="least_violation"
+                joint_problem,
+                workspace=self._workspace,
+                on_infeasible="least_violation",
             )
         except SolverFailedError:
             # The exact method refused its own answer (its certificate or its
