@@ -25,7 +25,8 @@ import pytest
 from test_joint_sliding import SHAPES, random_problem, velocity_scale, worst_violation
 
 import qpslide
-from qpslide.joint_sliding import FEAS_RTOL
+from qpslide.joint_problem import JointProblem
+from qpslide.joint_sliding import FEAS_RTOL, solve_joint
 from qpslide.methods import joint_certificate, joint_face
 from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.robots import jaco6, panda, ur5
@@ -321,11 +322,26 @@ def test_random_ticks_that_raised_are_answered():
     for tick in data["ticks"]:
         robot = robots[tick["robot"]]
         ctrl = qpslide.SlidingController(robot, scene, task=tick["task"])
-        out = ctrl.step(robot.configuration(tick["angles"]), tick["v_user"], 0.01)
-        result, rows = out.result, out.joint_rows
+        q = robot.configuration(tick["angles"])
+        # the solve alone, on the rows the controller builds for this tick
+        ticked = ctrl.tick_input(q, 0.01)
+        rows = ctrl.build(ticked)[1]
+        command = ctrl.task.clamp(np.asarray(tick["v_user"], float), ctrl.max_speed)[0]
+        problem = JointProblem(
+            ticked.jacobian, rows, command, weights=ctrl.task.weights
+        )
+        result = solve_joint(
+            problem, on_infeasible="least_violation", workspace=JointWorkspace()
+        )
         assert result.method == "face" and result.certificate.accepted
         # the gate, recomputed: every row, relaxed as reported, met
         h = rows.offsets - result.relaxation
         assert worst_violation(rows.normals, h, result.qdot) <= FEAS_RTOL * (
             result.scale
         )
+        # and the step: no exception; a least-violation answer that takes a
+        # violated limitation deeper is refused for the safe answer
+        out = ctrl.step(q, tick["v_user"], 0.01)
+        assert out.status in ("ok", "slowed", "recovering", "held", "stopped")
+        if out.status == "stopped":
+            assert "deeper" in out.reason
