@@ -114,18 +114,20 @@ def test_ur5_at_its_wrist_limit_never_crosses_it(ur5, v_user):
         ur5.check_configuration(q)
 
 
-def test_ur5_at_its_wrist_limit_says_why_it_holds(ur5):
+def test_ur5_at_its_wrist_limit_says_it_recovers(ur5):
+    """A zero command 9e-7 rad past the wrist_2 limit: the only motion is the
+    joint's own recovery, back inside its limit, and the step says so (the
+    singular-value band, which once pushed the other way here, never pushes)."""
     q = ur5.configuration(WRIST_2_AT_LIMIT)
     step = SlidingController(ur5, qpslide.Scene(), task="pose").step(
         q, np.zeros(6), 0.01
     )
-    assert step.status in ("stopped", "recovering")
-    assert "joint 5 lower limit" in step.reason and "deeper" in step.reason
+    assert step.status == "recovering"
+    assert "joint 5 lower limit" in step.reason
     rows = step.joint_rows
     assert broken(rows.normals, rows.offsets, step.qdot) == -1
-    strict = SlidingController(ur5, qpslide.Scene(), task="pose", strict=True)
-    with pytest.raises(qpslide.SolverFailedError, match="deeper"):
-        strict.step(q, np.zeros(6), 0.01)
+    assert step.qdot[4] > 0.0  # inward
+    assert np.abs(np.delete(step.qdot, 4)).max() <= 1e-9 * abs(step.qdot[4])
 
 
 def test_strict_is_a_bool(ur5):
@@ -197,14 +199,16 @@ def test_joint_limits_hold_from_the_edges_long(name, task):
 
 
 def test_heavy_imports_happen_at_construction():
-    """The joint route's QP fallback (daqp through qpslide.methods.qp, which
-    reads qpsolvers' list) is imported by the constructor: the first tick that
-    falls back to it once cost ~150 ms of imports."""
+    """The joint route's solvers (daqp, the QP fallback's backend) are imported
+    by the time the controller is built, and a tick imports nothing: the first
+    tick that fell back to the QP route once cost ~150 ms of imports."""
     code = (
-        "import sys, qpslide, qpslide.robots\n"
+        "import sys, numpy as np, qpslide, qpslide.robots\n"
         "robot = qpslide.robots.ur5()\n"
-        "assert 'qpsolvers' not in sys.modules\n"
-        "qpslide.SlidingController(robot, qpslide.Scene(), task='pose')\n"
-        "assert {'qpsolvers', 'daqp'} <= set(sys.modules), sorted(sys.modules)\n"
+        "ctrl = qpslide.SlidingController(robot, qpslide.Scene(), task='pose')\n"
+        "assert 'daqp' in sys.modules\n"
+        "before = set(sys.modules)\n"
+        "ctrl.step(robot.home, np.full(6, 0.1), 0.01)\n"
+        "assert set(sys.modules) == before, sorted(set(sys.modules) - before)\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
