@@ -1,0 +1,130 @@
+"""Stage 5 of a tick: the post-solve bounds, the status, the joint-limit gate.
+
+The solved velocity becomes joint velocities, scaled into
+:mod:`qpslide.tick_bounds`, and the :class:`~qpslide.controller.ControllerStep`
+saying what decided them; last of all the exact gate of
+:func:`qpslide.safe_answer.limit_scale` keeps every joint within its limits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from qpslide import safe_answer
+from qpslide.controller.step import ControllerStep, step_of
+from qpslide.halfspaces import HalfSpaces
+from qpslide.joint_result import JointResult
+from qpslide.limitations import Rows, TickInput
+from qpslide.proximity import Proximity
+from qpslide.result import SlidingResult
+
+
+class TickOutput:
+    """Stage 5 of :class:`~qpslide.controller.SlidingController`'s tick.
+
+    A part of the controller (it reads ``bounds``, ``task``, the contact
+    limitation, the recovery and the joint limits).
+    """
+
+    def _clearance(self, records: Sequence[Proximity]) -> float:
+        """Smallest distance of the records the contact limitation does not skip."""
+        if self._contact.ignore:
+            skipped = self._contact.skips
+            records = [p for p in records if not skipped(p.link, p.other, p.kind)]
+        return float(min([p.distance for p in records], default=math.inf))
+
+    def _output(
+        self,
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        result: SlidingResult | JointResult,
+        v_u: np.ndarray,
+        clamped: bool = False,
+    ) -> ControllerStep:
+        """The step record: joint velocities and what decided them (stage 5).
+
+        In joint space the answer is ``result.qdot``; in the 3-D case
+        :math:`J^{-1} v_m`. Either way the tick is then scaled into the
+        post-solve bounds (:mod:`qpslide.tick_bounds`).
+        """
+        velocity = result.velocity
+        if tick.joint_space:
+            rates, speed = result.qdot.tolist(), self.task.norm(velocity)
+        else:
+            vx, vy, vz = velocity.tolist()
+            rates = [a * vx + b * vy + c * vz for a, b, c in tick.jacobian_inverse_rows]
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        rates, alpha, limited = self.bounds.scaled(
+            rates,
+            speed,
+            tick.dt,
+            clamped,
+            tick.state,
+            tick.proximities,
+            bool(self._recovery.last.recovering),
+        )
+        status, reason = "ok", ""
+        if alpha != 1.0:
+            velocity = velocity * alpha
+            status = "slowed"
+            reason = f"scaled by {alpha:.3g} after the solve: {', '.join(limited)}"
+        done = self._recovery.last
+        if done.held:
+            status = "held"
+            reason = "; ".join(
+                f"{label} cannot be left: {why}" for label, why in done.held
+            )
+        elif done.recovering:
+            status = "recovering"
+            reason = (
+                f"leaving {', '.join(done.recovering)} (no point faster than "
+                f"{self.max_recovery_speed:g} m/s)"
+            )
+        return step_of(
+            np.array(rates),
+            velocity,
+            v_u,
+            result.active_labels,
+            self._clearance(tick.proximities),
+            result,
+            problem,
+            tick.proximities,
+            rows.unavoidable,
+            tick.det_jacobian,
+            rows.slowed,
+            alpha,
+            limited,
+            tick.jacobian,
+            tick.joint_space,
+            status,
+            reason,
+        )
+
+    def _within_limits(self, tick: TickInput, out: ControllerStep) -> ControllerStep:
+        """``out`` scaled so that no joint leaves its limits over the tick.
+
+        The exact gate of :func:`qpslide.safe_answer.limit_scale`: the joint
+        limit rows ask the same, this holds it whatever the solver's rounding.
+        """
+        alpha, k = safe_answer.limit_scale(
+            tick.angle_values, out.qdot.tolist(), tick.dt, self._limits
+        )
+        if alpha == 1.0:
+            return out
+        label = f"joint {k + 1} limit"
+        status = "slowed" if out.status == "ok" else out.status
+        reason = f"scaled by {alpha:.3g} to keep {label}"
+        return dataclasses.replace(
+            out,
+            qdot=out.qdot * alpha,
+            velocity=out.velocity * alpha,
+            scale=out.scale * alpha,
+            limited=(*out.limited, label),
+            status=status,
+            reason=f"{out.reason}; {reason}" if out.reason else reason,
+        )

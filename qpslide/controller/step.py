@@ -1,0 +1,108 @@
+"""The step record of one tick, :class:`ControllerStep`."""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpslide._frozen import positional_maker
+from qpslide.halfspaces import HalfSpaces
+from qpslide.proximity import Proximity
+from qpslide.result import SlidingResult
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerStep:
+    r"""What one tick decided.
+
+    Attributes:
+        qdot: Joint velocities :math:`\alpha \dot q^*`, shape (nv,) [rad/s],
+            each within its speed limit (:math:`\dot q^* = J^{-1} v_m` in the
+            3-D case).
+        velocity: Commanded task velocity :math:`\alpha v_m = J\,` ``qdot``,
+            shape (k,): (3,) [m/s] for ``task="position"``, (6,) [m/s, rad/s]
+            for ``"pose"``, base frame (``scale`` is :math:`\alpha`).
+        v_user: The user's velocity :math:`v_u` as given, shape (k,).
+        active: Labels of the rows tight at :math:`v_m`.
+        min_clearance: Smallest signed distance among the tick's proximity
+            records [m], the ``ignore``-d pairs left out (``inf`` if none was
+            within the detection distance).
+        result: The :class:`~qpslide.result.SlidingResult` (in joint space a
+            :class:`~qpslide.joint_result.JointResult`).
+        problem: The rows, a :class:`~qpslide.halfspaces.HalfSpaces`.
+        proximities: The proximity records of the tick.
+        unavoidable: Labels of violated limitations no end-effector velocity can
+            reduce (zero-normal rows with b > 0, dropped).
+        det_jacobian: :math:`\det J` at ``q`` [m³] (the 3-D case; NaN in
+            joint space, where nothing is inverted).
+        slowed: Labels of violated limitations left more slowly than their
+            recovery speed asks, which would have needed an end-effector speed
+            above ``max_recovery_speed`` (:meth:`Rows.capped
+            <qpslide.limitations.Rows.capped>`).
+        scale: :math:`\alpha \in (0, 1]`, the factor the sliding velocity was
+            scaled by so that the tick stays within the joints' speed limits,
+            the displacement proximity looked at and the second-order error
+            bound: ``velocity = scale * result.velocity``, ``qdot = scale *
+            J^{-1} result.velocity`` (1 on an ordinary tick).
+        limited: What slowed this tick, in order: ``"user speed"`` (``v_user``
+            longer than ``max_speed``, clamped before the solve),
+            ``"end-effector speed"`` (a recovery asking more than
+            ``max(max_speed, max_recovery_speed)``), ``"joint k velocity
+            limit"``, ``"joint travel"``, ``"recovery speed"``, ``"tick
+            displacement"``, ``"tick error"`` (:mod:`qpslide.tick_bounds`).
+        jacobian: The task Jacobian :math:`J` at ``q``, shape (k, nv).
+        joint_space: Whether the tick was solved in joint space (``problem``
+            is then over :math:`\dot q`; else over the end-effector velocity).
+        status: What the tick executed, one word: ``"ok"`` (the certified
+            answer, as solved), ``"slowed"`` (the certified answer scaled by
+            ``scale`` < 1 into a post-solve bound: ``limited`` says which),
+            ``"recovering"`` (leaving a violated limitation, no point faster
+            than ``max_recovery_speed``), ``"held"`` (a violation a recovery
+            could not reduce is held at its depth, :mod:`qpslide.recovery`: with
+            a zero command the zero joint velocity; a command still slides
+            along it, never deeper), ``"stopped"`` (the zero joint velocity:
+            no route certified an answer and no bounded recovery could be
+            checked on every row, :mod:`qpslide.safe_answer`). ``reason`` says
+            why when it is not ``"ok"``.
+        reason: One sentence saying why ``status`` is not ``"ok"`` (empty
+            when it is).
+    """
+
+    qdot: np.ndarray
+    velocity: np.ndarray
+    v_user: np.ndarray
+    active: tuple[str, ...]
+    min_clearance: float
+    result: SlidingResult
+    problem: HalfSpaces
+    proximities: tuple[Proximity, ...] = ()
+    unavoidable: tuple[str, ...] = ()
+    det_jacobian: float = math.nan
+    slowed: tuple[str, ...] = ()
+    scale: float = 1.0
+    limited: tuple[str, ...] = ()
+    jacobian: np.ndarray | None = None
+    joint_space: bool = False
+    status: str = "ok"
+    reason: str = ""
+
+    @functools.cached_property
+    def joint_rows(self) -> HalfSpaces:
+        r"""The tick's rows over joint velocities, :math:`g_i^T \dot q \ge h_i`.
+
+        Normals shape (m, nv), offsets (m,), labels: ``problem`` itself in
+        joint space; in the 3-D case :math:`g_i = J^T a_i`, :math:`h_i = b_i`
+        (:math:`a_i^T v = a_i^T J \dot q`). Built when read.
+        """
+        problem = self.problem
+        if self.joint_space or self.jacobian is None:
+            return problem
+        normals = problem.normals @ self.jacobian
+        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
+
+
+#: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
+step_of = positional_maker(ControllerStep)

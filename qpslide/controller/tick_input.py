@@ -1,0 +1,201 @@
+"""Stages 0-2 of a tick, both kinds: checked input, kinematics, proximity.
+
+The 3-D case (``jaco3``, ``task="position"``) inverts the 3×3 translational
+Jacobian (:func:`inverse3`, :class:`SingularJacobianError` beyond
+``MAX_CONDITION``); a joint-space tick inverts nothing. Either way the stages end
+in one :class:`~qpslide.limitations.TickInput`, the limitations' input.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qpslide.checks import positive as _positive
+from qpslide.errors import ConfigurationError, InvalidInputError
+from qpslide.halfspaces import as_vector
+from qpslide.kinematics import KinematicState
+from qpslide.limitations import TickInput
+from qpslide.proximity import Proximity, segment_proximities
+
+#: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
+#: end-effector Jacobian (>= its 2-norm condition number).
+MAX_CONDITION = 1e6
+#: Longest accepted tick [s]: a controller ticking more slowly than 1 Hz is not
+#: in control of anything.
+MAX_DT = 1.0
+
+
+class SingularJacobianError(ConfigurationError):
+    """The end-effector Jacobian is singular or ill-conditioned at this ``q``.
+
+    The singularity limitations keep a controlled arm away from this; it can
+    still happen when the controller is started at (or moved by other means
+    into) a singular configuration. Such a ``q`` is valid input (it is within
+    the joint limits): :meth:`~qpslide.controller.SlidingController.step`
+    then solves the tick in joint space, where nothing is inverted, and raises
+    this only when the controller is ``strict`` (``tick_input`` always does).
+
+    Attributes:
+        argument: ``"q"``.
+        condition: The Frobenius condition number (``inf`` if det J = 0).
+    """
+
+    def __init__(self, condition: float) -> None:
+        super().__init__(
+            "q",
+            f"the end-effector Jacobian is singular (Frobenius condition number "
+            f"{condition:.3g} > {MAX_CONDITION:.0g}): move the arm away from the "
+            "singularity (stretched elbow, point above the shoulder) in joint space "
+            "before using the controller",
+        )
+        self.condition = condition
+
+
+def inverse3(
+    J: Sequence[Sequence[float]],
+) -> tuple[tuple[tuple[float, ...], ...], float, float]:
+    """Inverse of a 3×3 matrix by its adjugate, its determinant and condition.
+
+    On Python floats (the tick's lane): the numpy calls would cost more than
+    the arithmetic.
+
+    Args:
+        J: 3 rows of 3 floats.
+
+    Returns:
+        ``(J^-1, det J, ||J||_F ||J^-1||_F)``, the inverse as 3 rows; the
+        condition is ``inf`` and the inverse NaN when ``det J = 0``.
+    """
+    (a, b, c), (d, e, f), (g, h, i) = J
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c0 + b * c1 + c * c2
+    if det == 0.0:
+        return ((math.nan,) * 3,) * 3, 0.0, math.inf
+    k = 1.0 / det
+    inv = (
+        (c0 * k, (c * h - b * i) * k, (b * f - c * e) * k),
+        (c1 * k, (a * i - c * g) * k, (c * d - a * f) * k),
+        (c2 * k, (b * g - a * h) * k, (a * e - b * d) * k),
+    )
+    fro2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    (p, q, r), (s, t, u), (v, w, x) = inv
+    inv2 = p * p + q * q + r * r + s * s + t * t + u * u + v * v + w * w + x * x
+    return inv, det, math.sqrt(fro2 * inv2)
+
+
+class TickInputStages:
+    """Stages 0-2 of :class:`~qpslide.controller.SlidingController`'s tick.
+
+    A part of the controller (it reads the attributes its ``__init__`` sets:
+    ``robot``, ``task``, ``scene``, the capsules' radii and self pairs, the
+    proximity state), one method a stage so that a benchmark can time them.
+    """
+
+    def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
+        """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
+
+        Args:
+            q: A configuration already checked by ``robot.check_configuration``,
+                shape (nq,).
+            dt: Tick duration [s], > 0 (checked by the caller).
+
+        Raises:
+            SingularJacobianError: :math:`J` singular or ill-conditioned (the
+                3-D case only: in joint space nothing is inverted).
+        """
+        if self.joint_space:
+            return self._joint_input(q, dt)
+        state, J_inv, det = self._kinematics(q)
+        return self._tick(q, state, J_inv, det, self._proximities(state), dt)
+
+    # The stages of a tick, one method each, so that a benchmark can time them
+    # separately on the very code ``step`` runs.
+
+    def _check(
+        self, q: np.ndarray, v_user: ArrayLike, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """Validated ``(q, v_u, dt)`` (stage 0)."""
+        step = _positive("dt", dt, "s")
+        if step > MAX_DT:
+            raise InvalidInputError(
+                "dt",
+                f"a tick of {step:g} s is longer than {MAX_DT:g} s: call step() at "
+                "the control rate (e.g. dt = 0.01 s at 100 Hz)",
+            )
+        return (
+            self.robot.check_configuration(q),
+            as_vector(v_user, "v_user", self.task.size),
+            step,
+        )
+
+    def _kinematics(
+        self, q: np.ndarray
+    ) -> tuple[KinematicState, tuple[tuple[float, ...], ...], float]:
+        """``(state, J^-1 as 3 rows of floats, det J)`` of a checked ``q`` (stage 1).
+
+        Raises:
+            SingularJacobianError: :math:`J` singular or ill-conditioned.
+        """
+        state = self.robot.kinematics(q)
+        J_inv, det, cond = inverse3(state.ee_jacobian_rows)
+        if not cond <= MAX_CONDITION:
+            raise SingularJacobianError(cond)
+        return state, J_inv, det
+
+    def _joint_kinematics(
+        self, q: np.ndarray
+    ) -> tuple[KinematicState, tuple[float, ...], np.ndarray]:
+        """``(state, angles, J)`` of a checked ``q`` (stage 1 in joint space).
+
+        The angles as nv floats, the task Jacobian shape (k, nv); nothing is
+        inverted.
+        """
+        state = self.robot.kinematics(q)
+        return state, self.robot.angle_values(q), self.task.jacobian(state)
+
+    def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
+        """Proximity records of the state's capsules (stage 2)."""
+        return segment_proximities(
+            state.capsule_names,
+            state.segments,
+            self._radii,
+            self.scene,
+            self._d_i,
+            self._self_indices,
+            self._proximity,
+            self._self_allowances,
+        )
+
+    def _tick(
+        self,
+        q: np.ndarray,
+        state: KinematicState,
+        J_inv: tuple[tuple[float, ...], ...],
+        det: float,
+        records: tuple[Proximity, ...],
+        dt: float,
+    ) -> TickInput:
+        """The limitations' input of stages 1 and 2 (end of stage 2)."""
+        return TickInput._of(state, self.robot.angle_values(q), J_inv, det, records, dt)
+
+    def _joint_tick(
+        self,
+        state: KinematicState,
+        angles: tuple[float, ...],
+        jacobian: np.ndarray,
+        records: tuple[Proximity, ...],
+        dt: float,
+    ) -> TickInput:
+        """The limitations' input of a joint-space tick (end of stage 2)."""
+        return TickInput._of(
+            state, angles, self._identity, math.nan, records, dt, jacobian, True
+        )
+
+    def _joint_input(self, q: np.ndarray, dt: float) -> TickInput:
+        """The joint-space tick input of a checked ``q`` (rows over q̇)."""
+        state, angles, jacobian = self._joint_kinematics(q)
+        return self._joint_tick(state, angles, jacobian, self._proximities(state), dt)

@@ -1,0 +1,101 @@
+"""Stage 4 of a tick: the solve, in 3-D or in joint space, and the posture.
+
+The 3-D case projects the end-effector velocity (:func:`qpslide.solve`); in joint
+space :func:`~qpslide.joint_sliding.solve_joint` gives the lexicographic answer,
+its second priority the least joint speed or the posture velocity.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from qpslide.errors import SolverFailedError
+from qpslide.halfspaces import HalfSpaces
+from qpslide.joint_problem import JointProblem
+from qpslide.joint_result import JointResult
+from qpslide.joint_sliding import solve_joint
+from qpslide.limitations import TickInput
+from qpslide.result import SlidingResult
+from qpslide.sliding import solve
+
+#: Share of each post-solve bound the posture velocity may take by itself.
+POSTURE_SHARE = 0.25
+
+
+class TickSolve:
+    """Stage 4 of :class:`~qpslide.controller.SlidingController`'s tick.
+
+    A part of the controller (it reads ``method``, ``solver``, ``task``,
+    ``secondary``, ``posture_gain``, ``bounds`` and the daqp workspace).
+    """
+
+    def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
+        """The exact projection, least violation if infeasible (stage 4)."""
+        return solve(
+            problem,
+            v_u,
+            method=self.method,
+            solver=self.solver,
+            on_infeasible="least_violation",
+        )
+
+    def _solve_joint(
+        self, tick: TickInput, problem: HalfSpaces, v_u: np.ndarray
+    ) -> JointResult:
+        """The lexicographic joint-space answer, least violation if infeasible."""
+        if self.secondary == "posture" and self.posture_gain > 0.0:
+            target = self._posture(tick.angle_values, tick.dt)
+        else:
+            target = None
+        joint_problem = JointProblem(
+            tick.jacobian,
+            problem,
+            v_u,
+            weights=self.task.weights,
+            qdot_target=target,
+        )
+        if self.method == "qp":
+            return solve_joint(
+                joint_problem,
+                method="qp",
+                solver=self.solver,
+                on_infeasible="least_violation",
+            )
+        try:
+            # daqp's face, warm-started from the last tick's, solved exactly
+            # and certified; else the exact active set (step.result.fallback)
+            return solve_joint(
+                joint_problem,
+                workspace=self._workspace,
+                on_infeasible="least_violation",
+            )
+        except SolverFailedError:
+            # The exact method refused its own answer (its certificate or its
+            # step limit): a certified QP route answers instead, gated the same
+            # way (step.result.method says "qp"), or raises in turn.
+            return solve_joint(
+                joint_problem,
+                method="qp",
+                solver="daqp",
+                fallback=False,
+                on_infeasible="least_violation",
+            )
+
+    def _posture(self, angles: tuple[float, ...], dt: float) -> np.ndarray:
+        r""":math:`\dot q_p = k_p (\theta_{home} - \theta)` [rad/s], shape (nv,).
+
+        Continuous joints (no limits) turn the short way round.
+        """
+        gain, out = self.posture_gain, []
+        for theta, home, wraps in zip(angles, self._home, self._wraps, strict=True):
+            error = home - theta
+            if wraps:
+                error = math.remainder(error, math.tau)
+            out.append(gain * error)
+        # a quarter of each post-solve bound at most (class docstring)
+        load = self.bounds.load(out, dt)
+        if load > POSTURE_SHARE:
+            return np.array(out) * (POSTURE_SHARE / load)
+        return np.array(out)
