@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from qpslide import safe_answer
-from qpslide.controller.step import ControllerStep, step_of
+from qpslide.controller.step import ControllerStep, over_joints, step_of
 from qpslide.errors import QPSlideError, SolverFailedError
 from qpslide.halfspaces import HalfSpaces
 from qpslide.joint_result import JointResult
@@ -86,10 +86,7 @@ class SafeStep:
 
     def _joint(self, tick: TickInput, problem: HalfSpaces) -> HalfSpaces:
         """``problem`` over joint velocities (``ControllerStep.joint_rows``)."""
-        if tick.joint_space:
-            return problem
-        normals = problem.normals @ tick.jacobian
-        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
+        return problem if tick.joint_space else over_joints(problem, tick.jacobian)
 
     def _safe(
         self,

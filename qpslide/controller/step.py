@@ -97,11 +97,24 @@ class ControllerStep:
         joint space; in the 3-D case :math:`g_i = J^T a_i`, :math:`h_i = b_i`
         (:math:`a_i^T v = a_i^T J \dot q`). Built when read.
         """
-        problem = self.problem
         if self.joint_space or self.jacobian is None:
-            return problem
-        normals = problem.normals @ self.jacobian
-        return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
+            return self.problem
+        return over_joints(self.problem, self.jacobian)
+
+
+def over_joints(problem: HalfSpaces, jacobian: np.ndarray) -> HalfSpaces:
+    r"""End-effector rows :math:`a_i^T v \ge b_i` over joint velocities.
+
+    Args:
+        problem: Rows over the end-effector velocity, normals shape (m, 3).
+        jacobian: The task Jacobian :math:`J`, shape (3, nv) [m/rad].
+
+    Returns:
+        :math:`g_i^T \dot q \ge h_i` with :math:`g_i = J^T a_i`, :math:`h_i =
+        b_i` (:math:`v = J \dot q`): normals shape (m, nv), the same labels.
+    """
+    normals = problem.normals @ jacobian
+    return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
 
 
 #: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
