@@ -307,7 +307,8 @@ def _exact_routes(  # type: ignore[no-untyped-def]
 ) -> JointResult:
     """The exact phase 1, then the QP route (``method="qp"``), then the active set."""
     V, nv = problem.decomposition()[2], problem.nv
-    b, start, relaxation = _feasibility(problem, data, b, unit, method, on_infeasible)
+    feasibility = _feasibility(problem, data, b, unit, method, on_infeasible)
+    b, start, relaxation, pinned = feasibility
     if method == "qp":
         try:
             xi, error = _qp_route(data, b, solver)  # type: ignore[arg-type]
@@ -330,9 +331,17 @@ def _exact_routes(  # type: ignore[no-untyped-def]
     if start is None:
         start = np.zeros(nv) if not (b > 0).any() else _phase1(data.A, b)[1]
     try:
-        xi = _active_set_route(data, b, start)
+        xi = _active_set_route(data, b, start, [])
     except active_set.ActiveSetError as err:
-        raise SolverFailedError("active_set", str(err)) from None
+        if not pinned:
+            raise SolverFailedError("active_set", str(err)) from None
+        # a thin relaxed set (cycling on its slab): phase 1's support as
+        # equalities (_phase1; only then: its numerical rank may pin a
+        # direction that is free to the contract's tolerance)
+        try:
+            xi = _active_set_route(data, b, start, pinned)
+        except active_set.ActiveSetError as again:
+            raise SolverFailedError("active_set", str(again)) from None
     q = V @ xi * unit
     cert = _certify(problem, q, relaxation, scale, 0.0)
     if not cert.accepted:
@@ -510,19 +519,22 @@ def _check_options(
 
 def _feasibility(  # type: ignore[no-untyped-def]
     problem, data, b, scale, method, on_infeasible
-) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """``(offsets to solve, a start or None, relaxation in h's units)``.
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, list[int]]:
+    """``(offsets, a start or None, relaxation in h's units, pinned rows)``.
+
+    The pinned rows are phase 1's support when the rows were relaxed (tight
+    at every point of the relaxed set: :func:`_phase1`), else none.
 
     Raises:
         InfeasibleLimitationsError: Inconsistent rows, ``on_infeasible="raise"``.
     """
     m = b.shape[0]
     if not (b > 0).any():
-        return b, None, np.zeros(m)
-    relaxed, start = _phase1(data.A, b)
+        return b, None, np.zeros(m), []
+    relaxed, start, support = _phase1(data.A, b)
     lowered = b - relaxed
     if not (lowered > HAIR_RTOL).any():  # consistent to rounding
-        return np.minimum(b, data.A @ start), start, np.zeros(m)
+        return np.minimum(b, data.A @ start), start, np.zeros(m), []
     norms = problem.rows.norms
     if on_infeasible == "raise":
         conflict = np.flatnonzero(lowered > CONFLICT_RTOL)
@@ -533,18 +545,28 @@ def _feasibility(  # type: ignore[no-untyped-def]
             [labels[i] for i in rows],
             (lowered[rows] * scale * norms[rows]).tolist(),
         )
-    return relaxed, start, lowered * scale * norms
+    return relaxed, start, lowered * scale * norms, support
 
 
-def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[int]]:
     r"""The least violation, exactly: :math:`\min \|s_P\|^2`, :math:`A\xi + s_P \ge b`.
 
     Slacks :math:`s_P` on the rows with :math:`b_i > 0` only (the others hold
     at :math:`\xi = 0`, the start, with :math:`s_P = b_P`).
 
+    Its **support**, the rows of its final working set with a clearly positive
+    multiplier, is tight at every least-violating point (complementary
+    slackness, as :func:`_pinned`), so at every point of the relaxed set: the
+    relaxed problem's equalities. Its feasible set is thin there (a relaxed
+    row and the rows that oppose it form a slab of width 0), where the
+    active-set method's multipliers on nearly opposite rows are rounding
+    (+-4e3 on the UR5 at its wrist_2 limit, measured) and it cycled: level 1
+    is solved on their affine set instead (:func:`_active_set_route`).
+
     Returns:
-        ``(relaxed, xi)``: the offsets :math:`\min(b, A\xi)` on ``P`` (``b``
-        elsewhere), met by ``xi``, the least-violating point.
+        ``(relaxed, xi, support)``: the offsets :math:`\min(b, A\xi)` on
+        ``P`` (``b`` elsewhere), met by ``xi``, the least-violating point, and
+        the support's rows.
 
     Raises:
         SolverFailedError: The active-set method spent its budget.
@@ -559,20 +581,60 @@ def _phase1(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x0 = np.concatenate([np.zeros(nv), b[P]])
     try:
         x, working = active_set.minimise(D1, np.zeros(k), A1, b, x0)
-        x, _ = active_set.polish(D1, np.zeros(k), A1, b, working, x, MOVE)
+        x, lam = active_set.polish(D1, np.zeros(k), A1, b, working, x, MOVE)
     except active_set.ActiveSetError as err:
         raise SolverFailedError("active_set", f"phase 1: {err}") from None
     xi = x[:nv]
     relaxed = np.array(b)
     relaxed[P] = np.minimum(b[P], A[P] @ xi)
-    return relaxed, xi
+    size = _gradient_size(D1, np.zeros(k), x, 1.0)
+    support = [
+        int(i) for i, mu in zip(working, lam, strict=True) if mu > PIN_RTOL * size
+    ]
+    return relaxed, xi, support
 
 
-def _active_set_route(data: _Scaled, b: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """Both levels by the exact active-set method, each polished (``xi``)."""
-    xi, working = active_set.minimise(data.D, data.c, data.A, b, start)
-    xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi, MOVE)
-    return _level2(data, b, xi, None, _pinned(data.D, data.c, xi, working, lam))
+def _active_set_route(
+    data: _Scaled, b: np.ndarray, start: np.ndarray, equalities: list[int]
+) -> np.ndarray:
+    r"""Both levels by the exact active-set method, each polished (``xi``).
+
+    The ``equalities`` (phase 1's support on relaxed rows, :func:`_phase1`)
+    hold at every feasible point: level 1 is solved on their affine set,
+    :math:`\xi = \xi_0 + N y` (:math:`N` an orthonormal basis of their
+    directions, :math:`\xi_0` the start moved onto them), on the other rows
+    in ``y`` (normalised; a row whose part along ``N`` is below
+    :data:`NULL_ROW_MIN` is constant there, met at the start), then level 2
+    with them pinned.
+    """
+    if not equalities:
+        xi, working = active_set.minimise(data.D, data.c, data.A, b, start)
+        xi, lam = active_set.polish(data.D, data.c, data.A, b, working, xi, MOVE)
+        return _level2(data, b, xi, None, _pinned(data.D, data.c, xi, working, lam))
+    A = data.A
+    _, S, Vt = np.linalg.svd(A[equalities])
+    # numerical rank only (no PIN_RANK_MIN): the support is positively
+    # dependent, nearly linearly too (6.6e-14 on the UR5 at its wrist_2
+    # limit), and a direction kept along which it moves by that much moves
+    # it by 3e-9 over a step of 5e4 (measured)
+    rank = int(np.count_nonzero(S > S[0] * S.shape[0] * np.finfo(float).eps))
+    xi0 = start  # on the support to rounding; moving along N keeps it there
+    N = Vt[rank:].T
+    if N.shape[1] == 0:
+        return xi0
+    Ay = A @ N
+    norms = np.linalg.norm(Ay, axis=1)
+    keep = np.flatnonzero(norms > NULL_ROW_MIN)
+    keep = keep[~np.isin(keep, equalities)]
+    Ay = Ay[keep] / norms[keep, None]
+    # the start meets these rows but for rounding (as level 2's)
+    by = np.minimum((b[keep] - A[keep] @ xi0) / norms[keep], 0.0)
+    Dy, cy = data.D @ N, data.c - data.D @ xi0
+    y, working = active_set.minimise(Dy, cy, Ay, by, np.zeros(N.shape[1]))
+    y, lam = active_set.polish(Dy, cy, Ay, by, working, y, MOVE)
+    xi = xi0 + N @ y
+    pinned = [int(keep[i]) for i in _pinned(Dy, cy, y, working, lam)]
+    return _level2(data, b, xi, None, sorted(set(equalities) | set(pinned)))
 
 
 def _gradient_size(D: np.ndarray, c: np.ndarray, x: np.ndarray, size_x: float) -> float:

@@ -24,10 +24,11 @@ check measures, from the problem's own :math:`J`, :math:`W`, :math:`G`, :math:`h
    equality is eliminated by :math:`N^T`); residual relative to
    :math:`\max(\|\dot q\|, \|\dot q_p\|, s)`.
 
-The residuals are backward errors: divided by ``max(1, |M| |lambda|)`` too, so
-that the rounding of huge multipliers (a level-2 set that is nearly a point)
-is not taken for a defect. The answer is accepted when the violation is within
-``feas_tol`` and both residuals within ``kkt_rtol``.
+The residuals discount the rounding of huge multipliers (a level-2 set that
+is nearly a point): divided by ``max(1, ROUNDING_RTOL |M| |lambda| /
+kkt_rtol)``, so that only the rounding of the products, not their size, is
+forgiven. The answer is accepted when the violation is within ``feas_tol``
+and both residuals within ``kkt_rtol``.
 
 :func:`certify` finds the multipliers itself (least squares, then NNLS);
 :func:`from_multipliers` is given them by the route that solved a face
@@ -45,6 +46,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from qpslide.methods.active_set import nnls
+
+#: The rounding of a product :math:`M \lambda` relative to :math:`\|M\|
+#: \|\lambda\|` (~450 eps: the gradient and the products are sums of a
+#: few tens of terms): a KKT residual below it is rounding, however large the
+#: multipliers (:func:`_backward`).
+ROUNDING_RTOL = 1e-13
 
 
 @dataclass(frozen=True)
@@ -178,10 +185,10 @@ def _kkt(
         # plain least squares first: any x >= 0 with a small residual is a
         # certificate, and it usually is one (NNLS costs ~10x more)
         x = np.linalg.lstsq(M, gradient, rcond=None)[0] if T.size else np.zeros(0)
-        residual = _backward(M, x, gradient)
+        residual = _backward(M, x, gradient, rtol)
         if not (x.min(initial=0.0) >= 0.0 and residual <= rtol):
             x = nnls(M, gradient)
-            residual = _backward(M, x, gradient)
+            residual = _backward(M, x, gradient, rtol)
         if residual < best[0]:
             multipliers = np.zeros(m)
             multipliers[T] = x
@@ -191,15 +198,22 @@ def _kkt(
     return best
 
 
-def _backward(M: np.ndarray, x: np.ndarray, gradient: np.ndarray) -> float:
-    """The residual of ``M x = gradient`` relative to its terms' size.
+def _backward(M: np.ndarray, x: np.ndarray, gradient: np.ndarray, rtol: float) -> float:
+    """The residual of ``M x = gradient``, the rounding of ``M x`` discounted.
 
-    ``|gradient - M x| / max(1, |M| |x|)`` (``gradient`` is scaled to ~1): a
-    backward error. Huge multipliers (1e11 on a zero-command UR5 tick, whose
-    level-2 set is nearly a point: the rows' null-space parts nearly
-    positively dependent) leave a rounding residual of ~1e-6 in absolute terms.
+    ``|gradient - M x| / max(1, ROUNDING_RTOL |M| |x| / rtol)`` (``gradient``
+    is scaled to ~1): accepted against ``rtol`` when the residual is at most
+    ``rtol`` or the rounding of ``M x`` (:data:`ROUNDING_RTOL` of its terms).
+    Huge multipliers (1e11 on a zero-command UR5 tick, whose level-2 set is
+    nearly a point: the rows' null-space parts nearly positively dependent)
+    leave a rounding residual of ~1e-6 in absolute terms. Dividing by the
+    whole ``|M| |x|`` instead (as this check once did) accepts any fit with
+    huge multipliers: nearly opposite rows fit any gradient that way, and a
+    UR5 tick's level-1 answer 46 % above the optimum, its residual 0.24 of a
+    gradient of 0.58, passed (multipliers 4e7, measured).
     """
-    size = max(1.0, float(np.sqrt(np.vdot(M, M))) * float(np.sqrt(np.vdot(x, x))))
+    terms = float(np.sqrt(np.vdot(M, M))) * float(np.sqrt(np.vdot(x, x)))
+    size = max(1.0, ROUNDING_RTOL * terms / rtol)
     return float(np.linalg.norm(gradient - M @ x)) / size
 
 
@@ -271,7 +285,9 @@ def from_multipliers(
         lam = np.maximum(lam, 0.0)
         residual = residual - GF.T @ lam
         multipliers[face] = lam
-        divisor = max(1.0, _length(GF) * _length(lam) / size1)
+        divisor = max(
+            1.0, ROUNDING_RTOL * _length(GF) * _length(lam) / size1 / kkt_rtol
+        )
     level1 = _length(residual) / size1 / divisor  # (backward error: _backward)
     if null_space.shape[1]:
         size2 = max(_length(qdot), _length(qdot_target), scale)
@@ -283,7 +299,9 @@ def from_multipliers(
             M = GF @ null_space
             g2 = null_space.T @ (qdot - qdot_target - GF.T @ beta)
             level2 = _length(g2) / size2
-            level2 /= max(1.0, _length(M) * _length(beta) / size2)
+            level2 /= max(
+                1.0, ROUNDING_RTOL * _length(M) * _length(beta) / size2 / kkt_rtol
+            )
             level2_multipliers[face] = beta
         else:
             level2 = _length(null_space.T @ (qdot - qdot_target)) / size2
