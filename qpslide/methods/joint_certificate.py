@@ -143,7 +143,10 @@ def certify(
     size1 = top * (float(np.linalg.norm(task)) + float(np.linalg.norm(y)) + top * scale)
     size1 = size1 if size1 > 0.0 else 1.0
     gradient = Jw.T @ (task - y) / size1  # (NNLS's tolerance is absolute)
-    level1, lam = _kkt([G[T].T for T in sets], gradient, sets, m, kkt_rtol)
+    length = max(_length(qdot), scale)
+    length = length if length > 0.0 else 1.0
+    excess = _excess(slack, h, qdot) / length
+    level1, lam = _kkt([G[T].T for T in sets], gradient, sets, m, kkt_rtol, excess)
     lam *= size1
     level2 = 0.0
     if null_space.shape[1]:
@@ -153,7 +156,7 @@ def certify(
         size2 = size2 if size2 > 0.0 else 1.0
         g2 = null_space.T @ (qdot - qdot_target) / size2
         matrices = [(G[T] @ null_space).T for T in sets]
-        level2, beta = _kkt(matrices, g2, sets, m, kkt_rtol)
+        level2, beta = _kkt(matrices, g2, sets, m, kkt_rtol, excess * (length / size2))
         beta *= size2
     reason = ""
     if violation > feas_tol:
@@ -173,8 +176,13 @@ def _kkt(
     sets: list[np.ndarray],
     m: int,
     rtol: float,
+    excess: np.ndarray,
 ) -> tuple[float, np.ndarray]:
-    """The smallest NNLS residual of ``gradient`` over the candidate tight sets.
+    r"""The smallest NNLS residual of ``gradient`` over the candidate tight sets.
+
+    A set's residual is the larger of the fit's (:func:`_backward`) and the
+    complementarity gap :math:`\sum_T x_i e_i` of its multipliers on the
+    rows' ``excess`` slacks (relative, :func:`_excess`).
 
     Returns:
         ``(residual, multipliers)``: the first set whose residual is within
@@ -185,10 +193,10 @@ def _kkt(
         # plain least squares first: any x >= 0 with a small residual is a
         # certificate, and it usually is one (NNLS costs ~10x more)
         x = np.linalg.lstsq(M, gradient, rcond=None)[0] if T.size else np.zeros(0)
-        residual = _backward(M, x, gradient, rtol)
+        residual = max(_backward(M, x, gradient, rtol), float(x @ excess[T]))
         if not (x.min(initial=0.0) >= 0.0 and residual <= rtol):
             x = nnls(M, gradient)
-            residual = _backward(M, x, gradient, rtol)
+            residual = max(_backward(M, x, gradient, rtol), float(x @ excess[T]))
         if residual < best[0]:
             multipliers = np.zeros(m)
             multipliers[T] = x
@@ -196,6 +204,22 @@ def _kkt(
         if residual <= rtol:
             break
     return best
+
+
+def _excess(slack: np.ndarray, h: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    r"""The slacks beyond their rounding [rad/s], shape (m,).
+
+    :math:`\max(0, s_i - \rho(|\dot q| + |\hat h_i|))`, :math:`\rho` =
+    :data:`ROUNDING_RTOL`.
+
+    A multiplier on a row that is only tight to the tolerance, not to
+    rounding, is a complementarity gap: :math:`\lambda_i s_i` bounds how far
+    the objective may be above its optimum. Nearly opposite rows (a slab of
+    width 1e-9) carry multipliers of 1e9 and more, and a gap of that size,
+    a point far from the optimum, would otherwise be certified.
+    """
+    rounding = ROUNDING_RTOL * (_length(qdot) + np.abs(h))
+    return np.maximum(slack - rounding, 0.0)
 
 
 def _backward(M: np.ndarray, x: np.ndarray, gradient: np.ndarray, rtol: float) -> float:
@@ -278,17 +302,23 @@ def from_multipliers(
     size1 = top * (_length(task) + _length(weighted_v_user) + top * scale)
     size1 = size1 if size1 > 0.0 else 1.0
     residual = weighted_jacobian.T @ (task - weighted_v_user)
-    loose, divisor, level2 = 0.0, 1.0, 0.0
+    loose, divisor, level2, gap = 0.0, 1.0, 0.0, 0.0
+    length = max(_length(qdot), scale)
+    length = length if length > 0.0 else 1.0
+    excess = np.zeros(0)
     if w:
         loose = float(np.abs(slack[face]).max())
+        excess = _excess(slack[face], h[face], qdot)
         GF = G[face]
         lam = np.maximum(lam, 0.0)
         residual = residual - GF.T @ lam
         multipliers[face] = lam
+        gap = float(lam @ excess) / size1 / length
         divisor = max(
             1.0, ROUNDING_RTOL * _length(GF) * _length(lam) / size1 / kkt_rtol
         )
     level1 = _length(residual) / size1 / divisor  # (backward error: _backward)
+    level1 = max(level1, gap)  # (complementarity: _excess)
     if null_space.shape[1]:
         size2 = max(_length(qdot), _length(qdot_target), scale)
         size2 = size2 if size2 > 0.0 else 1.0
@@ -303,6 +333,7 @@ def from_multipliers(
                 1.0, ROUNDING_RTOL * _length(M) * _length(beta) / size2 / kkt_rtol
             )
             level2_multipliers[face] = beta
+            level2 = max(level2, float(beta @ excess) / size2 / size2)
         else:
             level2 = _length(null_space.T @ (qdot - qdot_target)) / size2
     reason = ""

@@ -23,7 +23,12 @@ daqp fails, the search starts from :math:`(s, \xi) = (\hat b_P, 0)`, which
 meets every row),
 :func:`~qpslide.methods.joint_face.search` makes it exact, and its level-1
 KKT conditions are checked: every row met, :math:`\lambda \ge 0`,
-:math:`(s, 0) = A_{1,F}^T \lambda` to rounding.
+:math:`(s, 0) = A_{1,F}^T \lambda` to rounding, and the complementarity gap
+:math:`\lambda^T (A_{1,F} y - b_{1,F}) \le \epsilon^2 / 2` (``epsilon`` the
+feasibility tolerance): it bounds :math:`\|s - s^*\|^2 / 2`, and without it
+a face of nearly opposite rows tight only to the tolerance (multipliers of
+1e9) relaxed the rows by up to 600 times the tolerance more than the least
+(measured on random nearly contradictory rows).
 
 The relaxed problem's feasible set is thin (a relaxed row is tight at every
 point of it, two opposite rows make a slab of width 0), where daqp's dual
@@ -40,6 +45,7 @@ import numpy as np
 
 from qpslide.methods import joint_face
 from qpslide.methods.daqp_joint import JointWorkspace
+from qpslide.methods.joint_certificate import ROUNDING_RTOL
 
 #: Largest relative level-1 KKT residual of phase 1.
 KKT_RTOL = 1e-9
@@ -109,10 +115,25 @@ def least_violation(
     lam = np.maximum(found.lam, 0.0)
     gradient = np.concatenate([y[:k], np.zeros(nv)])
     residual = gradient - A1[face].T @ lam
-    size = max(math.sqrt(float(b1[P] @ b1[P])), 1.0)
+    # relative to the gradient's own size |s| (it is 1e-4 where a tick's
+    # demand is small), the rounding of A1_F^T lam discounted: relative to
+    # max(|b_P|, 1), as once, a face with a multiplier of -1e-6 |lam| passed
+    # and relaxed the rows 0.4 % more than the least (measured)
+    lam_size = math.sqrt(float(lam @ lam)) * math.sqrt(
+        float(np.vdot(A1[face], A1[face]))
+    )
+    size = max(math.sqrt(float(y[:k] @ y[:k])), feas_tol)
+    tolerance = KKT_RTOL * size + ROUNDING_RTOL * lam_size
+    slack = A1 @ y - b1
+    # complementarity: lam_F^T slack_F bounds |s - s*|^2 / 2 (the objective
+    # is 1-strongly convex in s), so the relaxation is the least to feas_tol
+    # only if it is below feas_tol^2 / 2 (slacks of rounding size discounted)
+    rounding = ROUNDING_RTOL * (math.sqrt(float(y @ y)) + np.abs(b1[face]))
+    gap = float(lam @ np.maximum(slack[face] - rounding, 0.0))
     if not (
-        float((A1 @ y - b1).min()) >= -feas_tol
-        and math.sqrt(float(residual @ residual)) <= KKT_RTOL * size
+        float(slack.min()) >= -feas_tol
+        and math.sqrt(float(residual @ residual)) <= tolerance
+        and gap <= 0.5 * feas_tol * feas_tol
     ):
         workspace.forget()
         return None
