@@ -130,8 +130,12 @@ def least_violation(
     # only if it is below feas_tol^2 / 2 (slacks of rounding size discounted)
     rounding = ROUNDING_RTOL * (math.sqrt(float(y @ y)) + np.abs(b1[face]))
     gap = float(lam @ np.maximum(slack[face] - rounding, 0.0))
+    # a negative multiplier beyond rounding: not the optimal face, whatever
+    # the residual after clipping says (-3e-10 |lam| relaxed random nearly
+    # contradictory rows 300 x the tolerance more than the least, measured)
     if not (
-        float(slack.min()) >= -feas_tol
+        float(found.lam.min(initial=0.0)) >= -ROUNDING_RTOL * lam_size
+        and float(slack.min()) >= -feas_tol
         and math.sqrt(float(residual @ residual)) <= tolerance
         and gap <= 0.5 * feas_tol * feas_tol
     ):
