@@ -62,6 +62,9 @@ then not thin where two rows of a slab are both tight.
   \xi + s_P \ge \hat h`, slacks on the positive offsets only), then level 2
   from level 1's point; each level's final working set is **polished** (its
   KKT equalities solved again from scratch), then the answer is certified.
+  Where it cycles on a thin relaxed set (a relaxed row and its nearly
+  opposite rows, a slab of width 0), level 1 is solved again on the affine
+  set of phase 1's support, tight at every relaxed point (:func:`_phase1`).
 * ``"qp"``: a QP backend on level 1 (:mod:`qpslide.methods.joint_qp`: daqp,
   proxqp, osqp, or any qpsolvers name; its Hessian :math:`\Sigma_1^2 \oplus 0` is
   only semi-definite) and on level 2 (a projection:
