@@ -114,20 +114,24 @@ def test_ur5_at_its_wrist_limit_never_crosses_it(ur5, v_user):
         ur5.check_configuration(q)
 
 
-def test_ur5_at_its_wrist_limit_says_it_recovers(ur5):
-    """A zero command 9e-7 rad past the wrist_2 limit: the only motion is the
-    joint's own recovery, back inside its limit, and the step says so (the
-    singular-value band, which once pushed the other way here, never pushes)."""
+def test_ur5_a_rounding_past_its_wrist_limit_is_no_violation(ur5):
+    """A zero command 9e-7 rad past the wrist_2 limit (accepted by
+    check_configuration, whose tolerance is 1e-6 rad), at the wrist
+    singularity: nothing moves. Pushing the joint back once contradicted the
+    singular-value band's row there (leaving the limit crosses sin(q5) = 0),
+    and the least violation of the two moved joints 1-3 at their speed limits."""
     q = ur5.configuration(WRIST_2_AT_LIMIT)
     step = SlidingController(ur5, qpslide.Scene(), task="pose").step(
         q, np.zeros(6), 0.01
     )
-    assert step.status == "recovering"
-    assert "joint 5 lower limit" in step.reason
-    rows = step.joint_rows
-    assert broken(rows.normals, rows.offsets, step.qdot) == -1
-    assert step.qdot[4] > 0.0  # inward
-    assert np.abs(np.delete(step.qdot, 4)).max() <= 1e-9 * abs(step.qdot[4])
+    assert step.status == "ok", step.reason
+    assert not step.qdot.any()
+    assert "joint 5 lower limit" in step.active
+    # beyond the tolerance the configuration is refused, not recovered
+    past = list(WRIST_2_AT_LIMIT)
+    past[4] -= 1e-6
+    with pytest.raises(qpslide.ConfigurationError):
+        ur5.check_configuration(ur5.configuration(past))
 
 
 def test_strict_is_a_bool(ur5):

@@ -41,7 +41,7 @@ from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.methods.qp import get_backend
 from qpslide.proximity import ProximityState, self_pair_indices
 from qpslide.recovery import Recovery
-from qpslide.robot import Robot
+from qpslide.robot import JOINT_LIMIT_TOLERANCE, Robot
 from qpslide.robots import (
     JACO3_ELBOW_SINGULAR_ANGLES,
     JACO3_SHOULDER_AXIS_DIRECTION,
@@ -287,8 +287,15 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         joint_recovery_speed = _positive(
             "joint_recovery_speed", joint_recovery_speed, "rad/s", zero_ok=True
         )
+        # a joint past its limit by no more than check_configuration accepts
+        # is not pushed back (b = 0: never deeper): rounding is no violation
         limits = Activation(
-            activation, margin, 0.0, joint_damper_gain, joint_recovery_speed
+            activation,
+            margin,
+            0.0,
+            joint_damper_gain,
+            joint_recovery_speed,
+            tolerance=JOINT_LIMIT_TOLERANCE,
         )
         self.activation = metric
         self.self_pairs = (
