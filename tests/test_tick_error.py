@@ -138,3 +138,61 @@ def test_within_the_speed_caps_no_joint_velocity_exceeds_the_allowed_error(arm):
         step = controller.step(q, 0.1 * (out + side) / math.sqrt(2.0), dt)
         q = arm.integrate(q, step.qdot, dt)
     assert capped > 0  # the caps were exercised
+
+
+def _bisected_caps(limits, tight):
+    """The caps of a plain 30-step bisection on ``(levers, budget)`` pairs."""
+    lever = [0.0] * len(limits)
+    for lv, _ in tight:
+        for k, length in lv:
+            lever[k] = max(lever[k], length)
+    roots = [math.sqrt(x) for x in lever]
+
+    def capped(kappa):
+        return [
+            w if r == 0.0 else min(w, kappa / r)
+            for w, r in zip(limits, roots, strict=True)
+        ]
+
+    low, high = 0.0, max(w * r for w, r in zip(limits, roots, strict=True))
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        caps = capped(middle)
+        if all(acceleration(caps, lv) <= budget for lv, budget in tight):
+            low = middle
+        else:
+            high = middle
+    return tuple(capped(low))
+
+
+def test_the_speed_caps_are_the_plain_bisections_to_the_bit(arm):
+    """The bisection that skips the middles it already knows answers the same.
+
+    Random watched bodies (the arm's capsules and self pairs, random allowed
+    errors, some at or below zero) at random speed limits: the caps equal, bit
+    for bit, those of a bisection that evaluates every middle.
+    """
+    model = TickError(arm, arm.self_collision_pairs, 5e-4, Activation())
+    bodies = list(model.capsules) + list(model.pairs.values())
+    rng = np.random.default_rng(7)
+    dt, scale, compared = 0.05, 2.0 / 0.05**2, 0
+    for _ in range(300):
+        limits = (rng.uniform(0.2, 3.0, arm.nv)).tolist()
+        picked = rng.choice(len(bodies), size=rng.integers(1, 5), replace=False)
+        watched = {}
+        for i in picked:
+            a = acceleration(limits, bodies[i])
+            watched[bodies[i]] = float(rng.choice([0.0, rng.uniform(-0.1, 1.2)]) * a)
+            watched[bodies[i]] /= scale
+        caps = model.speed_caps(limits, watched, dt)
+        tight = [
+            (lv, e * scale)
+            for lv, e in watched.items()
+            if acceleration(limits, lv) > e * scale
+        ]
+        if not tight:
+            assert caps is None
+            continue
+        assert caps == _bisected_caps(limits, tight)
+        compared += 1
+    assert compared > 200
