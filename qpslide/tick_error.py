@@ -217,6 +217,10 @@ class TickError:
         # A at the speed limits of each body (for the limits last given)
         self._limits: Sequence[float] | None = None
         self._at_limits: dict[Levers, float] = {}
+        # watched's last tick ((records, state, dt, answer)) and, per record
+        # kind, link and other, its capsule, bodies and whether they share
+        self._seen: tuple = (None, None, None, {})
+        self._bodies: dict[tuple[bool, str, str], tuple[int, tuple, bool]] = {}
         capsules = robot.capsules
         for a, b in self_pairs:
             ia, ib = self.index[a], self.index[b]
@@ -246,17 +250,28 @@ class TickError:
         recovers at half its first-order rate. A record far from its safety
         distance allows a large error; only a tick near contact needs the
         bound. A body with several records takes the smallest.
+
+        The answer is kept for the next call with the same records (a tuple),
+        state and ``dt``: a tick's speed rows and its post-solve bound ask
+        once each. It is shared: read it, do not change it.
         """
+        seen = self._seen
+        if records is seen[0] and state is seen[1] and dt == seen[2]:
+            return seen[3]  # the same tick: the rows asked, now the output
         act = self.activation
         d_i, d_s, offset = act.detection_distance, act.safety_distance, act.offset
         floor = d_s - self.max_tick_error
-        segments, radii = state.segments, self._radii
+        segments, radii, bodies_of = state.segments, self._radii, self._bodies
         out: dict[Levers, float] = {}
         for p in records:
             m = p.distance
             if not m < d_i:
                 continue
-            c = self.index[p.link]
+            key = (p.kind == "self", p.link, p.other)
+            body = bodies_of.get(key)
+            if body is None:
+                body = bodies_of[key] = self._record_bodies(*key)
+            c, bodies, share = body
             if m >= 0.0:  # the ends near the record's supporting plane
                 _, _, _, qx, qy, qz, nx, ny, nz = p.coordinates
                 x0, y0, z0, x1, y1, z1 = segments[c]
@@ -267,17 +282,26 @@ class TickError:
                         m = h
             b = offset(m, dt)
             allowed = max(m + dt * b - floor, 0.5 * dt * b)
-            if p.kind != "self":
-                bodies = (self.capsules[c],)
-            elif (p.link, p.other) in self.pairs:
-                bodies = (self.pairs[p.link, p.other],)
-            else:  # a pair not given: both capsules' world bounds, halved
-                bodies = (self.capsules[c], self.capsules[self.index[p.other]])
+            if share:
                 allowed *= 0.5
             for lv in bodies:
                 if allowed < out.get(lv, math.inf):
                     out[lv] = allowed
+        if type(records) is tuple:  # (a list could change before it is asked again)
+            self._seen = (records, state, dt, out)
         return out
+
+    def _record_bodies(
+        self, self_pair: bool, link: str, other: str
+    ) -> tuple[int, tuple[Levers, ...], bool]:
+        """``(capsule, bodies, halved)`` of a record of ``link`` (:meth:`watched`)."""
+        c = self.index[link]
+        if not self_pair:
+            return c, (self.capsules[c],), False
+        if (link, other) in self.pairs:
+            return c, (self.pairs[link, other],), False
+        # a pair not given: both capsules' world bounds, halved
+        return c, (self.capsules[c], self.capsules[self.index[other]]), True
 
     def excess(
         self, qdot: Sequence[float], watched: dict[Levers, float], dt: float
