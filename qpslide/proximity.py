@@ -1004,35 +1004,43 @@ def _self_pair(
     capsule j's radius: the record is that of the thinner capsule, its distance
     ``allowance`` more, its other point that far inside capsule j.
     """
-    *p, ux, uy, uz, ri = caps.data[i]
-    *q, vx, vy, vz, rj = caps.data[j]
+    px, py, pz, ux, uy, uz, ri = caps.data[i]
+    qx, qy, qz, vx, vy, vz, rj = caps.data[j]
     rj -= allowance
     # |a - b| >= |mid_i - mid_j| - L_i / 2 - L_j / 2: a pair that far apart
     # cannot be nearer than d (the slack covers rounding), skip the closed form.
-    mx = p[0] - q[0] + 0.5 * (ux - vx)
-    my = p[1] - q[1] + 0.5 * (uy - vy)
-    mz = p[2] - q[2] + 0.5 * (uz - vz)
+    mx = px - qx + 0.5 * (ux - vx)
+    my = py - qy + 0.5 * (uy - vy)
+    mz = pz - qz + 0.5 * (uz - vz)
     half_i = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz)
     half_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz)
     reach = half_i + half_j + ri + rj + d + _SLACK
     if reach > 0.0 and mx * mx + my * my + mz * mz >= reach * reach:
         return math.sqrt(mx * mx + my * my + mz * mz) - half_i - half_j - ri - rj, None
-    s, t = segment_parameters(p, (ux, uy, uz), q, (vx, vy, vz))
-    a = (p[0] + s * ux, p[1] + s * uy, p[2] + s * uz)
-    b = (q[0] + t * vx, q[1] + t * vy, q[2] + t * vz)
-    gap = (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-    axes_distance = math.hypot(*gap)
+    # (scalars, not tuples and generators: the same operations, ~1 us less a
+    # computed pair, of which the UR5 has ~6 a tick)
+    s, t = segment_parameters((px, py, pz), (ux, uy, uz), (qx, qy, qz), (vx, vy, vz))
+    ax, ay, az = px + s * ux, py + s * uy, pz + s * uz
+    bx, by, bz = qx + t * vx, qy + t * vy, qz + t * vz
+    gx, gy, gz = ax - bx, ay - by, az - bz
+    axes_distance = math.hypot(gx, gy, gz)
     distance = axes_distance - ri - rj
     if not distance < d:
         return distance, None
     if axes_distance > 1e-12:
-        n = tuple(g / axes_distance for g in gap)
+        nx, ny, nz = gx / axes_distance, gy / axes_distance, gz / axes_distance
     else:  # the axes meet: a unit normal of both axes, arbitrary sign
-        n = _perpendicular((ux, uy, uz), (vx, vy, vz))
+        nx, ny, nz = _perpendicular((ux, uy, uz), (vx, vy, vz))
     coordinates = (
-        *(a[k] - ri * n[k] for k in range(3)),
-        *(b[k] + rj * n[k] for k in range(3)),
-        *n,
+        ax - ri * nx,
+        ay - ri * ny,
+        az - ri * nz,
+        bx + rj * nx,
+        by + rj * ny,
+        bz + rj * nz,
+        nx,
+        ny,
+        nz,
     )
     return distance, Proximity._of(
         caps.names[i], caps.names[j], "self", distance, coordinates
