@@ -385,18 +385,28 @@ class TickError:
                     _judge(body, point, capped(point))
             bodies.append(body)
         low, high = 0.0, max(w * r for w, r in zip(limits, roots, strict=True))
+        # every body keeps its budget up to `kept`, one breaks it from `broken`
+        kept = min(body[2] for body in bodies)
+        broken = min(body[3] for body in bodies)
         for _ in range(30):
             middle = 0.5 * (low + high)
-            caps, keeps = None, True
-            for body in bodies:
-                if middle <= body[2]:
-                    continue
-                if middle >= body[3]:
-                    keeps = False
-                    continue
-                if caps is None:
-                    caps = capped(middle)
-                keeps = _judge(body, middle, caps) and keeps
+            if middle <= kept:
+                keeps = True
+            elif middle >= broken:
+                keeps = False
+            else:
+                caps, keeps = None, True
+                for body in bodies:
+                    if middle <= body[2]:
+                        continue
+                    if middle >= body[3]:
+                        keeps = False
+                        continue
+                    if caps is None:
+                        caps = capped(middle)
+                    keeps = _judge(body, middle, caps) and keeps
+                kept = min(body[2] for body in bodies)
+                broken = min(body[3] for body in bodies)
             if keeps:
                 low = middle
             else:
