@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.limitations import Rows, TickInput
@@ -101,8 +103,10 @@ class JointVelocityLimits:
             caps = error.speed_caps(self.limits, watched, tick.dt)
             if caps is None:
                 return self._box
-            narrowed = tuple(-c for c in caps for _ in "+-")  # the same rows
-            return Rows._of((self._box.floats()[0], narrowed), self._box.labels)
+            # the same rows, arrays as the box's: the tick's rows stay arrays
+            # through concatenate to the solver (not read back from floats)
+            narrowed = np.array([-c for c in caps for _ in "+-"])
+            return Rows._of_arrays(self._box.normals, narrowed, self._box.labels)
         normals, offsets, labels = [], [], []
         for (x, y, z), w, reachable, (down, up) in zip(
             tick.jacobian_inverse_rows,
