@@ -116,8 +116,11 @@ class ContactLimitation:
         self._radii = [float(c.radius) for c in robot.capsules]
         self._near = _always_near(robot, activation)  # (capsule, other) indices
         self._damper = dataclasses.replace(activation, mode="damper")
-        # (kind, link, other) -> (capsule, other capsule or None, label)
-        self._pairs: dict[tuple[str, str, str], tuple[int, int | None, str]] = {}
+        # (kind, link, other) -> (capsule, other capsule or None, label, the
+        # labels of its ends' rows)
+        self._pairs: dict[
+            tuple[str, str, str], tuple[int, int | None, str, tuple[str, str]]
+        ] = {}
 
     def skips(self, link: str, other: str, kind: str = "") -> bool:
         """True when records of ``link`` against ``other`` are ignored.
@@ -131,8 +134,12 @@ class ContactLimitation:
             return True
         return kind == "self" and (other in ignored or (other, link) in self.ignore)
 
-    def _pair(self, kind: str, link: str, other: str) -> tuple[int, int | None, str]:
-        """``(capsule, other capsule or None, label)`` of a record (kept).
+    def _pair(
+        self, kind: str, link: str, other: str
+    ) -> tuple[int, int | None, str, tuple[str, str]]:
+        """``(capsule, other capsule or None, label, end labels)`` of a record.
+
+        Kept: a tick formats no label.
 
         Raises:
             InvalidInputError: ``link`` (or a self pair's ``other``) is not a
@@ -148,7 +155,9 @@ class ContactLimitation:
                 raise InvalidInputError(
                     "proximities", f"record names {err} which is not a robot capsule"
                 ) from None
-            pair = self._pairs[key] = (c, c_other, contact_label(kind, link, other))
+            label = contact_label(kind, link, other)
+            ends = (f"{label} (end 0)", f"{label} (end 1)")
+            pair = self._pairs[key] = (c, c_other, label, ends)
         return pair
 
     def rows(self, tick: TickInput) -> Rows:
@@ -176,9 +185,10 @@ class ContactLimitation:
         pairs = [self._pair(p.kind, p.link, p.other) for p in records]
         items = [
             (c, o, label, p.coordinates, p.distance)
-            for (c, o, label), p in zip(pairs, records, strict=True)
+            for (c, o, label, _), p in zip(pairs, records, strict=True)
         ]
-        items += _end_items(items, tick.state.segments, self._radii, d_i)
+        ends = [pair[3] for pair in pairs]
+        items += _end_items(items, ends, tick.state.segments, self._radii, d_i)
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         near, damped = self._near, self._damper.offset
@@ -329,12 +339,13 @@ def _always_near(robot: Robot, activation: Activation) -> frozenset[tuple[int, i
 SAME_END = 1e-6
 
 
-def _end_items(items, segments, radii, d_i):  # type: ignore[no-untyped-def]
+def _end_items(items, ends, segments, radii, d_i):  # type: ignore[no-untyped-def]
     """The capsule ends near each record's supporting plane (module docstring).
 
     Args:
         items: ``(capsule, other capsule or None, label, coordinates, distance)``
             of the records (coordinates: point, other point, normal: 9 floats).
+        ends: The labels of each record's end rows, ``(end 0, end 1)``.
         segments: Capsule axis ends ``(x0, y0, z0, x1, y1, z1)`` [m], world.
         radii: Capsule radii [m].
         d_i: Detection distance [m].
@@ -346,23 +357,23 @@ def _end_items(items, segments, radii, d_i):  # type: ignore[no-untyped-def]
         normal and the plane distance :math:`h_k`.
     """
     out = []
-    for c, c_other, label, coords, distance in items:
+    for (c, c_other, _, coords, distance), (end0, end1) in zip(
+        items, ends, strict=True
+    ):
         if not distance >= 0.0:  # penetration: no supporting plane
             continue
         px, py, pz, qx, qy, qz, nx, ny, nz = coords
         r = radii[c]
         sx, sy, sz = px + r * nx, py + r * ny, pz + r * nz  # witness on the axis
         x0, y0, z0, x1, y1, z1 = segments[c]
-        for k, (ex, ey, ez) in enumerate(((x0, y0, z0), (x1, y1, z1))):
+        for label, ex, ey, ez in ((end0, x0, y0, z0), (end1, x1, y1, z1)):
             gx, gy, gz = ex - sx, ey - sy, ez - sz
             if gx * gx + gy * gy + gz * gz <= SAME_END * SAME_END:
                 continue
             h = nx * (ex - qx) + ny * (ey - qy) + nz * (ez - qz) - r
             if h < d_i:
                 point = (ex - r * nx, ey - r * ny, ez - r * nz)
-                out.append(
-                    (c, c_other, f"{label} (end {k})", (*point, *point, nx, ny, nz), h)
-                )
+                out.append((c, c_other, label, (*point, *point, nx, ny, nz), h))
     return out
 
 
