@@ -196,3 +196,25 @@ def test_the_speed_caps_are_the_plain_bisections_to_the_bit(arm):
         assert caps == _bisected_caps(limits, tight)
         compared += 1
     assert compared > 200
+
+
+def test_watched_answers_each_tick_afresh_and_the_same_tick_once():
+    """The kept answer serves only the same records, state and tick."""
+    robot = ARMS["ur5"]()
+    wall = _wall(robot, gap=0.02)[0]
+    controller = qpslide.SlidingController(
+        robot, qpslide.Scene([wall]), activation="damper"
+    )
+    model = controller.bounds.error
+    tick = controller.tick_input(robot.home, 0.01)
+    records, state = tick.proximities, tick.state
+    assert isinstance(records, tuple) and records
+    first = model.watched(records, state, 0.01)
+    assert first and model.watched(records, state, 0.01) is first
+    longer = model.watched(records, state, 0.05)
+    assert longer is not first and longer != first  # another tick: afresh
+    listed = list(records)
+    fresh = model.watched(listed, state, 0.01)
+    assert fresh == first and fresh is not first
+    listed.pop()  # a list may change: never kept
+    assert model.watched(listed, state, 0.01) is not fresh
