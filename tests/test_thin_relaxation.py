@@ -132,6 +132,14 @@ def wrist_problem():
     controller = qpslide.SlidingController(robot, qpslide.Scene(), task="pose")
     tick = controller.tick_input(robot.configuration(WRIST_2_AT_LIMIT), 0.01)
     rows = controller.build(tick)[1]
+    # the joint, 9e-7 rad past its limit, is no longer pushed back by the
+    # controller (within check_configuration's tolerance); its row as it was
+    # when it was: the recovery q5_dot >= 9e-7 / dt
+    k = rows.labels.index("joint 5 lower limit")
+    offsets = rows.offsets.copy()
+    assert offsets[k] == 0.0
+    offsets[k] = 9e-5
+    rows = qpslide.HalfSpaces(rows.normals, offsets, rows.labels, n=rows.n)
     return qpslide.JointProblem(
         tick.jacobian, rows, np.zeros(6), weights=controller.task.weights
     )
