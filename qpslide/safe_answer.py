@@ -89,6 +89,35 @@ def deeper(
     return int(violated[worse[0]]) if worse.size else -1
 
 
+def breach(
+    normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray, speed: float
+) -> int:
+    r"""The first row ``qdot`` breaks the safe rule on, to a fixed tolerance, or -1.
+
+    The controller's own gate, whatever the solver reported: every row,
+    :math:`g_i^T \dot q \ge \min(h_i, 0) - \mathtt{FEAS\_RTOL}\, \|g_i\|
+    \max(\|\dot q\|, w)`, with :math:`w` a physical joint speed (the norm of
+    the joints' speed limits [rad/s]), not the solver's scale :math:`s`: at an
+    exact singularity :math:`s` grows as :math:`1/\sigma_{min}` (the least-norm
+    joint velocity of the command), and a tolerance relative to it would let
+    a row be broken at any speed.
+
+    Args:
+        normals: :math:`g_i`, shape (m, nv).
+        offsets: :math:`h_i`, shape (m,).
+        qdot: :math:`\dot q`, shape (nv,) [rad/s].
+        speed: :math:`w` [rad/s] > 0.
+    """
+    if not offsets.size:
+        return -1
+    size = max(float(np.linalg.norm(qdot)), speed)
+    floor = np.minimum(offsets, 0.0) - FEAS_RTOL * size * np.linalg.norm(
+        normals, axis=1
+    )
+    bad = np.flatnonzero(~(normals @ qdot >= floor))  # (NaN too)
+    return int(bad[0]) if bad.size else -1
+
+
 def joint_bounds(
     lower: Sequence[float], upper: Sequence[float]
 ) -> tuple[tuple[int, float, float], ...]:
@@ -183,6 +212,7 @@ def recoveries(normals: np.ndarray, offsets: np.ndarray) -> Iterator[np.ndarray]
 __all__ = [
     "LIMIT_SLACK",
     "SAFE_RTOL",
+    "breach",
     "broken",
     "deeper",
     "joint_bounds",

@@ -14,6 +14,7 @@ from collections import Counter
 import numpy as np
 
 import qpslide
+from qpslide.controller.tick_input import MIN_DT
 from qpslide.robots import example_robot_data
 
 #: (factory or (URDF under example-robot-data, end-effector frame), tasks).
@@ -104,7 +105,7 @@ def run(name: str, task: str, ticks: int, seed: int, robot=None) -> Counter:
     while done < ticks:
         ctrl = qpslide.SlidingController(robot, random_scene(robot, rng), task=task)
         q = robot.configuration(random_angles(robot, rng))
-        dt = float(rng.uniform(0.0, 0.05)) or 0.01
+        dt = float(rng.uniform(MIN_DT, 0.05))
         v = random_command(k, ctrl.max_speed, rng)
         for _ in range(min(EPISODE, ticks - done)):
             theta = robot.angles(q)
@@ -122,7 +123,7 @@ def run(name: str, task: str, ticks: int, seed: int, robot=None) -> Counter:
             done += 1
             if rng.random() < 0.1:
                 v = random_command(k, ctrl.max_speed, rng)
-                dt = float(rng.uniform(0.0, 0.05)) or 0.01
+                dt = float(rng.uniform(MIN_DT, 0.05))
     return statuses
 
 

@@ -121,7 +121,7 @@ def test_bad_user_velocity_raises(robot, v):
         SlidingController(robot, Scene()).step(robot.home, v, DT)
 
 
-@pytest.mark.parametrize("dt", [0.0, -0.01, math.inf, math.nan])
+@pytest.mark.parametrize("dt", [0.0, -0.01, math.inf, math.nan, 1e-7, 1e-200])
 def test_bad_dt_raises(robot, dt):
     with pytest.raises(InvalidInputError, match="dt"):
         SlidingController(robot, Scene()).step(robot.home, [0, 0, 0.1], dt)

@@ -216,3 +216,58 @@ def test_heavy_imports_happen_at_construction():
         "assert set(sys.modules) == before, sorted(set(sys.modules) - before)\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+@pytest.mark.parametrize(
+    ("task", "v_user"),
+    [
+        ("pose", [0.0973, -0.0068, 0.2297, -0.1335, -0.0481, 0.0578]),
+        ("position", [0.0973, -0.0068, 0.2297]),
+    ],
+)
+def test_at_an_exact_singularity_no_row_is_broken(ur5, task, v_user):
+    """The UR5 straight up (elbow 0: the solver's scale s ~ 1/sigma_min is 1e10
+    there), a sphere just in front of the wrist: the face route's answer once
+    broke the sphere's b = 0 row at 0.08 m/s, within FEAS_RTOL * s. The
+    controller's own gate holds every row in physical units."""
+    q = ur5.configuration([0.0, -math.pi / 2, 0.0, -math.pi / 2, -math.pi / 2, 0.0])
+    sphere = qpslide.Sphere([0.0791, 0.1607, 1.0914], 0.02, name="ball")
+    ctrl = SlidingController(ur5, qpslide.Scene([sphere]), task=task)
+    limits = float(np.linalg.norm(ur5.velocity_limits))
+    for _ in range(20):
+        step = ctrl.step(q, v_user, 0.01)
+        rows = step.joint_rows
+        slack = rows.normals @ step.qdot - np.minimum(rows.offsets, 0.0)
+        size = max(float(np.linalg.norm(step.qdot)), limits)
+        assert slack.min() >= -1e-9 * size, (step.status, step.reason)
+        q = ur5.integrate(q, step.qdot, 0.01)
+
+
+@pytest.mark.parametrize("strict", [False, True])
+def test_a_tick_shorter_than_a_microsecond_is_refused_as_input(ur5, strict):
+    """dt = 1e-200 s once divided by zero in the tick's error bound (dt^2
+    underflows): a raw ZeroDivisionError, or 'stopped' in free space."""
+    ctrl = SlidingController(ur5, qpslide.Scene(), strict=strict)
+    with pytest.raises(qpslide.InvalidInputError, match="dt"):
+        ctrl.step(ur5.home, [0.1, 0.0, 0.0], 1e-200)
+
+
+def test_held_with_a_zero_command_means_still():
+    """The Panda at home with joint 7 at its lower limit: one self pair is held
+    (it cannot be left), another is being left. The tick moves, so it says
+    "recovering", naming both; "held" once hid the motion (~0.9 rad/s)."""
+    robot = qpslide.robots.panda()
+    angles = robot.angles(robot.home).copy()
+    angles[6] = robot.lower[6]
+    q = robot.configuration(angles)
+    ctrl = SlidingController(robot, qpslide.Scene())
+    seen = set()
+    for _ in range(5):
+        step = ctrl.step(q, np.zeros(3), 0.01)
+        seen.add(step.status)
+        if step.status == "held":
+            assert not step.qdot.any()
+        if step.qdot.any():
+            assert step.status in ("recovering", "slowed"), step.status
+        q = robot.integrate(q, step.qdot, 0.01)
+    assert "recovering" in seen

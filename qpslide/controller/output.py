@@ -74,17 +74,18 @@ class TickOutput:
             status = "slowed"
             reason = f"scaled by {alpha:.3g} after the solve: {', '.join(limited)}"
         done = self._recovery.last
-        if done.held:
-            status = "held"
-            reason = "; ".join(
-                f"{label} cannot be left: {why}" for label, why in done.held
-            )
-        elif done.recovering:
+        held = "; ".join(f"{label} cannot be left: {why}" for label, why in done.held)
+        if done.recovering:  # it moves: said first, the held ones after it
             status = "recovering"
             reason = (
                 f"leaving {', '.join(done.recovering)} (no point faster than "
                 f"{self.max_recovery_speed:g} m/s)"
             )
+            if held:
+                reason = f"{reason}; {held}"
+        elif done.held:
+            status = "held"
+            reason = held
         return step_of(
             np.array(rates),
             velocity,

@@ -54,34 +54,41 @@ class SafeStep:
         answer's recoveries) ``problem`` with its violated offsets shrunk; the
         answer is held to ``problem`` (nothing violated goes deeper).
 
+        In joint space the executed velocity is then held to every row of
+        ``problem`` by the controller's own gate, in physical units
+        (:func:`qpslide.safe_answer.breach`), whatever the solver certified.
+
         Raises:
             SolverFailedError: The answer takes a violated limitation deeper
-                (:func:`qpslide.safe_answer.deeper`), or no route answered.
+                (:func:`qpslide.safe_answer.deeper`) or breaks a row
+                (:func:`~qpslide.safe_answer.breach`), or no route answered.
         """
         if tick.joint_space:
             result = self._solve_joint(tick, solved, command)
         else:
             result = self._solve(solved, command)
         out = self._output(tick, rows, solved, result, v_u, clamped)
-        offsets = rows.floats()[1]  # (Python floats: the arrays may not exist)
-        if offsets and max(offsets) > 0.0:  # a violation: it may not go deeper
-            joint_rows = (
-                out.joint_rows if solved is problem else self._joint(tick, problem)
+        if tick.joint_space:  # every row, in physical units (breach)
+            G, h = problem.normals, problem.offsets
+            k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
+        else:
+            offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
+            if not (offsets and max(offsets) > 0.0):
+                return out  # the enumeration's gate held every row
+            G, h = self._joint(tick, problem).normals, problem.offsets
+            k = safe_answer.deeper(G, h, out.qdot, getattr(result, "scale", 0.0))
+        if k >= 0:
+            rate = float(G[k] @ out.qdot)
+            what = (
+                f"takes the violated limitation {problem.labels[k]!r} deeper"
+                if h[k] > 0.0
+                else f"breaks the limitation {problem.labels[k]!r}"
             )
-            k = safe_answer.deeper(
-                joint_rows.normals,
-                joint_rows.offsets,
-                out.qdot,
-                getattr(result, "scale", 0.0),
+            raise SolverFailedError(
+                out.result.method,
+                f"its answer {what} (rate {rate:.3g} < {min(h[k], 0.0):.3g})",
+                advice="the tick returns the safe answer instead",
             )
-            if k >= 0:
-                raise SolverFailedError(
-                    out.result.method,
-                    f"its least-violation answer takes the violated limitation "
-                    f"{problem.labels[k]!r} deeper (rate "
-                    f"{float(joint_rows.normals[k] @ out.qdot):.3g} < 0)",
-                    advice="the tick returns the safe answer instead",
-                )
         return out
 
     def _joint(self, tick: TickInput, problem: HalfSpaces) -> HalfSpaces:

@@ -395,6 +395,9 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
+        #: sqrt(sum w_k^2) [rad/s]: the physical joint speed of the gate's
+        #: tolerance (qpslide.safe_answer.breach).
+        self._joint_speed = math.sqrt(sum(w * w for w in self._speeds.limits))
         self._limits = safe_answer.joint_bounds(
             robot.lower.tolist(), robot.upper.tolist()
         )

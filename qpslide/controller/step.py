@@ -60,10 +60,12 @@ class ControllerStep:
             answer, as solved), ``"slowed"`` (the certified answer scaled by
             ``scale`` < 1 into a post-solve bound: ``limited`` says which),
             ``"recovering"`` (leaving a violated limitation, no point faster
-            than ``max_recovery_speed``), ``"held"`` (a violation a recovery
-            could not reduce is held at its depth, :mod:`qpslide.recovery`: with
-            a zero command the zero joint velocity; a command still slides
-            along it, never deeper), ``"stopped"`` (the zero joint velocity:
+            than ``max_recovery_speed``; also when another violation is held
+            at the same time, which ``reason`` then names too), ``"held"`` (a
+            violation a recovery could not reduce is held at its depth and no
+            other is being left, :mod:`qpslide.recovery`: with a zero command
+            the zero joint velocity; a command still slides along it, never
+            deeper), ``"stopped"`` (the zero joint velocity:
             no route certified an answer and no bounded recovery could be
             checked on every row, :mod:`qpslide.safe_answer`). ``reason`` says
             why when it is not ``"ok"``.

@@ -27,6 +27,9 @@ MAX_CONDITION = 1e6
 #: Longest accepted tick [s]: a controller ticking more slowly than 1 Hz is not
 #: in control of anything.
 MAX_DT = 1.0
+#: Shortest accepted tick [s]: no controller runs at more than 1 MHz, and the
+#: tick's bounds divide by dt^2 (below ~1e-154 s that overflows).
+MIN_DT = 1e-6
 
 
 class SingularJacobianError(ConfigurationError):
@@ -125,6 +128,12 @@ class TickInputStages:
                 "dt",
                 f"a tick of {step:g} s is longer than {MAX_DT:g} s: call step() at "
                 "the control rate (e.g. dt = 0.01 s at 100 Hz)",
+            )
+        if step < MIN_DT:
+            raise InvalidInputError(
+                "dt",
+                f"a tick of {step:g} s is shorter than {MIN_DT:g} s: give dt in "
+                "seconds (e.g. dt = 0.01 s at 100 Hz)",
             )
         return (
             self.robot.check_configuration(q),
