@@ -559,6 +559,12 @@ def load_robot(
             "joint that shares its name with a link cannot be locked by "
             "Pinocchio 4: rename one of them in the URDF"
         ) from e
+    if reduced.nv == 0:
+        raise InvalidInputError(
+            "locked_joints",
+            f"locks every joint of {str(path)!r} ({sorted(locks)}): nothing is "
+            "left to move; leave at least one joint out of locked_joints",
+        )
     links = _urdf_links(path)
     unprotected = _unprotected(links, unprotected_links)
     dirs = [str(p) for p in package_dirs] if package_dirs else _ancestors(path)

@@ -285,6 +285,24 @@ def test_jaco3_controller_refuses(jaco3, name, value):
     expect(name, lambda: SlidingController(jaco3, Scene(), **{name: value}))
 
 
+@pytest.mark.parametrize("name", ["elbow_margin", "shoulder_radius"])
+@pytest.mark.parametrize("value", ["x", -1.0])
+def test_any_arm_controller_refuses_jaco3s_options_too(robot, name, value):
+    """Used by jaco3 only, but a bad value is an error on every arm, not
+    silently ignored."""
+    expect(name, lambda: SlidingController(robot, Scene(), **{name: value}))
+
+
+def test_load_robot_refuses_to_lock_every_joint(files):
+    urdf, share = files
+    joints = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2")
+    locks = {f"{name}_joint": 0.0 for name in (*joints, "wrist_3")}
+    call = lambda: qpslide.load_robot(  # noqa: E731
+        urdf, end_effector_frame="tool0", package_dirs=[share], locked_joints=locks
+    )
+    assert "nothing is left to move" in str(expect("locked_joints", call))
+
+
 # --- step and rollout -------------------------------------------------------------
 
 V_PROBES = [

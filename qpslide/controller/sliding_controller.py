@@ -326,8 +326,15 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
             JointLimits(robot, limits),
             self._speeds,
         ]
+        # checked on every robot (used by jaco3 only): a bad value is an error
+        if elbow_margin is not None:
+            elbow_margin = _positive("elbow_margin", elbow_margin, "rad")
+        if shoulder_radius is not None:
+            shoulder_radius = _positive(
+                "shoulder_radius", shoulder_radius, "m", zero_ok=True
+            )
         if is_jaco and elbow_margin is not None:
-            em = _positive("elbow_margin", elbow_margin, "rad")
+            em = elbow_margin
             elbow = Activation(
                 activation, em + margin, em, joint_damper_gain, joint_recovery_speed
             )
