@@ -52,6 +52,14 @@ from qpslide.sliding import FEAS_RTOL
 #: :math:`\|g_i\| \|\dot q\|` (a joint limit's row moves the joint by less
 #: than 1e-12 of its rate times the tick: 1e-14 rad at 1 rad/s and 100 Hz).
 SAFE_RTOL = 1e-12
+#: The controller's own gate (:func:`breach`): a backstop against a solver's
+#: gross failure, not its precision contract (``FEAS_RTOL`` of the solver's
+#: scale, checked by the solver). Relative to the joints' physical speed: on a
+#: contact row (:math:`\|g\| \le` the reach, ~1 m) at 100 Hz it lets a point
+#: move at most ~1e-7 m toward an obstacle in a tick, far inside the documented
+#: gap (``max_tick_error``, 0.5 mm), while a rounding of a singular-value row
+#: at an exact singularity (~1e-9 rad/s) does not stop the arm.
+BREACH_RTOL = 1e-6
 #: How far past a limit [rad or m] a joint inside its limits may go in a tick
 #: (:func:`limit_scale`): rounding, far below ``JOINT_LIMIT_TOLERANCE`` (1e-6).
 LIMIT_SLACK = 1e-9
@@ -95,7 +103,7 @@ def breach(
     r"""The first row ``qdot`` breaks the safe rule on, to a fixed tolerance, or -1.
 
     The controller's own gate, whatever the solver reported: every row,
-    :math:`g_i^T \dot q \ge \min(h_i, 0) - \mathtt{FEAS\_RTOL}\, \|g_i\|
+    :math:`g_i^T \dot q \ge \min(h_i, 0) - \mathtt{BREACH\_RTOL}\, \|g_i\|
     \max(\|\dot q\|, w)`, with :math:`w` a physical joint speed (the norm of
     the joints' speed limits [rad/s]), not the solver's scale :math:`s`: at an
     exact singularity :math:`s` grows as :math:`1/\sigma_{min}` (the least-norm
@@ -111,7 +119,7 @@ def breach(
     if not offsets.size:
         return -1
     size = max(float(np.linalg.norm(qdot)), speed)
-    floor = np.minimum(offsets, 0.0) - FEAS_RTOL * size * np.linalg.norm(
+    floor = np.minimum(offsets, 0.0) - BREACH_RTOL * size * np.linalg.norm(
         normals, axis=1
     )
     bad = np.flatnonzero(~(normals @ qdot >= floor))  # (NaN too)
@@ -210,6 +218,7 @@ def recoveries(normals: np.ndarray, offsets: np.ndarray) -> Iterator[np.ndarray]
 
 
 __all__ = [
+    "BREACH_RTOL",
     "LIMIT_SLACK",
     "SAFE_RTOL",
     "breach",

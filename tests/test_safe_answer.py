@@ -19,6 +19,7 @@ import qpslide
 from qpslide import SlidingController
 from qpslide.robot import JOINT_LIMIT_TOLERANCE
 from qpslide.safe_answer import (
+    BREACH_RTOL,
     LIMIT_SLACK,
     broken,
     deeper,
@@ -239,7 +240,8 @@ def test_at_an_exact_singularity_no_row_is_broken(ur5, task, v_user):
         rows = step.joint_rows
         slack = rows.normals @ step.qdot - np.minimum(rows.offsets, 0.0)
         size = max(float(np.linalg.norm(step.qdot)), limits)
-        assert slack.min() >= -1e-9 * size, (step.status, step.reason)
+        # the gate's tolerance: ~1e-7 m a tick on a contact row (BREACH_RTOL)
+        assert slack.min() >= -BREACH_RTOL * size, (step.status, step.reason)
         q = ur5.integrate(q, step.qdot, 0.01)
 
 
@@ -271,3 +273,13 @@ def test_held_with_a_zero_command_means_still():
             assert step.status in ("recovering", "slowed"), step.status
         q = robot.integrate(q, step.qdot, 0.01)
     assert "recovering" in seen
+
+
+def test_at_the_wrist_singularity_a_command_is_not_stopped_by_rounding(ur5):
+    """The wrist singular (wrist_2 at -2 pi): the singular-value row's rounding
+    there (~2e-9 rad/s) once made the controller's gate stop every tick."""
+    q = ur5.configuration(WRIST_2_AT_LIMIT)
+    ctrl = SlidingController(ur5, qpslide.Scene(), task="pose")
+    step = ctrl.step(q, [0.05, 0.0, 0.0, 0.0, 0.0, 0.5], 0.01)
+    assert step.status in ("ok", "slowed"), step.reason
+    assert np.linalg.norm(step.velocity[:3]) > 0.01
