@@ -311,7 +311,8 @@ class KinematicState:
         pin.computeJointJacobians(model, data, self.q)
         # Python floats for the hot path (numpy's per-call cost dominates at
         # these sizes); the arrays are built from them on first use.
-        self.columns = data.J.T.tolist()  # nv lists (v_O, ω), world
+        # nv lists (v_O, ω), world (data.J reads as (6,) when nv = 1: eigenpy)
+        self.columns = data.J.reshape(6, -1).T.tolist()
         # Every capsule end and the end-effector point in one product:
         # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
         oMi = data.oMi.tolist()  # the placements (views), read in one call

@@ -500,7 +500,8 @@ def joint_placements(
     rot[:, 0] = np.eye(3)
     for j in range(1, model.njoints):
         jm = model.joints[j]
-        S = pin.getJointJacobian(model, data, j, pin.LOCAL)[:, jm.idx_v]
+        J = pin.getJointJacobian(model, data, j, pin.LOCAL)
+        S = J.reshape(6, model.nv)[:, jm.idx_v]  # (6,) when nv = 1 (eigenpy)
         v, w = S[:3], S[3:]
         th = angles[:, jm.idx_v]
         K = pin.skew(w)

@@ -488,3 +488,21 @@ def test_solve_refuses(argument, value):
     }
     kwargs[argument] = value
     expect(argument, lambda: qpslide.solve(**kwargs))
+
+
+def test_an_arm_with_one_moving_joint_loads_and_steps(files):
+    """Pinocchio's Python layer returns a (6,) Jacobian when nv = 1: it once
+    raised a raw IndexError in the self-pair sweep, then a TypeError in the
+    kinematics."""
+    urdf, share = files
+    joints = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2")
+    locks = {f"{name}_joint": 0.1 for name in joints}
+    arm = qpslide.load_robot(
+        urdf, end_effector_frame="tool0", package_dirs=[share], locked_joints=locks
+    )
+    assert arm.nv == 1
+    for task, v_user in (("position", [0.0, 0.0, 0.01]), ("pose", [0.0] * 5 + [0.5])):
+        step = SlidingController(arm, Scene(), task=task).step(arm.home, v_user, 0.01)
+        assert step.qdot.shape == (1,)
+        assert abs(step.qdot[0]) <= arm.velocity_limits[0]
+        np.testing.assert_allclose(step.velocity, step.jacobian @ step.qdot, atol=1e-12)

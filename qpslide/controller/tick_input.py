@@ -132,7 +132,7 @@ class TickInputStages:
         if step < MIN_DT:
             raise InvalidInputError(
                 "dt",
-                f"a tick of {step:g} s is shorter than {MIN_DT:g} s: give dt in "
+                f"a tick of {step:.7g} s is shorter than {MIN_DT:g} s: give dt in "
                 "seconds (e.g. dt = 0.01 s at 100 Hz)",
             )
         return (
