@@ -283,3 +283,30 @@ def test_at_the_wrist_singularity_a_command_is_not_stopped_by_rounding(ur5):
     step = ctrl.step(q, [0.05, 0.0, 0.0, 0.0, 0.0, 0.5], 0.01)
     assert step.status in ("ok", "slowed"), step.reason
     assert np.linalg.norm(step.velocity[:3]) > 0.01
+
+
+def test_next_to_the_elbow_singularity_a_refused_answer_asks_the_qp_route(ur5):
+    """Elbow 1e-9 rad from straight: the face route's answer broke the
+    forearm/wrist_3 self pair's row (rate -1.4e-3) and every tick stopped; the
+    certified QP route answers before the safe answer does."""
+    q = ur5.configuration(
+        [
+            -0.0028372412744,
+            -1.4503771773046,
+            1e-09,
+            -1.6091765048502,
+            -1.70914388879,
+            0.21721554973,
+        ]
+    )
+    v_user = [0.0814714, -0.0114265, 0.0564573, -0.1800472, 0.0236772, -0.1144488]
+    ctrl = SlidingController(ur5, qpslide.Scene(), task="pose")
+    limits = float(np.linalg.norm(ur5.velocity_limits))
+    for _ in range(60):
+        step = ctrl.step(q, v_user, 0.01)
+        assert step.status != "stopped", step.reason
+        rows = step.joint_rows
+        slack = rows.normals @ step.qdot - np.minimum(rows.offsets, 0.0)
+        size = max(float(np.linalg.norm(step.qdot)), limits)
+        assert slack.min() >= -BREACH_RTOL * size
+        q = ur5.integrate(q, step.qdot, 0.01)

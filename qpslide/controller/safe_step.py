@@ -71,6 +71,13 @@ class SafeStep:
         if tick.joint_space:  # every row, in physical units (breach)
             G, h = problem.normals, problem.offsets
             k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
+            if k >= 0 and self.method != "qp":
+                # the certified QP route, before the safe answer: at an exact
+                # singularity the face route's answer can break a row that
+                # its tolerance (relative to 1/sigma_min) let through
+                result = self._solve_joint(tick, solved, command, qp=True)
+                out = self._output(tick, rows, solved, result, v_u, clamped)
+                k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
         else:
             offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
             if not (offsets and max(offsets) > 0.0):

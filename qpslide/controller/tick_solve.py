@@ -42,9 +42,17 @@ class TickSolve:
         )
 
     def _solve_joint(
-        self, tick: TickInput, problem: HalfSpaces, v_u: np.ndarray
+        self,
+        tick: TickInput,
+        problem: HalfSpaces,
+        v_u: np.ndarray,
+        qp: bool = False,
     ) -> JointResult:
-        """The lexicographic joint-space answer, least violation if infeasible."""
+        """The lexicographic joint-space answer, least violation if infeasible.
+
+        ``qp``: the certified daqp QP route alone (the controller asks it when
+        the default route's answer failed the controller's own gate).
+        """
         if self.secondary == "posture" and self.posture_gain > 0.0:
             target = self._posture(tick.angle_values, tick.dt)
         else:
@@ -56,11 +64,12 @@ class TickSolve:
             weights=self.task.weights,
             qdot_target=target,
         )
-        if self.method == "qp":
+        if self.method == "qp" or qp:
             return solve_joint(
                 joint_problem,
                 method="qp",
-                solver=self.solver,
+                solver=self.solver if self.method == "qp" else "daqp",
+                fallback=not qp,
                 on_infeasible="least_violation",
             )
         try:
