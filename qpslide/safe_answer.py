@@ -140,6 +140,34 @@ def joint_bounds(
     )
 
 
+def beyond_held(
+    angles: Sequence[float],
+    rates: Sequence[float],
+    dt: float,
+    limits: Sequence[tuple[int, float, float]],
+) -> list[int]:
+    r"""The joints already beyond a limit whose rate moves them out by rounding.
+
+    A joint ``check_configuration`` accepted past its limit (by up to
+    ``JOINT_LIMIT_TOLERANCE``) is not pushed back (its row asks
+    :math:`\dot q_k \ge 0` inward): a solver's rounding may still move it
+    outward by a hair, :math:`|\dot q_k| \Delta t \le` ``LIMIT_SLACK``, and
+    :func:`limit_scale` would then stop the whole arm (:math:`\alpha = 0`).
+    Such a rate is set to 0 instead (the joint stays where it is).
+
+    Returns:
+        The indices of those joints (their rates are to be zeroed).
+    """
+    out = []
+    for k, low, high in limits:
+        theta, move = angles[k], rates[k] * dt
+        if abs(move) <= LIMIT_SLACK and (
+            (theta < low and move < 0.0) or (theta > high and move > 0.0)
+        ):
+            out.append(k)
+    return out
+
+
 def limit_scale(
     angles: Sequence[float],
     rates: Sequence[float],
@@ -221,6 +249,7 @@ __all__ = [
     "BREACH_RTOL",
     "LIMIT_SLACK",
     "SAFE_RTOL",
+    "beyond_held",
     "breach",
     "broken",
     "deeper",

@@ -310,3 +310,34 @@ def test_next_to_the_elbow_singularity_a_refused_answer_asks_the_qp_route(ur5):
         size = max(float(np.linalg.norm(step.qdot)), limits)
         assert slack.min() >= -BREACH_RTOL * size
         q = ur5.integrate(q, step.qdot, 0.01)
+
+
+def test_a_joint_a_rounding_past_its_limit_does_not_freeze_the_arm():
+    """The Panda's joint 4 9.99e-7 rad past its upper limit (accepted): it is
+    not pushed back, the solver's rounding moved it out by a hair, and the
+    joint-limit gate then scaled every tick to 0 ('slowed', qdot = 0)."""
+    robot = qpslide.robots.panda()
+    q = np.array(
+        [
+            0.181181851,
+            -0.872244148,
+            0.595207825,
+            -0.069799001,
+            -0.792378449,
+            1.324332306,
+            0.814076714,
+        ]
+    )
+    assert robot.angles(q)[3] > robot.upper[3]
+    v_user = [-0.0063699, -0.1043107, -0.073611, 0.1469431, 0.0294713, 0.0346309]
+    ctrl = SlidingController(robot, qpslide.Scene(), task="pose")
+    moving = 0
+    for _ in range(30):
+        step = ctrl.step(q, v_user, 0.1)
+        moving += bool(step.qdot.any())
+        np.testing.assert_allclose(step.velocity, step.jacobian @ step.qdot, atol=1e-12)
+        before = robot.angles(q)[3]
+        q = robot.integrate(q, step.qdot, 0.1)
+        robot.check_configuration(q)
+        assert robot.angles(q)[3] <= max(before, robot.upper[3])
+    assert moving == 30

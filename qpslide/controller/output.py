@@ -112,8 +112,20 @@ class TickOutput:
         The exact gate of :func:`qpslide.safe_answer.limit_scale`: the joint
         limit rows ask the same, this holds it whatever the solver's rounding.
         """
+        rates = out.qdot.tolist()
+        held = safe_answer.beyond_held(tick.angle_values, rates, tick.dt, self._limits)
+        if held:  # a rounding outward of a joint already past its limit
+            qdot = out.qdot.copy()
+            qdot[held] = 0.0
+            velocity = (
+                tick.jacobian @ qdot
+                if tick.joint_space
+                else out.velocity - tick.jacobian[:, held] @ out.qdot[held]
+            )
+            out = dataclasses.replace(out, qdot=qdot, velocity=velocity)
+            rates = qdot.tolist()
         alpha, k = safe_answer.limit_scale(
-            tick.angle_values, out.qdot.tolist(), tick.dt, self._limits
+            tick.angle_values, rates, tick.dt, self._limits
         )
         if alpha == 1.0:
             return out
