@@ -79,10 +79,12 @@ class SafeStep:
                 out = self._output(tick, rows, solved, result, v_u, clamped)
                 k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
         else:
-            offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
-            if not (offsets and max(offsets) > 0.0):
-                return out  # the enumeration's gate held every row
-            G, h = self._joint(tick, problem).normals, problem.offsets
+            k = -1
+        offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
+        if k < 0 and offsets and max(offsets) > 0.0:
+            # a violation may not go deeper, to the solver's own tolerance
+            if not tick.joint_space:
+                G, h = self._joint(tick, problem).normals, problem.offsets
             k = safe_answer.deeper(G, h, out.qdot, getattr(result, "scale", 0.0))
         if k >= 0:
             rate = float(G[k] @ out.qdot)
