@@ -172,17 +172,31 @@ def path(argument: str, value: object) -> Path:
     return Path(value)
 
 
+def listed(argument: str, value: object, what: str) -> tuple[object, ...]:
+    """``value`` as a tuple of its items: a list, tuple or set of them.
+
+    Never a string (it is not a list of its characters) or a mapping (its keys
+    are not obviously what was meant).
+
+    Args:
+        argument: The argument's name, for the error.
+        value: The value given.
+        what: What the items should be, for the error ("names (strings)").
+    """
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
+        raise InvalidInputError(
+            argument, f"expected a list of {what}, got {value!r:.80}"
+        )
+    return tuple(value)
+
+
 def names(argument: str, value: object) -> tuple[str, ...]:
     """``value`` as a tuple of strings: a list, tuple or set of them.
 
     A single string is refused (it is not a list of its characters), and so
     is a mapping (its keys are not obviously what was meant).
     """
-    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
-        raise InvalidInputError(
-            argument, f"expected a list of names (strings), got {value!r:.80}"
-        )
-    out = tuple(value)
+    out = listed(argument, value, "names (strings)")
     for item in out:
         if not isinstance(item, str):
             raise InvalidInputError(
@@ -198,13 +212,8 @@ def pairs(argument: str, value: object) -> tuple[tuple[str, str], ...]:
         InvalidInputError: Not a list (a string, a mapping, a number), or an
             item that is not two strings.
     """
-    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
-        raise InvalidInputError(
-            argument,
-            f"expected a list of (name, name) pairs, got {value!r:.80}",
-        )
     out = []
-    for pair in value:
+    for pair in listed(argument, value, "(name, name) pairs"):
         if (
             isinstance(pair, (str, bytes, Mapping))
             or not isinstance(pair, Iterable)
@@ -245,6 +254,7 @@ __all__ = [
     "as_array",
     "as_vector",
     "flag",
+    "listed",
     "names",
     "number",
     "pairs",

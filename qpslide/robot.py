@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -602,22 +602,10 @@ def _check_loading_options(  # type: ignore[no-untyped-def]
 ) -> None:
     """The types of :func:`load_robot`'s other arguments (their values: later)."""
     if package_dirs is not None:
-        if isinstance(package_dirs, (str, bytes, Mapping)) or not isinstance(
-            package_dirs, Iterable
-        ):
-            raise InvalidInputError(
-                "package_dirs", f"expected a list of directories, got {package_dirs!r}"
-            )
-        for directory in package_dirs:
+        for directory in checks.listed("package_dirs", package_dirs, "directories"):
             checks.path("package_dirs", directory)
     if capsules is not None:
-        if isinstance(capsules, (str, bytes, Mapping)) or not isinstance(
-            capsules, Iterable
-        ):
-            raise InvalidInputError(
-                "capsules", f"expected a list of qpslide Capsules, got {capsules!r}"
-            )
-        for capsule in capsules:
+        for capsule in checks.listed("capsules", capsules, "qpslide Capsules"):
             if not isinstance(capsule, Capsule):
                 raise InvalidInputError(
                     "capsules", f"{capsule!r:.80} is not a qpslide Capsule"
