@@ -78,10 +78,12 @@ class SafeStep:
                 result = self._solve_joint(tick, solved, command, qp=True)
                 out = self._output(tick, rows, solved, result, v_u, clamped)
                 k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
+            violated = bool(h.size) and float(h.max()) > 0.0
         else:
             k = -1
-        offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
-        if k < 0 and offsets and max(offsets) > 0.0:
+            offsets = rows.floats()[1]  # (Python floats: arrays may not exist)
+            violated = bool(offsets) and max(offsets) > 0.0
+        if k < 0 and violated:
             # a violation may not go deeper, to the solver's own tolerance
             if not tick.joint_space:
                 G, h = self._joint(tick, problem).normals, problem.offsets
