@@ -1,7 +1,9 @@
 """The certified tick and the safe answer when no route certifies one.
 
 A tick's answer is kept only if it takes no violated limitation deeper
-(:func:`qpslide.safe_answer.deeper`); else (and when a stage raises on valid
+(:func:`qpslide.safe_answer.deeper`) and, in joint space, breaks no row in
+physical units (:func:`qpslide.safe_answer.breach`; a breach is first asked of
+the certified QP route); else (and when a stage raises on valid
 input, ``UNCERTIFIED``) a controller that is not ``strict`` returns the safe
 answer of :mod:`qpslide.safe_answer`: a bounded recovery checked on every row, or
 the zero joint velocity.
