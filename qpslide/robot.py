@@ -528,7 +528,11 @@ def load_robot(
     path = checks.path("urdf_path", urdf_path)
     if not path.is_file():
         raise ModelError(
-            f"urdf_path: URDF file {str(path)!r} does not exist; check the path"
+            f"urdf_path: URDF file {str(path)!r} does not exist (looked for "
+            f"{str(path.absolute())!r}); check the path. For a robot of "
+            "example-robot-data, pass the path that "
+            "qpslide.robots.example_robot_data('example-robot-data/robots/...') "
+            "returns"
         )
     end_effector_frame = checks.text("end_effector_frame", end_effector_frame)
     locks = checks.values_by_name("locked_joints", locked_joints, "rad or m")

@@ -388,9 +388,24 @@ def example_robot_data(relative: str) -> tuple[Path, Path]:
     Raises:
         ModelError: Not found; the message says what to install.
     """
-    for share in _candidate_shares():
+    shares = _candidate_shares()
+    for share in shares:
         if (share / relative).is_file():
             return share / relative, share
+    prefix = "example-robot-data/robots/"
+    installed = [s for s in shares if (s / prefix).is_dir()]
+    if installed:
+        where = installed[0]
+        if (where / prefix / relative).is_file():
+            hint = f"Did you mean {prefix + relative!r}? "
+        else:
+            hint = ""
+        raise ModelError(
+            f"{relative!r} is not a file of the installed example-robot-data "
+            f"(looked below {where}). {hint}Paths are relative to that share "
+            f"directory and start with {prefix!r}; its robots are in "
+            f"{where / prefix}"
+        )
     raise ModelError(
         f"{Path(relative).name} of example-robot-data was not found; "
         "install it with `pip install example-robot-data` (or "

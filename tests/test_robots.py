@@ -552,3 +552,22 @@ def test_a_link_and_a_joint_sharing_a_name_load_or_say_why() -> None:
     )
     with pytest.raises(ModelError, match="shares its name"):
         load_robot(so100, end_effector_frame="gripper", locked_joints={"gripper": 0.0})
+
+
+def test_example_robot_data_names_the_prefix_it_expects() -> None:
+    """A path without the ``example-robot-data/robots/`` prefix is not called
+    "not installed": the message names the path, the prefix and the fix."""
+    with pytest.raises(ModelError) as error:
+        example_robot_data("xarm_description/urdf/xarm7.urdf")
+    message = str(error.value)
+    assert "'xarm_description/urdf/xarm7.urdf'" in message
+    assert "Did you mean 'example-robot-data/robots/xarm_description" in message
+    assert "pip install" not in message
+    with pytest.raises(ModelError, match="start with 'example-robot-data/robots/'"):
+        example_robot_data("example-robot-data/robots/no_such/robot.urdf")
+
+
+def test_a_missing_urdf_names_the_path_it_looked_for(tmp_path: Path) -> None:
+    missing = tmp_path / "arm.urdf"
+    with pytest.raises(ModelError, match=f"looked for '{missing}'"):
+        qpslide.load_robot(missing, end_effector_frame="tool0")
