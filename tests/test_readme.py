@@ -1,4 +1,9 @@
-"""The README's Python examples run, and say what they print."""
+"""The README's and docs/'s Python examples run, and say what they print.
+
+Every ``python`` block of ``README.md`` and ``docs/*.md`` is executed; the
+README's are also checked against what their comments say. The README is a front
+page: at most 250 lines, and every page it links exists.
+"""
 
 from __future__ import annotations
 
@@ -6,16 +11,41 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+PAGES = sorted((ROOT / "docs").glob("*.md"))
 
 
-def _blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+def _blocks(path: Path = README) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
 
 
 def test_the_readme_has_its_examples():
-    assert len(_blocks()) >= 2
+    assert len(_blocks()) >= 4
+
+
+def test_the_readme_is_a_front_page():
+    assert len(README.read_text().splitlines()) <= 250
+
+
+@pytest.mark.parametrize("path", [README, *PAGES], ids=lambda p: p.name)
+def test_every_local_link_resolves(path: Path):
+    """A link or image to a file of the repository names one that exists."""
+    targets = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", path.read_text())
+    local = [t for t in targets if "://" not in t]
+    missing = [t for t in local if not (path.parent / t).exists()]
+    assert not missing, missing
+
+
+@pytest.mark.parametrize(
+    ("path", "index"),
+    [(p, i) for p in PAGES for i in range(len(_blocks(p)))],
+    ids=lambda v: v.name if isinstance(v, Path) else str(v),
+)
+def test_every_docs_example_runs(path: Path, index: int):
+    exec(_blocks(path)[index], {})
 
 
 def test_the_core_example_gives_what_it_says():
@@ -38,7 +68,7 @@ def test_the_robot_example_gives_what_it_says():
 
 def test_the_any_urdf_example_gives_what_it_says():
     env: dict = {}
-    exec(_blocks()[2], env)
+    exec(_blocks(ROOT / "docs" / "arms.md")[0], env)
     arm = env["arm"]
     assert [c.name for c in arm.capsules][-2:] == ["wrist_3_link", "ee_link"]
     assert arm.nv == 3
@@ -47,7 +77,7 @@ def test_the_any_urdf_example_gives_what_it_says():
 
 def test_the_any_arm_example_gives_what_it_says():
     env: dict = {}
-    exec(_blocks()[3], env)
+    exec(_blocks()[2], env)
     step, robot = env["step"], env["robot"]
     np.testing.assert_allclose(env["hand"], [0.307, 0.0, 0.487], atol=1e-3)
     np.testing.assert_allclose(step.velocity, [0.0, 0.07, 0.0], atol=2e-3)
@@ -57,4 +87,18 @@ def test_the_any_arm_example_gives_what_it_says():
     np.testing.assert_allclose(step.jacobian @ step.qdot, step.velocity, atol=1e-12)
     assert step.joint_rows.normals.shape[1] == 7
     assert any("wall" in label for label in step.active)
+    assert step.min_clearance >= 0.01 - 5e-4
+
+
+def test_the_own_urdf_recipe_gives_what_it_says():
+    env: dict = {}
+    exec(_blocks()[3], env)
+    step, arm = env["step"], env["arm"]
+    assert "link_eef" in env["frames"]
+    assert env["sigma"].min() > 0.1
+    assert arm.nv == 7 and arm.self_collision_pairs
+    assert "obstacle table @ link7" in step.active
+    assert step.status == "ok"
+    np.testing.assert_allclose(step.velocity[:2], [0.0, 0.05], atol=2e-3)
+    assert -0.02 < step.velocity[2] <= 0.0  # the 0.1 m/s push down is taken out
     assert step.min_clearance >= 0.01 - 5e-4
