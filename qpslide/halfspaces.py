@@ -309,8 +309,11 @@ class HalfSpaces:
         self._normals = self._offsets = self._norms = None
         self._unit_normals = self._unit_offsets = None
         self._floats = (tuple(rows), tuple(offsets), tuple(norms))
+        labels = tuple(labels)
+        if not all(isinstance(label, str) for label in labels):
+            return cls(normals, offsets, labels)  # raises, naming the label
         self._python = (units, unit_offsets, demand, not any(unit_offsets))
-        self.labels = tuple(map(str, labels))
+        self.labels = labels
         return self
 
     @classmethod
@@ -412,7 +415,14 @@ class HalfSpaces:
             raise InvalidInputError(
                 "labels", "expected a sequence of strings, got one string"
             )
-        out = tuple(str(label) for label in labels)
+        out = tuple(labels)
+        wrong = [label for label in out if not isinstance(label, str)]
+        if wrong:
+            raise InvalidInputError(
+                "labels",
+                f"expected strings, got {type(wrong[0]).__name__} {wrong[0]!r:.40}; "
+                "name each row, e.g. labels=['wall', 'table']",
+            )
         if len(out) != m:
             raise InvalidInputError("labels", f"expected {m} labels, got {len(out)}")
         return out

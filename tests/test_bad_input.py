@@ -506,3 +506,11 @@ def test_an_arm_with_one_moving_joint_loads_and_steps(files):
         assert step.qdot.shape == (1,)
         assert abs(step.qdot[0]) <= arm.velocity_limits[0]
         np.testing.assert_allclose(step.velocity, step.jacobian @ step.qdot, atol=1e-12)
+
+
+@pytest.mark.parametrize("labels", [[1], [None], [b"wall"], [("wall",)]])
+def test_halfspaces_refuse_labels_that_are_not_strings(labels):
+    """A label is a name: an int or bytes is refused, not turned into "1"."""
+    expect("labels", lambda: qpslide.HalfSpaces(NORMALS, [0.0], labels=labels))
+    floats = [[float(x) for x in row] for row in NORMALS]
+    expect("labels", lambda: qpslide.HalfSpaces.of_floats(floats, [0.0], labels, 3))
