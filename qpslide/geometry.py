@@ -17,6 +17,17 @@ inside. A zone is a set of faces ``{x : n_f . x >= o_f}`` (unit inward normal
 ``n_f``, offset ``o_f`` [m]); the signed distance of a point to face ``f`` is
 ``n_f . x - o_f``, negative outside the allowed region.
 
+Motion: every obstacle and zone takes ``velocity`` [m/s] and ``angular_velocity``
+[rad/s] (world frame, shape (3,), default zero): the rigid motion of the shape at
+the instant the scene describes. It turns about its :attr:`~Obstacle.motion_center`
+(an obstacle's bounding-sphere center, which is its own center for a box, a
+cylinder and a sphere, and the bounding-box center of a polyhedron's points; a
+half-space zone's ``point``; a box zone's ``center``), so a point ``p`` of it
+moves at ``v + w x (p - c)`` (:meth:`~Obstacle.point_velocity`). A shape is a
+snapshot: nothing moves it; a caller that tracks a moving object hands the
+controller a new scene as it moves (``controller.step(..., scene=new_scene)``),
+and the velocities let each tick anticipate the motion until the next one.
+
 Names: ``name=None`` (the default) lets the :class:`qpslide.scene.Scene` that holds
 the shape name it ``"<prefix><i>"`` (``box0``, ``sphere1`` ...; see each class's
 ``prefix``), ``i`` counting the unnamed shapes of that prefix in scene order and
@@ -25,6 +36,7 @@ skipping names already taken. A given name must be a non-empty string.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -126,6 +138,83 @@ def _box_fields(box: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return center, size, rotation
 
 
+_STILL = (0.0, 0.0, 0.0)
+
+
+def _set_motion(item: object, center: np.ndarray) -> None:
+    """Validate ``velocity`` and ``angular_velocity`` of an item; keep its motion.
+
+    Stores the checked read-only arrays back on the (frozen) item, and
+    ``_motion``: ``None`` for a still item, else the 9 floats ``(v, w, c)``
+    (``c`` the motion center) that the proximity step hands to its records.
+    """
+    velocity = _vector("velocity", item.velocity, (3,))  # type: ignore[attr-defined]
+    spin = _vector(
+        "angular_velocity",
+        item.angular_velocity,  # type: ignore[attr-defined]
+        (3,),
+    )
+    object.__setattr__(item, "velocity", velocity)
+    object.__setattr__(item, "angular_velocity", spin)
+    moving = bool(velocity.any() or spin.any())
+    motion = (*velocity.tolist(), *spin.tolist(), *center.tolist()) if moving else None
+    object.__setattr__(item, "_motion", motion)
+    object.__setattr__(item, "_center", _frozen(np.array(center, dtype=float)))
+
+
+class _Moving:
+    """What obstacles and zones share about their motion (module docstring)."""
+
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    _motion: tuple[float, ...] | None
+    _center: np.ndarray
+
+    @property
+    def motion_center(self) -> np.ndarray:
+        """The point ``c`` the item turns about, world, shape (3,) [m]."""
+        return self._center
+
+    @property
+    def moving(self) -> bool:
+        """Whether ``velocity`` or ``angular_velocity`` is not zero."""
+        return self._motion is not None
+
+    @property
+    def motion(self) -> tuple[float, ...] | None:
+        """``(v, w, c)`` as 9 floats, or ``None`` when still (the tick's lane)."""
+        return self._motion
+
+    def point_velocity(self, point: ArrayLike) -> np.ndarray:
+        r"""Velocity of a point moving with the item, :math:`v + \omega \times (p - c)`.
+
+        Args:
+            point: The point, world, shape (3,) [m].
+
+        Returns:
+            Its velocity, world, shape (3,) [m/s].
+
+        Raises:
+            InvalidInputError: ``point`` is not 3 finite numbers.
+        """
+        p = as_array(point, "point", (3,))
+        return self.velocity + np.cross(self.angular_velocity, p - self._center)
+
+    @property
+    def max_point_speed(self) -> float:
+        r"""Largest speed of a point of the item [m/s]: :math:`|v| + |\omega| \rho`.
+
+        :math:`\rho` the bounding radius of an obstacle; a zone's faces are
+        unbounded, so a turning zone has no such bound (``inf``).
+        """
+        v = float(np.linalg.norm(self.velocity))
+        w = float(np.linalg.norm(self.angular_velocity))
+        if w == 0.0:
+            return v
+        radius = getattr(self, "bounding_radius", math.inf)
+        return v + w * radius
+
+
 def frame_from_z(axis: np.ndarray) -> np.ndarray:
     """Rotation whose third column is the unit vector ``axis`` (shape (3,)).
 
@@ -141,7 +230,7 @@ def frame_from_z(axis: np.ndarray) -> np.ndarray:
     )
 
 
-class Obstacle:
+class Obstacle(_Moving):
     """Base of the solid obstacles; see the module docstring for the common API."""
 
     prefix: ClassVar[str] = "obstacle"
@@ -160,6 +249,7 @@ class Obstacle:
         object.__setattr__(self, "_geometry", geometry)
         object.__setattr__(self, "_placement", coal.Transform3s(rotation, translation))
         object.__setattr__(self, "_bounding", (_frozen(translation.copy()), radius))
+        _set_motion(self, translation)
 
     @property
     def geometry(self) -> coal.CollisionGeometry:
@@ -191,6 +281,10 @@ class Box(Obstacle):
         size: FULL side lengths along the box axes, shape (3,) [m], each > 0.
         rotation: World from box rotation, shape (3, 3); ``None`` = identity.
         name: Label, or ``None`` to let the scene name it (prefix ``"box"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "box"
@@ -198,6 +292,8 @@ class Box(Obstacle):
     size: np.ndarray
     rotation: np.ndarray | None = None
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         center, size, rotation = _box_fields(self)
@@ -216,11 +312,17 @@ class ConvexPolyhedron(Obstacle):
         vertices: The points, world, shape (N, 3) [m], N >= 4, not all coplanar
             (interior points are allowed and dropped by the hull).
         name: Label, or ``None`` to let the scene name it (prefix ``"polyhedron"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "polyhedron"
     vertices: np.ndarray
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         try:
@@ -253,6 +355,10 @@ class Cylinder(Obstacle):
         height: Full height along the axis [m], > 0.
         axis: Axis direction, world, shape (3,); normalised on construction.
         name: Label, or ``None`` to let the scene name it (prefix ``"cylinder"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "cylinder"
@@ -261,6 +367,8 @@ class Cylinder(Obstacle):
     height: float
     axis: np.ndarray = (0.0, 0.0, 1.0)  # type: ignore[assignment]
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         center = _vector("center", self.center, (3,))
@@ -287,12 +395,18 @@ class Sphere(Obstacle):
         center: Center, world, shape (3,) [m].
         radius: Radius [m], > 0.
         name: Label, or ``None`` to let the scene name it (prefix ``"sphere"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "sphere"
     center: np.ndarray
     radius: float
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         center = _vector("center", self.center, (3,))
@@ -303,7 +417,7 @@ class Sphere(Obstacle):
         self._build(coal.Sphere(radius), np.eye(3), center, radius)
 
 
-class Zone:
+class Zone(_Moving):
     """Base of the protection zones: a set of faces ``{x : n_f . x >= o_f}``."""
 
     prefix: ClassVar[str] = "zone"
@@ -336,12 +450,18 @@ class HalfSpaceZone(Zone):
         normal: Normal toward the allowed side, shape (3,); normalised on
             construction.
         name: Label, or ``None`` to let the scene name it (prefix ``"halfspace"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "halfspace"
     point: np.ndarray
     normal: np.ndarray
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         point = _vector("point", self.point, (3,))
@@ -351,6 +471,7 @@ class HalfSpaceZone(Zone):
         _name(self.name)
         offsets = _frozen(np.array([normal @ point]))
         object.__setattr__(self, "_faces", (_frozen(normal[None, :].copy()), offsets))
+        _set_motion(self, point)
 
 
 @dataclass(frozen=True, eq=False)
@@ -366,6 +487,10 @@ class BoxZone(Zone):
         size: FULL side lengths, shape (3,) [m], each > 0.
         rotation: World from box rotation, shape (3, 3); ``None`` = identity.
         name: Label, or ``None`` to let the scene name it (prefix ``"boxzone"``).
+        velocity: Velocity of the motion center, world, shape (3,) [m/s]
+            (default zero; module docstring).
+        angular_velocity: Angular velocity about the motion center, world,
+            shape (3,) [rad/s] (default zero).
     """
 
     prefix: ClassVar[str] = "boxzone"
@@ -381,6 +506,8 @@ class BoxZone(Zone):
     size: np.ndarray
     rotation: np.ndarray | None = None
     name: str | None = None
+    velocity: np.ndarray = _STILL  # type: ignore[assignment]
+    angular_velocity: np.ndarray = _STILL  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         center, size, rotation = _box_fields(self)
@@ -388,3 +515,4 @@ class BoxZone(Zone):
         normals = np.repeat(axes, 2, axis=0) * np.tile([-1.0, 1.0], 3)[:, None]
         offsets = normals @ center - np.repeat(0.5 * size, 2)
         object.__setattr__(self, "_faces", (_frozen(normals), _frozen(offsets)))
+        _set_motion(self, center)

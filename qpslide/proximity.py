@@ -70,7 +70,14 @@ from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
 from qpslide.checks import positive
 from qpslide.errors import ConcurrentUseError, InvalidInputError, QPSlideError
-from qpslide.geometry import Box, Obstacle, frame_from_z
+from qpslide.geometry import (
+    Box,
+    ConvexPolyhedron,
+    Cylinder,
+    Obstacle,
+    Sphere,
+    frame_from_z,
+)
 from qpslide.scene import Scene
 
 Kind = Literal["obstacle", "zone", "self"]
@@ -102,19 +109,34 @@ class Proximity:
         point: Witness point on the link capsule's surface, world, shape (3,) [m].
         other_point: Witness point on the other object, world, shape (3,) [m].
         normal: Unit vector from the other object toward the link, world, shape (3,).
+        motion: The other object's motion, 9 finite floats ``(v, w, c)``, or
+            ``None`` (still).
 
     Attributes:
         link, other, kind, distance, point, other_point, normal: As above; the
             arrays are read-only and the record is immutable.
         coordinates: ``point``, ``other_point`` and ``normal`` as 9 Python floats
             (what the control tick reads; the arrays are built on first use).
+        motion: The other object's rigid motion ``(v, w, c)`` as 9 floats
+            (velocity [m/s], angular velocity [rad/s], the center it turns
+            about [m], world; :attr:`~qpslide.geometry.Obstacle.motion`), or
+            ``None`` when it is still (and for self pairs, whose other link's
+            motion the rows read from the kinematics).
 
     Raises:
         InvalidInputError: A value is not finite, a vector not of 3 numbers, or
             a normal not of unit length (within 1e-6).
     """
 
-    __slots__ = ("_arrays", "coordinates", "distance", "kind", "link", "other")
+    __slots__ = (
+        "_arrays",
+        "coordinates",
+        "distance",
+        "kind",
+        "link",
+        "motion",
+        "other",
+    )
 
     link: str
     other: str
@@ -131,12 +153,24 @@ class Proximity:
         point: ArrayLike,
         other_point: ArrayLike,
         normal: ArrayLike,
+        motion: ArrayLike | None = None,
     ) -> None:
         try:
             values = np.array((point, other_point, normal), dtype=float).reshape(9)
             distance = float(distance)  # type: ignore[arg-type]
+            moving = None if motion is None else np.array(motion, dtype=float)
+            if moving is not None:
+                moving = moving.reshape(9)
         except (TypeError, ValueError, OverflowError):
             values, distance = np.full(9, np.nan), math.nan
+        if motion is not None and not (
+            moving is not None and np.isfinite(moving).all()
+        ):
+            raise InvalidInputError(
+                "motion",
+                f"expected None or 9 finite floats (velocity, angular velocity, "
+                f"center) for link {link!r} / {other!r}, got {motion!r:.80}",
+            )
         if not (math.isfinite(distance) and np.isfinite(values).all()):
             raise InvalidInputError(
                 "proximity",
@@ -152,7 +186,8 @@ class Proximity:
                 f"the normal of link {link!r} / {other!r} must be a unit vector, "
                 f"got {coordinates[6:]}: a zero one would drop the limitation",
             )
-        _set(self, link, other, kind, distance, coordinates, None)
+        motion = None if moving is None else tuple(moving.tolist())
+        _set(self, link, other, kind, distance, coordinates, None, motion)
 
     @classmethod
     def _of(
@@ -162,11 +197,32 @@ class Proximity:
         kind: Kind,
         distance: float,
         coordinates: tuple[float, ...],
+        motion: tuple[float, ...] | None = None,
     ) -> Proximity:
         """A record from 9 floats (hot path, unchecked)."""
         record = cls.__new__(cls)
-        _set(record, link, other, kind, distance, coordinates, None)
+        _set(record, link, other, kind, distance, coordinates, None, motion)
         return record
+
+    @property
+    def other_velocity(self) -> np.ndarray:
+        r"""Velocity of ``other_point`` moving with the other object [m/s].
+
+        :math:`v + \omega \times (p' - c)` from :attr:`motion`, world, shape
+        (3,); zero for a still object (and for a self pair).
+        """
+        return np.array(rigid_velocity(self.motion, self.coordinates[3:6]))
+
+    @property
+    def approach_speed(self) -> float:
+        r"""How fast the other object comes at the link's point [m/s].
+
+        :math:`n \cdot v_{P'}` (positive toward the link): the rate at which
+        the distance falls while the link keeps still.
+        """
+        vx, vy, vz = rigid_velocity(self.motion, self.coordinates[3:6])
+        nx, ny, nz = self.coordinates[6:]
+        return nx * vx + ny * vy + nz * vz
 
     def _array(self, i: int) -> np.ndarray:
         arrays = self._arrays
@@ -203,21 +259,55 @@ class Proximity:
         """Pickle, copy and deepcopy through :meth:`_of` (the record is immutable)."""
         return (
             Proximity._of,
-            (self.link, self.other, self.kind, self.distance, self.coordinates),
+            (
+                self.link,
+                self.other,
+                self.kind,
+                self.distance,
+                self.coordinates,
+                self.motion,
+            ),
         )
 
     def __repr__(self) -> str:
         return (
             f"Proximity(link={self.link!r}, other={self.other!r}, kind={self.kind!r}, "
             f"distance={self.distance!r}, point={self.point!r}, "
-            f"other_point={self.other_point!r}, normal={self.normal!r})"
+            f"other_point={self.other_point!r}, normal={self.normal!r}"
+            + ("" if self.motion is None else f", motion={self.motion!r}")
+            + ")"
         )
 
 
 #: Fills a new record's slots (its ``__setattr__`` refuses every assignment).
 _set = slot_filler(
-    Proximity, ("link", "other", "kind", "distance", "coordinates", "_arrays")
+    Proximity,
+    ("link", "other", "kind", "distance", "coordinates", "_arrays", "motion"),
 )
+
+
+def rigid_velocity(
+    motion: Sequence[float] | None, point: Sequence[float]
+) -> tuple[float, float, float]:
+    r"""Velocity of ``point`` moving rigidly: :math:`v + \omega \times (p - c)`.
+
+    Args:
+        motion: ``(v, w, c)``, 9 floats (:attr:`Proximity.motion`), or ``None``
+            (still: zero).
+        point: 3 floats, world [m].
+
+    Returns:
+        3 floats [m/s].
+    """
+    if motion is None:
+        return 0.0, 0.0, 0.0
+    vx, vy, vz, wx, wy, wz, cx, cy, cz = motion
+    rx, ry, rz = point[0] - cx, point[1] - cy, point[2] - cz
+    return (
+        vx + wy * rz - wz * ry,
+        vy + wz * rx - wx * rz,
+        vz + wx * ry - wy * rx,
+    )
 
 
 def _coordinates(capsule: Capsule) -> list[float]:
@@ -388,6 +478,7 @@ class _SceneCache:
         "request",
         "rho",
         "zone",
+        "zone_motions",
         "zone_planes",
     )
 
@@ -457,6 +548,11 @@ class _SceneCache:
         put(self, "zone", zone)
         put(
             self,
+            "zone_motions",
+            tuple(z.motion for z in scene.zones for _ in z.face_names),
+        )
+        put(
+            self,
             "zone_planes",
             tuple(
                 (*n, o)
@@ -510,8 +606,114 @@ class ProximityState:
         self.links: dict[str, _Link] = {}
         self.tracker = _Tracker()
 
+    def follow(self, scene: Scene) -> None:
+        """Serve ``scene`` from now on, keeping what still holds of the last one.
+
+        Obstacles are matched by name. An obstacle of the new scene that is
+        the same object as the one of its name, or the same shape moved
+        rigidly (:func:`displacement`: no point of it moved farther than
+        ``s`` [m]), keeps its culling bounds, each lowered by ``s``, and the
+        whole state's :attr:`_Tracker.drift` grows by the largest ``s`` (the
+        obstacles nobody kept a bound of may have come that much nearer). A
+        removed or renamed obstacle is dropped with its bounds and coal
+        functors. A new name, or a changed geometry under the same name (a
+        new point cloud), inherits nothing: every capsule takes a new
+        reference at the next call, so every bound is computed afresh.
+
+        Args:
+            scene: The new scene.
+
+        Raises:
+            InvalidInputError: ``scene`` is not a :class:`~qpslide.scene.Scene`.
+        """
+        _distance(scene, None)  # checks the type
+        old = self.scene
+        if scene is old:
+            return
+        index = {o.name: k for k, o in enumerate(old.obstacles)}
+        mapping: dict[int, tuple[int, float]] = {}  # old k -> (new k, shift)
+        fresh = False
+        for k, obstacle in enumerate(scene.obstacles):
+            j = index.get(obstacle.name)
+            shift = None if j is None else displacement(old.obstacles[j], obstacle)
+            if shift is None:
+                fresh = True
+            else:
+                mapping[j] = (k, shift)
+        count = len(scene.obstacles)
+        for link in self.links.values():
+            functors = [None] * count
+            for j, functor in enumerate(link.functors):
+                k = mapping.get(j, (None, None))[0]
+                if k is not None and old.obstacles[j] is scene.obstacles[k]:
+                    functors[k] = functor
+            link.functors = functors
+        tracker = self.tracker
+        if fresh:
+            tracker.refs.clear()  # new references (and bounds) at the next call
+        else:
+            for name, entries in tracker.near.items():
+                tracker.near[name] = [
+                    [mapping[k][0], bound - mapping[k][1], anchor]
+                    for k, bound, anchor in entries
+                    if k in mapping
+                ]
+            tracker.drift += max((s for _, s in mapping.values()), default=0.0)
+        self.scene = scene
+        self._cache = _cache(scene)
+
     def __repr__(self) -> str:
         return f"ProximityState({self.scene!r}, {len(self.links)} links placed)"
+
+
+#: The fields that make two obstacles of a type one shape (:func:`same_shape`).
+_SHAPE_FIELDS: dict[type, tuple[str, ...]] = {
+    Box: ("size",),
+    Sphere: ("radius",),
+    Cylinder: ("radius", "height"),
+}
+
+
+def displacement(old: Obstacle, new: Obstacle) -> float | None:
+    r"""How far a point of ``old`` moved to become ``new``, at most [m]; or ``None``.
+
+    ``None`` unless ``new`` is ``old`` moved rigidly: the same object (0), or
+    the same type and shape (:func:`same_shape`). Then a point :math:`p` of
+    ``old`` is at :math:`p' = R' R^T (p - c) + c'` (placements :math:`(R, c)`,
+    :math:`(R', c')`), and :math:`|p' - p| \le |c' - c| + \|R' - R\|_F\, \rho`
+    (:math:`\rho` the bounding radius about :math:`c`).
+    """
+    if new is old:
+        return 0.0
+    if not same_shape(old, new):
+        return None
+    a, b = old.placement, new.placement
+    moved = float(np.linalg.norm(b.getTranslation() - a.getTranslation()))
+    turned = float(np.linalg.norm(b.getRotation() - a.getRotation()))
+    return moved + turned * old.bounding_radius + _SLACK
+
+
+def same_shape(old: Obstacle, new: Obstacle) -> bool:
+    """Whether two obstacles are one shape in two placements.
+
+    Boxes of the same size, spheres of the same radius, cylinders of the same
+    radius and height, polyhedra of the same vertices about their centers;
+    any other type (a point cloud) never is: its geometry may have changed.
+    """
+    if type(old) is not type(new):
+        return False
+    if old.geometry is new.geometry:
+        return True
+    fields = _SHAPE_FIELDS.get(type(old))
+    if fields is not None:
+        return all(np.array_equal(getattr(old, f), getattr(new, f)) for f in fields)
+    if type(old) is ConvexPolyhedron:
+        local_old = old.vertices - old.bounding_center
+        local_new = new.vertices - new.bounding_center  # type: ignore[attr-defined]
+        return local_old.shape == local_new.shape and bool(
+            np.array_equal(local_old, local_new)
+        )
+    return False
 
 
 class _Tracker:
@@ -519,8 +721,14 @@ class _Tracker:
 
     Attributes:
         reach: ``d_i + 1e-6`` the bounds were kept for [m]; another one resets.
-        refs: Capsule name -> ``((x0, y0, z0, x1, y1, z1), r, epoch)`` at its
-            reference; ``epoch`` counts the references taken.
+        refs: Capsule name -> ``((x0, y0, z0, x1, y1, z1), r, epoch, drift)``
+            at its reference; ``epoch`` counts the references taken, ``drift``
+            is :attr:`drift` then.
+        drift: How far [m] the obstacles have moved, at most, summed over the
+            scenes :meth:`ProximityState.follow` took (each adds its largest
+            obstacle displacement): a capsule takes a new reference once its
+            own ``delta`` plus the drift since its reference exceeds
+            :data:`BAND`.
         near: Capsule name -> ``[[k, bound, anchor], ...]``: the obstacles
             whose lower bound at the reference is below ``reach + BAND`` [m]
             (``anchor = None``); a coal query replaces ``bound`` by its distance
@@ -529,7 +737,7 @@ class _Tracker:
             epoch_j)`` when computed; valid while both epochs are current.
     """
 
-    __slots__ = ("epoch", "near", "pairs", "reach", "refs")
+    __slots__ = ("drift", "epoch", "near", "pairs", "reach", "refs")
 
     def __init__(self) -> None:
         self.reset(math.nan)
@@ -538,7 +746,8 @@ class _Tracker:
         """Forget every reference and bound; keep bounds for ``reach`` from now on."""
         self.reach = reach
         self.epoch = 0
-        self.refs: dict[str, tuple[tuple[float, ...], float, int]] = {}
+        self.refs: dict[str, tuple[tuple[float, ...], float, int, float]] = {}
+        self.drift = 0.0
         self.near: dict[str, list[list]] = {}
         self.pairs: dict[tuple[str, str], tuple[float, float, float]] = {}
 
@@ -561,12 +770,14 @@ class _Tracker:
             if ref is not None and ref[1] == data[6]:
                 e = _moved2(data, ref[0])
                 if e <= _BAND2:
-                    deltas.append(sqrt(e))
-                    epochs.append(ref[2])
-                    continue
+                    delta = sqrt(e)
+                    if delta + self.drift - ref[3] <= BAND:
+                        deltas.append(delta)
+                        epochs.append(ref[2])
+                        continue
             self.epoch += 1
             x, y, z, ux, uy, uz, r = data
-            refs[name] = ((x, y, z, x + ux, y + uy, z + uz), r, self.epoch)
+            refs[name] = ((x, y, z, x + ux, y + uy, z + uz), r, self.epoch, self.drift)
             deltas.append(0.0)
             epochs.append(self.epoch)
             stale.append(m)
@@ -823,7 +1034,10 @@ def _obstacles(
         if entry is not None:
             entry[1], entry[2] = distance, segment
         if distance < d:
-            records.append(_record(caps.names[m], obstacles[k].name, distance, result))
+            obstacle = obstacles[k]
+            records.append(
+                _record(caps.names[m], obstacle.name, distance, result, obstacle.motion)
+            )
     return records
 
 
@@ -849,7 +1063,11 @@ def _retry(
 
 
 def _record(
-    link: str, other: str, distance: float, result: coal.DistanceResult
+    link: str,
+    other: str,
+    distance: float,
+    result: coal.DistanceResult,
+    motion: tuple[float, ...] | None = None,
 ) -> Proximity:
     """Record of a coal query; the normal is coal's (object 1 -> 2), negated."""
     px, py, pz = result.getNearestPoint1().tolist()
@@ -864,7 +1082,12 @@ def _record(
         )
         nx, ny, nz = gx * k, gy * k, gz * k
     return Proximity._of(
-        link, other, "obstacle", float(distance), (px, py, pz, qx, qy, qz, nx, ny, nz)
+        link,
+        other,
+        "obstacle",
+        float(distance),
+        (px, py, pz, qx, qy, qz, nx, ny, nz),
+        motion,
     )
 
 
@@ -929,7 +1152,8 @@ def _zone_record(
     point = (x - r * nx, y - r * ny, z - r * nz)
     coordinates = (*point, x - h * nx, y - h * ny, z - h * nz, nx, ny, nz)
     name = scene.zone_face_names[f]
-    return Proximity._of(caps.names[m], name, "zone", d0, coordinates)
+    motion = cache.zone_motions[f]
+    return Proximity._of(caps.names[m], name, "zone", d0, coordinates, motion)
 
 
 def _clamp(value: float) -> float:
@@ -1222,8 +1446,10 @@ def segment_proximities(
         scene: The scene (only read: safe to share between callers and threads).
         detection_distance: ``d_i`` [m], > 0; ``None`` = the scene's.
         self_pairs: Index pairs into ``names`` (:func:`self_pair_indices`).
-        state: The caller's :class:`ProximityState` of this ``scene`` (one per
-            controller, used by one thread at a time), or ``None``.
+        state: The caller's :class:`ProximityState` (one per controller, used
+            by one thread at a time), or ``None``. A state of another scene
+            first follows this one (:meth:`ProximityState.follow`: bounds and
+            coal objects kept by obstacle name where they still hold).
         self_allowances: [m] One per self pair, taken off the second capsule's
             radius for that pair only (``robot.pair_selection.allowances``);
             empty: none.
@@ -1233,19 +1459,16 @@ def segment_proximities(
 
     Raises:
         InvalidInputError: Bad capsule arrays, scene, detection distance, or a
-            ``state`` that is not a :class:`ProximityState` of ``scene``.
+            ``state`` that is not a :class:`ProximityState`.
         ConcurrentUseError: ``state`` is in use by another call (another
             thread) right now.
     """
     d = _distance(scene, detection_distance)
     if state is None:
         state = ProximityState(scene)
-    elif not isinstance(state, ProximityState) or state.scene is not scene:
+    elif not isinstance(state, ProximityState):
         raise InvalidInputError(
-            "state",
-            "expected the ProximityState(scene) of this very scene (a state's "
-            "bounds index its scene's obstacles), got "
-            f"{state!r}",
+            "state", f"expected a ProximityState (or None), got {state!r:.80}"
         )
     lock = state._lock
     if not lock.acquire(False):
@@ -1256,6 +1479,8 @@ def segment_proximities(
             "they may share the Scene and the Robot",
         )
     try:
+        if state.scene is not scene:
+            state.follow(scene)  # (under the lock: no other call sees it half done)
         caps = _Capsules.from_arrays(names, segments, radii)
         tracker, reach = state.tracker, d + _SLACK
         deltas, epochs = tracker.update(caps, state._cache, reach)

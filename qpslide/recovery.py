@@ -43,6 +43,14 @@ it is no longer violated. ``step.status`` is then ``"held"`` and
 ``step.reason`` names the violation. Joint limits are linear in :math:`q`:
 their recovery always works and is never held.
 
+Giving way. A moving object coming at a link gives its rows a positive offset
+before any violation (the activation bounds the relative rate,
+:mod:`qpslide.limitations.contact`): the arm moves away with a zero command.
+Those rows are bounded like a recovery (no point faster than
+:math:`V_r`) and named in :attr:`RecoveryTick.giving_way`, ``step.status``
+``"giving way"``; one the arm cannot meet is reported as ``"overrun"`` by the
+controller (:meth:`~qpslide.controller.SlidingController.step`).
+
 The state (the violations being left or held) lives in one :class:`Recovery`
 per controller, kept from tick to tick like the proximity step's; the
 controller steps it on one thread at a time.
@@ -85,10 +93,19 @@ class RecoveryTick:
     Attributes:
         recovering: Labels of rows still asking to leave a violation (b > 0).
         held: Labels of violations held at their depth, and why, one sentence.
+        giving_way: Labels of rows asking to move away from a moving object
+            that is not (yet) within the safety distance (b > 0 from its
+            approach, :mod:`qpslide.limitations.contact`).
     """
 
     recovering: tuple[str, ...] = ()
     held: tuple[tuple[str, str], ...] = ()
+    giving_way: tuple[str, ...] = ()
+
+    @property
+    def moves(self) -> bool:
+        """Whether a row moves the arm without a command (leaving, giving way)."""
+        return bool(self.recovering or self.giving_way)
 
 
 class Recovery:
@@ -132,7 +149,8 @@ class Recovery:
             return rows
         for label in [lab for lab in self._watch if lab not in depth]:
             del self._watch[label]  # out (or no record): forgotten
-        lowered, slowed, recovering, held = [], [], [], []
+        lowered, slowed, recovering, held, giving = [], [], [], [], []
+        moving = _moving(tick)
         speed, dt = self.max_recovery_speed, tick.dt
         held_now: set[str] = set()
         for a, b, label in zip(normals, offsets, rows.labels, strict=True):
@@ -167,9 +185,12 @@ class Recovery:
                     b = cap
                     slowed.append(label)
             if b > 0.0:
-                recovering.append(label)
+                if base in moving and base not in depth:
+                    giving.append(label)
+                else:
+                    recovering.append(label)
             lowered.append(b)
-        self.last = RecoveryTick(tuple(recovering), tuple(held))
+        self.last = RecoveryTick(tuple(recovering), tuple(held), tuple(giving))
         if not slowed and lowered == list(offsets):
             return rows
         return Rows._of(
@@ -238,6 +259,15 @@ class Recovery:
                 f"for {STRIKES} ticks: held at its depth"
             )
         return ""
+
+
+def _moving(tick: TickInput) -> frozenset[str]:
+    """Labels of the tick's contact rows whose other object moves."""
+    return frozenset(
+        contact_label(p.kind, p.link, p.other)
+        for p in tick.proximities
+        if p.motion is not None
+    )
 
 
 def _square(a: Sequence[float]) -> float:

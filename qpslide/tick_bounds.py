@@ -31,7 +31,9 @@ jaco6, UR5, Panda, UR10 and xArm7).
   \Delta t^2` in the tick. What proximity did not record is at least
   :math:`d_i` away: :math:`D_c \le d_i - d_s` for every capsule (obstacles,
   zones) and :math:`D_a + D_b \le d_i - d_s` for every self pair keep it at
-  least :math:`d_s` away.
+  least :math:`d_s` away. Moving objects come nearer too: the budget is
+  :math:`d_i - d_s - W`, :math:`W` the farthest any of them moves in the tick
+  (``world`` of :meth:`TickBounds.scaled`).
 * The recovery speed: on a tick leaving a violated limitation, :math:`\alpha
   s_c \le` ``max_recovery_speed`` for every capsule (:mod:`qpslide.recovery`).
 * The tick's second-order error (:mod:`qpslide.tick_error`): every capsule
@@ -189,6 +191,7 @@ class TickBounds:
         state: KinematicState | None = None,
         records: Sequence[Proximity] = (),
         recovering: bool = False,
+        world: float = 0.0,
     ) -> tuple[list[float], float, tuple[str, ...]]:
         r"""``(q̇, α, limited)``: the joint velocities scaled into the bounds.
 
@@ -205,9 +208,15 @@ class TickBounds:
                 quick bounds alone.
             records: The tick's proximity records (which capsules and self
                 pairs the error bound watches).
-            recovering: Whether the tick leaves a violated limitation: then
-                no point of the arm moves faster than ``max_recovery_speed``
-                (:mod:`qpslide.recovery`).
+            recovering: Whether the tick leaves a violated limitation (or
+                gives way to a moving object): then no point of the arm moves
+                faster than ``max_recovery_speed`` (:mod:`qpslide.recovery`).
+            world: How far [m] the scene's objects may move in the tick
+                (:math:`(|v| + |\omega| \rho)\, \Delta t`, the fastest):
+                taken off the displacement budget :math:`d_i - d_s`, since an
+                object proximity did not record may come that much nearer
+                too (at most half the budget is taken: an object faster than
+                that is the controller's overrun to report).
 
         Returns:
             The scaled joint velocities (nv floats), :math:`\alpha`, and what
@@ -243,13 +252,14 @@ class TickBounds:
             if fastest * alpha > self.max_recovery_speed:
                 alpha = self.max_recovery_speed / fastest
                 limited.append("recovery speed")
+        budget = self.max_displacement - min(world, 0.5 * self.max_displacement)
         quick = not recovering and (  # a record being left allows less
-            2.0 * displacement * dt * alpha <= self.max_displacement
+            2.0 * displacement * dt * alpha <= budget
             and rotation * dt * alpha <= self.max_rotation
         )
         if not quick:
             if self.error is None or state is None:
-                alpha = self._quick(alpha, displacement, rotation, dt, limited)
+                alpha = self._quick(alpha, displacement, rotation, dt, limited, budget)
             else:
                 alpha = self._exact(
                     qdot,
@@ -260,6 +270,7 @@ class TickBounds:
                     limited,
                     displacement,
                     moves,
+                    budget,
                 )
         if alpha == 1.0:
             return _clipped(qdot, self.joints), 1.0, tuple(limited)
@@ -273,10 +284,11 @@ class TickBounds:
         rotation: float,
         dt: float,
         limited: list[str],
+        budget: float,
     ) -> float:
         """``alpha`` within the configuration-free bounds (prismatic robots)."""
         for size, bound, label in (
-            (2.0 * displacement * dt, self.max_displacement, "tick displacement"),
+            (2.0 * displacement * dt, budget, "tick displacement"),
             (rotation * dt, self.max_rotation, "tick error"),
         ):
             if size * alpha > bound:
@@ -294,9 +306,11 @@ class TickBounds:
         limited: list[str],
         displacement: float,
         moves: list[tuple[float, float]] | None = None,
+        budget: float | None = None,
     ) -> float:
         """``alpha`` within the per-capsule displacement and error bounds."""
-        budget = self.max_displacement
+        if budget is None:
+            budget = self.max_displacement
         if 2.0 * displacement * dt * alpha <= budget:  # the quick bound holds
             return self._error(qdot, alpha, dt, state, records, limited)
         if moves is None:

@@ -251,6 +251,13 @@ class TickError:
         distance allows a large error; only a tick near contact needs the
         bound. A body with several records takes the smallest.
 
+        A moving object's translation adds no error (the relative path of
+        two translating points is a straight line, along which the distance
+        to a convex set is convex: never below its tangent); a turning one
+        leaves its tangent by :math:`\tfrac12 |\omega|^2 \rho\, \Delta t^2`
+        (:math:`\rho = |P' - c| + d_i` bounds the radius of the points near
+        the link), which is taken off :math:`\bar e`.
+
         The answer is kept for the next call with the same records (a tuple),
         state and ``dt``: a tick's speed rows and its post-solve bound ask
         once each. It is shared: read it, do not change it.
@@ -282,6 +289,8 @@ class TickError:
                         m = h
             b = offset(m, dt)
             allowed = max(m + dt * b - floor, 0.5 * dt * b)
+            if p.motion is not None:  # a turning object's own curvature
+                allowed -= _turning_error(p, d_i, dt)
             if share:
                 allowed *= 0.5
             for lv in bodies:
@@ -487,3 +496,18 @@ def tick_error_model(
 
 
 __all__ = ["Levers", "TickError", "acceleration", "chain_levers", "tick_error_model"]
+
+
+def _turning_error(record: Proximity, d_i: float, dt: float) -> float:
+    r"""How far a turning object's points leave their tangent in ``dt`` [m].
+
+    :math:`\tfrac12 |\omega|^2 \rho\, \Delta t^2`, :math:`\rho = |P' - c| +
+    d_i` (:meth:`TickError.watched`); 0 for an object that only translates.
+    """
+    _, _, _, wx, wy, wz, cx, cy, cz = record.motion
+    spin2 = wx * wx + wy * wy + wz * wz
+    if spin2 == 0.0:
+        return 0.0
+    _, _, _, qx, qy, qz = record.coordinates[:6]
+    lever = math.sqrt((qx - cx) ** 2 + (qy - cy) ** 2 + (qz - cz) ** 2) + d_i
+    return 0.5 * spin2 * lever * dt * dt

@@ -199,19 +199,21 @@ def test_a_proximity_state_in_use_is_refused_not_mixed():
     assert fields[0] == fields[1] and fields[0]
 
 
-def test_a_proximity_state_serves_its_own_scene_only():
+def test_a_proximity_state_follows_the_scene_it_is_given():
     robot = jaco3()
     ks = robot.kinematics(robot.home)
     state = ProximityState(Scene(ITEMS))
+    args = (ks.capsule_names, ks.segments, ks.capsule_radii)
+    segment_proximities(*args, Scene(ITEMS), 0.05, state=state)
+    other = Scene(ITEMS)
+    given = segment_proximities(*args, other, 0.05, state=state)
+    assert state.scene is other
+    fresh = segment_proximities(*args, other, 0.05)
+    assert [(p.other, p.distance) for p in given] == [
+        (p.other, p.distance) for p in fresh
+    ]
     with pytest.raises(InvalidInputError, match="state"):
-        segment_proximities(
-            ks.capsule_names,
-            ks.segments,
-            ks.capsule_radii,
-            Scene(ITEMS),
-            0.05,
-            state=state,
-        )
+        segment_proximities(*args, other, 0.05, state="state")
     with pytest.raises(InvalidInputError, match="scene"):
         ProximityState(ITEMS)
 

@@ -19,8 +19,18 @@ from qpslide.controller.step import ControllerStep, step_of
 from qpslide.halfspaces import HalfSpaces
 from qpslide.joint_result import JointResult
 from qpslide.limitations import Rows, TickInput
+from qpslide.limitations.contact import contact_label
 from qpslide.proximity import Proximity
 from qpslide.result import SlidingResult
+
+#: [m/s] A relative rate short of the activation's bound by more than this is
+#: an overrun (rounding of the solve and of the post-solve scaling is far less).
+OVERRUN_TOLERANCE = 1e-6
+
+
+def _bases(labels: Sequence[str]) -> list[str]:
+    """The labels without their capsule ends' rows, once each, in order."""
+    return list(dict.fromkeys(label.partition(" (end ")[0] for label in labels))
 
 
 class TickOutput:
@@ -66,7 +76,8 @@ class TickOutput:
             clamped,
             tick.state,
             tick.proximities,
-            bool(self._recovery.last.recovering),
+            self._recovery.last.moves,
+            self._world_speed * tick.dt,
         )
         status, reason = "ok", ""
         if alpha != 1.0:
@@ -79,6 +90,15 @@ class TickOutput:
             status = "recovering"
             reason = (
                 f"leaving {', '.join(done.recovering)} (no point faster than "
+                f"{self.max_recovery_speed:g} m/s)"
+            )
+            if held:
+                reason = f"{reason}; {held}"
+        elif done.giving_way:
+            status = "giving way"
+            reason = (
+                f"giving way to {', '.join(_bases(done.giving_way))} (no point "
+                f"faster than "
                 f"{self.max_recovery_speed:g} m/s)"
             )
             if held:
@@ -104,6 +124,64 @@ class TickOutput:
             tick.joint_space,
             status,
             reason,
+        )
+
+    def _overrun(
+        self, tick: TickInput, rows: Rows, out: ControllerStep
+    ) -> ControllerStep:
+        r"""``out``, its status ``"overrun"`` if a moving object comes too fast.
+
+        For each record of a moving object (:attr:`~qpslide.proximity.
+        Proximity.motion`) the executed velocity gives the relative rate
+        :math:`\dot d = n^T v_P - n^T v_{P'}` (:math:`n^T v_P` the record's
+        row times the executed velocity). The arm keeps the activation's
+        guarantee while :math:`\dot d \ge b(d)`; where it does not (it cannot
+        give way as fast: its joint speed limits, ``max_recovery_speed`` or
+        other rows), the step says so before the safety distance is crossed,
+        predicting the time to it at the current rate, :math:`(d - d_s) /
+        (-\dot d)`. A violated record is an overrun while it gets deeper
+        (:math:`\dot d < 0`).
+        """
+        moving = [p for p in tick.proximities if p.motion is not None]
+        if not moving:
+            return out
+        metric, dt = self.activation, tick.dt
+        d_i, d_s = metric.detection_distance, metric.safety_distance
+        normals, _ = rows.floats()
+        row = dict(zip(rows.labels, normals, strict=True))
+        u = (out.qdot if tick.joint_space else out.velocity).tolist()
+        worst = None
+        for p in moving:
+            if p.distance >= d_i or self._contact.skips(p.link, p.other, p.kind):
+                continue
+            a = row.get(contact_label(p.kind, p.link, p.other))
+            own = 0.0 if a is None else sum(x * y for x, y in zip(a, u, strict=True))
+            rate = own - p.approach_speed
+            if p.distance >= d_s:
+                short = metric.offset(p.distance, dt) - rate
+            else:
+                short = -rate  # deeper
+            if short > OVERRUN_TOLERANCE and (worst is None or short > worst[0]):
+                worst = (short, p, rate, own)
+        if worst is None:
+            return out
+        _, p, rate, own = worst
+        gap = p.distance - d_s
+        when = (
+            f"reaches the safety distance in {gap / -rate:.3g} s at this rate"
+            if gap > 0.0 and rate < 0.0
+            else "is inside the safety distance and getting nearer"
+            if gap <= 0.0
+            else "may reach the safety distance"
+        )
+        reason = (
+            f"{p.other} comes at {p.link} at {p.approach_speed:.3g} m/s and the arm "
+            f"gives way at {own:.3g} m/s: it {when}"
+        )
+        return dataclasses.replace(
+            out,
+            status="overrun",
+            reason=f"{reason}; {out.reason}" if out.reason else reason,
         )
 
     def _within_limits(self, tick: TickInput, out: ControllerStep) -> ControllerStep:

@@ -166,6 +166,7 @@ class SafeStep:
                 tick.state,
                 tick.proximities,
                 True,
+                self._world_speed * tick.dt,
             )
             if safe_answer.broken(G, h, np.array(rates)) < 0:
                 qdot, status = np.array(rates), "recovering"

@@ -22,7 +22,11 @@ from qpslide.controller.exclusive import exclusive
 from qpslide.controller.output import TickOutput
 from qpslide.controller.safe_step import UNCERTIFIED, SafeStep
 from qpslide.controller.step import ControllerStep
-from qpslide.controller.tick_input import SingularJacobianError, TickInputStages
+from qpslide.controller.tick_input import (
+    SingularJacobianError,
+    TickInputStages,
+    fastest,
+)
 from qpslide.controller.tick_solve import TickSolve
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces
@@ -268,7 +272,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
             )
         extra = _limitations(extra)
         is_jaco = robot.name == "jaco3"
-        self.robot, self.scene = robot, scene
+        self.robot, self._scene = robot, scene
         self.method, self.solver = method, solver
         # the documented gap E: a band of E/2 below d_s is not pushed out, and
         # each tick's second-order error keeps the clearance above d_s - E
@@ -400,6 +404,10 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         # What proximity and the recoveries keep between ticks (thread safety:
         # exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
+        # how far from the base a point of the arm gets [m], and the fastest
+        # point of the scene near it [m/s] (tick_input.fastest)
+        self._reach = float(robot.reach_radii.sum())
+        self._world_speed = fastest(scene, self._reach)
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
         #: sqrt(sum w_k^2) [rad/s]: the physical joint speed of the gate's
@@ -432,6 +440,33 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         return recommended_activation(name, self.task.kind, mode, self.task.length)
 
     @property
+    def scene(self) -> Scene:
+        """The latest scene: the next tick sees it whole.
+
+        A scene is immutable, so handing over a new one is one assignment: a
+        sensing thread may set ``controller.scene = new_scene`` while another
+        thread ticks (or the control thread passes it to :meth:`step` as
+        ``scene=``). A tick reads this once, at its start, and sees that scene
+        alone; obstacles keep their culling bounds by name
+        (:meth:`~qpslide.proximity.ProximityState.follow`).
+
+        Raises:
+            InvalidInputError: Setting something that is not a
+                :class:`~qpslide.scene.Scene`.
+        """
+        return self._scene
+
+    @scene.setter
+    def scene(self, scene: Scene) -> None:
+        if not isinstance(scene, Scene):
+            raise InvalidInputError(
+                "scene",
+                f"expected a qpslide Scene, got {type(scene).__name__}; build one "
+                "with qpslide.Scene([...]) (Scene() when empty)",
+            )
+        self._scene = scene
+
+    @property
     def contact(self) -> ContactLimitation:
         """The obstacle, zone and self-collision limitation (and its ``ignore``)."""
         return self._contact
@@ -449,7 +484,13 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         return rows, rows.halfspaces(self.robot.nv if tick.joint_space else 3)
 
     @exclusive
-    def step(self, q: np.ndarray, v_user: ArrayLike, dt: float) -> ControllerStep:
+    def step(
+        self,
+        q: np.ndarray,
+        v_user: ArrayLike,
+        dt: float,
+        scene: Scene | None = None,
+    ) -> ControllerStep:
         """One control tick.
 
         On valid input (``q`` within the limits, ``v_user`` k finite numbers,
@@ -469,6 +510,8 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
                 end-effector point's, shape (3,) [m/s] (``task="position"``),
                 or a twist, shape (6,) [m/s, rad/s] (``"pose"``).
             dt: Tick duration [s] > 0 (bounds the damper's approach per tick).
+            scene: The latest scene (immutable), which this tick and the next
+                ones see (it becomes :attr:`scene`); ``None``: the last one.
 
         Returns:
             The :class:`ControllerStep`.
@@ -476,7 +519,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         Raises:
             ConfigurationError: ``q`` of the wrong size, NaN, outside the limits.
             InvalidInputError: ``v_user`` not k finite numbers; ``dt`` not finite
-                and > 0.
+                and > 0; ``scene`` not a Scene.
             ConcurrentUseError: Another thread is inside ``step`` of this
                 controller.
             SingularJacobianError: :math:`J` singular or ill-conditioned at ``q``
@@ -484,6 +527,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
             SolverFailedError: No route certified an answer (``strict`` only).
         """
         q, v_u, dt = self._check(q, v_user, dt)
+        self._take_scene(scene)
         command, clamped = self.task.clamp(v_u, self.max_speed)
         if self.strict:
             tick = self.tick_input(q, dt)
@@ -504,6 +548,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
                 why = f"{type(err).__name__}: {err}"
                 out, rows = self._safe(tick, built, v_u, command, clamped, why)
         out = self._within_limits(tick, out)
+        out = self._overrun(tick, rows, out)
         # what the executed velocity promised each violation (qpslide.recovery)
         executed = out.qdot if out.joint_space else out.velocity
         self._recovery.executed(rows, executed.tolist(), dt)

@@ -20,6 +20,7 @@ from qpslide.halfspaces import as_vector
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import TickInput
 from qpslide.proximity import Proximity, segment_proximities
+from qpslide.scene import Scene
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
@@ -90,6 +91,27 @@ def inverse3(
     return inv, det, math.sqrt(fro2 * inv2)
 
 
+def fastest(scene: Scene, reach: float) -> float:
+    r"""The largest speed [m/s] of a point of the scene's objects near the arm.
+
+    :math:`|v| + |\omega| \rho` for an obstacle (:attr:`~qpslide.geometry.
+    Obstacle.max_point_speed`); for a turning zone, whose planes are
+    unbounded, :math:`\rho = |c| + R`, ``reach`` :math:`R` [m] bounding how far
+    from the base origin a point of the arm gets.
+    """
+    out = 0.0
+    for item in scene:
+        if not item.moving:
+            continue
+        speed = item.max_point_speed
+        if not math.isfinite(speed):
+            v = float(np.linalg.norm(item.velocity))
+            w = float(np.linalg.norm(item.angular_velocity))
+            speed = v + w * (float(np.linalg.norm(item.motion_center)) + reach)
+        out = max(out, speed)
+    return out
+
+
 class TickInputStages:
     """Stages 0-2 of :class:`~qpslide.controller.SlidingController`'s tick.
 
@@ -98,18 +120,24 @@ class TickInputStages:
     proximity state), one method a stage so that a benchmark can time them.
     """
 
-    def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
+    def tick_input(
+        self, q: np.ndarray, dt: float, scene: Scene | None = None
+    ) -> TickInput:
         """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
 
         Args:
             q: A configuration already checked by ``robot.check_configuration``,
                 shape (nq,).
             dt: Tick duration [s], > 0 (checked by the caller).
+            scene: The latest scene (it becomes ``controller.scene``), or
+                ``None``: the last one.
 
         Raises:
             SingularJacobianError: :math:`J` singular or ill-conditioned (the
                 3-D case only: in joint space nothing is inverted).
+            InvalidInputError: ``scene`` is not a Scene.
         """
+        self._take_scene(scene)
         if self.joint_space:
             return self._joint_input(q, dt)
         state, J_inv, det = self._kinematics(q)
@@ -166,13 +194,28 @@ class TickInputStages:
         state = self.robot.kinematics(q)
         return state, self.robot.angle_values(q), self.task.jacobian(state)
 
+    def _take_scene(self, scene: Scene | None) -> None:
+        """The tick's scene, read once: ``scene``, else the latest one.
+
+        The proximity state follows it (obstacles matched by name); every
+        later stage of the tick reads ``self._proximity.scene``, never
+        :attr:`scene` again, so a scene handed over by another thread during
+        the tick waits for the next one.
+        """
+        if scene is not None:
+            self.scene = scene  # (checks it)
+        latest = self._scene  # one read: the whole tick sees this scene
+        if latest is not self._proximity.scene:
+            self._proximity.follow(latest)
+            self._world_speed = fastest(latest, self._reach)
+
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
         return segment_proximities(
             state.capsule_names,
             state.segments,
             self._radii,
-            self.scene,
+            self._proximity.scene,
             self._d_i,
             self._self_indices,
             self._proximity,

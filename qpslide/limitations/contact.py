@@ -7,8 +7,16 @@ frame, from the other object toward the link) and signed distance :math:`d`
 
 .. math::  \dot d = n^T (v_P - v_{P'}),
 
-:math:`P'` the witness point on the other object. Obstacles and zones are fixed
-(:math:`v_{P'} = 0`); for self-collision :math:`P'` is on the second link. With
+:math:`P'` the witness point on the other object. For self-collision
+:math:`P'` is on the second link. An obstacle or zone moves rigidly
+(:attr:`~qpslide.proximity.Proximity.motion`: :math:`v_{P'} = v_o + \omega
+\times (P' - c)`, zero when still); the rows' left side is the link's own
+rate :math:`n^T v_P`, and the activation's bound on the *relative* rate moves
+to the offset: :math:`n^T v_P \ge b(d) + n^T v_{P'}`. An object coming at the
+link (:math:`n^T v_{P'} > 0`) makes the offset positive even outside the
+safety distance: the arm gives way with a zero command, by as much as the
+activation asks of the relative rate (with ``"paper"``, at the object's
+speed along :math:`n`). With
 :math:`v_P = J_P \dot\theta` (:math:`J_P` the point Jacobian, shape (3, nv)) and
 :math:`\dot\theta = J^{-1} v` (end-effector velocity :math:`v` [m/s]):
 
@@ -71,6 +79,7 @@ from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import Rows, TickInput
 from qpslide.limitations.activation import Activation
+from qpslide.proximity import rigid_velocity
 from qpslide.robot import Robot
 
 
@@ -196,6 +205,8 @@ class ContactLimitation:
         offsets = [
             (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
         ]
+        if any(p.motion is not None for p in records):
+            offsets = _relative(offsets, items, records)
         if isinstance(state, KinematicState) and tick.joint_space:
             # Python floats: g = J_P^T n from data.J, arrays at the end (the
             # joint-space solver reads arrays)
@@ -221,6 +232,37 @@ class ContactLimitation:
         w = np.matmul(coords[:, 2:3], jac)[:, 0]  # n^T J_P, (m, nv)
         a = w @ tick.jacobian_inverse  # (m, 3)
         return Rows.build(a, np.array(offsets), labels)
+
+
+def _relative(offsets, items, records):  # type: ignore[no-untyped-def]
+    r"""The offsets of the rows of moving objects, on the relative rate.
+
+    The activation bounds :math:`\dot d = n^T (v_P - v_{P'})` (module
+    docstring); the row's left side is :math:`n^T v_P`, so its offset is
+    :math:`b(d) + n^T v_{P'}`, :math:`v_{P'}` the other object's rigid velocity
+    at the item's other point (for a capsule end, at the end's point: the
+    supporting plane moves rigidly with the object, and the rate of a point's
+    distance to it is :math:`n^T (v_e - v_{rigid}(e))`).
+
+    Args:
+        offsets: :math:`b(d)` of each item [m/s].
+        items: The witness items, then the end items (:func:`_end_items`).
+        records: The records of the witness items, in order.
+
+    Returns:
+        The offsets [m/s], one an item.
+    """
+    motions = {}
+    for item, record in zip(items, records, strict=False):
+        if record.motion is not None:
+            motions[item[2]] = record.motion
+    out = list(offsets)
+    for i, (_, _, label, coords, _) in enumerate(items):
+        motion = motions.get(label.partition(" (end ")[0])
+        if motion is not None:
+            vx, vy, vz = rigid_velocity(motion, coords[3:6])
+            out[i] += coords[6] * vx + coords[7] * vy + coords[8] * vz
+    return out
 
 
 def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
