@@ -46,10 +46,13 @@ their recovery always works and is never held.
 Giving way. A moving object coming at a link gives its rows a positive offset
 before any violation (the activation bounds the relative rate,
 :mod:`qpslide.limitations.contact`): the arm moves away with a zero command.
-Those rows are bounded like a recovery (no point faster than
-:math:`V_r`) and named in :attr:`RecoveryTick.giving_way`, ``step.status``
-``"giving way"``; one the arm cannot meet is reported as ``"overrun"`` by the
-controller (:meth:`~qpslide.controller.SlidingController.step`).
+Their offsets are not lowered by the bound above (on the Panda's hand it
+allowed less than the 0.12 m/s of a person's forearm): the post-solve bound on
+every capsule's exact speed (:mod:`qpslide.tick_bounds`, "recovery speed")
+keeps the arm within :math:`V_r` on those ticks. They are named in
+:attr:`RecoveryTick.giving_way`, ``step.status`` ``"giving way"``; one the
+arm cannot meet is reported as ``"overrun"`` by the controller
+(:meth:`~qpslide.controller.SlidingController.step`).
 
 The state (the violations being left or held) lives in one :class:`Recovery`
 per controller, kept from tick to tick like the proximity step's; the
@@ -178,14 +181,15 @@ class Recovery:
                     watch.clearance = clearance
                     continue
                 watch.clearance = clearance
-            if b > 0.0 and tick.joint_space:
+            giving_way = b > 0.0 and base in moving and base not in depth
+            if b > 0.0 and tick.joint_space and not giving_way:
                 lever = sum(abs(x) * r for x, r in zip(a, self._reach, strict=True))
                 cap = speed * _square(a) / lever if lever > 0.0 else b
                 if b > cap:
                     b = cap
                     slowed.append(label)
             if b > 0.0:
-                if base in moving and base not in depth:
+                if giving_way:
                     giving.append(label)
                 else:
                     recovering.append(label)

@@ -318,19 +318,19 @@ def generation_scene(g):
             Box(
                 center=(0.01 + shift, -0.6, 0.62),
                 size=(0.1, 0.1, 0.04),
-                velocity=(0, 0, 1e-6 * g),
+                velocity=(0, 0, 1e-6 * (g + 1)),
                 name="under",
             ),
             Sphere(
                 center=(0.09 - shift, -0.5, 0.69),
                 radius=0.03,
-                velocity=(0, 0, 1e-6 * g),
+                velocity=(0, 0, 1e-6 * (g + 1)),
                 name="side",
             ),
             Box(
                 center=(0.01, -0.5 + shift, 0.76),
                 size=(0.1, 0.1, 0.04),
-                velocity=(0, 0, 1e-6 * g),
+                velocity=(0, 0, 1e-6 * (g + 1)),
                 name="over",
             ),
         ]
@@ -362,7 +362,7 @@ def test_a_publisher_thread_never_shows_a_tick_half_a_scene():
         for _ in range(40):
             step = ctrl.step(robot.home, [0.0, 0.0, 0.0], 0.01)
             moving = [p for p in step.proximities if p.motion is not None]
-            gens = {round(p.motion[2] / 1e-6) for p in moving}
+            gens = {round(p.motion[2] / 1e-6) - 1 for p in moving}
             assert len(gens) == 1 and {p.other for p in moving} == {
                 "under",
                 "side",

@@ -134,19 +134,22 @@ class TickOutput:
         For each record of a moving object (:attr:`~qpslide.proximity.
         Proximity.motion`) the executed velocity gives the relative rate
         :math:`\dot d = n^T v_P - n^T v_{P'}` (:math:`n^T v_P` the record's
-        row times the executed velocity). The arm keeps the activation's
-        guarantee while :math:`\dot d \ge b(d)`; where it does not (it cannot
-        give way as fast: its joint speed limits, ``max_recovery_speed`` or
-        other rows), the step says so before the safety distance is crossed,
-        predicting the time to it at the current rate, :math:`(d - d_s) /
-        (-\dot d)`. A violated record is an overrun while it gets deeper
-        (:math:`\dot d < 0`).
+        row times the executed velocity). While :math:`\dot d \ge b_D(d) =
+        \max(-\xi (d - d_s)/(d_i - d_s), -(d - d_s)/\Delta t)`, the damper's
+        bound (whatever the activation: with ``"paper"`` the rows ask more, no
+        approach at all), the clearance tends to :math:`d_s` and never crosses
+        it. Where the arm cannot give way that fast (its joint speed limits,
+        ``max_recovery_speed``, other rows), the step says so before the
+        safety distance is crossed, with the time to it at the current rate,
+        :math:`(d - d_s) / (-\dot d)`. A violated record is an overrun while
+        it gets deeper (:math:`\dot d < 0`).
         """
         moving = [p for p in tick.proximities if p.motion is not None]
         if not moving:
             return out
         metric, dt = self.activation, tick.dt
         d_i, d_s = metric.detection_distance, metric.safety_distance
+        damper = self._contact.damper.offset
         normals, _ = rows.floats()
         row = dict(zip(rows.labels, normals, strict=True))
         u = (out.qdot if tick.joint_space else out.velocity).tolist()
@@ -158,7 +161,7 @@ class TickOutput:
             own = 0.0 if a is None else sum(x * y for x, y in zip(a, u, strict=True))
             rate = own - p.approach_speed
             if p.distance >= d_s:
-                short = metric.offset(p.distance, dt) - rate
+                short = damper(p.distance, dt) - rate
             else:
                 short = -rate  # deeper
             if short > OVERRUN_TOLERANCE and (worst is None or short > worst[0]):

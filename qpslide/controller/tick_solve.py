@@ -17,6 +17,7 @@ from qpslide.joint_problem import JointProblem
 from qpslide.joint_result import JointResult
 from qpslide.joint_sliding import solve_joint
 from qpslide.limitations import TickInput
+from qpslide.limitations.contact import contact_label
 from qpslide.result import SlidingResult
 from qpslide.sliding import solve
 
@@ -53,6 +54,7 @@ class TickSolve:
         ``qp``: the certified daqp QP route alone (the controller asks it when
         the default route's answer failed the controller's own gate).
         """
+        v_u = self._carried(tick, v_u)
         if self.secondary == "posture" and self.posture_gain > 0.0:
             target = self._posture(tick.angle_values, tick.dt)
         else:
@@ -91,6 +93,39 @@ class TickSolve:
                 fallback=False,
                 on_infeasible="least_violation",
             )
+
+    def _carried(self, tick: TickInput, v_u: np.ndarray) -> np.ndarray:
+        r"""The command a joint-space tick solves while it gives way.
+
+        A moving object coming at a link asks it to move away
+        (:mod:`qpslide.limitations.contact`); the projection of the user's
+        command alone would keep the end-effector point where the command
+        says and meet the row by turning the links about it, which near the
+        end-effector needs fast joints (the Panda's fingers: over its joint
+        speed limits for 0.12 m/s). So, while giving way, the command is
+        carried along: :math:`v_u + s\,n` (its linear part), :math:`n` and
+        :math:`s > 0` the normal and approach speed of the fastest object
+        coming at the arm, as if it pushed the end-effector; the rows keep
+        their meaning and the answer is their exact solution for that
+        command (``step.result.v_user`` is it; ``step.v_user`` stays the
+        user's).
+        """
+        giving = self._recovery.last.giving_way
+        if not giving:
+            return v_u
+        labels = {label.partition(" (end ")[0] for label in giving}
+        best, push = 0.0, None
+        for p in tick.proximities:
+            if p.motion is None or p.distance >= self._d_i:
+                continue
+            speed = p.approach_speed
+            if speed > best and contact_label(p.kind, p.link, p.other) in labels:
+                best, push = speed, p.coordinates[6:]
+        if push is None:
+            return v_u
+        carried = np.array(v_u, dtype=float)
+        carried[:3] += best * np.array(push)
+        return carried
 
     def _posture(self, angles: tuple[float, ...], dt: float) -> np.ndarray:
         r""":math:`\dot q_p = k_p (\theta_{home} - \theta)` [rad/s], shape (nv,).

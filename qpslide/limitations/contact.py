@@ -125,6 +125,9 @@ class ContactLimitation:
         self._radii = [float(c.radius) for c in robot.capsules]
         self._near = _always_near(robot, activation)  # (capsule, other) indices
         self._damper = dataclasses.replace(activation, mode="damper")
+        #: The same distances and gain as a damper (what a moving object's
+        #: overrun is judged by, and the always-near self pairs' rows).
+        self.damper = self._damper
         # (kind, link, other) -> (capsule, other capsule or None, label, the
         # labels of its ends' rows)
         self._pairs: dict[
