@@ -45,6 +45,7 @@ _EXPORTS = {
     "HalfSpaceZone": "qpslide.geometry",
     "Sphere": "qpslide.geometry",
     "HalfSpaces": "qpslide.halfspaces",
+    "PointCloud": "qpslide.point_cloud",
     "JointProblem": "qpslide.joint_problem",
     "JointResult": "qpslide.joint_result",
     "solve_joint": "qpslide.joint_sliding",
@@ -75,6 +76,7 @@ __all__ = [
     "JointProblem",
     "JointResult",
     "ModelError",
+    "PointCloud",
     "QPSlideError",
     "Robot",
     "Scene",
@@ -143,6 +145,7 @@ if TYPE_CHECKING:  # what static tools see: the same names, eagerly
     from qpslide.joint_result import JointResult
     from qpslide.joint_sliding import solve_joint
     from qpslide.methods.qp import installed_solvers, known_solvers
+    from qpslide.point_cloud import PointCloud
     from qpslide.result import SlidingResult
     from qpslide.robot import Robot, load_robot
     from qpslide.scene import Scene

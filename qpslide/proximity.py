@@ -22,7 +22,11 @@ first; coal's normal points from object 1 to object 2 and is negated. Before coa
 obstacles are culled: pair (capsule, obstacle) is dropped when ``dist(c, [p0, p1])
 >= rho + r + d_i + 1e-6`` (bounding sphere ``c``, ``rho``), which implies a true
 distance >= ``d_i``.
-Zones and capsule pairs are computed in closed form.
+Zones and capsule pairs are computed in closed form. Point clouds
+(:attr:`Scene.clouds <qpslide.scene.Scene.clouds>`) are not sent to coal: their
+records, of kind ``"obstacle"`` and placed after the obstacles', come from
+:mod:`qpslide.cloud_proximity` (exact distances to the occupied voxels, culled
+through the caller's :class:`~qpslide.cloud_proximity.CloudTracker`).
 
 What is safe to share. A :class:`~qpslide.scene.Scene`, and what this module
 derives from it once (coal requests, the obstacles' placements, the culling
@@ -69,6 +73,7 @@ from numpy.typing import ArrayLike
 from qpslide._frozen import slot_filler
 from qpslide.capsule import Capsule
 from qpslide.checks import positive
+from qpslide.cloud_proximity import CloudTracker, cloud_hits
 from qpslide.errors import ConcurrentUseError, InvalidInputError, QPSlideError
 from qpslide.geometry import Box, Obstacle, frame_from_z
 from qpslide.scene import Scene
@@ -499,7 +504,7 @@ class ProximityState:
         InvalidInputError: ``scene`` is not a :class:`~qpslide.scene.Scene`.
     """
 
-    __slots__ = ("_cache", "_lock", "links", "result", "scene", "tracker")
+    __slots__ = ("_cache", "_lock", "clouds", "links", "result", "scene", "tracker")
 
     def __init__(self, scene: Scene) -> None:
         _distance(scene, None)  # checks the type
@@ -509,6 +514,7 @@ class ProximityState:
         self.result = coal.DistanceResult()
         self.links: dict[str, _Link] = {}
         self.tracker = _Tracker()
+        self.clouds = CloudTracker()  # the point clouds' culling (their module)
 
     def __repr__(self) -> str:
         return f"ProximityState({self.scene!r}, {len(self.links)} links placed)"
@@ -868,6 +874,27 @@ def _record(
     )
 
 
+# --- point clouds (qpslide.cloud_proximity computes, this wraps the records) ---
+
+
+def _clouds(
+    caps: _Capsules, scene: Scene, d: float, tracker: CloudTracker | None = None
+) -> list[Proximity]:
+    """Records of kind ``"obstacle"`` of the scene's point clouds."""
+    if not scene.clouds or not caps.names:
+        return []
+    names = caps.names
+    return [
+        Proximity._of(names[m], cloud, "obstacle", distance, coordinates)
+        for m, cloud, distance, coordinates in cloud_hits(
+            caps.data, names, scene.clouds, d, tracker
+        )
+    ]
+
+
+# --- end of point clouds ---
+
+
 def _zones(caps: _Capsules, scene: Scene, d: float) -> list[Proximity]:
     """Closed form: ``min(n.p0 - o, n.p1 - o) - r`` per capsule and face.
 
@@ -1102,13 +1129,14 @@ def obstacle_proximities(
 
     Returns:
         Records of kind ``"obstacle"``, by capsule (given order), then obstacle
-        (scene order).
+        (scene order); then the point clouds' (by cloud, then capsule).
 
     Raises:
         InvalidInputError: Bad capsules, scene or detection distance.
     """
     d = _distance(scene, detection_distance)
-    return tuple(_obstacles(_Capsules(capsules), ProximityState(scene), d))
+    caps = _Capsules(capsules)
+    return (*_obstacles(caps, ProximityState(scene), d), *_clouds(caps, scene, d))
 
 
 def zone_proximities(
@@ -1189,6 +1217,7 @@ def proximities(
     caps = _Capsules(capsules)
     return (
         *_obstacles(caps, ProximityState(scene), d),
+        *_clouds(caps, scene, d),
         *_zones(caps, scene, d),
         *_self(caps, self_pairs, d),
     )
@@ -1262,6 +1291,7 @@ def segment_proximities(
         pairs = _near_obstacles(caps, tracker, deltas, reach)
         return (
             *_obstacles(caps, state, d, pairs),
+            *_clouds(caps, scene, d, state.clouds),
             *_zones(caps, scene, d),
             *_self_tracked(
                 caps, self_pairs, d, tracker, deltas, epochs, self_allowances

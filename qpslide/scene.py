@@ -22,8 +22,9 @@ import numpy as np
 from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import Obstacle, Zone, _frozen
+from qpslide.point_cloud import PointCloud
 
-Item = Obstacle | Zone
+Item = Obstacle | Zone | PointCloud
 
 
 def _named(items: list[Item]) -> list[Item]:
@@ -38,7 +39,10 @@ def _named(items: list[Item]) -> list[Item]:
                 index += 1
             counters[item.prefix] = index + 1
             taken.add(f"{item.prefix}{index}")
-            item = dataclasses.replace(item, name=f"{item.prefix}{index}")
+            if isinstance(item, PointCloud):  # (not a dataclass: nothing recomputed)
+                item = item.renamed(f"{item.prefix}{index}")
+            else:
+                item = dataclasses.replace(item, name=f"{item.prefix}{index}")
         named.append(item)
     return named
 
@@ -70,8 +74,10 @@ class Scene:
         items: Obstacles (:class:`~qpslide.geometry.Box`,
             :class:`~qpslide.geometry.ConvexPolyhedron`,
             :class:`~qpslide.geometry.Cylinder`, :class:`~qpslide.geometry.Sphere`)
-            and zones (:class:`~qpslide.geometry.HalfSpaceZone`,
-            :class:`~qpslide.geometry.BoxZone`), in any order. May be empty.
+            zones (:class:`~qpslide.geometry.HalfSpaceZone`,
+            :class:`~qpslide.geometry.BoxZone`) and point clouds
+            (:class:`~qpslide.point_cloud.PointCloud`), in any order. May be
+            empty.
         detection_distance: Default detection distance ``d_i`` [m], > 0: a
             limitation is reported when its distance to a link is below it
             (default :data:`DETECTION_DISTANCE`, the controller's too).
@@ -104,7 +110,7 @@ class Scene:
         gjk_tolerance: float = 1e-9,
         epa_tolerance: float = 1e-6,
     ) -> None:
-        if isinstance(items, Obstacle | Zone):
+        if isinstance(items, Obstacle | Zone | PointCloud):
             raise InvalidInputError(
                 "items",
                 f"got a single {type(items).__name__}; pass a list of obstacles "
@@ -119,11 +125,11 @@ class Scene:
                 f"{type(items).__name__} {items!r:.80}",
             ) from None
         for index, item in enumerate(items):
-            if not isinstance(item, Obstacle | Zone):
+            if not isinstance(item, Obstacle | Zone | PointCloud):
                 raise InvalidInputError(
                     "items",
                     f"item {index} is a {type(item).__name__}; pass "
-                    "qpslide.geometry obstacles and zones only",
+                    "qpslide.geometry obstacles and zones and PointClouds only",
                 )
         self._detection_distance = positive(
             "detection_distance", detection_distance, "m"
@@ -141,9 +147,11 @@ class Scene:
         self._items = tuple(_named(items))
         self._obstacles = tuple(i for i in self._items if isinstance(i, Obstacle))
         self._zones = tuple(i for i in self._items if isinstance(i, Zone))
+        self._clouds = tuple(i for i in self._items if isinstance(i, PointCloud))
         faces = [label for zone in self._zones for label in zone.face_names]
         _check_unique(
             [i.name for i in self._obstacles]
+            + [c.name for c in self._clouds]
             + faces
             + [z.name for z in self._zones if len(z.face_names) > 1]
         )
@@ -173,6 +181,15 @@ class Scene:
     def obstacles(self) -> tuple[Obstacle, ...]:
         """The obstacles, in the given order (index k of the culling arrays)."""
         return self._obstacles
+
+    @property
+    def clouds(self) -> tuple[PointCloud, ...]:
+        """The point clouds, in the given order (not among :attr:`obstacles`).
+
+        Their proximity is computed in :mod:`qpslide.cloud_proximity`; their
+        records are of kind ``"obstacle"`` like the obstacles'.
+        """
+        return self._clouds
 
     @property
     def zones(self) -> tuple[Zone, ...]:
@@ -235,7 +252,9 @@ class Scene:
             ) from None
 
     def __repr__(self) -> str:
+        clouds = f"{len(self._clouds)} clouds, " if self._clouds else ""
         return (
-            f"Scene({len(self._obstacles)} obstacles, {len(self._zones)} zones, "
+            f"Scene({len(self._obstacles)} obstacles, {clouds}"
+            f"{len(self._zones)} zones, "
             f"detection_distance={self._detection_distance})"
         )

@@ -1,0 +1,337 @@
+r"""Proximity of link capsules to point clouds: exact distances to occupied voxels.
+
+A :class:`~qpslide.point_cloud.PointCloud` is the union of its occupied voxels,
+closed axis-aligned boxes ``[lo, lo + h]`` (world frame, [m]). For a capsule
+(axis ``p(t) = p0 + t u``, ``t`` in [0, 1], radius ``r``) and a voxel, the distance
+is ``f - r`` with
+
+.. math::
+
+    f^2 = \min_{t \in [0, 1]} \sum_i \max(lo_i - p_i(t),\ 0,\ p_i(t) - hi_i)^2,
+
+a convex, piecewise quadratic function of ``t``. Its pieces end where a
+coordinate of ``p(t)`` crosses a face plane (six values of ``t``, with 0 and 1:
+eight breakpoints); on each piece the faces in play are fixed and the minimum is
+that of one quadratic, clamped to the piece. The smallest over the seven pieces
+is exact (no iteration), computed for every (capsule, voxel) pair at once in
+numpy. With ``t*`` the minimiser, ``x = p(t*)`` and ``q`` the nearest box point:
+``normal = (x - q) / f``, ``point = x - r normal`` (on the capsule),
+``other_point = q``, the conventions of :mod:`qpslide.proximity`; a penetration
+with the axis outside the box (``0 < f < r``) is exact too (``f - r < 0``). When
+the axis enters the box (``f = 0``) the record leaves through the box face ``e``
+nearest to ``x``: ``distance = -(r + depth of x)``, ``normal = e``; that depth is
+one axis point's, so it may be shallower than the capsule's true penetration
+(the sign and the way out are right; the recovery only needs those).
+
+Which records. The distance to the union is the smallest over its voxels, but
+every voxel near a link would give a row that blocks sliding along a flat
+surface (a neighbour voxel's edge leans toward the link). A voxel's record is
+dropped when ``x`` lies beyond one of its faces whose neighbour voxel across
+that face is occupied: that neighbour is strictly nearer, so the smallest
+distance is never dropped. Of the rest, nearest first, a capsule keeps a record
+when its normal makes more than 30 degrees with every one kept (a floor and a
+wall: two rows), at most :data:`MAX_RECORDS` per capsule and cloud.
+
+Culling. A voxel of center ``c`` is at least ``dist(c, axis) - h sqrt(3)/2 - r``
+from the capsule. For each capsule the caller's :class:`CloudTracker` keeps the
+voxels whose bound at a reference segment is below ``d_i + BAND`` (found through
+the sorted voxel codes: one binary search per row of voxels in the capsule's
+box); while the capsule stays within :data:`BAND` of the reference (displacement
+``delta``, as in :mod:`qpslide.proximity`), only those are bounded again, and
+only the voxels whose bound is below ``d_i`` reach the exact distance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from qpslide.point_cloud import PointCloud
+
+#: [m] How far a capsule may move before its candidate voxels are searched again.
+BAND = 0.03
+#: Records a capsule keeps per cloud (a corner of three faces needs three).
+MAX_RECORDS = 4
+_DISTINCT = math.cos(math.radians(30.0))  # normals nearer than this: one row
+_SLACK = 1e-9  # [m] added to the bounds' reach (rounding)
+
+#: One record: (capsule index, cloud name, distance, 9 coordinates).
+Hit = tuple[int, str, float, tuple[float, ...]]
+
+
+class CloudTracker:
+    """Each capsule's reference segment and candidate voxels, per cloud.
+
+    One per :class:`~qpslide.proximity.ProximityState` (per controller): a
+    scene's clouds are only read.
+    """
+
+    __slots__ = ("reach", "refs")
+
+    def __init__(self) -> None:
+        self.reach = math.nan
+        #: (cloud index, capsule name) -> (segment, radius, voxel indices)
+        self.refs: dict[tuple[int, str], tuple[tuple[float, ...], float, np.ndarray]]
+        self.refs = {}
+
+
+def cloud_hits(
+    caps: Sequence[tuple[float, ...]],
+    names: Sequence[str],
+    clouds: Sequence[PointCloud],
+    d: float,
+    tracker: CloudTracker | None = None,
+) -> list[Hit]:
+    """The records of every capsule against every cloud, by cloud then capsule.
+
+    Args:
+        caps: Capsules as ``(x0, y0, z0, ux, uy, uz, r)`` [m] (``u = p1 - p0``).
+        names: Their unique names (the tracker keys on them).
+        clouds: The scene's clouds.
+        d: Detection distance ``d_i`` [m]: records with ``distance < d``.
+        tracker: The caller's :class:`CloudTracker`, or ``None`` (search afresh).
+
+    Returns:
+        ``(capsule index, cloud name, distance, coordinates)``, coordinates
+        ``point, other_point, normal`` as 9 floats.
+    """
+    if tracker is None:
+        tracker = CloudTracker()
+    if d != tracker.reach:
+        tracker.reach, tracker.refs = d, {}
+    hits: list[Hit] = []
+    for c, cloud in enumerate(clouds):
+        if not len(cloud):
+            continue
+        pairs = [
+            (m, idx)
+            for m, data in enumerate(caps)
+            if (idx := _candidates(cloud, c, names[m], data, d, tracker)) is not None
+        ]
+        if pairs:
+            hits += _records(cloud, caps, pairs, d)
+    return hits
+
+
+def _candidates(
+    cloud: PointCloud,
+    c: int,
+    name: str,
+    data: tuple[float, ...],
+    d: float,
+    tracker: CloudTracker,
+) -> np.ndarray | None:
+    """Voxels of ``cloud`` whose bound at the capsule's segment is below ``d``."""
+    x, y, z, ux, uy, uz, r = data
+    lower, upper = cloud.lower, cloud.upper
+    gap2 = 0.0  # squared distance between the segment's box and the cloud's
+    for a, b, lo, hi in (
+        (x, x + ux, lower[0], upper[0]),
+        (y, y + uy, lower[1], upper[1]),
+        (z, z + uz, lower[2], upper[2]),
+    ):
+        g = max(lo - max(a, b), min(a, b) - hi, 0.0)
+        gap2 += g * g
+    if math.sqrt(gap2) - r >= d + _SLACK:
+        return None
+    key = (c, name)
+    ref = tracker.refs.get(key)
+    moved = math.inf
+    if ref is not None and ref[1] == r:
+        x0, y0, z0, x1, y1, z1 = ref[0]
+        moved = math.sqrt(
+            max(
+                (x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2,
+                (x + ux - x1) ** 2 + (y + uy - y1) ** 2 + (z + uz - z1) ** 2,
+            )
+        )
+    if moved > BAND:
+        ref = ((x, y, z, x + ux, y + uy, z + uz), r, _search(cloud, data, d + BAND))
+        tracker.refs[key] = ref
+    idx = ref[2]
+    if not len(idx):
+        return None
+    keep = idx[_bounds(cloud, idx, data) < d + _SLACK]
+    return keep if len(keep) else None
+
+
+def _bounds(cloud: PointCloud, idx: np.ndarray, data: tuple[float, ...]) -> np.ndarray:
+    """``dist(c, axis) - h sqrt(3) / 2 - r`` of voxels ``idx``, shape (len(idx),)."""
+    x, y, z, ux, uy, uz, r = data
+    p0, u = np.array((x, y, z)), np.array((ux, uy, uz))
+    w = cloud._voxels.centers[idx] - p0
+    uu = float(u @ u)
+    if uu > 1e-24:
+        t = np.clip(w @ u * (1.0 / uu), 0.0, 1.0)
+        w -= np.multiply.outer(t, u)
+    half = 0.5 * math.sqrt(3.0) * cloud.resolution
+    return np.sqrt(np.einsum("ij,ij->i", w, w)) - (half + r)
+
+
+def _search(cloud: PointCloud, data: tuple[float, ...], reach: float) -> np.ndarray:
+    """Voxels whose bound is below ``reach``: binary searches over the codes.
+
+    The voxels in the capsule's box grown by ``reach + r + h sqrt(3)/2`` are,
+    for each (i, j) column of keys, one run of consecutive codes.
+    """
+    x, y, z, ux, uy, uz, r = data
+    h, voxels = cloud.resolution, cloud._voxels
+    grow = reach + r + math.sqrt(3.0) * h
+    ends = np.array(((x, y, z), (x + ux, y + uy, z + uz)))
+    first = np.floor((ends.min(axis=0) - grow) / h).astype(np.int64)
+    last = np.floor((ends.max(axis=0) + grow) / h).astype(np.int64)
+    keys = voxels.keys
+    first = np.maximum(first, voxels.low + 1)
+    last = np.minimum(last, voxels.low + voxels.dims - 2)
+    if (first > last).any() or not len(keys):
+        return np.zeros(0, dtype=np.intp)
+    ii, jj = np.meshgrid(
+        np.arange(first[0], last[0] + 1),
+        np.arange(first[1], last[1] + 1),
+        indexing="ij",
+    )
+    columns = np.column_stack((ii.ravel(), jj.ravel()))
+    low_keys = np.column_stack((columns, np.full(len(columns), first[2])))
+    high_keys = np.column_stack((columns, np.full(len(columns), last[2])))
+    start = np.searchsorted(voxels.codes, voxels.code(low_keys), side="left")
+    stop = np.searchsorted(voxels.codes, voxels.code(high_keys), side="right")
+    lengths = stop - start
+    total = int(lengths.sum())
+    if not total:
+        return np.zeros(0, dtype=np.intp)
+    # the runs [start, stop) concatenated
+    shift = np.repeat(start - (np.cumsum(lengths) - lengths), lengths)
+    idx = np.arange(total) + shift
+    return idx[_bounds(cloud, idx, data) < reach + _SLACK]
+
+
+def segment_box(
+    p0: np.ndarray, u: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact closest points of segments and boxes (module docstring).
+
+    Args:
+        p0: Segment starts, shape (P, 3) [m].
+        u: Segment vectors ``p1 - p0``, shape (P, 3) [m].
+        lo: Box lower corners, shape (P, 3) [m].
+        hi: Box upper corners, shape (P, 3) [m].
+
+    Returns:
+        ``(x, q)``: the segment's closest point and the box's, each (P, 3) [m].
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        crossings = np.concatenate(((lo - p0) / u, (hi - p0) / u), axis=1)
+    crossings = np.where(np.isfinite(crossings), crossings, 0.0)
+    breaks = np.sort(
+        np.concatenate(
+            (np.zeros((len(p0), 1)), np.ones((len(p0), 1)), np.clip(crossings, 0, 1)),
+            axis=1,
+        ),
+        axis=1,
+    )
+    a, b = breaks[:, :-1], breaks[:, 1:]  # (P, 7) pieces
+    mid = 0.5 * (a + b)
+    x = p0[:, None, :] + mid[:, :, None] * u[:, None, :]  # (P, 7, 3)
+    below, above = x < lo[:, None, :], x > hi[:, None, :]
+    face = np.where(below, lo[:, None, :], hi[:, None, :])
+    active = below | above
+    offset = np.where(active, p0[:, None, :] - face, 0.0)  # p_i(t) - face = o + t u
+    slope = np.where(active, u[:, None, :], 0.0)
+    aa = np.einsum("pkj,pkj->pk", slope, slope)
+    ab = np.einsum("pkj,pkj->pk", offset, slope)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(aa > 0.0, -ab / aa, a)
+    t = np.clip(t, a, b)
+    gap = offset + t[:, :, None] * slope
+    f2 = np.einsum("pkj,pkj->pk", gap, gap)
+    best = np.argmin(f2, axis=1)
+    t_best = t[np.arange(len(p0)), best]
+    x = p0 + t_best[:, None] * u
+    return x, np.clip(x, lo, hi)
+
+
+def _records(
+    cloud: PointCloud,
+    caps: Sequence[tuple[float, ...]],
+    pairs: list[tuple[int, np.ndarray]],
+    d: float,
+) -> list[Hit]:
+    """Exact distances of the candidate pairs, filtered (module docstring)."""
+    m = np.concatenate([np.full(len(idx), k) for k, idx in pairs])
+    idx = np.concatenate([idx for _, idx in pairs])
+    data = np.array(caps, dtype=float)[m]  # (P, 7)
+    p0, u, r = data[:, :3], data[:, 3:6], data[:, 6]
+    h = cloud.resolution
+    keys = cloud._voxels.keys[idx]
+    lo = keys * h
+    hi = lo + h
+    x, q = segment_box(p0, u, lo, hi)
+    gap = x - q
+    f = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+    near = f - r < d
+    if not near.any():
+        return []
+    m, keys, x, q, gap, f, r, lo, hi = (
+        a[near] for a in (m, keys, x, q, gap, f, r, lo, hi)
+    )
+    # beyond a face whose neighbour is occupied: that neighbour is nearer
+    side = np.where(x > hi, 1, 0) - np.where(x < lo, 1, 0)  # (P, 3)
+    hidden = np.zeros(len(m), dtype=bool)
+    for axis in range(3):
+        beyond = side[:, axis] != 0
+        if beyond.any():
+            neighbour = keys[beyond].copy()
+            neighbour[:, axis] += side[beyond, axis]
+            hidden[np.flatnonzero(beyond)] |= cloud._voxels.occupied(neighbour)
+    keep = np.flatnonzero(~hidden)
+    normal = np.empty((len(keep), 3))
+    distance = np.empty(len(keep))
+    other = q[keep]
+    separated = f[keep] > 1e-12
+    s = keep[separated]
+    normal[separated] = gap[s] / f[s, None]
+    distance[separated] = f[s] - r[s]
+    inside = keep[~separated]
+    if len(inside):  # the axis enters the box: out through the nearest face
+        depths = np.concatenate((x[inside] - lo[inside], hi[inside] - x[inside]), 1)
+        exit_face = np.argmin(depths, axis=1)
+        depth = depths[np.arange(len(inside)), exit_face]
+        axis, sign = exit_face % 3, np.where(exit_face < 3, -1.0, 1.0)
+        e = np.zeros((len(inside), 3))
+        e[np.arange(len(inside)), axis] = sign
+        normal[~separated] = e
+        distance[~separated] = -(r[inside] + depth)
+        other[~separated] = x[inside] + depth[:, None] * e
+    point = x[keep] - r[keep, None] * normal
+    order = np.lexsort((distance, m[keep]))
+    return _diverse(
+        cloud.name,
+        m[keep][order].tolist(),
+        distance[order].tolist(),
+        np.hstack((point, other, normal))[order].tolist(),
+    )
+
+
+def _diverse(
+    name: str,
+    capsules: list[int],
+    distances: list[float],
+    coordinates: list[list[float]],
+) -> list[Hit]:
+    """Nearest first per capsule, a record whose normal differs by > 30 degrees."""
+    hits: list[Hit] = []
+    kept: list[tuple[float, float, float]] = []
+    current = -1
+    for k, dist, coords in zip(capsules, distances, coordinates, strict=True):
+        if k != current:
+            current, kept = k, []
+        if len(kept) >= MAX_RECORDS:
+            continue
+        nx, ny, nz = coords[6:]
+        if any(nx * a + ny * b + nz * c > _DISTINCT for a, b, c in kept):
+            continue
+        kept.append((nx, ny, nz))
+        hits.append((k, name, dist, tuple(coords)))
+    return hits

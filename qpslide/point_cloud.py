@@ -1,0 +1,474 @@
+r"""Point clouds as obstacles: the occupied voxels of a set of measured points.
+
+A :class:`PointCloud` turns points (world frame, the robot base frame, z up, [m])
+into an obstacle the proximity step treats like the solid shapes of
+:mod:`qpslide.geometry`: its records are of kind ``"obstacle"``, named after the
+cloud, and become rows like any obstacle's.
+
+**The obstacle's surface is the voxels' boxes.** Space is cut into cubes of side
+``h = resolution`` aligned with the world axes at multiples of ``h``: voxel
+``k = (i, j, l)`` (integers) is the closed box ``[k h, (k + 1) h]``, and it holds
+the points ``p`` with ``floor(p / h) = k``. A voxel is *occupied* when it holds at
+least ``min_points`` points; the obstacle is the union of the occupied voxels'
+boxes, and its distance to a link capsule is the exact distance to that union
+(:mod:`qpslide.cloud_proximity`). The voxels are those of coal's
+``coal.makeOctree(points, h)`` (:attr:`PointCloud.geometry`, an ``OcTree``):
+the tests check both give the same distances.
+
+**The gap between the true surface and the voxels.** A measured point lies in its
+voxel's box, so every point of the sensed surface is inside the obstacle: the
+obstacle is never thinner than the points. It may reach beyond the points by up to
+a voxel's diagonal ``h sqrt(3)`` (a point at one corner of its box); measured
+from the voxel's center, the surface is within ``h sqrt(3) / 2`` of every box
+point. So a distance to the cloud is at most the true one, and at least the true
+one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a face-on flat surface, one
+voxel thick, the gap is below ``h``. Choose the resolution with that margin in
+mind: a coarse cloud stops the arm early, never late.
+
+``min_points`` (default 1) is the number of points a voxel needs to count: 2 or
+more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
+
+Clouds are immutable and safe to share between threads, like the other shapes.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import ClassVar, Protocol
+
+import coal
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qpslide.checks import number, positive
+from qpslide.errors import InvalidInputError
+
+#: Grids of up to this many cells count points with ``np.bincount`` (linear in
+#: the points); larger ones sort (``np.unique``). Measured on 300k points in a
+#: 2 m cube at 2 cm (1e6 cells): bincount 3 ms, unique 18 ms.
+_BINCOUNT_CELLS = 1 << 24
+#: At most this many voxels along one axis: the codes stay far below 2**63.
+_MAX_AXIS = 1 << 20
+#: Default margin [m] of :meth:`PointCloud.from_depth`'s removal of the robot.
+SELF_MARGIN = 0.005
+
+
+class _Camera(Protocol):
+    """What :meth:`PointCloud.from_depth` reads of a camera (a DepthCamera)."""
+
+    width: int
+    height: int
+    position: np.ndarray
+    directions: np.ndarray
+
+
+class _Robot(Protocol):
+    def kinematics(self, q: np.ndarray) -> object: ...
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+def _points(value: ArrayLike) -> np.ndarray:
+    """``value`` as a float (N, 3) array of finite numbers, N >= 1."""
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
+        array = value.astype(np.float64, copy=False)
+    else:
+        try:
+            array = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise InvalidInputError(
+                "points", f"expected an (N, 3) array of real numbers [m] ({error})"
+            ) from None
+    if array.size == 0 and array.ndim >= 1:  # no point (np.asarray([]) is (0,))
+        array = array.reshape(0, 3)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise InvalidInputError("points", f"expected shape (N, 3), got {array.shape}")
+    if not np.isfinite(array).all():
+        raise InvalidInputError(
+            "points", "every coordinate must be finite (drop the no-return pixels)"
+        )
+    return array
+
+
+def _count(argument: str, value: object) -> int:
+    if (
+        isinstance(value, bool | np.bool_)
+        or not isinstance(value, int | np.integer)
+        or value < 1
+    ):
+        raise InvalidInputError(argument, f"expected an integer >= 1, got {value!r}")
+    return int(value)
+
+
+class _Voxels:
+    """The occupied voxels of some points, sorted by their code (see below).
+
+    ``code = ((i - lo_i) D_j + (j - lo_j)) D_l + (l - lo_l)`` with ``lo`` the
+    smallest key minus 1 and ``D`` the grid's size plus 2 along each axis: the
+    face neighbours of every occupied voxel have codes too (for
+    :mod:`qpslide.cloud_proximity`'s lookups).
+    """
+
+    __slots__ = ("centers", "codes", "counts", "dims", "keys", "low")
+
+    def __init__(self, points: np.ndarray, resolution: float, min_points: int):
+        if not len(points):
+            self.keys = _frozen(np.zeros((0, 3), dtype=np.int64))
+            self.codes = self.counts = _frozen(np.zeros(0, dtype=np.int64))
+            self.low, self.dims = (
+                _frozen(np.zeros(3, np.int64)),
+                _frozen(np.ones(3, np.int64)),
+            )
+            self.centers = _frozen(np.zeros((0, 3)))
+            return
+        keys = np.floor(points / resolution).astype(np.int64)
+        low = keys.min(axis=0) - 1
+        dims = keys.max(axis=0) - low + 2
+        if (dims > _MAX_AXIS).any():
+            raise InvalidInputError(
+                "points",
+                f"the points span {dims.max() * resolution:.3g} m along an axis, "
+                f"more than {_MAX_AXIS} voxels of {resolution} m: crop them to the "
+                "workspace (from_depth's max_range) or use a coarser resolution",
+            )
+        local = keys - low
+        codes = (local[:, 0] * dims[1] + local[:, 1]) * dims[2] + local[:, 2]
+        total = int(dims[0] * dims[1] * dims[2])
+        if total <= _BINCOUNT_CELLS:
+            per_cell = np.bincount(codes, minlength=total)
+            occupied = np.flatnonzero(per_cell >= min_points)
+            counts = per_cell[occupied]
+        else:
+            occupied, counts = np.unique(codes, return_counts=True)
+            keep = counts >= min_points
+            occupied, counts = occupied[keep], counts[keep]
+        plane = dims[1] * dims[2]
+        self.keys = _frozen(
+            np.column_stack(
+                (occupied // plane, (occupied // dims[2]) % dims[1], occupied % dims[2])
+            )
+            + low
+        )
+        self.centers = _frozen((self.keys + 0.5) * resolution)
+        self.codes = _frozen(occupied)
+        self.counts = _frozen(counts)
+        self.low, self.dims = _frozen(low), _frozen(dims)
+
+    def code(self, keys: np.ndarray) -> np.ndarray:
+        """Codes of integer keys, shape (..., 3) -> (...); keys inside the grid."""
+        local = keys - self.low
+        return (local[..., 0] * self.dims[1] + local[..., 1]) * self.dims[2] + local[
+            ..., 2
+        ]
+
+    def occupied(self, keys: np.ndarray) -> np.ndarray:
+        """True where a key is an occupied voxel, shape (..., 3) -> (...).
+
+        The keys may lie one voxel outside the occupied extent (the grid's pad).
+        """
+        codes = self.code(keys)
+        at = np.searchsorted(self.codes, codes)
+        at = np.minimum(at, len(self.codes) - 1)
+        return self.codes[at] == codes
+
+
+class PointCloud:
+    r"""A cloud of measured points as an obstacle: the union of its occupied voxels.
+
+    See the module docstring for the surface (the voxels' boxes) and the gap to the
+    true surface (up to ``resolution * sqrt(3)``, never on the unsafe side).
+
+    Args:
+        points: Measured points, world, shape (N, 3) [m], finite (N = 0: an
+            empty cloud, an obstacle nowhere).
+        resolution: Voxel side ``h`` [m], > 0 (default 0.02).
+        min_points: Points a voxel needs to be occupied, integer >= 1 (default
+            1; 2 or more drops isolated noisy points). A cloud with no occupied
+            voxel is allowed: it is an obstacle nowhere.
+        name: Label, or ``None`` to let the scene name it (prefix ``"cloud"``).
+
+    Attributes:
+        points: The given points, read-only, shape (N, 3) [m].
+        resolution: ``h`` [m].
+        min_points: As given.
+        name: The label (``None`` until a scene names it).
+
+    Raises:
+        InvalidInputError: ``points`` not a finite (N, 3) array, ``resolution``
+            not > 0, ``min_points`` not an integer >= 1, an empty name, or points
+            spanning more than 2**20 voxels along an axis.
+    """
+
+    prefix: ClassVar[str] = "cloud"
+
+    def __init__(
+        self,
+        points: ArrayLike,
+        resolution: float = 0.02,
+        *,
+        min_points: int = 1,
+        name: str | None = None,
+    ) -> None:
+        if name is not None and not (isinstance(name, str) and name):
+            raise InvalidInputError(
+                "name", f"must be a non-empty string or None, got {name!r}"
+            )
+        array = _points(points)
+        if array is points:
+            array = array.copy()  # never freeze the caller's array
+        h = positive("resolution", resolution, "m")
+        count = _count("min_points", min_points)
+        put = object.__setattr__
+        put(self, "points", _frozen(array))
+        put(self, "resolution", h)
+        put(self, "min_points", count)
+        put(self, "name", name)
+        put(self, "_voxels", _Voxels(array, h, count))
+        put(self, "_octree", None)
+        put(self, "_octree_lock", threading.Lock())
+        self._bound()
+
+    def _bound(self) -> None:
+        keys, h = self._voxels.keys, self.resolution
+        if len(keys):
+            lower = keys.min(axis=0) * h
+            upper = (keys.max(axis=0) + 1) * h
+        else:  # no voxel: an empty box at the origin
+            lower = upper = np.zeros(3)
+        center = 0.5 * (lower + upper)
+        object.__setattr__(
+            self,
+            "_bounds",
+            (
+                _frozen(lower.astype(float)),
+                _frozen(upper.astype(float)),
+                _frozen(center),
+                0.5 * float(np.linalg.norm(upper - lower)),
+            ),
+        )
+
+    def renamed(self, name: str) -> PointCloud:
+        """The same cloud (its arrays shared, nothing recomputed) named ``name``."""
+        if not (isinstance(name, str) and name):
+            raise InvalidInputError("name", f"must be a non-empty string, got {name!r}")
+        copy = object.__new__(PointCloud)
+        for key in ("points", "resolution", "min_points", "_voxels", "_bounds"):
+            object.__setattr__(copy, key, getattr(self, key))
+        object.__setattr__(copy, "name", name)
+        object.__setattr__(copy, "_octree", self._octree)
+        object.__setattr__(copy, "_octree_lock", threading.Lock())
+        return copy
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"a PointCloud is immutable (cannot set {name!r})")
+
+    @property
+    def voxel_keys(self) -> np.ndarray:
+        """Integer keys ``k`` of the occupied voxels, shape (V, 3), read-only."""
+        return self._voxels.keys
+
+    @property
+    def voxel_counts(self) -> np.ndarray:
+        """Points in each occupied voxel, shape (V,)."""
+        return self._voxels.counts
+
+    @property
+    def voxel_centers(self) -> np.ndarray:
+        """Centers ``(k + 1/2) h`` of the occupied voxels, world, shape (V, 3) [m]."""
+        return self._voxels.centers
+
+    def __len__(self) -> int:
+        """The number V of occupied voxels."""
+        return len(self._voxels.codes)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower corner of the occupied voxels' bounding box, shape (3,) [m]."""
+        return self._bounds[0]
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper corner of the occupied voxels' bounding box, shape (3,) [m]."""
+        return self._bounds[1]
+
+    @property
+    def bounding_center(self) -> np.ndarray:
+        """Center of a sphere enclosing every occupied voxel, shape (3,) [m]."""
+        return self._bounds[2]
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of that sphere [m]."""
+        return self._bounds[3]
+
+    @property
+    def geometry(self) -> coal.OcTree:
+        """The occupied voxels as coal's ``OcTree``, built on first use.
+
+        ``coal.makeOctree`` of the voxel centers at ``resolution``: the same
+        voxels (tests/test_point_cloud.py checks its distances against the
+        proximity step's). Not used by the control tick; note that for
+        ``coal.distance(capsule, tf, octree, tf, ...)`` coal 3.0.3 returns
+        ``getNearestPoint1()`` on the OCTREE and a normal from it toward the
+        capsule (the order of the objects is swapped).
+        """
+        octree = self._octree
+        if octree is None:
+            with self._octree_lock:
+                octree = self._octree
+                if octree is None:
+                    centers = self.voxel_centers
+                    octree = coal.makeOctree(centers, self.resolution)
+                    object.__setattr__(self, "_octree", octree)
+        return octree
+
+    def __repr__(self) -> str:
+        return (
+            f"PointCloud(name={self.name!r}, {len(self.points)} points, "
+            f"{len(self)} voxels of {self.resolution} m, "
+            f"min_points={self.min_points})"
+        )
+
+    @classmethod
+    def from_depth(
+        cls,
+        depth: ArrayLike,
+        camera: _Camera,
+        robot: _Robot | None = None,
+        q: ArrayLike | None = None,
+        *,
+        name: str | None = None,
+        resolution: float = 0.02,
+        max_range: float = 3.0,
+        min_points: int = 2,
+        self_margin: float = SELF_MARGIN,
+    ) -> PointCloud:
+        r"""The cloud a depth image shows: back-projected, cropped, voxelised.
+
+        Pixel ``(v, u)`` (row, column) of depth ``z`` [m] is the point
+        ``position + z R d_vu`` with ``R d_vu`` the camera's ray through the pixel
+        center scaled to a unit optical-axis component
+        (:attr:`~qpslide.sensing.DepthCamera.directions`), so ``z`` is the depth
+        along the optical axis, as depth cameras report it.
+
+        * ``nan`` or 0 (how drivers mark "no return") give no point; so do depths
+          beyond ``max_range``.
+        * With ``robot`` and ``q``: a point nearer than ``radius + self_margin`` to
+          the axis of one of the robot's capsules at ``q`` is the robot itself and
+          is removed. The capsules enclose the links' meshes, so the margin only
+          has to cover the sensor's noise and the lag between the frame and
+          ``q``. It also hides any object nearer than ``self_margin`` to a link:
+          keep it below the controller's safety distance, so that such an object
+          still reads as too near (the default, 5 mm, is 2.5 sigma of a Kinect's
+          axial noise at 1 m and half the tests' 10 mm safety distance).
+        * A voxel needs ``min_points`` points (default 2): a single noisy pixel
+          makes no obstacle.
+
+        Args:
+            depth: Depth image, shape (camera.height, camera.width) [m].
+            camera: The camera that took it (a
+                :class:`~qpslide.sensing.DepthCamera`, or anything with
+                ``width``, ``height``, ``position`` and ``directions``).
+            robot: The robot to cut out of the cloud, or ``None``.
+            q: Its configuration at the frame (needed with ``robot``).
+            name: The cloud's label, or ``None``.
+            resolution: Voxel side [m], > 0.
+            max_range: Largest depth kept [m], > 0.
+            min_points: Points a voxel needs, integer >= 1.
+            self_margin: Added to the capsules' radii when cutting the robot out
+                [m], >= 0.
+
+        Returns:
+            The cloud (possibly with no voxel, if nothing is in range).
+
+        Raises:
+            InvalidInputError: ``depth`` not of the camera's shape, negative or
+                infinite; ``robot`` without ``q`` (or the reverse); a bad number.
+        """
+        image = _depth(depth, camera)
+        far = positive("max_range", max_range, "m")
+        margin = positive("self_margin", self_margin, "m", zero_ok=True)
+        if (robot is None) != (q is None):
+            raise InvalidInputError(
+                "q" if q is None else "robot",
+                "give both robot and q (the configuration at the frame) to cut the "
+                "robot out of the cloud, or neither",
+            )
+        with np.errstate(invalid="ignore"):
+            rows, cols = np.nonzero(image <= far)  # nan compares False; 0 below
+        z = image[rows, cols]
+        keep = z > 0.0
+        rows, cols, z = rows[keep], cols[keep], z[keep]
+        points = camera.directions[rows, cols] * z[:, None] + camera.position
+        if robot is not None:
+            points = _without_robot(points, robot, q, margin)
+        return cls(points, resolution, min_points=min_points, name=name)
+
+
+def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
+    """``depth`` checked: shape (H, W) of the camera, each >= 0, finite or nan."""
+    try:
+        image = np.asarray(depth, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InvalidInputError(
+            "depth", f"expected an (H, W) array of depths [m] ({error})"
+        ) from None
+    shape = (int(camera.height), int(camera.width))
+    if image.shape != shape:
+        raise InvalidInputError(
+            "depth",
+            f"expected the camera's shape (height, width) = {shape}, got {image.shape}",
+        )
+    with np.errstate(invalid="ignore"):
+        bad = np.isinf(image) | (image < 0.0)
+    if bad.any():
+        v, u = np.argwhere(bad)[0]
+        raise InvalidInputError(
+            "depth",
+            f"depths must be >= 0 [m], nan or 0 for no return; pixel (row {v}, "
+            f"column {u}) holds {image[v, u]}",
+        )
+    return image
+
+
+def _without_robot(
+    points: np.ndarray, robot: _Robot, q: ArrayLike, margin: float
+) -> np.ndarray:
+    """``points`` (N, 3) without those within ``r + margin`` of a capsule's axis.
+
+    Only the points inside the capsules' common bounding box are tested
+    against each capsule (one pass over all points, then few).
+    """
+    state = robot.kinematics(q)  # type: ignore[arg-type]
+    ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
+    reach = np.asarray(state.capsule_radii, dtype=float) + margin
+    lower = (ends.min(axis=1) - reach[:, None]).min(axis=0)
+    upper = (ends.max(axis=1) + reach[:, None]).max(axis=0)
+    near = np.flatnonzero(((points >= lower) & (points <= upper)).all(axis=1))
+    if not len(near):
+        return points
+    subset = points[near]
+    inside = np.zeros(len(near), dtype=bool)
+    for (p0, p1), rho in zip(ends, reach.tolist(), strict=True):
+        u = p1 - p0
+        w = subset - p0
+        uu = float(u @ u)
+        t = np.clip(w @ u / uu, 0.0, 1.0) if uu > 1e-24 else 0.0
+        gap = w - np.multiply.outer(t, u) if uu > 1e-24 else w
+        inside |= np.einsum("ij,ij->i", gap, gap) < rho * rho
+    keep = np.ones(len(points), dtype=bool)
+    keep[near[inside]] = False
+    return points[keep]
+
+
+def voxel_gap(resolution: float) -> float:
+    """The largest distance [m] from a sensed point to its voxel's far corner.
+
+    ``resolution * sqrt(3)``: how much nearer than the points the cloud's
+    obstacle may be (module docstring).
+    """
+    return number("resolution", resolution, "m") * math.sqrt(3.0)

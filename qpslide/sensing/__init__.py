@@ -1,0 +1,12 @@
+"""Simulated sensors: what a camera beside the robot would measure.
+
+:class:`DepthCamera` ray casts a :class:`~qpslide.scene.Scene` (and the robot's
+capsules) into a depth image, which
+:meth:`qpslide.PointCloud.from_depth <qpslide.point_cloud.PointCloud.from_depth>`
+turns back into an obstacle. For tests, notebooks, the viewer and experiments:
+the controller then knows the world only through what the camera saw.
+"""
+
+from qpslide.sensing.depth_camera import DepthCamera
+
+__all__ = ["DepthCamera"]
