@@ -61,6 +61,33 @@ _SLACK = 1e-9  # [m] added to the bounds' reach (rounding)
 Hit = tuple[int, str, float, tuple[float, ...]]
 
 
+class _Entry:
+    """A capsule's candidate voxels at its reference segment (read-only arrays).
+
+    ``idx`` (n,) voxel indices, ``bound`` (n,) their lower bounds at the
+    reference [m], ``lo`` (n, 3) their lower corners [m], ``plus`` / ``minus``
+    (n, 3) whether the face neighbour at ``+e_i`` / ``-e_i`` is occupied.
+    """
+
+    __slots__ = ("bound", "idx", "lo", "minus", "plus", "radius", "segment")
+
+    def __init__(
+        self, cloud: PointCloud, data: tuple[float, ...], reach: float
+    ) -> None:
+        x, y, z, ux, uy, uz, r = data
+        self.segment, self.radius = (x, y, z, x + ux, y + uy, z + uz), r
+        idx = _search(cloud, data, reach)
+        bound = _bounds(cloud, idx, data)
+        keep = bound < reach + _SLACK
+        self.idx, self.bound = idx[keep], bound[keep]
+        voxels = cloud._voxels
+        keys = voxels.keys[self.idx]
+        self.lo = keys * cloud.resolution
+        eye = np.eye(3, dtype=np.int64)
+        self.plus = np.column_stack([voxels.occupied(keys + e) for e in eye])
+        self.minus = np.column_stack([voxels.occupied(keys - e) for e in eye])
+
+
 class CloudTracker:
     """Each capsule's reference segment and candidate voxels, per cloud.
 
@@ -72,9 +99,8 @@ class CloudTracker:
 
     def __init__(self) -> None:
         self.reach = math.nan
-        #: (cloud index, capsule name) -> (segment, radius, voxel indices)
-        self.refs: dict[tuple[int, str], tuple[tuple[float, ...], float, np.ndarray]]
-        self.refs = {}
+        #: (cloud index, capsule name) -> its :class:`_Entry`
+        self.refs: dict[tuple[int, str], _Entry] = {}
 
 
 def cloud_hits(
@@ -105,25 +131,30 @@ def cloud_hits(
     for c, cloud in enumerate(clouds):
         if not len(cloud):
             continue
-        pairs = [
-            (m, idx)
-            for m, data in enumerate(caps)
-            if (idx := _candidates(cloud, c, names[m], data, d, tracker)) is not None
-        ]
-        if pairs:
-            hits += _records(cloud, caps, pairs, d)
+        near = []
+        for m, data in enumerate(caps):
+            found = _entry(cloud, c, names[m], data, d, tracker)
+            if found is not None:
+                near.append((m, *found))
+        if near:
+            hits += _records(cloud, caps, near, d)
     return hits
 
 
-def _candidates(
+def _entry(
     cloud: PointCloud,
     c: int,
     name: str,
     data: tuple[float, ...],
     d: float,
     tracker: CloudTracker,
-) -> np.ndarray | None:
-    """Voxels of ``cloud`` whose bound at the capsule's segment is below ``d``."""
+) -> tuple[_Entry, float] | None:
+    """The capsule's candidates and its displacement ``delta`` from their reference.
+
+    ``None`` when the capsule's box is farther than ``d`` from the cloud's, or
+    no voxel is a candidate. A new reference is taken when the capsule moved
+    farther than :data:`BAND` (or its radius changed).
+    """
     x, y, z, ux, uy, uz, r = data
     lower, upper = cloud.lower, cloud.upper
     gap2 = 0.0  # squared distance between the segment's box and the cloud's
@@ -137,10 +168,10 @@ def _candidates(
     if math.sqrt(gap2) - r >= d + _SLACK:
         return None
     key = (c, name)
-    ref = tracker.refs.get(key)
+    entry = tracker.refs.get(key)
     moved = math.inf
-    if ref is not None and ref[1] == r:
-        x0, y0, z0, x1, y1, z1 = ref[0]
+    if entry is not None and entry.radius == r:
+        x0, y0, z0, x1, y1, z1 = entry.segment
         moved = math.sqrt(
             max(
                 (x - x0) ** 2 + (y - y0) ** 2 + (z - z0) ** 2,
@@ -148,13 +179,11 @@ def _candidates(
             )
         )
     if moved > BAND:
-        ref = ((x, y, z, x + ux, y + uy, z + uz), r, _search(cloud, data, d + BAND))
-        tracker.refs[key] = ref
-    idx = ref[2]
-    if not len(idx):
+        entry = tracker.refs[key] = _Entry(cloud, data, d + BAND)
+        moved = 0.0
+    if not len(entry.idx):
         return None
-    keep = idx[_bounds(cloud, idx, data) < d + _SLACK]
-    return keep if len(keep) else None
+    return entry, moved
 
 
 def _bounds(cloud: PointCloud, idx: np.ndarray, data: tuple[float, ...]) -> np.ndarray:
@@ -171,10 +200,10 @@ def _bounds(cloud: PointCloud, idx: np.ndarray, data: tuple[float, ...]) -> np.n
 
 
 def _search(cloud: PointCloud, data: tuple[float, ...], reach: float) -> np.ndarray:
-    """Voxels whose bound is below ``reach``: binary searches over the codes.
+    """The voxels in the capsule's box grown by ``reach + r + h sqrt(3)``.
 
-    The voxels in the capsule's box grown by ``reach + r + h sqrt(3)/2`` are,
-    for each (i, j) column of keys, one run of consecutive codes.
+    For each (i, j) column of keys they are one run of consecutive codes: two
+    binary searches per column.
     """
     x, y, z, ux, uy, uz, r = data
     h, voxels = cloud.resolution, cloud._voxels
@@ -182,10 +211,9 @@ def _search(cloud: PointCloud, data: tuple[float, ...], reach: float) -> np.ndar
     ends = np.array(((x, y, z), (x + ux, y + uy, z + uz)))
     first = np.floor((ends.min(axis=0) - grow) / h).astype(np.int64)
     last = np.floor((ends.max(axis=0) + grow) / h).astype(np.int64)
-    keys = voxels.keys
     first = np.maximum(first, voxels.low + 1)
     last = np.minimum(last, voxels.low + voxels.dims - 2)
-    if (first > last).any() or not len(keys):
+    if (first > last).any() or not len(voxels.codes):
         return np.zeros(0, dtype=np.intp)
     ii, jj = np.meshgrid(
         np.arange(first[0], last[0] + 1),
@@ -203,8 +231,7 @@ def _search(cloud: PointCloud, data: tuple[float, ...], reach: float) -> np.ndar
         return np.zeros(0, dtype=np.intp)
     # the runs [start, stop) concatenated
     shift = np.repeat(start - (np.cumsum(lengths) - lengths), lengths)
-    idx = np.arange(total) + shift
-    return idx[_bounds(cloud, idx, data) < reach + _SLACK]
+    return np.arange(total) + shift
 
 
 def segment_box(
@@ -255,36 +282,45 @@ def segment_box(
 def _records(
     cloud: PointCloud,
     caps: Sequence[tuple[float, ...]],
-    pairs: list[tuple[int, np.ndarray]],
+    near: list[tuple[int, _Entry, float]],
     d: float,
 ) -> list[Hit]:
-    """Exact distances of the candidate pairs, filtered (module docstring)."""
-    m = np.concatenate([np.full(len(idx), k) for k, idx in pairs])
-    idx = np.concatenate([idx for _, idx in pairs])
+    """Exact distances of the candidate pairs, filtered (module docstring).
+
+    Before the exact distance, a candidate is dropped when its bound at the
+    reference, less ``delta``, reaches ``d``, or when the whole segment lies
+    beyond a face whose neighbour is occupied (the record would be hidden).
+    """
+    counts = [len(entry.idx) for _, entry, _ in near]
+    m = np.repeat([k for k, _, _ in near], counts)
     data = np.array(caps, dtype=float)[m]  # (P, 7)
     p0, u, r = data[:, :3], data[:, 3:6], data[:, 6]
-    h = cloud.resolution
-    keys = cloud._voxels.keys[idx]
-    lo = keys * h
-    hi = lo + h
+    lo = np.concatenate([entry.lo for _, entry, _ in near])
+    hi = lo + cloud.resolution
+    p1 = p0 + u
+    low_end, high_end = np.minimum(p0, p1), np.maximum(p0, p1)
+    plus = np.concatenate([entry.plus for _, entry, _ in near])
+    minus = np.concatenate([entry.minus for _, entry, _ in near])
+    hidden = ((low_end > hi) & plus) | ((high_end < lo) & minus)
+    bound = np.concatenate([entry.bound for _, entry, _ in near]) - np.repeat(
+        [delta for _, _, delta in near], counts
+    )
+    take = np.flatnonzero((bound < d + _SLACK) & ~hidden.any(axis=1))
+    if not len(take):
+        return []
+    m, p0, u, r, lo, hi = m[take], p0[take], u[take], r[take], lo[take], hi[take]
+    plus, minus = plus[take], minus[take]
     x, q = segment_box(p0, u, lo, hi)
     gap = x - q
     f = np.sqrt(np.einsum("ij,ij->i", gap, gap))
     near = f - r < d
     if not near.any():
         return []
-    m, keys, x, q, gap, f, r, lo, hi = (
-        a[near] for a in (m, keys, x, q, gap, f, r, lo, hi)
+    m, x, q, gap, f, r, lo, hi, plus, minus = (
+        a[near] for a in (m, x, q, gap, f, r, lo, hi, plus, minus)
     )
     # beyond a face whose neighbour is occupied: that neighbour is nearer
-    side = np.where(x > hi, 1, 0) - np.where(x < lo, 1, 0)  # (P, 3)
-    hidden = np.zeros(len(m), dtype=bool)
-    for axis in range(3):
-        beyond = side[:, axis] != 0
-        if beyond.any():
-            neighbour = keys[beyond].copy()
-            neighbour[:, axis] += side[beyond, axis]
-            hidden[np.flatnonzero(beyond)] |= cloud._voxels.occupied(neighbour)
+    hidden = (((x > hi) & plus) | ((x < lo) & minus)).any(axis=1)
     keep = np.flatnonzero(~hidden)
     normal = np.empty((len(keep), 3))
     distance = np.empty(len(keep))
