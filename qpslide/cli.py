@@ -201,6 +201,7 @@ def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
     if args.view:
         return view_trial(args, out)
     from qpslide.experiment import figures
+    from qpslide.experiment.participants import Scaling
     from qpslide.experiment.runner import run_experiment, summarise, table, write_json
     from qpslide.experiment.task import TASKS
 
@@ -214,14 +215,17 @@ def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
         operators=operators,
         conditions=conditions,
         escape=args.escape,
+        scaling=Scaling(omit_while_stuck=args.omit_while_stuck),
         progress=not args.quiet,
         task=task,
+        replications=args.replications,
     )
-    summary = summarise(results, args.seed)
+    summary = summarise(results, args.seed, args.omit_while_stuck)
     w(
         f"Simulated experiment (operator models, not people): {args.robot}, task "
-        f"{args.task!r}, {args.participants} participants, escape {args.escape!r}, "
-        f"seed {args.seed}\n\n" + table(summary) + "\n"
+        f"{args.task!r}, {args.participants} participants x {args.replications} "
+        f"replication(s), escape {args.escape!r}, omit_while_stuck "
+        f"{args.omit_while_stuck:g}, seed {args.seed}\n\n" + table(summary) + "\n"
     )
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -246,22 +250,36 @@ def _sensitivity(args: argparse.Namespace, w: Callable[[str], object]) -> int:
     import json
 
     from qpslide.experiment.sensitivity import run_sensitivity, sensitivity_table
+    from qpslide.experiment.task import TASKS
 
     rows = run_sensitivity(
         participants=args.participants,
         trials=args.trials,
         seed=args.seed,
         progress=not args.quiet,
+        replications=args.replications,
+        task=TASKS[args.task](args.robot),
+        omit_while_stuck=args.omit_while_stuck,
     )
     w(
-        "Sensitivity (operator models, not people): stop against slide, "
-        f"{args.participants} participants, seed {args.seed}\n\n"
-        + sensitivity_table(rows)
-        + "\n"
+        "Sensitivity (operator models, not people): stop against slide, task "
+        f"{args.task!r}, {args.participants} participants x {args.replications} "
+        f"replication(s), omit_while_stuck {args.omit_while_stuck:g}, seed "
+        f"{args.seed}\n\n" + sensitivity_table(rows) + "\n"
     )
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"sensitivity": rows}, indent=1))
+        run = {
+            "task": args.task,
+            "participants": args.participants,
+            "trials": args.trials,
+            "replications": args.replications,
+            "seed": args.seed,
+            "omit_while_stuck": args.omit_while_stuck,
+        }
+        Path(args.json).write_text(
+            json.dumps({"run": run, "sensitivity": rows}, indent=1)
+        )
         w(f"\nwrote {args.json}\n")
     return 0
 
@@ -270,6 +288,30 @@ def _escapes() -> tuple[str, ...]:
     from qpslide.experiment.participants import ESCAPE_CHOICES
 
     return ESCAPE_CHOICES
+
+
+def _omit_while_stuck() -> float:
+    from qpslide.experiment.participants import OMIT_WHILE_STUCK
+
+    return OMIT_WHILE_STUCK
+
+
+def _share(option: str) -> Callable[[str], float]:
+    """An argparse ``type``: a probability in [0, 1]."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a number in [0, 1], got {text!r}"
+            ) from None
+        if not 0.0 <= value <= 1.0:
+            raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value:g}")
+        return value
+
+    parse.__name__ = option
+    return parse
 
 
 def _conditions() -> tuple[str, ...]:
@@ -324,18 +366,42 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         default=0,
         metavar="S",
         help=(
-            "seeds the participants and the trials; trial r of participant p uses "
-            f"S + p + participants * r <= {MAX_SEED} (default: %(default)s)"
+            "seeds the participants and the trials: every random stream is "
+            "spawned from numpy.random.SeedSequence(S), so no two seeds, "
+            "replications or participants share one (default: %(default)s)"
+        ),
+    )
+    parser.add_argument(
+        "--replications",
+        type=_whole_number("--replications", 1),
+        default=1,
+        metavar="R",
+        help=(
+            "independent participant sets (streams spawned from the seed); the "
+            "tables then give the spread of every estimate over the R sets "
+            "beside each set's intervals (default: %(default)s)"
+        ),
+    )
+    parser.add_argument(
+        "--omit-while-stuck",
+        type=_share("--omit-while-stuck"),
+        default=_omit_while_stuck(),
+        metavar="P",
+        help=(
+            "extra probability of omitting a colour while the operator is "
+            "getting unstuck (divided attention; an assumption read from the "
+            "paper's text, reported at 0 too; written to the JSON) "
+            "(default: %(default)s)"
         ),
     )
     parser.add_argument(
         "--escape",
         choices=_escapes(),
-        default="mixed",
+        default=None,
         help=(
             "how an operator gets out of a stop: a random detour, along what "
             "stopped the arm, informed (plans around the visible obstacles), or "
-            "mixed: a third of the participants each (default: %(default)s)"
+            "mixed: a third of the participants each (default: mixed)"
         ),
     )
     parser.add_argument(
@@ -367,16 +433,17 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help=(
             "print instead the stop/slide time ratio and error difference under "
-            "each escape and operator parameter: 10 reruns of stop and slide, "
-            "about 10 minutes of CPU with 13 participants (longer on a busy "
-            "machine); --condition, --operator, --task, --escape and --out are "
-            "not used"
+            "each escape and operator parameter: 10 reruns of stop and slide "
+            "(each --replications times), about 10 minutes of CPU per "
+            "replication with 13 participants; honours --task, --replications, "
+            "--omit-while-stuck and --json, and refuses --condition, "
+            "--operator, --escape and --out (its rows set them)"
         ),
     )
     parser.add_argument(
         "--operator",
         choices=("full", "divided", "all"),
-        default="all",
+        default=None,
         help="operator model: full or divided attention, or both (default: all)",
     )
     parser.add_argument(
@@ -385,16 +452,16 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         choices=_conditions(),
         metavar="NAME",
         help=(
-            "a condition to run, repeatable: "
+            "a condition to run, repeatable, each once: "
             + ", ".join(_conditions())
             + " (default: all of them)"
         ),
     )
     parser.add_argument(
         "--out",
-        default="qpslide-out",
+        default=None,
         metavar="DIR",
-        help="folder for the figures, created if missing (default: %(default)s)",
+        help="folder for the figures, created if missing (default: qpslide-out)",
     )
     parser.add_argument(
         "--json",
@@ -422,11 +489,32 @@ def _check_experiment(
                     f"--robot {args.robot} runs --task paper only, without "
                     f"--sensitivity or --view; {flag} is jaco3's (drop --robot)"
                 )
-    if args.seed + args.participants * args.trials - 1 > MAX_SEED:
+    if args.sensitivity:
+        given = [
+            flag
+            for flag, value in (
+                ("--condition", args.condition),
+                ("--operator", args.operator),
+                ("--escape", args.escape),
+                ("--out", args.out),
+            )
+            if value is not None
+        ]
+        if given:
+            parser.error(
+                f"--sensitivity cannot honour {', '.join(given)}: its rows run "
+                "stop and slide, both attention levels, each row's escape, and "
+                "draw no figures; drop it or drop --sensitivity"
+            )
+    twice = sorted({c for c in args.condition or () if args.condition.count(c) > 1})
+    if twice:
         parser.error(
-            f"--seed {args.seed} with --participants {args.participants} and "
-            f"--trials {args.trials} goes past the last seed {MAX_SEED}"
+            f"--condition {', '.join(twice)} given more than once: name each "
+            "condition once"
         )
+    args.escape = "mixed" if args.escape is None else args.escape
+    args.operator = "all" if args.operator is None else args.operator
+    args.out = "qpslide-out" if args.out is None else args.out
     _writable_folder(parser, "--out", Path(args.out))
     if args.json is not None:
         path = Path(args.json)

@@ -46,10 +46,28 @@ MISTAKES = {
     "json is a folder": (["experiment", "--json", "a_folder"], "is a folder"),
     "negative seed": (["experiment", "--seed", "-5"], "--seed"),
     "seed too large": (["experiment", "--seed", str(2**40)], "--seed"),
-    "seeds run out": (
-        ["experiment", "--seed", str(cli.MAX_SEED), "--trials", "2"],
-        "--seed",
+    "condition twice": (
+        ["experiment", "--condition", "stop", "--condition", "stop"],
+        "--condition stop given more than once",
     ),
+    "no replications": (["experiment", "--replications", "0"], "--replications"),
+    "omit share above 1": (["experiment", "--omit-while-stuck", "1.5"], "[0, 1]"),
+    "omit share not a number": (
+        ["experiment", "--omit-while-stuck", "lots"],
+        "--omit-while-stuck",
+    ),
+    **{
+        f"sensitivity with {flag}": (
+            ["experiment", "--sensitivity", flag, value],
+            f"--sensitivity cannot honour {flag}",
+        )
+        for flag, value in (
+            ("--condition", "stop"),
+            ("--operator", "full"),
+            ("--escape", "along"),
+            ("--out", "figures"),
+        )
+    },
     "trials not a number": (["experiment", "--trials", "abc"], "whole number"),
     "no trials": (["experiment", "--trials", "0"], "--trials"),
     "unknown condition": (["experiment", "--condition", "fly"], "'fly'"),

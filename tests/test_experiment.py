@@ -300,6 +300,14 @@ def test_sliding_never_violates_nor_speeds_up(run):
             assert t["completed"]
 
 
+def test_no_trial_counts_a_violation_without_a_penetration(run):
+    _, data = run
+    for t in data["trials"]:
+        deep = t["max_penetration_m"] > trial_module.PENETRATION_TOL
+        assert (t["protected_violations"] > 0) == deep
+        assert t["joint_limit_clamps"] >= 0
+
+
 def test_figures_are_written(run):
     out, _ = run
     for name in (
@@ -328,7 +336,16 @@ def test_sensitivity_prints_the_paper_beside_each_row(monkeypatch):
 
     monkeypatch.setattr(sensitivity, "run_sensitivity", short)
     args = argparse.Namespace(
-        sensitivity=True, participants=2, trials=1, seed=0, quiet=True, json=None
+        sensitivity=True,
+        participants=2,
+        trials=1,
+        seed=0,
+        quiet=True,
+        json=None,
+        replications=1,
+        task="paper",
+        robot="jaco3",
+        omit_while_stuck=0.1,
     )
     out = io.StringIO()
     assert experiment(args, out) == 0

@@ -73,7 +73,7 @@ def paths():
     line = np.linspace(task.waypoints[0], task.waypoints[-1], 50)
     other = line + np.array([0.02, 0.0, 0.0])
     # slide and sequential identical, as they often are
-    return {c: (other if c == "stop" else line) for c in CONDITIONS}
+    return {c: (other if c.startswith("stop") else line) for c in CONDITIONS}
 
 
 def legend_texts(fig: Figure) -> list[str]:

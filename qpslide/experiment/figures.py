@@ -23,6 +23,7 @@ from qpslide.experiment.trial import TIME_OUT, TrialResult
 #: Marker and colour of each condition (scatter plots).
 MARKERS = {
     "stop": ("o", "tab:red"),
+    "stop-scaled": ("D", "tab:purple"),
     "slide": ("x", "tab:blue"),
     "slide-damper": ("+", "tab:cyan"),
     "sequential": ("s", "tab:orange"),
@@ -33,6 +34,7 @@ MARKERS = {
 #: wide translucent one under the dashed one.
 PATH_STYLES: dict[str, dict[str, object]] = {
     "stop": {"lw": 1.0, "ls": "-"},
+    "stop-scaled": {"lw": 1.0, "ls": "-."},
     "slide": {"lw": 4.0, "ls": "-", "alpha": 0.4},
     "slide-damper": {"lw": 1.2, "ls": "-"},
     "sequential": {"lw": 1.6, "ls": (0, (5, 2))},

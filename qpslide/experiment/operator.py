@@ -86,6 +86,9 @@ class OperatorModel:
         detour_time: How long an escape is held [s].
         backoff: Share of the aim a random detour backs off by.
         push: Outward push of an ``along``/``informed`` escape, per unit aim.
+        notice: How near a visible surface the arm must be for the operator to
+            see it as touching [m] (the person's, not the controller's
+            detection distance).
         lapse_rate: Attention lapses per second (0: full attention).
         lapse_duration: Range of a lapse's duration [s].
         colour_period: Period of the secondary task [s] (0: no secondary task).
@@ -106,6 +109,7 @@ class OperatorModel:
     detour_time: float = 1.0
     backoff: float = 0.3
     push: float = 0.2
+    notice: float = 0.05
     lapse_rate: float = 0.0
     lapse_duration: tuple[float, float] = (0.4, 1.2)
     colour_period: float = 0.0

@@ -3,9 +3,18 @@ r"""Simulated participants: each draws its own operator parameters.
 The paper's 13 subjects differed (its ``slide`` times have sd 15.2 s and 9.9 s
 on means of 46.4 s and 48.3 s); a model whose operators are all the same
 cannot show that spread, and its statistics then measure only the number of
-trials. So every participant ``p`` draws its parameters from the distributions
-below, with the generator ``numpy.random.default_rng([seed, p])`` (the same
-participant for a given ``--seed`` whatever else is run):
+trials. So every participant draws its parameters from the distributions
+below.
+
+**Random streams.** Every stream comes from one
+``numpy.random.SeedSequence(seed)`` (:func:`participant_streams`): its
+``spawn`` gives replication ``k`` its own sequence, that one's ``spawn`` gives
+participant ``p`` its own, and that one's two children seed the participant's
+parameters and its trials (one child per trial). Streams of different
+replications, participants or seeds are independent (no two share a spawn key
+and entropy); participant ``p`` of replication ``k`` is the same for a given
+``--seed`` whatever else is run (the number of participants, conditions or
+trials does not move it).
 
 =====================  =======================================================
 parameter              distribution (full attention)
@@ -19,10 +28,18 @@ parameter              distribution (full attention)
 ``backoff``            uniform [0.1, 0.5] (random detours)
 ``push``               uniform [0.1, 0.3] (``along``/``informed`` escapes)
 ``practice``           uniform [0, 0.06]: speed gain per earlier session
+``notice``             uniform [0.02, 0.08] m: how near a visible surface the
+                       arm must be for the person to see it as touching
 ``escape``             ``--escape``; ``mixed``: a seeded shuffle of a balanced
                        list, one third each of ``random``, ``along``,
-                       ``informed`` (13 participants: 5/4/4 in some order)
+                       ``informed``; the ``n % 3`` left over draw distinct
+                       habits at random per replication (13 participants:
+                       5/4/4, the 5 any of the three)
 =====================  =======================================================
+
+The thirds of ``mixed`` rest on no data: the paper does not say how its
+participants got out of a stop. ``mixed`` is a middle assumption between the
+single habits, which ``--escape`` and ``--sensitivity`` run on their own.
 
 Divided attention (the colour task, one colour every 2 s) is the same person
 loaded: reaction time x 1.6 and direction noise x 1.7 (the slower, noisier
@@ -47,16 +64,19 @@ calibration to the paper's text, not a measurement.
 **Sessions, counterbalanced.** Each participant does every condition once per
 attention level and trial (paired design); participant ``p`` does them in the
 order of a cyclic Latin square (the condition list rotated by ``p``), so each
-condition is first, second ... equally often over every 5 participants, as the
-paper varied the order between subjects. ``practice`` makes later sessions a
-little faster (speed x (1 + practice * session)), which the counterbalancing
-spreads over the conditions.
+condition is first, second ... equally often over every ``len(conditions)``
+participants, as the paper varied the order between subjects. With
+``--trials`` above 1 the same order is repeated and the sessions count on
+(repeat ``r`` of a participant doing ``C`` conditions has sessions ``r * C``
+to ``r * C + C - 1``), so practice accumulates. ``practice`` makes later
+sessions a little faster (speed x (1 + practice * session)), which the
+counterbalancing spreads over the conditions.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -79,12 +99,32 @@ class Participant:
         full: Its operator model with full attention.
         divided: Its operator model with the colour task.
         practice: Speed gain per earlier session (dimensionless).
+        replication: The replication it belongs to, from 0.
+        trials_stream: The seed sequence of its trials (:meth:`trial_seed`).
     """
 
     index: int
     full: OperatorModel
     divided: OperatorModel
     practice: float
+    replication: int = 0
+    trials_stream: np.random.SeedSequence | None = field(
+        default=None, compare=False, repr=False
+    )
+
+    def trial_seed(self, repeat: int) -> int:
+        """The seed of its trial ``repeat`` (every condition and attention level).
+
+        A 64-bit integer from the ``repeat``-th child of its trials' sequence:
+        ``numpy.random.default_rng(seed)`` replays the trial.
+        """
+        if self.trials_stream is None:
+            raise ValueError("a participant built by hand has no trial streams")
+        child = np.random.SeedSequence(
+            self.trials_stream.entropy,
+            spawn_key=(*self.trials_stream.spawn_key, repeat),
+        )
+        return int(child.generate_state(1, np.uint64)[0])
 
     def model(self, attention: str, session: int = 0) -> OperatorModel:
         """The operator model for ``attention`` at session ``session`` (from 0)."""
@@ -128,40 +168,70 @@ class Scaling:
     omit_while_stuck: float = OMIT_WHILE_STUCK
 
 
+def participant_streams(
+    seed: int, replications: int = 1
+) -> list[np.random.SeedSequence]:
+    """One independent seed sequence per replication: ``SeedSequence(seed).spawn``.
+
+    Args:
+        seed: The experiment's seed (>= 0).
+        replications: How many (>= 1).
+    """
+    return np.random.SeedSequence(seed).spawn(replications)
+
+
 def draw_participants(
-    n: int, seed: int, escape: str = "mixed", scaling: Scaling | None = None
+    n: int,
+    seed: int,
+    escape: str = "mixed",
+    scaling: Scaling | None = None,
+    replication: int = 0,
 ) -> list[Participant]:
     """``n`` participants drawn from the module's distributions.
 
     Args:
         n: Number of participants (>= 1).
-        seed: The experiment's seed; participant ``p`` uses ``[seed, p]``.
+        seed: The experiment's seed (module docstring: random streams).
         escape: One of :data:`ESCAPE_CHOICES`.
         scaling: Multipliers of the distributions (default: none).
+        replication: Which independent participant set (from 0):
+            ``participant_streams(seed, replication + 1)[replication]``.
 
     Raises:
-        ValueError: An unknown escape.
+        ValueError: An unknown escape, or a negative replication.
 
     Returns:
         The participants, index 0 to n - 1.
     """
     if escape not in ESCAPE_CHOICES:
         raise ValueError(f"unknown escape {escape!r}; one of {ESCAPE_CHOICES}")
-    habits = _habits(n, seed, escape)
+    if replication < 0:
+        raise ValueError(f"replication must be >= 0, got {replication}")
+    stream = participant_streams(seed, replication + 1)[replication]
+    habits = _habits(n, stream, escape)
     scaling = Scaling() if scaling is None else scaling
-    return [_draw(p, seed, habits[p], scaling) for p in range(n)]
+    return [
+        _draw(p, child, habits[p], scaling, replication)
+        for p, child in enumerate(stream.spawn(n))
+    ]
 
 
-def _habits(n: int, seed: int, escape: str) -> list[str]:
+def _habits(n: int, stream: np.random.SeedSequence, escape: str) -> list[str]:
+    """Every participant's habit; ``mixed`` from the replication's own sequence."""
     if escape != "mixed":
         return [escape] * n
-    balanced = [ESCAPES[i % len(ESCAPES)] for i in range(n)]
-    order = np.random.default_rng([seed, n, 7]).permutation(n)
-    return [balanced[i] for i in order]
+    rng = np.random.default_rng(stream)  # its own state, not a child's
+    whole = len(ESCAPES) * (n // len(ESCAPES))
+    balanced = [ESCAPES[i % len(ESCAPES)] for i in range(whole)]
+    balanced += list(rng.choice(ESCAPES, n - whole, replace=False))
+    return [str(balanced[i]) for i in rng.permutation(n)]
 
 
-def _draw(p: int, seed: int, escape: str, s: Scaling) -> Participant:
-    rng = np.random.default_rng([seed, p])
+def _draw(
+    p: int, stream: np.random.SeedSequence, escape: str, s: Scaling, replication: int
+) -> Participant:
+    params, trials = stream.spawn(2)
+    rng = np.random.default_rng(params)
     speed = float(np.clip(0.10 * rng.lognormal(0.0, 0.20), 0.06, 0.16))
     reaction = float(np.clip(0.25 * rng.lognormal(0.0, 0.25), 0.15, 0.50))
     noise = float(0.15 * rng.lognormal(0.0, 0.30))
@@ -172,6 +242,7 @@ def _draw(p: int, seed: int, escape: str, s: Scaling) -> Participant:
     lapse_rate = float(rng.uniform(0.15, 0.35))
     omit_free = float(rng.uniform(0.005, 0.03))
     wrong = float(rng.uniform(0.02, 0.08))
+    notice = float(rng.uniform(0.02, 0.08))
     full = OperatorModel(
         "full",
         speed=speed * s.speed,
@@ -181,6 +252,7 @@ def _draw(p: int, seed: int, escape: str, s: Scaling) -> Participant:
         detour_time=detour * s.detour_time,
         backoff=backoff if s.backoff is None else s.backoff,
         push=push,
+        notice=notice,
     )
     divided = replace(
         full,
@@ -193,7 +265,7 @@ def _draw(p: int, seed: int, escape: str, s: Scaling) -> Participant:
         omit_while_stuck=s.omit_while_stuck,
         wrong=wrong,
     )
-    return Participant(p, full, divided, practice)
+    return Participant(p, full, divided, practice, replication, trials)
 
 
 def session_order(p: int, conditions: Sequence[str]) -> list[str]:

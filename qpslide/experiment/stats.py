@@ -1,7 +1,7 @@
 r"""Statistics of the simulated experiment: how big, not only whether.
 
 For two conditions ``a`` and ``b`` (``stop`` and ``slide``) done by the same
-participants, paired by participant (and repeat):
+participants, paired by participant (a participant's repeats averaged first):
 
 * **Effect sizes with 95 % bootstrap confidence intervals**: the ratio of mean
   times :math:`\bar t_a / \bar t_b` and the mean paired differences of time
@@ -12,9 +12,13 @@ participants, paired by participant (and repeat):
 * **Mann-Whitney U** (``scipy.stats.mannwhitneyu``), one-tailed, as the paper
   reports it (it ignores the pairing).
 * **Complete separation**: when every ``a`` is above every ``b``, Mann-Whitney's
-  p is at its floor for the group sizes (exact: :math:`1 / \binom{2n}{n}`; scipy's
-  normal approximation from 8 per group, as here, about 9e-5 at n = 13) and says
-  only how many trials were run; the summary notes it.
+  p is at its floor and says only how many were run; the summary notes it. The
+  floor is computed, not quoted: the p of the same test on the same pooled
+  values split at their median (the top ``n`` as ``a``), so it counts the
+  run's ties. Without ties scipy is exact up to 8 per group
+  (:math:`1 / \binom{2n}{n}`, 7.8e-5 at n = 8) and uses the normal
+  approximation above (8.2e-6 at n = 13; the exact floor there would be
+  9.6e-8); ties, such as time-outs all at 150 s, lower it further.
 
 Times of trials not completed count at the time-out (flagged, never left out):
 they were at least that slow, and leaving them out would flatter the slower
@@ -89,8 +93,8 @@ def compare(
         ``..._ci95``, ``error_difference`` and ``..._ci95``, the one-tailed p of
         ``wilcoxon_time_p`` / ``wilcoxon_error_p`` (paired, None if
         undefined) and ``mann_whitney_time_p``, ``separated`` (every ``a``
-        slower than every ``b``), ``mann_whitney_floor`` (its smallest possible
-        p), ``n``.
+        slower than every ``b``), ``mann_whitney_floor`` (the smallest p
+        Mann-Whitney gives on these pooled values), ``n``.
     """
     from scipy.stats import mannwhitneyu, wilcoxon
 
@@ -116,10 +120,9 @@ def compare(
         float(mannwhitneyu(a_t, b_t, alternative="greater").pvalue) if n else None
     )
     out["separated"] = bool(n and a_t.min() > b_t.max())
+    pooled = np.sort(np.concatenate([a_t, b_t]))  # the same values, separated
     out["mann_whitney_floor"] = (
-        float(
-            mannwhitneyu(np.arange(n) + n, np.arange(n), alternative="greater").pvalue
-        )
+        float(mannwhitneyu(pooled[n:], pooled[:n], alternative="greater").pvalue)
         if n
         else None
     )

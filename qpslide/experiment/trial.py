@@ -17,10 +17,13 @@ The loop, every tick of ``dt`` seconds:
    ``(J^+)^T g`` (how a hand motion through the least joint speed moves it),
    and the rows that "shaped" a tick are those ``J^+ v_u`` breaks;
 4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
-   (a clamp counts as a protected violation: a baseline may drive a joint
-   there); a configuration where ``J`` is singular faults the robot and ends the
+   (counted apart, ``joint_limit_clamps``: a baseline may drive a joint there;
+   a clamp is not a penetration and is not counted as a violation); a
+   configuration where ``J`` is singular faults the robot and ends the
    trial as not completed;
-5. metrics: clearance and penetration of protected limitations, collisions
+5. metrics: clearance and penetration of protected limitations (a
+   *violation* is an episode of penetration deeper than
+   :data:`PENETRATION_TOL`, so none is counted without one), collisions
    with the unprotected cylinders (entries into them), path length, speed ratio.
 
 A trial not completed (time-out, or a fault) has ``completion_time_s = None``
@@ -73,9 +76,14 @@ class TrialResult:
     attention levels, :meth:`~qpslide.experiment.participants.Participant.parameters`)
     say who did it; ``escape`` is its escape habit, ``session`` its place in the
     participant's order (from 0), ``repeat`` the trial's number for this
-    participant, condition and attention. ``time_s`` is the completion time, or
+    participant, condition and attention, ``replication`` its independent
+    participant set (from 0). ``time_s`` is the completion time, or
     the time-out when not completed (``timed_out``). ``error_score_unstressed``
     is the same trial's error score had ``omit_while_stuck`` been 0.
+    ``protected_violations`` counts episodes of penetration deeper than
+    :data:`PENETRATION_TOL` (``max_penetration_m`` is then above it);
+    ``joint_limit_clamps`` the ticks in which a joint was clamped at its
+    mechanical limit.
     ``solver_failures`` counts the ticks of a joint-space arm where the joint
     solver gave no certified answer: the arm was held still (zero joint
     velocity) for that tick.
@@ -110,6 +118,8 @@ class TrialResult:
     faulted: bool
     active_share: dict[str, float]
     solver_failures: int = 0
+    joint_limit_clamps: int = 0
+    replication: int = 0
 
     def as_json(self) -> dict:
         """The dict written to ``--json``."""
@@ -170,6 +180,7 @@ def run_trial(
     participant_params: dict | None = None,
     session: int = 0,
     repeat: int = 0,
+    replication: int = 0,
     dt: float = DT,
     time_out: float = TIME_OUT,
     record: bool = False,
@@ -187,6 +198,7 @@ def run_trial(
         participant_params: Its drawn parameters (recorded).
         session: Its place in the participant's order (recorded).
         repeat: The trial's number for this participant and condition (recorded).
+        replication: Its participant set (recorded).
         dt: Tick [s].
         time_out: Trial length limit [s].
         record: Return the end-effector path.
@@ -258,6 +270,7 @@ def run_trial(
         "participant_params": participant_params or {},
         "session": session,
         "repeat": repeat,
+        "replication": replication,
     }
     result = m.result(condition, model, seed, operator, wp, time_out, who)
     return result, (np.array(path) if record else None)
@@ -378,7 +391,8 @@ class _Metrics:
             time_s=float(self.completion) if completed else float(time_out),
             timed_out=not completed,
             collisions=self.collisions,
-            protected_violations=self.violations + self.clamps,
+            protected_violations=self.violations,
+            joint_limit_clamps=self.clamps,
             max_penetration_m=self.max_penetration,
             min_clearance_m=self.min_clearance,
             path_length_m=self.path,
