@@ -238,8 +238,11 @@ def _stuck_operator(model: OperatorModel, percept: Percept, steps: int = 12):
     return op, np.array(commands)
 
 
-WALL = Percept(np.array([[0.0, 1.0, 0.0]]), np.array([True]))
-JOINT = Percept(np.array([[0.0, 1.0, 0.0]]), np.array([False]))
+WALL = Percept(np.array([[0.0, 1.0, 0.0]]), np.array([True]), np.zeros(1), ("wall",))
+#: The same wall seen at the forearm, not at the hand.
+ARM_WALL = replace(WALL, at_hand=np.array([False]))
+#: A stop with nothing in sight (a joint limit, a singularity: not visible).
+NOTHING = Percept()
 QUIET = {"direction_noise": 0.0, "reaction_time": 0.25, "detour_time": 10.0}
 
 
@@ -262,8 +265,13 @@ def test_informed_operator_plans_around_visible_obstacles_only():
     model = OperatorModel("full", escape="informed", **QUIET)
     _, cmds = _stuck_operator(model, WALL, steps=1)
     assert cmds[0] @ WALL.normals[0] > 0  # bent along the wall before any stop
-    _, cmds = _stuck_operator(model, JOINT, steps=1)
-    assert cmds[0] @ JOINT.normals[0] < 0  # a joint limit it cannot see
+    _, cmds = _stuck_operator(model, ARM_WALL, steps=1)
+    assert cmds[0] @ WALL.normals[0] < 0  # plans at the hand only
+    _, cmds = _stuck_operator(model, NOTHING, steps=1)
+    assert cmds[0] @ WALL.normals[0] < 0  # nothing seen: straight on
+    far = replace(WALL, gaps=np.array([model.notice + 0.01]))
+    _, cmds = _stuck_operator(model, far, steps=1)
+    assert cmds[0] @ WALL.normals[0] < 0  # farther than it notices
 
 
 @pytest.mark.parametrize("extra", [0.0, 1.0])
@@ -379,7 +387,10 @@ def test_informed_escape_follows_what_it_sees_and_detours_otherwise():
     op, cmds = _stuck_operator(model, WALL)
     assert op.escapes == 1
     assert (cmds[2:] @ WALL.normals[0] >= 0).all() and (cmds[2:, 0] > 0.05).all()
-    op, cmds = _stuck_operator(model, JOINT)
+    op, cmds = _stuck_operator(model, ARM_WALL)
+    assert op.escapes == 1  # a wall at the forearm: away from it, as a person reads it
+    assert (cmds[2:] @ WALL.normals[0] >= 0).all()
+    op, cmds = _stuck_operator(model, NOTHING)
     assert op.escapes == 1
     assert np.ptp(cmds[2:], axis=0).max() < 1e-12  # a random detour, held
 

@@ -19,28 +19,39 @@ The model, per decision (all parameters in :class:`OperatorModel`):
   and time constant ``noise_time``.
 * **Stuck**: if the end-effector moved less than ``stuck_ratio`` of what was
   commanded since the last decision, the operator *escapes* for ``detour_time``
-  seconds, then aims again. How, is the participant's ``escape`` habit:
+  seconds, then aims again. How, is the participant's ``escape`` habit.
 
-  - ``"random"``: a random unit vector perpendicular to the aim, backing off by
-    ``backoff`` of the aim, held for the whole detour; nothing is remembered.
-  - ``"along"``: along whatever stopped the robot: at every decision of the
-    escape, the aim with its components into the perceived limitations removed
-    (the limitations the aim pushes into), plus an outward push of ``push``
-    along their normals. If nothing is perceived (or the aim points straight
-    into a corner), a random detour.
-  - ``"informed"``: the operator knows the *visible* protected obstacles (the
-    table, block, prism, wall, post: not the joint limits, singularities or
-    self pairs) and plans around them: whenever one is detected near the arm and
-    the aim pushes into it, the aim is bent along it (as for ``along``) *before*
-    the robot stops. When stuck anyway: along the visible obstacles the aim
-    pushes into, if any (its hand's noise took it into one); else (an internal
-    limitation it cannot see, a corner) a random detour.
+  **What an escape knows**, and where it comes from: (1) the hand's observed
+  motion, the end-effector's displacement between two decisions (it stopped;
+  it moved less than asked; it *slid*, moving at least ``stuck_ratio`` of what
+  was asked but more than :data:`SLID_ANGLE` off the command, and which way);
+  (2) the visible obstacles' surfaces near the arm, their gaps and outward
+  directions at the nearest hand and arm parts
+  (:func:`qpslide.experiment.perception.perceive`: the scene's geometry and
+  the arm's pose), of which the participant notices those nearer than its
+  own ``notice``. Nothing else: not the controller's detection distance, not
+  eq. 8's normals, not the joint-space rows, not which condition runs. Joint
+  limits, singularities and joint speed limits cannot be seen, so no escape
+  knows them; a stop they cause looks like a stop with nothing in the way.
 
-  **No escape reads which condition is running.** What the operator perceives
-  (:class:`Percept`) is built from the scene's geometry and the arm's state by
-  the same (paper-activation) rows in every condition
-  (:func:`qpslide.experiment.trial.run_trial`): a person sees what the arm
-  touches, whatever the controller then does with it.
+  - ``"random"``: knows (1) only, that the hand stopped: a random unit vector
+    perpendicular to the aim, backing off by ``backoff`` of the aim, held for
+    the whole detour; nothing is remembered.
+  - ``"along"``: knows (1) and (2): along whatever it sees stopping the arm: at
+    every decision of the escape, the aim with its components into the noticed
+    surfaces it pushes into removed, plus an outward push of ``push`` along
+    their outward directions. A surface at the elbow or forearm is read as a
+    person reads it, "move away from the post", its outward direction applied
+    to the hand (not eq. 8's hand velocity that moves that point). If it sees
+    nothing in the way: the way the hand last slid, if it slid; else a random
+    detour.
+  - ``"informed"``: as ``along`` when stuck, and it plans: at every decision
+    the aim is bent along the surfaces it notices near the *hand* and aims
+    into, before the robot stops.
+
+  **No escape reads which condition is running**, nor anything the controller
+  computes: what the operator perceives (:class:`Percept`) comes from the
+  scene and the arm's pose alone, the same in every condition.
 * **Lapses** (divided attention): at each decision, with probability
   ``lapse_rate * interval``, attention goes to the secondary task for a duration
   drawn uniformly from ``lapse_duration``; the last command is held meanwhile
@@ -58,13 +69,27 @@ The model, per decision (all parameters in :class:`OperatorModel`):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+
+from qpslide.experiment.perception import Percept
+
+__all__ = [
+    "ESCAPES",
+    "SLID_ANGLE",
+    "CylinderView",
+    "Operator",
+    "OperatorModel",
+    "Percept",
+]
 
 #: The escape habits an operator may have (``mixed`` is a share of each across
 #: participants, see :mod:`qpslide.experiment.participants`).
 ESCAPES = ("random", "along", "informed")
+#: The hand *slid* when it moved at least ``stuck_ratio`` of what was asked, in a
+#: direction more than this far from the command [rad].
+SLID_ANGLE = np.deg2rad(25.0)
 
 
 @dataclass(frozen=True)
@@ -148,25 +173,6 @@ class CylinderView:
     radius: float
 
 
-@dataclass(frozen=True)
-class Percept:
-    """What the operator perceives of the protected limitations near the arm.
-
-    Attributes:
-        normals: Unit directions of end-effector motion that move the arm away
-            from each detected limitation, shape (m, 3), base frame.
-        visible: Shape (m,): True for a visible obstacle or zone, False for an
-            internal limitation (joint limit, singularity, self pair).
-        offsets: Shape (m,) [m/s]: the rows' unit offsets (``n^T v >= b``): 0
-            for a limitation reached, negative for a bound on speed (a joint
-            velocity limit), which only a faster command pushes into.
-    """
-
-    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    visible: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    offsets: np.ndarray | None = None
-
-
 class Operator:
     """One operator during one trial (stateful, seeded by ``rng``).
 
@@ -186,7 +192,8 @@ class Operator:
         self._last_position: np.ndarray | None = None
         self._detour_until = -1.0
         self._detour = np.zeros(3)
-        self._follow: str | None = None  # None: random; 'all' / 'visible' rows
+        self._follow: str | None = None  # None: random; "surfaces"; "slid"
+        self._slid_way: np.ndarray | None = None
         self._lapse_until = -1.0
         self._next_colour = model.colour_period if model.colour_period > 0 else np.inf
         self.omissions = 0
@@ -219,8 +226,9 @@ class Operator:
             target: The next way point, shape (3,) [m].
             cylinders: The unprotected cylinders the operator avoids.
             percept: Called (at most once per decision, only by the escapes that
-                need it) for what the operator perceives of the protected
-                limitations now.
+                need it) for the visible surfaces near the arm now
+                (:func:`~qpslide.experiment.perception.perceive`); the operator
+                keeps those within its ``notice``.
         """
         self._now = t
         self._secondary_task(t)
@@ -233,33 +241,38 @@ class Operator:
             return self.command
         aim = self._aim(position, target, cylinders)
         self._update_noise(interval)
-        seen: Percept | None = None
+        noticed: list[Percept] = []
+
+        def look() -> Percept:  # what it notices now, at most once per decision
+            if not noticed:
+                noticed.append(percept().within(m.notice))
+            return noticed[0]
+
         raw = aim
-        if m.escape == "informed":
-            seen = percept()
-            aim = _along(aim, seen, seen.visible, m.push, m.speed)
-        if self._stuck(position, interval) and t >= self._detour_until:
+        if m.escape == "informed":  # plans around what it sees at the hand
+            aim = _along(aim, look(), look().at_hand, m.push)
+        if self._observe(position, interval) and t >= self._detour_until:
             self._detour_until = t + m.detour_time
             self.escapes += 1
             self.escape_time += m.detour_time
             self._follow = None  # random detour
-            if m.escape == "along":
-                self._follow = "all"
-            elif m.escape == "informed":
-                seen = percept() if seen is None else seen
-                if (seen.visible & _into(raw, seen, m.speed)).any():
-                    self._follow = "visible"
             self._detour = _perpendicular_unit(aim, self.rng)
+            if m.escape != "random":
+                if _into(raw, look()).any():
+                    self._follow = "surfaces"
+                elif self._slid_way is not None:  # nothing seen: the way it slid
+                    self._follow = "slid"
+                    self._detour = self._slid_way
         direction = aim + self._noise * np.linalg.norm(aim)
         if t < self._detour_until:
-            if self._follow is not None:  # along what stopped it, re-read each time
-                seen = percept() if seen is None else seen
-                use = seen.visible if self._follow == "visible" else None
-                slid = _along(aim, seen, use, m.push, m.speed)
+            if self._follow == "surfaces":  # along what it sees, re-read each time
+                slid = _along(aim, look(), None, m.push)
                 if np.linalg.norm(slid) < 0.2 * np.linalg.norm(aim):
                     self._follow = None  # cornered: try another way
                 else:
                     direction = slid + self._noise * np.linalg.norm(aim)
+            if self._follow == "slid":
+                direction = (self._detour + self._noise) * np.linalg.norm(aim)
             if self._follow is None:  # sideways, backing off a little
                 direction = (
                     self._detour
@@ -297,12 +310,28 @@ class Operator:
             1 - decay**2
         ) * m.direction_noise * (self.rng.standard_normal(3))
 
-    def _stuck(self, position: np.ndarray, interval: float) -> bool:
+    def _observe(self, position: np.ndarray, interval: float) -> bool:
+        """The hand's observed motion since the last decision: True if it stopped.
+
+        Also remembers the way it *slid* (:data:`SLID_ANGLE`), kept while it is
+        stopped and forgotten once it moves as asked.
+        """
         if self._last_position is None:
             return False
-        moved = np.linalg.norm(position - self._last_position)
+        moved = position - self._last_position
         asked = np.linalg.norm(self.command) * interval
-        return asked > 1e-4 and moved < self.model.stuck_ratio * asked
+        if asked <= 1e-4:
+            return False
+        if np.linalg.norm(moved) < self.model.stuck_ratio * asked:
+            return True
+        cos = (
+            moved
+            @ self.command
+            / (np.linalg.norm(moved) * np.linalg.norm(self.command))
+        )
+        slid = cos < np.cos(SLID_ANGLE)
+        self._slid_way = moved / np.linalg.norm(moved) if slid else None
+        return False
 
     def _secondary_task(self, t: float) -> None:
         m = self.model
@@ -320,30 +349,23 @@ class Operator:
             self._next_colour += m.colour_period
 
 
-def _into(aim: np.ndarray, seen: Percept, speed: float) -> np.ndarray:
-    """Shape (m,): the rows a command of ``speed`` [m/s] along ``aim`` pushes into."""
+def _into(aim: np.ndarray, seen: Percept) -> np.ndarray:
+    """Shape (m,): the noticed surfaces ``aim`` moves toward (against their outside)."""
     if not len(seen.normals):
         return np.zeros(0, dtype=bool)
-    size = np.linalg.norm(aim)
-    v = aim / size * speed if size > 0 else aim
-    offsets = np.zeros(len(seen.normals)) if seen.offsets is None else seen.offsets
-    return seen.normals @ v < offsets
+    return seen.normals @ aim < 0
 
 
 def _along(
-    aim: np.ndarray,
-    seen: Percept,
-    use: np.ndarray | None,
-    push: float,
-    speed: float,
+    aim: np.ndarray, seen: Percept, use: np.ndarray | None, push: float
 ) -> np.ndarray:
-    r"""The aim slid along the perceived limitations it pushes into.
+    r"""The aim slid along the noticed surfaces it moves toward.
 
-    A person's, not the exact projection: each row the command (``aim`` at
-    ``speed``) pushes into (:func:`_into`) has its normal's component removed
-    in turn (twice over, so that two surfaces meeting at an edge are both
-    followed), then ``push * |aim|`` is added along the sum of those normals.
-    ``use`` selects rows (None: all).
+    A person's, not the exact projection: each surface the aim moves toward
+    (:func:`_into`) has its outward direction's component removed in turn
+    (twice over, so that two surfaces meeting at an edge are both followed),
+    then ``push * |aim|`` is added along the sum of those directions. ``use``
+    selects surfaces (None: all).
     """
     keep = np.ones(len(seen.normals), bool) if use is None else use
     if not keep.any():
@@ -352,7 +374,7 @@ def _along(
     slid = aim.copy()
     hit = np.zeros(len(seen.normals), bool)
     for _ in range(2):
-        into = _into(slid, seen, speed) & keep
+        into = _into(slid, seen) & keep
         for i in np.flatnonzero(into):
             n = seen.normals[i]
             component = n @ slid

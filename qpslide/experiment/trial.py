@@ -5,16 +5,16 @@ The loop, every tick of ``dt`` seconds:
 1. the controller builds the tick's rows (kinematics, proximity, limitations);
 2. the operator looks at the end-effector and sets the command ``v_u``; what it
    perceives of the protected limitations
-   (:class:`~qpslide.experiment.operator.Percept`) comes from the
-   paper-activation rows of the arm's state, built the same way in every
-   condition, so that no escape depends on which condition is running;
+   (:class:`~qpslide.experiment.operator.Percept`) is the visible surfaces near
+   the arm, from the scene's geometry and the arm's pose
+   (:func:`~qpslide.experiment.perception.perceive`), never from the
+   controller: the same in every condition and whatever the controller's
+   detection distance or rows;
 3. the condition turns ``v_u`` into the velocity ``v_m`` sent to the robot
    (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``. An arm with
    more joints (``jaco6``, ``panda``: the controller works in joint space) has
    its rows over ``qdot``: the condition returns ``qdot`` itself
-   (:func:`~qpslide.experiment.conditions.joint_command`), ``v_m = J qdot``;
-   the operator perceives each row ``g^T qdot >= h`` as the end-effector row
-   ``(J^+)^T g`` (how a hand motion through the least joint speed moves it),
+   (:func:`~qpslide.experiment.conditions.joint_command`), ``v_m = J qdot``,
    and the rows that "shaped" a tick are those ``J^+ v_u`` breaks;
 4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
    (counted apart, ``joint_limit_clamps``: a baseline may drive a joint there;
@@ -46,9 +46,9 @@ from qpslide.experiment.conditions import (
     command,
     joint_command,
 )
-from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
+from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
+from qpslide.experiment.perception import Percept, perceive
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
-from qpslide.halfspaces import HalfSpaces
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
@@ -59,9 +59,6 @@ DT = 0.02
 TIME_OUT = 150.0
 #: Penetrations shallower than this count as numerical contact, not violation [m].
 PENETRATION_TOL = 1e-3
-#: Joint-space rows whose end-effector view ``(J^+)^T g`` is shorter than this
-#: are not perceived (a hand motion does not move them) [1].
-PERCEIVED_NORM = 1e-9
 #: How the joint-space controllers choose among the joint velocities giving
 #: ``v_m``: no pull toward a posture, so the arm keeps the start's (the Panda's
 #: home elbow stands where the placed post is).
@@ -161,10 +158,6 @@ def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
         "damper": SlidingController(
             robot, task.protected, activation="damper", **common
         ),
-        # the operator's perception (paper rows) when the condition reads others
-        "percept": SlidingController(
-            robot, task.protected, activation="paper", **common
-        ),
     }
 
 
@@ -207,7 +200,6 @@ def run_trial(
         raise ValueError(f"unknown condition {condition!r}")
     damped = condition in DAMPER_ROWS
     controller = controllers["damper" if damped else "paper"]
-    seeing = controllers["percept"]
     gain = controller.activation.gain
     operator = Operator(model, np.random.default_rng(seed))
     views = [
@@ -215,6 +207,7 @@ def run_trial(
     ]
     q = robot.configuration(task.start_angles)
     m = _Metrics(controller.contact.skips)
+    seen = (task.protected, task.ignore)  # every protected obstacle is visible
     wp, path = 0, []
     steps = round(time_out / dt)
     for k in range(steps):
@@ -237,14 +230,13 @@ def run_trial(
             m.completion = t
             break
         _, problem = controller.build(tick)
+
+        def percept(state=state) -> Percept:  # type: ignore[no-untyped-def]
+            return perceive(state.capsules_world, state.ee_position, *seen)
+
         if tick.joint_space:
             J = tick.jacobian
             J_plus = np.linalg.pinv(J)
-
-            def percept(q=q, problem=problem, J_plus=J_plus) -> Percept:  # type: ignore[no-untyped-def]
-                rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
-                return _percept(_hand_rows(rows, J_plus))
-
             v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
             try:
                 qdot = joint_command(condition, problem, J, v_u, gain, J_plus)
@@ -255,11 +247,6 @@ def run_trial(
             q, clamped = _integrate_clamped(robot, q, qdot, dt)
             m.clamps += clamped
             continue
-
-        def percept(q=q, problem=problem) -> Percept:  # type: ignore[no-untyped-def]
-            rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
-            return _percept(rows)
-
         v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
         v_m = command(condition, problem, v_u, gain)
         m.observe(tick, state, task, v_u, v_m, problem, dt)
@@ -276,16 +263,6 @@ def run_trial(
     return result, (np.array(path) if record else None)
 
 
-def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
-    """The operator's view of the rows: their unit normals, visible or not."""
-    if problem.m == 0:
-        return Percept()
-    visible = np.array(
-        [lab.startswith(("obstacle ", "zone ")) for lab in problem.labels]
-    )
-    return Percept(problem.unit_normals, visible, problem.unit_offsets)
-
-
 @dataclass(frozen=True)
 class _Ranges:
     """What :class:`~qpslide.limitations.joint_limits.JointLimits` reads of a robot."""
@@ -293,21 +270,6 @@ class _Ranges:
     lower: np.ndarray
     upper: np.ndarray
     nv: int
-
-
-def _hand_rows(rows: HalfSpaces, J_plus: np.ndarray) -> HalfSpaces:
-    r"""Joint-space rows :math:`g^T \dot q \ge h` seen from the hand.
-
-    Row ``i`` becomes :math:`a_i^T v \ge h_i`, :math:`a_i = (J^+)^T g_i`: how
-    an end-effector velocity ``v`` [m/s], made by the least joint speed
-    :math:`\dot q = J^+ v`, moves it. Rows a hand motion does not move
-    (:math:`|a_i|` < :data:`PERCEIVED_NORM`) are left out.
-    """
-    if rows.m == 0:
-        return HalfSpaces.empty(3)
-    A = rows.normals @ J_plus
-    keep = np.flatnonzero(np.linalg.norm(A, axis=1) >= PERCEIVED_NORM)
-    return HalfSpaces(A[keep], rows.offsets[keep], [rows.labels[i] for i in keep], n=3)
 
 
 def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
