@@ -5,22 +5,25 @@ The loop, every tick of ``dt`` seconds:
 1. the controller builds the tick's rows (kinematics, proximity, limitations);
 2. the operator looks at the end-effector and sets the command ``v_u``; what it
    perceives of the protected limitations
-   (:class:`~qpslide.experiment.operator.Percept`) comes from the
-   paper-activation rows of the arm's state, built the same way in every
-   condition, so that no escape depends on which condition is running;
+   (:class:`~qpslide.experiment.operator.Percept`) is the visible surfaces near
+   the arm, from the scene's geometry and the arm's pose
+   (:func:`~qpslide.experiment.perception.perceive`), never from the
+   controller: the same in every condition and whatever the controller's
+   detection distance or rows;
 3. the condition turns ``v_u`` into the velocity ``v_m`` sent to the robot
    (:mod:`qpslide.experiment.conditions`); ``qdot = J^-1 v_m``. An arm with
    more joints (``jaco6``, ``panda``: the controller works in joint space) has
    its rows over ``qdot``: the condition returns ``qdot`` itself
-   (:func:`~qpslide.experiment.conditions.joint_command`), ``v_m = J qdot``;
-   the operator perceives each row ``g^T qdot >= h`` as the end-effector row
-   ``(J^+)^T g`` (how a hand motion through the least joint speed moves it),
+   (:func:`~qpslide.experiment.conditions.joint_command`), ``v_m = J qdot``,
    and the rows that "shaped" a tick are those ``J^+ v_u`` breaks;
 4. the arm integrates ``qdot``. Joint angles are clamped at the mechanical limits
-   (a clamp counts as a protected violation: a baseline may drive a joint
-   there); a configuration where ``J`` is singular faults the robot and ends the
+   (counted apart, ``joint_limit_clamps``: a baseline may drive a joint there;
+   a clamp is not a penetration and is not counted as a violation); a
+   configuration where ``J`` is singular faults the robot and ends the
    trial as not completed;
-5. metrics: clearance and penetration of protected limitations, collisions
+5. metrics: clearance and penetration of protected limitations (a
+   *violation* is an episode of penetration deeper than
+   :data:`PENETRATION_TOL`, so none is counted without one), collisions
    with the unprotected cylinders (entries into them), path length, speed ratio.
 
 A trial not completed (time-out, or a fault) has ``completion_time_s = None``
@@ -43,9 +46,9 @@ from qpslide.experiment.conditions import (
     command,
     joint_command,
 )
-from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
+from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
+from qpslide.experiment.perception import Percept, perceive
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
-from qpslide.halfspaces import HalfSpaces
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.proximity import proximities
 from qpslide.robot import Robot
@@ -56,9 +59,6 @@ DT = 0.02
 TIME_OUT = 150.0
 #: Penetrations shallower than this count as numerical contact, not violation [m].
 PENETRATION_TOL = 1e-3
-#: Joint-space rows whose end-effector view ``(J^+)^T g`` is shorter than this
-#: are not perceived (a hand motion does not move them) [1].
-PERCEIVED_NORM = 1e-9
 #: How the joint-space controllers choose among the joint velocities giving
 #: ``v_m``: no pull toward a posture, so the arm keeps the start's (the Panda's
 #: home elbow stands where the placed post is).
@@ -73,9 +73,14 @@ class TrialResult:
     attention levels, :meth:`~qpslide.experiment.participants.Participant.parameters`)
     say who did it; ``escape`` is its escape habit, ``session`` its place in the
     participant's order (from 0), ``repeat`` the trial's number for this
-    participant, condition and attention. ``time_s`` is the completion time, or
+    participant, condition and attention, ``replication`` its independent
+    participant set (from 0). ``time_s`` is the completion time, or
     the time-out when not completed (``timed_out``). ``error_score_unstressed``
     is the same trial's error score had ``omit_while_stuck`` been 0.
+    ``protected_violations`` counts episodes of penetration deeper than
+    :data:`PENETRATION_TOL` (``max_penetration_m`` is then above it);
+    ``joint_limit_clamps`` the ticks in which a joint was clamped at its
+    mechanical limit.
     ``solver_failures`` counts the ticks of a joint-space arm where the joint
     solver gave no certified answer: the arm was held still (zero joint
     velocity) for that tick.
@@ -110,6 +115,8 @@ class TrialResult:
     faulted: bool
     active_share: dict[str, float]
     solver_failures: int = 0
+    joint_limit_clamps: int = 0
+    replication: int = 0
 
     def as_json(self) -> dict:
         """The dict written to ``--json``."""
@@ -151,10 +158,6 @@ def make_controllers(robot: Robot, task: Task) -> dict[str, SlidingController]:
         "damper": SlidingController(
             robot, task.protected, activation="damper", **common
         ),
-        # the operator's perception (paper rows) when the condition reads others
-        "percept": SlidingController(
-            robot, task.protected, activation="paper", **common
-        ),
     }
 
 
@@ -170,6 +173,7 @@ def run_trial(
     participant_params: dict | None = None,
     session: int = 0,
     repeat: int = 0,
+    replication: int = 0,
     dt: float = DT,
     time_out: float = TIME_OUT,
     record: bool = False,
@@ -187,6 +191,7 @@ def run_trial(
         participant_params: Its drawn parameters (recorded).
         session: Its place in the participant's order (recorded).
         repeat: The trial's number for this participant and condition (recorded).
+        replication: Its participant set (recorded).
         dt: Tick [s].
         time_out: Trial length limit [s].
         record: Return the end-effector path.
@@ -195,7 +200,6 @@ def run_trial(
         raise ValueError(f"unknown condition {condition!r}")
     damped = condition in DAMPER_ROWS
     controller = controllers["damper" if damped else "paper"]
-    seeing = controllers["percept"]
     gain = controller.activation.gain
     operator = Operator(model, np.random.default_rng(seed))
     views = [
@@ -203,6 +207,7 @@ def run_trial(
     ]
     q = robot.configuration(task.start_angles)
     m = _Metrics(controller.contact.skips)
+    seen = (task.protected, task.ignore)  # every protected obstacle is visible
     wp, path = 0, []
     steps = round(time_out / dt)
     for k in range(steps):
@@ -225,14 +230,13 @@ def run_trial(
             m.completion = t
             break
         _, problem = controller.build(tick)
+
+        def percept(state=state) -> Percept:  # type: ignore[no-untyped-def]
+            return perceive(state.capsules_world, state.ee_position, *seen)
+
         if tick.joint_space:
             J = tick.jacobian
             J_plus = np.linalg.pinv(J)
-
-            def percept(q=q, problem=problem, J_plus=J_plus) -> Percept:  # type: ignore[no-untyped-def]
-                rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
-                return _percept(_hand_rows(rows, J_plus))
-
             v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
             try:
                 qdot = joint_command(condition, problem, J, v_u, gain, J_plus)
@@ -243,11 +247,6 @@ def run_trial(
             q, clamped = _integrate_clamped(robot, q, qdot, dt)
             m.clamps += clamped
             continue
-
-        def percept(q=q, problem=problem) -> Percept:  # type: ignore[no-untyped-def]
-            rows = seeing.build(seeing.tick_input(q, dt))[1] if damped else problem
-            return _percept(rows)
-
         v_u = operator.act(t, ee, task.waypoints[wp], views, percept)
         v_m = command(condition, problem, v_u, gain)
         m.observe(tick, state, task, v_u, v_m, problem, dt)
@@ -258,19 +257,10 @@ def run_trial(
         "participant_params": participant_params or {},
         "session": session,
         "repeat": repeat,
+        "replication": replication,
     }
     result = m.result(condition, model, seed, operator, wp, time_out, who)
     return result, (np.array(path) if record else None)
-
-
-def _percept(problem) -> Percept:  # type: ignore[no-untyped-def]
-    """The operator's view of the rows: their unit normals, visible or not."""
-    if problem.m == 0:
-        return Percept()
-    visible = np.array(
-        [lab.startswith(("obstacle ", "zone ")) for lab in problem.labels]
-    )
-    return Percept(problem.unit_normals, visible, problem.unit_offsets)
 
 
 @dataclass(frozen=True)
@@ -280,21 +270,6 @@ class _Ranges:
     lower: np.ndarray
     upper: np.ndarray
     nv: int
-
-
-def _hand_rows(rows: HalfSpaces, J_plus: np.ndarray) -> HalfSpaces:
-    r"""Joint-space rows :math:`g^T \dot q \ge h` seen from the hand.
-
-    Row ``i`` becomes :math:`a_i^T v \ge h_i`, :math:`a_i = (J^+)^T g_i`: how
-    an end-effector velocity ``v`` [m/s], made by the least joint speed
-    :math:`\dot q = J^+ v`, moves it. Rows a hand motion does not move
-    (:math:`|a_i|` < :data:`PERCEIVED_NORM`) are left out.
-    """
-    if rows.m == 0:
-        return HalfSpaces.empty(3)
-    A = rows.normals @ J_plus
-    keep = np.flatnonzero(np.linalg.norm(A, axis=1) >= PERCEIVED_NORM)
-    return HalfSpaces(A[keep], rows.offsets[keep], [rows.labels[i] for i in keep], n=3)
 
 
 def _integrate_clamped(robot: Robot, q, qdot, dt):  # type: ignore[no-untyped-def]
@@ -378,7 +353,8 @@ class _Metrics:
             time_s=float(self.completion) if completed else float(time_out),
             timed_out=not completed,
             collisions=self.collisions,
-            protected_violations=self.violations + self.clamps,
+            protected_violations=self.violations,
+            joint_limit_clamps=self.clamps,
             max_penetration_m=self.max_penetration,
             min_clearance_m=self.min_clearance,
             path_length_m=self.path,
