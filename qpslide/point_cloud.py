@@ -305,6 +305,35 @@ class PointCloud:
         """Radius of that sphere [m]."""
         return self._bounds[3]
 
+    # A cloud is a still snapshot of what a sensor saw: the next camera frame
+    # is a new cloud (``controller.step(..., scene=new_scene)``), not a motion.
+    # These give it the motion API every obstacle and zone has (all zero).
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [m/s]: a cloud is a snapshot (module docstring)."""
+        return np.zeros(3)
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [rad/s]."""
+        return np.zeros(3)
+
+    @property
+    def moving(self) -> bool:
+        """False: a new frame is a new cloud."""
+        return False
+
+    @property
+    def motion(self) -> None:
+        """``None``, as for any still obstacle (the tick's lane)."""
+        return None
+
+    @property
+    def max_point_speed(self) -> float:
+        """0 [m/s]."""
+        return 0.0
+
     @property
     def geometry(self) -> coal.OcTree:
         """The occupied voxels as coal's ``OcTree``, built on first use.
