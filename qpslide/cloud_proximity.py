@@ -66,10 +66,20 @@ class _Entry:
 
     ``idx`` (n,) voxel indices, ``bound`` (n,) their lower bounds at the
     reference [m], ``lo`` (n, 3) their lower corners [m], ``plus`` / ``minus``
-    (n, 3) whether the face neighbour at ``+e_i`` / ``-e_i`` is occupied.
+    (n, 3) whether the face neighbour at ``+e_i`` / ``-e_i`` is occupied;
+    ``voxels`` the cloud's voxels they index (a new frame's cloud has others).
     """
 
-    __slots__ = ("bound", "idx", "lo", "minus", "plus", "radius", "segment")
+    __slots__ = (
+        "bound",
+        "idx",
+        "lo",
+        "minus",
+        "plus",
+        "radius",
+        "segment",
+        "voxels",
+    )
 
     def __init__(
         self, cloud: PointCloud, data: tuple[float, ...], reach: float
@@ -80,7 +90,7 @@ class _Entry:
         bound = _bounds(cloud, idx, data)
         keep = bound < reach + _SLACK
         self.idx, self.bound = idx[keep], bound[keep]
-        voxels = cloud._voxels
+        voxels = self.voxels = cloud._voxels
         keys = voxels.keys[self.idx]
         self.lo = keys * cloud.resolution
         eye = np.eye(3, dtype=np.int64)
@@ -153,7 +163,9 @@ def _entry(
 
     ``None`` when the capsule's box is farther than ``d`` from the cloud's, or
     no voxel is a candidate. A new reference is taken when the capsule moved
-    farther than :data:`BAND` (or its radius changed).
+    farther than :data:`BAND`, its radius changed, or the cloud at this index
+    is another one (a new camera frame handed over with ``step(scene=)``: its
+    voxels are not those the candidates index).
     """
     x, y, z, ux, uy, uz, r = data
     lower, upper = cloud.lower, cloud.upper
@@ -170,7 +182,7 @@ def _entry(
     key = (c, name)
     entry = tracker.refs.get(key)
     moved = math.inf
-    if entry is not None and entry.radius == r:
+    if entry is not None and entry.radius == r and entry.voxels is cloud._voxels:
         x0, y0, z0, x1, y1, z1 = entry.segment
         moved = math.sqrt(
             max(

@@ -239,3 +239,30 @@ def test_a_tick_gives_cloud_rows_like_an_obstacles():
     labels = [label for label in step.active if "table" in label]
     assert labels and all(label.startswith("obstacle table @ ") for label in labels)
     assert step.velocity[2] > -0.1 + 1e-3  # the sheet slowed the descent
+
+
+def test_a_new_frames_cloud_is_seen_while_the_arm_stands_still():
+    """A cloud handed over with ``step(scene=)``: its own voxels, not the last's.
+
+    The arm is still, so no capsule leaves its culling band; a sheet under the
+    hand comes 3 cm nearer in the next frame (same name, same index), and the
+    tick must measure that frame, as a fresh controller does.
+    """
+    robot = jaco3()
+    hand = robot.kinematics(robot.home).ee_position
+    xs, ys = np.meshgrid(np.linspace(-0.2, 0.2, 60), np.linspace(-0.2, 0.2, 60))
+
+    def sheet(below):  # type: ignore[no-untyped-def]
+        points = np.column_stack(
+            [xs.ravel() + hand[0], ys.ravel() + hand[1], np.full(xs.size, 0.0)]
+        )
+        points[:, 2] = hand[2] - below
+        return Scene([PointCloud(points, H, name="seen")])
+
+    controller = qpslide.SlidingController(robot, sheet(0.09))
+    first = controller.step(robot.home, np.zeros(3), 0.01)
+    nearer = sheet(0.06)
+    step = controller.step(robot.home, np.zeros(3), 0.01, scene=nearer)
+    fresh = qpslide.SlidingController(robot, nearer).step(robot.home, np.zeros(3), 0.01)
+    assert step.min_clearance == pytest.approx(fresh.min_clearance, abs=1e-12)
+    assert step.min_clearance < first.min_clearance - 0.02
