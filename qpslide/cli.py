@@ -581,7 +581,7 @@ def _whole_number(
 #: ``--scene`` names (:data:`qpslide.viewer.app.SCENES`). Listed here so that
 #: building the parser imports no Pinocchio (the tests hold them to the modules).
 VIEW_ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
-VIEW_SCENES = ("experiment", "demo", "wall", "none")
+VIEW_SCENES = ("experiment", "demo", "wall", "moving", "none")
 
 
 def _add_view(sub: argparse._SubParsersAction) -> None:
@@ -607,8 +607,9 @@ def _add_view(sub: argparse._SubParsersAction) -> None:
         choices=VIEW_SCENES,
         default=None,
         help="the experiment's task or the README's block (both around the "
-        "JACO: jaco3, jaco6), a wall in front of the robot's hand, or nothing "
-        "(default: experiment for the JACO arms, wall for the others)",
+        "JACO: jaco3, jaco6), a wall in front of the robot's hand, a box coming "
+        "at the hand and a crate seen by a simulated depth camera (moving), or "
+        "nothing (default: experiment for the JACO arms, wall for the others)",
     )
     parser.add_argument(
         "--port",

@@ -204,6 +204,107 @@ def test_capsules_toggle(viewer_factory):
     assert not viewer._capsule_root.visible and not viewer.capsules_checkbox.value
 
 
+def _moving_box(y, name="box", speed=0.15):
+    return qpslide.Box(
+        center=(0.01, y, 0.686),
+        size=(0.1, 0.1, 0.1),
+        velocity=(0.0, speed, 0.0),
+        name=name,
+    )
+
+
+def _sheet(z, n=40, name="seen"):
+    """A square of points at height ``z`` under jaco3's hand, as a cloud."""
+    xs, ys = np.meshgrid(np.linspace(-0.15, 0.15, n), np.linspace(-0.15, 0.15, n))
+    points = np.column_stack(
+        [xs.ravel() + 0.01, ys.ravel() - 0.575, np.full(xs.size, z)]
+    )
+    return qpslide.PointCloud(points, 0.02, name=name)
+
+
+def test_a_cloud_and_a_moving_box_are_drawn_with_its_velocity(viewer_factory):
+    from qpslide.viewer import viewer as module
+
+    box, cloud = _moving_box(-0.72), _sheet(0.55)
+    viewer = viewer_factory(qpslide.Scene([box, cloud]))
+    (drawn,) = viewer._drawn["seen"].handles
+    np.testing.assert_allclose(drawn.points, cloud.voxel_centers, atol=1e-6)
+    assert drawn.point_size == pytest.approx(cloud.resolution)
+    assert tuple(drawn.colors) == module.CLOUD
+    arrow = viewer._drawn["box"].arrow
+    np.testing.assert_allclose(
+        arrow.points[0],
+        [box.center, box.center + module.ARROW_SECONDS * box.velocity],
+        atol=1e-6,
+    )
+    assert viewer._drawn["seen"].arrow is None  # a cloud is a still snapshot
+    points = viewer_factory(qpslide.Scene([cloud]), cloud="points")
+    (drawn,) = points._drawn["seen"].handles
+    np.testing.assert_allclose(drawn.points, cloud.points, atol=1e-6)
+    assert drawn.point_size < cloud.resolution
+    with pytest.raises(qpslide.InvalidInputError, match="cloud"):
+        viewer_factory(cloud="octree")
+
+
+def test_a_new_scene_replaces_the_drawn_items_by_name(robot, viewer_factory):
+    from qpslide.viewer import viewer as module
+
+    viewer = viewer_factory(qpslide.Scene([_moving_box(-0.72), _sheet(0.55)]))
+    box_node = viewer._drawn["box"].handles[0]
+    cloud_node = viewer._drawn["seen"].handles[0]
+    moved, nearer = _moving_box(-0.70), _sheet(0.60, n=30)
+    scene = qpslide.Scene([moved, nearer])
+    viewer.update(robot.home, scene=scene)
+    assert viewer.scene is scene
+    # the box moved rigidly: the same node, at its new place, its arrow redrawn
+    assert viewer._drawn["box"].handles[0] is box_node
+    np.testing.assert_allclose(box_node.position, moved.center)
+    np.testing.assert_allclose(
+        viewer._drawn["box"].arrow.points[0, 0], moved.center, atol=1e-6
+    )
+    # the new frame's cloud: a new node with its own voxels, the old one gone
+    (new_node,) = viewer._drawn["seen"].handles
+    assert new_node is not cloud_node
+    np.testing.assert_allclose(new_node.points, nearer.voxel_centers, atol=1e-6)
+    assert viewer._nodes["seen"] == [new_node]
+    # a box of another size under the same name is drawn anew; a still one has
+    # no arrow; a name the scene lacks is removed
+    bigger = qpslide.Box(center=(0.01, -0.7, 0.686), size=(0.2, 0.1, 0.1), name="box")
+    viewer.set_scene(qpslide.Scene([bigger]))
+    assert viewer._drawn["box"].handles[0] is not box_node
+    assert viewer._drawn["box"].arrow is None
+    assert set(viewer._drawn) == {"box"} and "seen" not in viewer._nodes
+    assert tuple(viewer._drawn["box"].handles[0].color) == module.OBSTACLE
+    with pytest.raises(qpslide.InvalidInputError, match="scene"):
+        viewer.update(robot.home, scene=[bigger])
+
+
+def test_an_active_cloud_is_highlighted_and_the_status_shown(robot, viewer_factory):
+    """Down onto a sensed sheet: the cloud turns orange, then back."""
+    from qpslide.viewer import viewer as module
+
+    scene = qpslide.Scene([_sheet(0.55)])
+    viewer = viewer_factory(scene)
+    controller = qpslide.SlidingController(robot, scene)
+    q = robot.home
+    for _ in range(150):
+        step = controller.step(q, [0.0, 0.0, -0.1], dt=0.01)
+        q = robot.integrate(q, step.qdot, 0.01)
+    assert any("seen" in label for label in step.active)
+    viewer.update(q, step)
+    node = viewer._drawn["seen"].handles[0]
+    assert tuple(node.colors) == module.ACTIVE
+    # a new frame of the same sheet while it is active: drawn active again
+    again = qpslide.Scene([_sheet(0.55)])
+    viewer.update(
+        q, controller.step(q, [0.0, 0.0, -0.1], 0.01, scene=again), scene=again
+    )
+    node = viewer._drawn["seen"].handles[0]
+    assert tuple(node.colors) == module.ACTIVE
+    viewer.update(q)
+    assert tuple(node.colors) == module.CLOUD
+
+
 # --- driving the arm from the page's controls -----------------------------------
 
 
@@ -283,6 +384,43 @@ def test_live_loop_runs_in_the_background(viewer_factory):
     ticks = session.ticks
     time.sleep(0.1)
     assert session.ticks == ticks  # stopped
+
+
+def test_the_live_moving_scene_gives_way_and_draws_what_each_tick_saw(robot):
+    """``qpslide view --scene moving``: the box comes through the hand's point.
+
+    With nothing commanded, the hand gives way to the tracked box (status
+    "giving way", within the safety distance less the documented gap, on the
+    capsules), and the page shows the box where the drawn tick saw it, with
+    the camera's cloud of the crate.
+    """
+    _require_viser()
+    from qpslide.viewer import LiveSession, Viewer
+    from qpslide.viewer.app import SCENES
+
+    view = SCENES["moving"](robot)
+    with Viewer(robot, view.protected, port=0, visuals=False) as viewer:
+        session = LiveSession(viewer, scene_at=view.live)
+        controller = session.controllers["damper"]
+        statuses, clearances = set(), []
+        for _ in range(600):  # 6 s: the box comes from 0.4 m to the hand and back
+            session.tick()
+            statuses.add(session.last_step.status)
+            clearances.append(session.last_step.min_clearance)
+        drawn = viewer._drawn
+        assert {"box", "seen"} <= set(drawn)
+        np.testing.assert_allclose(
+            drawn["box"].handles[0].position, viewer.scene["box"].center, atol=1e-6
+        )
+        assert len(drawn["seen"].handles[0].points) == len(viewer.scene["seen"]) > 20
+    assert "giving way" in statuses and "overrun" not in statuses
+    floor = controller.activation.safety_distance - controller.bounds.max_tick_error
+    assert min(clearances) >= floor
+    assert min(clearances) < 0.03  # it came close
+    moved = robot.end_effector_position(session.q) - robot.end_effector_position(
+        robot.home
+    )
+    assert np.linalg.norm(moved) > 0.03  # and pushed the hand away (4.6 cm)
 
 
 # --- replay --------------------------------------------------------------------

@@ -17,13 +17,18 @@ is set from the page:
 
 A tick the controller refuses (a singular Jacobian, a configuration outside
 the limits) stops the arm (:math:`v_u` = 0) and shows the error in the page.
+
+A live scene (``scene_at``): a function of the session's clock :math:`t` [s]
+(``DT`` a tick, back to 0 on *reset*) and the configuration, returning the
+scene each tick sees (``controller.step(..., scene=)``: moving obstacles, a
+camera's latest cloud); the page draws the scene of the tick it shows.
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -63,6 +68,9 @@ class LiveSession:
         start: Start configuration, shape (nq,); default ``robot.home``.
         activation: Initial activation, ``"paper"`` or ``"damper"``.
         ignore: ``(link, other)`` proximity pairs the controllers skip.
+        scene_at: ``scene_at(t, q)``, the scene the tick at time ``t`` [s] and
+            configuration ``q`` sees (module docstring), or ``None``: the
+            viewer's scene, fixed.
 
     Raises:
         InvalidInputError: Unknown ``activation``; and as
@@ -82,6 +90,7 @@ class LiveSession:
         start: np.ndarray | None = None,
         activation: str = "damper",
         ignore: Iterable[tuple[str, str]] = (),
+        scene_at: Callable[[float, np.ndarray], Scene] | None = None,
     ) -> None:
         if activation not in ACTIVATIONS:
             raise InvalidInputError(
@@ -100,6 +109,8 @@ class LiveSession:
         ).copy()
         self.q = self.start_q.copy()
         self.ticks = 0
+        self.time = 0.0  # the live scene's clock [s]
+        self.scene_at = scene_at
         self.last_step = None
         self._axis = np.zeros(3)  # unit direction of the buttons, or 0
         self._dragging = False
@@ -148,6 +159,7 @@ class LiveSession:
         """Back to the start configuration, :math:`v_u` = 0."""
         with self._lock:
             self.q = self.start_q.copy()
+            self.time = 0.0
             self._axis = np.zeros(3)
             self.last_step = None
             self._still = False
@@ -186,9 +198,10 @@ class LiveSession:
         robot = self.viewer.robot
         v_u = self.v_user()
         with self._lock:
-            q = self.q
+            q, t = self.q, self.time
+        scene = None if self.scene_at is None else self.scene_at(t, q)
         try:
-            step = controller.step(q, v_u, DT)
+            step = controller.step(q, v_u, DT, scene=scene)
         except QPSlideError as error:
             self.set_direction(None)
             self.message.content = f"**stopped**: {error}"
@@ -199,13 +212,16 @@ class LiveSession:
                 return
             self.q, self.last_step = q_next, step
             self.ticks += 1
-            # a still arm with nothing commanded is drawn once, not every tick
-            still = not v_u.any() and np.array_equal(q, q_next)
+            self.time = t + DT
+            # a still arm with nothing commanded in a fixed scene is drawn once,
+            # not every tick
+            still = scene is None and not v_u.any() and np.array_equal(q, q_next)
             draw = self.ticks % RENDER_EVERY == 0 and not (still and self._still)
             if draw:
                 self._still = still  # True once the still arm has been drawn
         if draw:
-            self.viewer.update(q, step)  # the configuration step was computed at
+            # the configuration and scene step was computed at
+            self.viewer.update(q, step, scene=scene)
             if not self._dragging:
                 self.handle.position = self.viewer.hand
 

@@ -11,6 +11,17 @@ widgets, no internet access needed) showing
   boundary plane; box zone: its edges) of the scene, and optionally the
   obstacles the controller does not know (``unprotected``, near black) and way
   points (green);
+* every :class:`~qpslide.point_cloud.PointCloud` of the scene (teal), as its
+  occupied voxels (a square of side ``resolution`` at each voxel's center, the
+  default) or as its measured points (``cloud="points"``);
+* the linear velocity of every moving obstacle and zone (purple arrow from its
+  :attr:`~qpslide.geometry.Obstacle.motion_center`, the displacement in
+  :data:`ARROW_SECONDS`; its angular velocity is not drawn);
+* a new scene handed to :meth:`Viewer.update` (``scene=``) or
+  :meth:`Viewer.set_scene` replaces the drawn items by name: an item of the
+  same name that is the same shape moved rigidly (a box, sphere or cylinder)
+  is moved in place, any other (a new camera frame's cloud) is drawn anew, and
+  a name the new scene lacks is removed;
 * after :meth:`Viewer.update` with a :class:`~qpslide.controller.ControllerStep`:
   the user's velocity :math:`v_u` (blue) and the sliding velocity :math:`v_m`
   (green) as arrows at the end-effector point, drawn as the displacement in
@@ -54,8 +65,10 @@ from qpslide.geometry import (
     frame_from_z,
 )
 from qpslide.limitations.contact import contact_label
+from qpslide.point_cloud import PointCloud
+from qpslide.proximity import same_shape
 from qpslide.robot import EE_FRAME, Robot
-from qpslide.scene import Scene
+from qpslide.scene import Item, Scene
 from qpslide.viewer import shapes
 
 #: The initial camera's position and the point it looks at, as coordinates
@@ -79,6 +92,12 @@ USER = (31, 119, 180)
 SLIDING = (44, 160, 44)
 NORMAL = (214, 39, 40)
 ROW = (120, 20, 20)
+CLOUD = (20, 150, 160)
+MOTION = (140, 60, 200)
+#: How :class:`Viewer` draws a point cloud: its voxels or its measured points.
+CLOUD_MODES = ("voxels", "points")
+#: Drawn size of a measured point, as a fraction of the cloud's resolution.
+POINT_SIZE = 0.3
 
 
 class ViewerNotInstalledError(QPSlideError, ImportError):
@@ -138,6 +157,9 @@ class Viewer:
         waypoints: Points to mark, shape (W, 3) [m].
         capsules: Show the capsules at start (else the visual meshes only).
         visuals: Load the URDF's visual meshes (``False``: capsules only).
+        cloud: How point clouds are drawn, one of :data:`CLOUD_MODES`:
+            ``"voxels"`` (default; what the controller measures distances to)
+            or ``"points"`` (the measured points, smaller).
 
     Raises:
         ViewerNotInstalledError: viser is not installed.
@@ -157,11 +179,17 @@ class Viewer:
         waypoints: Sequence[Sequence[float]] | np.ndarray = (),
         capsules: bool = False,
         visuals: bool = True,
+        cloud: str = "voxels",
     ) -> None:
         if not isinstance(robot, Robot):
             raise InvalidInputError("robot", "expected a qpslide Robot")
         if not isinstance(scene, Scene):
             raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
+        if cloud not in CLOUD_MODES:
+            raise InvalidInputError(
+                "cloud", f"expected one of {CLOUD_MODES}, got {cloud!r}"
+            )
+        self._cloud_mode = cloud
         viser = _viser()
         self.robot, self.scene = robot, scene
         self._lock = threading.RLock()
@@ -189,6 +217,8 @@ class Viewer:
         self._capsules = self._add_capsules(capsules)
         self._nodes: dict[str, list] = {}  # item or face name -> scene handles
         self._base_colour: dict[str, tuple[int, int, int]] = {}
+        self._highlighted: set[str] = set()
+        self._drawn: dict[str, _Drawn] = {}  # scene item name -> what draws it
         for item in scene:
             self._add_item(item)
         for obstacle in (unprotected or Scene()).obstacles:
@@ -201,7 +231,6 @@ class Viewer:
                 f"/waypoints/W{k + 1}/label", f"W{k + 1}", position=(0.0, 0.0, 0.03)
             )
         self._add_overlays()
-        self._highlighted: set[str] = set()
         self.q = robot.home.copy()
         self.update(self.q)
 
@@ -274,9 +303,13 @@ class Viewer:
             nodes.append((joints[capsule.name], handle))
         return nodes
 
-    def _add_item(self, item: Obstacle | object) -> None:
+    def _add_item(self, item: Item) -> None:
+        """Draw a scene item (and its velocity arrow), kept in ``_drawn``."""
+        drawn = self._drawn[item.name] = _Drawn(item)  # type: ignore[index]
         if isinstance(item, Obstacle):
-            self._add_obstacle(item, "scene", OBSTACLE, 0.6)
+            drawn.handles.append(self._add_obstacle(item, "scene", OBSTACLE, 0.6))
+        elif isinstance(item, PointCloud):
+            drawn.handles += self._add_cloud(item)
         elif isinstance(item, HalfSpaceZone):
             quaternion, centre = shapes.half_space_square(item)
             side = 2.0 * shapes.HALF_SPACE_HALF_SIDE
@@ -288,14 +321,16 @@ class Viewer:
                 wxyz=quaternion,
                 position=centre,
             )
+            drawn.handles.append(handle)
             self._register(item.face_names[0], handle, ZONE)
         elif isinstance(item, BoxZone):
-            self.server.scene.add_line_segments(
+            edges = self.server.scene.add_line_segments(
                 f"/scene/{item.name}/edges",
                 shapes.box_edges(item.center, item.size, item.rotation),
                 colors=ZONE,
                 line_width=2.0,
             )
+            drawn.handles.append(edges)
             for k, face in enumerate(item.face_names):
                 vertices, faces = shapes.box_face(
                     item.center, item.size, item.rotation, k
@@ -309,11 +344,14 @@ class Viewer:
                     side="double",
                     visible=False,
                 )
+                drawn.handles.append(handle)
                 self._register(face, handle, None)
+        drawn.labels = (item.name, *getattr(item, "face_names", ()))
+        drawn.arrow = self._add_velocity(item)
 
     def _add_obstacle(
         self, item: Obstacle, root: str, colour: tuple[int, int, int], opacity: float
-    ) -> None:
+    ) -> object:
         add, name = self.server.scene, f"/{root}/{item.name}"
         if isinstance(item, Box):
             handle = add.add_box(
@@ -353,6 +391,79 @@ class Viewer:
             )
         if root == "scene":
             self._register(item.name, handle, colour)
+        return handle
+
+    def _add_cloud(self, item: PointCloud) -> list[object]:
+        """A cloud's voxel centers (squares of side ``h``) or its points."""
+        voxels = self._cloud_mode == "voxels"
+        points = item.voxel_centers if voxels else item.points
+        if not len(points):  # an empty cloud: nothing to see
+            return []
+        handle = self.server.scene.add_point_cloud(
+            f"/scene/{item.name}",
+            np.asarray(points, dtype=np.float32),
+            CLOUD,
+            point_size=item.resolution * (1.0 if voxels else POINT_SIZE),
+            point_shape="square" if voxels else "circle",
+            precision="float32",
+        )
+        self._register(item.name, handle, CLOUD)
+        return [handle]
+
+    def _add_velocity(self, item: Item) -> object | None:
+        """The arrow of an item's linear velocity (``None`` when it has none)."""
+        velocity = np.asarray(item.velocity, dtype=float)
+        if not velocity.any():
+            return None
+        start = np.asarray(
+            getattr(item, "motion_center", item.bounding_center), dtype=float
+        )
+        return self.server.scene.add_arrows(
+            f"/velocities/{item.name}",
+            np.array([[start, start + ARROW_SECONDS * velocity]]),
+            colors=MOTION,
+            shaft_radius=0.007,
+            head_radius=0.018,
+            head_length=0.035,
+        )
+
+    def _remove(self, name: str) -> None:
+        """Take scene item ``name`` off the page, with its labels and arrow."""
+        drawn = self._drawn.pop(name)
+        for handle in drawn.handles:
+            handle.remove()  # type: ignore[attr-defined]
+        if drawn.arrow is not None:
+            drawn.arrow.remove()  # type: ignore[attr-defined]
+        for label in drawn.labels:
+            self._nodes.pop(label, None)
+            self._base_colour.pop(label, None)
+            self._highlighted.discard(label)
+
+    def _move(self, drawn: _Drawn, item: Item) -> bool:
+        """Move a drawn box, sphere or cylinder to ``item``'s pose, if it is one.
+
+        Returns whether ``item`` is the drawn shape moved rigidly (then it is
+        moved in place, its colour kept, and its arrow redrawn).
+        """
+        old = drawn.item
+        if not (
+            type(old) is type(item)
+            and isinstance(item, Box | Sphere | Cylinder)
+            and same_shape(old, item)  # type: ignore[arg-type]
+        ):
+            return False
+        handle = drawn.handles[0]
+        handle.position = item.center  # type: ignore[attr-defined]
+        if isinstance(item, Box):
+            handle.wxyz = shapes.wxyz(item.rotation)  # type: ignore[attr-defined]
+        elif isinstance(item, Cylinder):
+            rotation = frame_from_z(item.axis)
+            handle.wxyz = shapes.wxyz(rotation)  # type: ignore[attr-defined]
+        if drawn.arrow is not None:
+            drawn.arrow.remove()  # type: ignore[attr-defined]
+        drawn.arrow = self._add_velocity(item)
+        drawn.item = item
+        return True
 
     def _register(self, label: str, handle: object, colour: object) -> None:
         self._nodes.setdefault(label, []).append(handle)
@@ -427,7 +538,40 @@ class Viewer:
         with self._lock:
             self._visual_root.visible = bool(visible)
 
-    def update(self, q: np.ndarray, step: ControllerStep | None = None) -> None:
+    def set_scene(self, scene: Scene) -> None:
+        """Draw ``scene`` instead of the last one, item by item, by name.
+
+        An item that is the one drawn under its name stays; a box, sphere or
+        cylinder of the same shape moves in place; any other item of that name
+        (a new frame's point cloud, a changed shape) is drawn anew; a name
+        ``scene`` lacks is removed. Velocity arrows follow. The
+        ``unprotected`` obstacles and the way points stay as they are.
+
+        Raises:
+            InvalidInputError: ``scene`` is not a Scene.
+        """
+        if not isinstance(scene, Scene):
+            raise InvalidInputError("scene", "expected a qpslide Scene (or Scene())")
+        with self._lock:
+            names = {item.name for item in scene}
+            for name in [n for n in self._drawn if n not in names]:
+                self._remove(name)
+            for item in scene:
+                drawn = self._drawn.get(item.name)  # type: ignore[arg-type]
+                if drawn is not None:
+                    if drawn.item is item or self._move(drawn, item):
+                        continue
+                    self._remove(item.name)  # type: ignore[arg-type]
+                self._add_item(item)
+            self.scene = scene
+
+    def update(
+        self,
+        q: np.ndarray,
+        step: ControllerStep | None = None,
+        *,
+        scene: Scene | None = None,
+    ) -> None:
         """Show configuration ``q`` and, if given, what the tick ``step`` decided.
 
         Args:
@@ -435,14 +579,20 @@ class Viewer:
             step: The :meth:`SlidingController.step
                 <qpslide.controller.SlidingController.step>` result at ``q``;
                 ``None`` hides the arrows, highlights and text.
+            scene: The scene that tick saw (what ``step(..., scene=)`` was
+                handed), drawn instead of the last one (:meth:`set_scene`);
+                ``None`` keeps the one drawn.
 
         Raises:
             ConfigurationError: ``q`` is not a valid configuration of the robot.
-            InvalidInputError: ``step`` is not a ControllerStep.
+            InvalidInputError: ``step`` is not a ControllerStep, or ``scene``
+                not a Scene.
         """
         q = self.robot.check_configuration(q)
         if step is not None and not isinstance(step, ControllerStep):
             raise InvalidInputError("step", "expected a ControllerStep or None")
+        if scene is not None:
+            self.set_scene(scene)
         with self._lock:
             self.q = q.copy()
             pin.forwardKinematics(self._model, self._data, q)
@@ -528,6 +678,8 @@ class Viewer:
                 base = self._base_colour[name]
                 if base is None:  # a box-zone face: shown only when active
                     handle.visible = on
+                elif hasattr(handle, "colors"):  # a point cloud: one colour
+                    handle.colors = np.array(ACTIVE if on else base, np.uint8)
                 else:
                     handle.color = ACTIVE if on else base
         self._highlighted = set(names) & set(self._nodes)
@@ -546,6 +698,18 @@ class Viewer:
 
     def __exit__(self, *_: object) -> None:
         self.close()
+
+
+class _Drawn:
+    """What draws one scene item: the item, its handles, labels and arrow."""
+
+    __slots__ = ("arrow", "handles", "item", "labels")
+
+    def __init__(self, item: Item) -> None:
+        self.item = item
+        self.handles: list[object] = []
+        self.labels: tuple[str, ...] = (item.name,)  # type: ignore[assignment]
+        self.arrow: object | None = None
 
 
 def camera_pose(hand: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -579,9 +743,12 @@ def _triangles(geometry: object) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _short_status(step: ControllerStep | None) -> str:
     """The text next to the hand: min clearance and active labels, if any."""
-    if step is None or math.isinf(step.min_clearance):
+    if step is None:
         return ""
-    return "\n".join([f"{1000.0 * step.min_clearance:.1f} mm", *step.active])
+    status = [] if step.status == "ok" else [step.status]
+    if math.isinf(step.min_clearance):
+        return "\n".join(status)
+    return "\n".join([f"{1000.0 * step.min_clearance:.1f} mm", *status, *step.active])
 
 
 def _status(step: ControllerStep | None) -> str:
@@ -599,4 +766,6 @@ def _status(step: ControllerStep | None) -> str:
         f"**|v_m|** {np.linalg.norm(step.velocity):.3f} m/s",
         "**active** " + (", ".join(step.active) if step.active else "none"),
     ]
+    if step.status != "ok":
+        lines.append(f"**{step.status}** {step.reason}")
     return "  \n".join(lines)
