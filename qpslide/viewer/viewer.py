@@ -93,7 +93,7 @@ SLIDING = (44, 160, 44)
 NORMAL = (214, 39, 40)
 ROW = (120, 20, 20)
 CLOUD = (20, 150, 160)
-MOTION = (140, 60, 200)
+MOTION = (120, 40, 200)
 #: How :class:`Viewer` draws a point cloud: its voxels or its measured points.
 CLOUD_MODES = ("voxels", "points")
 #: Drawn size of a measured point, as a fraction of the cloud's resolution.
@@ -422,9 +422,9 @@ class Viewer:
             f"/velocities/{item.name}",
             np.array([[start, start + ARROW_SECONDS * velocity]]),
             colors=MOTION,
-            shaft_radius=0.007,
-            head_radius=0.018,
-            head_length=0.035,
+            shaft_radius=0.009,
+            head_radius=0.022,
+            head_length=0.045,
         )
 
     def _remove(self, name: str) -> None:
