@@ -38,6 +38,7 @@ EXPECTED = (
     "04_solver_comparison",
     "05_experiment",
     "06_any_arm",
+    "07_moving_objects",
 )
 #: Longest a whole notebook may take, kernel start included [s]: a guard against
 #: a notebook that runs away, not a speed target (notebook 05, the slowest, takes
