@@ -54,7 +54,7 @@ def spy(monkeypatch):  # type: ignore[no-untyped-def]
         calls.append(len(args[0]))
         return real(*args)
 
-    monkeypatch.setattr(enumeration, "project3_exhaustive", counting)
+    monkeypatch.setattr(enumeration.dual, "project3_exhaustive", counting)
     return calls
 
 
