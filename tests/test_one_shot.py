@@ -19,6 +19,7 @@ from instances import random_instance
 import qpslide
 from qpslide import HalfSpaces, sliding
 from qpslide.halfspaces import plain_unit_rows
+from qpslide.methods import enumeration
 
 
 def outcome(call):  # type: ignore[no-untyped-def]
@@ -33,7 +34,9 @@ def both_paths(monkeypatch, call):  # type: ignore[no-untyped-def]
     """``call()``'s outcome by the float path, then by the general path."""
     fast = outcome(call)
     with monkeypatch.context() as patch:
-        patch.setattr(sliding, "FAST_MAX_ROWS", 0)
+        patch.setattr(sliding.floats, "FAST_MAX_ROWS", 0)
+        # the patch bites:
+        assert sliding.floats.slide_floats([1.0, 0.0], [[1.0, 0.0]], None) is None
         general = outcome(call)
     return fast, general
 
@@ -110,7 +113,7 @@ def test_slide_answers_on_floats(monkeypatch):
     def refuse(*args, **kwargs):  # type: ignore[no-untyped-def]
         raise AssertionError("the general path was taken")
 
-    monkeypatch.setattr(sliding, "HalfSpaces", refuse)
+    monkeypatch.setattr(sliding.general, "HalfSpaces", refuse)
     for (v_u, A, b), v in zip(cases, expected, strict=True):
         np.testing.assert_allclose(qpslide.slide(v_u, A, b), v, atol=1e-15)
 
@@ -202,7 +205,7 @@ def test_the_float_path_lets_no_violating_answer_out(monkeypatch):
     # the gate runs on the float path too: a kernel answer that violates a
     # row is never returned (the general path's gate raises)
     wrong = (-0.5, 0.0, 0.0)
-    monkeypatch.setattr(sliding.enumeration, "project3", lambda *args: wrong)
+    monkeypatch.setattr(enumeration, "project3", lambda *args: wrong)
     with pytest.raises(qpslide.SolverFailedError, match="violates a row"):
         qpslide.slide([-1.0, 0.0, 0.0], [[1.0, 0.0, 0.0]])
     with pytest.raises(qpslide.SolverFailedError, match="violates a row"):

@@ -49,7 +49,8 @@ def test_the_float_path_reports_what_the_general_path_reports(monkeypatch):
         except qpslide.QPSlideError:
             continue
         with monkeypatch.context() as patch:
-            patch.setattr(sliding, "FAST_MAX_ROWS", 0)
+            patch.setattr(sliding.floats, "FAST_MAX_ROWS", 0)
+            assert sliding.floats.enumerate_fast(problem, v_user) is None
             general = qpslide.solve(problem, v_user)
         np.testing.assert_allclose(fast.velocity, general.velocity, atol=1e-12)
         assert diagnostics(fast)[1:] == diagnostics(general)[1:]

@@ -465,13 +465,14 @@ def test_the_gate_refuses_a_nan_answer(monkeypatch):
     # whatever a method answers, the last check before returning: NaN slacks
     # compare False to everything, so "slack < -tol" would have let it out
     from qpslide import sliding
+    from qpslide.methods import enumeration
 
     def nan_answer(problem, b, v_u, *args):
         return np.full_like(v_u, np.nan), None, ""
 
-    monkeypatch.setattr(sliding, "_answer", nan_answer)
+    monkeypatch.setattr(sliding.answers, "answer", nan_answer)
     nan3 = (np.nan,) * 3
-    monkeypatch.setattr(sliding.enumeration, "project3", lambda *args: nan3)
+    monkeypatch.setattr(enumeration, "project3", lambda *args: nan3)
     for method, solver in (("qp", "daqp"), ("enumeration", None), ("paper", None)):
         with pytest.raises(qpslide.SolverFailedError):
             sliding.solve(
@@ -525,7 +526,9 @@ def test_the_float_fast_path_equals_the_general_path(monkeypatch):
         return out
 
     fast = run()
-    monkeypatch.setattr(sliding, "FAST_MAX_ROWS", 0)
+    monkeypatch.setattr(sliding.floats, "FAST_MAX_ROWS", 0)
+    # the patch bites:
+    assert sliding.floats.slide_floats([1.0, 0.0], [[1.0, 0.0]], None) is None
     general = run()
     assert sum(f is None for f in fast) > 0
     for f, g in zip(fast, general, strict=True):
