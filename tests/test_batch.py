@@ -124,32 +124,58 @@ def test_shared_and_per_problem_rows_give_the_same_answers(n):
         )
 
 
+def chunk_sizes(monkeypatch):  # type: ignore[no-untyped-def]
+    """The sizes of the chunks the vectorised pass solves, as they are solved."""
+    sizes: list[int] = []
+    real_shared, real_each = batch.shared._SharedPlan.solve, batch.call._solve_each
+
+    def shared(self, Vt, rho):  # type: ignore[no-untyped-def]
+        sizes.append(Vt.shape[1])
+        return real_shared(self, Vt, rho)
+
+    def each(Vt, *args):  # type: ignore[no-untyped-def]
+        sizes.append(Vt.shape[1])
+        return real_each(Vt, *args)
+
+    monkeypatch.setattr(batch.shared._SharedPlan, "solve", shared)
+    monkeypatch.setattr(batch.call, "_solve_each", each)
+    return sizes
+
+
 def test_many_chunks_and_a_partial_last_one(monkeypatch):
-    monkeypatch.setattr(batch, "CHUNK", 7)
+    monkeypatch.setattr(batch.call, "CHUNK", 7)
+    sizes = chunk_sizes(monkeypatch)
     rng = np.random.default_rng(3)
     for rows, kind in (("shared", "positive"), ("each", "zero"), ("each", "positive")):
         V, A, b = random_batch(rng, 52, 4, 3, rows, kind)
         assert_matches_solve(V, A, b, slide_batch(V, A, b), methods=("enumeration",))
+        assert sizes == [7] * 7 + [3]  # the patched CHUNK is the one read
+        sizes.clear()
 
 
 def test_the_one_problem_fallback_gives_the_same_answers(monkeypatch):
     """Force every problem through the gate-failure path."""
     rng = np.random.default_rng(5)
-    real_shared, real_each = batch._SharedPlan.solve, batch._solve_each
+    real_shared, real_each = batch.shared._SharedPlan.solve, batch.call._solve_each
+
+    failed: list[str] = []
 
     def fail_shared(self, Vt, rho):  # type: ignore[no-untyped-def]
+        failed.append("shared")
         points, ok = real_shared(self, Vt, rho)
         return points * 0.0 + 123.0, ok & False
 
     def fail_each(*args):  # type: ignore[no-untyped-def]
+        failed.append("each")
         points, ok = real_each(*args)
         return points * 0.0 + 123.0, ok & False
 
-    monkeypatch.setattr(batch._SharedPlan, "solve", fail_shared)
-    monkeypatch.setattr(batch, "_solve_each", fail_each)
+    monkeypatch.setattr(batch.shared._SharedPlan, "solve", fail_shared)
+    monkeypatch.setattr(batch.call, "_solve_each", fail_each)
     for rows in ("shared", "each"):
         V, A, b = random_batch(rng, 30, 5, 3, rows, "positive")
         assert_matches_solve(V, A, b, slide_batch(V, A, b), methods=("enumeration",))
+    assert failed == ["shared", "each"]  # the patches replaced what is called
 
 
 @pytest.mark.parametrize("rows", ["shared", "each"])
@@ -158,13 +184,13 @@ def test_the_vectorised_pass_answers_random_batches_itself(monkeypatch, rows, ki
     """The one-problem fallback is for rounding at the boundary only: a search
     that picked infeasible or wrong candidates would be hidden by the gate."""
     redone: list[int] = []
-    real = batch._redo_one_by_one
+    real = batch.call._redo_one_by_one
 
     def spy(V, A, b, rho, redo, out):  # type: ignore[no-untyped-def]
         redone.append(redo.size)
         return real(V, A, b, rho, redo, out)
 
-    monkeypatch.setattr(batch, "_redo_one_by_one", spy)
+    monkeypatch.setattr(batch.call, "_redo_one_by_one", spy)
     rng = np.random.default_rng(len(rows) + 10 * len(kind))
     for n in (2, 3):
         scale = 10.0 ** rng.uniform(-1, 1)
@@ -181,12 +207,12 @@ def test_the_vectorised_pass_answers_random_batches_itself(monkeypatch, rows, ki
 def test_the_gate_catches_a_wrong_pick(monkeypatch):
     """If the search ignored feasibility, the gate must send every problem it got
     wrong to the one-problem code: the answers stay right."""
-    real = batch._Best.offer
+    real = batch.candidates._Best.offer
 
     def careless(self, d2, margin, excluded, cid):  # type: ignore[no-untyped-def]
         return real(self, d2, None, excluded, cid)
 
-    monkeypatch.setattr(batch._Best, "offer", careless)
+    monkeypatch.setattr(batch.candidates._Best, "offer", careless)
     rng = np.random.default_rng(8)
     for rows, kind in (
         ("shared", "zero"),
@@ -614,11 +640,13 @@ def test_invalid_inputs_are_refused(args, argument, words):
 
 
 def test_zero_normal_in_a_later_chunk_names_the_problem(monkeypatch):
-    monkeypatch.setattr(batch, "CHUNK", 4)
+    monkeypatch.setattr(batch.call, "CHUNK", 4)
+    sizes = chunk_sizes(monkeypatch)
     A = np.ones((10, 3, 3))
     A[9, 2] = 1e-13
     with pytest.raises(InvalidInputError, match=r"\[\(9, 2\)\]"):
         slide_batch(np.ones((10, 3)), A)
+    assert sizes == [4, 4, 2]  # found in the third chunk
 
 
 @pytest.mark.parametrize("tol", [-1e-9, float("nan"), float("inf"), "abc"])
