@@ -42,13 +42,13 @@ from qpslide.self_collision import (
     SWEEP_CLEARANCE,
     SWEEP_SAFETY,
     LinkMeshes,
-    _samples,
     capsule_gaps,
     refined_closest,
     segment_distance,
     self_collision_pairs,
     srdf_disabled_pairs,
 )
+from qpslide.self_collision.sweep import _samples
 
 DT = 0.01
 SAFETY = 0.01
