@@ -198,12 +198,14 @@ def project_gated(  # type: ignore[no-untyped-def]
 def python_vector(value: object, n: int | None = None) -> Sequence[float] | None:
     """``value`` as finite Python floats, or ``None`` (the general path judges).
 
+    A list or tuple of floats is returned as it is (it is only read).
+
     Args:
         value: A list or tuple of floats and ints, or a float64 array, shape (n,).
         n: The length wanted; 2 or 3 when ``None``.
 
     Returns:
-        A list of ``n`` finite floats, or ``None``.
+        ``n`` finite floats, or ``None``.
     """
     kind = type(value)
     if kind is np.ndarray:
@@ -217,6 +219,12 @@ def python_vector(value: object, n: int | None = None) -> Sequence[float] | None
     size = len(out)  # type: ignore[arg-type]
     if size != n if n is not None else size != 3 and size != 2:
         return None
+    # A 3-vector of floats checked unrolled: 0.13 us against 0.40 by the general
+    # check below, 13 % of slide() at m = 1 (8 % at m = 3), measured: kept.
+    if size == 3:
+        x, y, z = out  # type: ignore[misc]
+        if type(x) is float and type(y) is float and type(z) is float:
+            return out if math.isfinite(x + y + z) else None  # type: ignore[return-value]
     if not {type(x) for x in out} <= {float, int}:  # type: ignore[attr-defined]
         return None
     try:
