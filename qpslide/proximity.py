@@ -158,14 +158,13 @@ class Proximity:
         try:
             values = np.array((point, other_point, normal), dtype=float).reshape(9)
             distance = float(distance)  # type: ignore[arg-type]
-            moving = None if motion is None else np.array(motion, dtype=float)
-            if moving is not None:
-                moving = moving.reshape(9)
         except (TypeError, ValueError, OverflowError):
             values, distance = np.full(9, np.nan), math.nan
-        if motion is not None and not (
-            moving is not None and np.isfinite(moving).all()
-        ):
+        try:
+            moving = None if motion is None else np.array(motion, float).reshape(9)
+        except (TypeError, ValueError, OverflowError):
+            moving = np.full(9, np.nan)
+        if moving is not None and not np.isfinite(moving).all():
             raise InvalidInputError(
                 "motion",
                 f"expected None or 9 finite floats (velocity, angular velocity, "
@@ -640,13 +639,14 @@ class ProximityState:
                 fresh = True
             else:
                 mapping[j] = (k, shift)
-        count = len(scene.obstacles)
+        before, after = old.obstacles, scene.obstacles
+        kept = [  # coal functors hold their geometry: kept for the same object
+            (j, k) for j, (k, _) in mapping.items() if before[j] is after[k]
+        ]
         for link in self.links.values():
-            functors = [None] * count
-            for j, functor in enumerate(link.functors):
-                k = mapping.get(j, (None, None))[0]
-                if k is not None and old.obstacles[j] is scene.obstacles[k]:
-                    functors[k] = functor
+            functors = [None] * len(after)
+            for j, k in kept:
+                functors[k] = link.functors[j]
             link.functors = functors
         tracker = self.tracker
         if fresh:
@@ -687,10 +687,22 @@ def displacement(old: Obstacle, new: Obstacle) -> float | None:
         return 0.0
     if not same_shape(old, new):
         return None
-    a, b = old.placement, new.placement
-    moved = float(np.linalg.norm(b.getTranslation() - a.getTranslation()))
-    turned = float(np.linalg.norm(b.getRotation() - a.getRotation()))
+    # (Python floats: coal's getters and numpy's norms cost ~20 us a pair, and
+    # a tracker's scene has every obstacle moved)
+    moved = math.dist(old.bounding_center.tolist(), new.bounding_center.tolist())
+    a, b = _rotation_of(old), _rotation_of(new)
+    turned = 0.0 if a is b else math.dist(a, b)  # Frobenius
     return moved + turned * old.bounding_radius + _SLACK
+
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _rotation_of(obstacle: Obstacle) -> tuple[float, ...]:
+    """The obstacle's world-from-shape rotation, 9 floats (row-major)."""
+    if isinstance(obstacle, (Sphere, ConvexPolyhedron)):
+        return _IDENTITY  # placed without rotation
+    return tuple(obstacle.placement.getRotation().ravel().tolist())
 
 
 def same_shape(old: Obstacle, new: Obstacle) -> bool:

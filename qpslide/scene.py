@@ -6,6 +6,13 @@ arrays the proximity step needs every control tick: the obstacles' bounding sphe
 (for culling) and the zones' face planes. All quantities are in the world frame
 (robot base frame, z up), in metres.
 
+A scene is a snapshot: its obstacles and zones may carry velocities (see
+:mod:`qpslide.geometry`), which the rows anticipate, but nothing moves them. To
+follow objects that move, hand the controller a new scene as they do
+(``controller.step(..., scene=new_scene)``, or ``controller.scene = new_scene``
+from a sensing thread); obstacles are followed by name from one scene to the
+next (:meth:`qpslide.proximity.ProximityState.follow`).
+
 A scene is safe to share between controllers and threads: nothing writes into it,
 nor into what :mod:`qpslide.proximity` derives from it; what a query writes (coal's
 results, link transforms, the temporal culling's bounds) belongs to the caller

@@ -382,3 +382,24 @@ def test_a_publisher_thread_never_shows_a_tick_half_a_scene():
         stop.set()
         thread.join()
     assert len(seen) > 10 and published[0] > 100  # the scenes did change
+
+
+def test_a_record_keeps_the_motion_it_is_given():
+    import copy
+    import pickle
+
+    from qpslide.proximity import Proximity
+
+    motion = (0.0, 0.1, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0)
+    record = Proximity(
+        "l", "box", "obstacle", 0.02, (0, 0, 0.02), (0, 0, 0), (0, 0, 1), motion
+    )
+    np.testing.assert_allclose(record.other_velocity, [0.0, 0.1 - 1.0, 0.0])
+    assert record.approach_speed == 0.0
+    for again in (pickle.loads(pickle.dumps(record)), copy.deepcopy(record)):
+        assert again.motion == motion
+    assert "motion" in repr(record)
+    with pytest.raises(InvalidInputError, match="motion"):
+        Proximity("l", "box", "obstacle", 0.02, (0, 0, 0), (0, 0, 0), (0, 0, 1), (1, 2))
+    still = Proximity("l", "box", "obstacle", 0.02, (0, 0, 0), (0, 0, 0), (0, 0, 1))
+    assert still.motion is None and not still.other_velocity.any()

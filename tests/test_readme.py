@@ -58,3 +58,14 @@ def test_the_any_arm_example_gives_what_it_says():
     assert step.joint_rows.normals.shape[1] == 7
     assert any("wall" in label for label in step.active)
     assert step.min_clearance >= 0.01 - 5e-4
+
+
+def test_the_moving_obstacle_example_gives_what_it_says():
+    (block,) = [b for b in _blocks() if "scene=scene" in b]
+    env: dict = {}
+    exec(block, env)
+    assert env["statuses"] == {"ok", "giving way"}
+    assert 0.045 <= env["clearance"] <= 0.05
+    robot, q = env["robot"], env["q"]
+    moved = robot.kinematics(q).ee_position - robot.kinematics(robot.home).ee_position
+    np.testing.assert_allclose(moved, [0.0, 0.1, 0.0], atol=0.01)

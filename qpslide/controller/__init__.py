@@ -70,6 +70,20 @@ the rows lowered for it), outward, and stops once out; a recovery that cannot
 work is held at its depth and says so (``step.status``, :mod:`qpslide.recovery`).
 A singular-value band never pushes the arm.
 
+Moving objects and live scenes. ``step(..., scene=new_scene)`` (or
+``controller.scene = new_scene`` from another thread) hands the next tick the
+latest immutable scene; a tick reads it once. The rows bound the distance rate
+relative to a moving obstacle's or zone's surface point
+(:mod:`qpslide.limitations.contact`), so an object coming at the arm is a
+reason to move: the arm gives way with a zero command (``"giving way"``,
+bounded like a recovery; in joint space the command is carried along the push,
+:meth:`~qpslide.controller.tick_solve.TickSolve._carried`). The post-solve
+displacement budget and the second-order error leave room for the objects' own
+motion in the tick. An object too fast to escape is said (``"overrun"``)
+before the safety distance is crossed. The safety gate keeps its rule on the
+rows: nothing that holds is broken, and a give-way row (b > 0) is never
+answered by a motion toward the object.
+
 Failures. On valid input (``q`` within the limits, finite ``v_user``, ``0 <
 dt <= 1``) ``step`` does not raise: a tick no route certifies, or whose
 least-violation answer would take a violated limitation deeper, returns the

@@ -67,8 +67,15 @@ class ControllerStep:
             the zero joint velocity; a command still slides along it, never
             deeper), ``"stopped"`` (the zero joint velocity:
             no route certified an answer and no bounded recovery could be
-            checked on every row, :mod:`qpslide.safe_answer`). ``reason`` says
-            why when it is not ``"ok"``.
+            checked on every row, :mod:`qpslide.safe_answer`), ``"giving
+            way"`` (a moving object comes at the arm and its rows move the arm
+            away, no point faster than ``max_recovery_speed``, even with a zero
+            command: :mod:`qpslide.recovery`), ``"overrun"`` (a moving object
+            comes faster than the executed velocity gives way: the relative
+            rate is below the damper's profile, so the safety distance may be
+            crossed; said before it is, ``reason`` names the object, its
+            approach speed, the arm's and the predicted time to the safety
+            distance). ``reason`` says why when it is not ``"ok"``.
         reason: One sentence saying why ``status`` is not ``"ok"`` (empty
             when it is).
     """
