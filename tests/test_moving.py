@@ -403,3 +403,34 @@ def test_a_record_keeps_the_motion_it_is_given():
         Proximity("l", "box", "obstacle", 0.02, (0, 0, 0), (0, 0, 0), (0, 0, 1), (1, 2))
     still = Proximity("l", "box", "obstacle", 0.02, (0, 0, 0), (0, 0, 0), (0, 0, 1))
     assert still.motion is None and not still.other_velocity.any()
+
+
+def test_the_tick_leaves_room_for_the_objects_own_motion():
+    from qpslide.controller.tick_input import fastest
+
+    box = Box(center=(0, 0, 1), size=(0.2, 0.2, 0.2), velocity=(0.3, 0, 0.4))
+    ball = Sphere(center=(0, 0, 1), radius=0.1, angular_velocity=(0, 0, 2))
+    turning = HalfSpaceZone(
+        point=(0, 0, 0), normal=(0, 0, 1), angular_velocity=(0.1, 0, 0)
+    )
+    speed, zones = fastest(Scene([box, ball, turning]))
+    assert speed == pytest.approx(max(0.5, 2 * 0.1)) and zones == (turning.motion,)
+    robot = jaco3()
+    ctrl = SlidingController(robot, Scene([box, turning]))
+    tick = ctrl.tick_input(robot.home, 0.01)
+    ends = np.asarray(tick.state.segments).reshape(-1, 3)
+    rho = np.linalg.norm(ends, axis=1).max() + max(ctrl._radii) + 0.05
+    assert ctrl._world(tick) == pytest.approx(max(0.5, 0.1 * rho) * 0.01)
+
+
+def test_an_objects_motion_is_taken_off_the_ticks_displacement_budget():
+    robot = panda()
+    ctrl = SlidingController(robot, Scene())
+    state = robot.kinematics(robot.home)
+    qdot = [0.3] * robot.nv
+    budget = ctrl.bounds.max_displacement
+    _, still, limited = ctrl.bounds.scaled(qdot, 0.1, 0.1, False, state)
+    _, moving, _ = ctrl.bounds.scaled(qdot, 0.1, 0.1, False, state, (), False, 0.01)
+    assert "tick displacement" in limited
+    assert moving < still  # the arm may use less of the budget
+    assert moving == pytest.approx(still * (budget - 0.01) / budget, rel=0.2)

@@ -77,7 +77,7 @@ class TickOutput:
             tick.state,
             tick.proximities,
             self._recovery.last.moves,
-            self._world_speed * tick.dt,
+            self._world(tick),
         )
         status, reason = "ok", ""
         if alpha != 1.0:

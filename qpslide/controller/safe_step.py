@@ -166,7 +166,7 @@ class SafeStep:
                 tick.state,
                 tick.proximities,
                 True,
-                self._world_speed * tick.dt,
+                self._world(tick),
             )
             if safe_answer.broken(G, h, np.array(rates)) < 0:
                 qdot, status = np.array(rates), "recovering"

@@ -404,10 +404,8 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         # What proximity and the recoveries keep between ticks (thread safety:
         # exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
-        # how far from the base a point of the arm gets [m], and the fastest
-        # point of the scene near it [m/s] (tick_input.fastest)
-        self._reach = float(robot.reach_radii.sum())
-        self._world_speed = fastest(scene, self._reach)
+        # how fast the scene's objects move (tick_input.fastest)
+        self._world_speed = fastest(scene)
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
         #: sqrt(sum w_k^2) [rad/s]: the physical joint speed of the gate's

@@ -91,25 +91,25 @@ def inverse3(
     return inv, det, math.sqrt(fro2 * inv2)
 
 
-def fastest(scene: Scene, reach: float) -> float:
-    r"""The largest speed [m/s] of a point of the scene's objects near the arm.
+def fastest(scene: Scene) -> tuple[float, tuple[tuple[float, ...], ...]]:
+    r"""How fast the scene's objects move: ``(speed, turning zones)``.
 
-    :math:`|v| + |\omega| \rho` for an obstacle (:attr:`~qpslide.geometry.
-    Obstacle.max_point_speed`); for a turning zone, whose planes are
-    unbounded, :math:`\rho = |c| + R`, ``reach`` :math:`R` [m] bounding how far
-    from the base origin a point of the arm gets.
+    ``speed`` [m/s] is the largest :math:`|v| + |\omega| \rho` of an obstacle
+    (:attr:`~qpslide.geometry.Obstacle.max_point_speed`) or the :math:`|v|`
+    of a zone that only translates. A turning zone's planes are unbounded, so
+    its speed near the arm depends on where the arm is: its motion
+    ``(v, w, c)`` is returned for :meth:`TickInputStages._world` to bound at
+    the tick.
     """
-    out = 0.0
+    speed, turning = 0.0, []
     for item in scene:
         if not item.moving:
             continue
-        speed = item.max_point_speed
-        if not math.isfinite(speed):
-            v = float(np.linalg.norm(item.velocity))
-            w = float(np.linalg.norm(item.angular_velocity))
-            speed = v + w * (float(np.linalg.norm(item.motion_center)) + reach)
-        out = max(out, speed)
-    return out
+        if math.isfinite(item.max_point_speed):
+            speed = max(speed, item.max_point_speed)
+        else:
+            turning.append(item.motion)
+    return speed, tuple(turning)
 
 
 class TickInputStages:
@@ -207,7 +207,30 @@ class TickInputStages:
         latest = self._scene  # one read: the whole tick sees this scene
         if latest is not self._proximity.scene:
             self._proximity.follow(latest)
-            self._world_speed = fastest(latest, self._reach)
+            self._world_speed = fastest(latest)
+
+    def _world(self, tick: TickInput) -> float:
+        r"""How far [m] the tick's objects may move in it, near the arm.
+
+        :math:`W = s\,\Delta t`, ``s`` the scene's fastest point
+        (:func:`fastest`); a turning zone's points within :math:`d_i` of a
+        capsule are at most :math:`\rho = \max_e |e - c| + r + d_i` from its
+        center (capsule ends :math:`e`, radii :math:`r`), so they move at most
+        at :math:`|v| + |\omega| \rho`.
+        """
+        speed, turning = self._world_speed
+        if turning:
+            far = max(self._radii) + self._d_i
+            for vx, vy, vz, wx, wy, wz, cx, cy, cz in turning:
+                rho = far + max(
+                    math.dist(end, (cx, cy, cz))
+                    for x0, y0, z0, x1, y1, z1 in tick.state.segments
+                    for end in ((x0, y0, z0), (x1, y1, z1))
+                )
+                spin = math.sqrt(wx * wx + wy * wy + wz * wz)
+                move = math.sqrt(vx * vx + vy * vy + vz * vz)
+                speed = max(speed, move + spin * rho)
+        return speed * tick.dt
 
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
