@@ -674,6 +674,36 @@ _SHAPE_FIELDS: dict[type, tuple[str, ...]] = {
 }
 
 
+def sphere_gap(
+    segments: Sequence[Sequence[float]],
+    radii: Sequence[float],
+    center: Sequence[float],
+    radius: float,
+) -> float:
+    """A lower bound [m] of the distance of capsules to a ball.
+
+    The ball is an obstacle's bounding sphere (center ``c``, radius ``rho``):
+    the smallest ``|c - s| - rho - r`` over the capsules, ``s`` the axis point
+    nearest ``c``.
+
+    Args:
+        segments: Axis ends ``(x0, y0, z0, x1, y1, z1)`` [m], world.
+        radii: Capsule radii [m], one a segment.
+        center: The ball's center, 3 floats [m].
+        radius: Its radius [m].
+    """
+    cx, cy, cz = center
+    out = math.inf
+    for (x0, y0, z0, x1, y1, z1), r in zip(segments, radii, strict=True):
+        ux, uy, uz = x1 - x0, y1 - y0, z1 - z0
+        uu = ux * ux + uy * uy + uz * uz
+        t = ((cx - x0) * ux + (cy - y0) * uy + (cz - z0) * uz) / uu if uu else 0.0
+        t = _clamp(t)
+        gap = math.dist((x0 + t * ux, y0 + t * uy, z0 + t * uz), (cx, cy, cz))
+        out = min(out, gap - radius - r)
+    return out
+
+
 def displacement(old: Obstacle, new: Obstacle) -> float | None:
     r"""How far a point of ``old`` moved to become ``new``, at most [m]; or ``None``.
 

@@ -20,7 +20,7 @@ from qpslide.halfspaces import HalfSpaces
 from qpslide.joint_result import JointResult
 from qpslide.limitations import Rows, TickInput
 from qpslide.limitations.contact import contact_label
-from qpslide.proximity import Proximity
+from qpslide.proximity import Proximity, sphere_gap
 from qpslide.result import SlidingResult
 
 #: [m/s] A relative rate short of the activation's bound by more than this is
@@ -144,6 +144,10 @@ class TickOutput:
         :math:`(d - d_s) / (-\dot d)`. A violated record is an overrun while
         it gets deeper (:math:`\dot d < 0`).
         """
+        jump = self._jump(tick)
+        if jump:
+            reason = f"{jump}; {out.reason}" if out.reason else jump
+            return dataclasses.replace(out, status="overrun", reason=reason)
         moving = [p for p in tick.proximities if p.motion is not None]
         if not moving:
             return out
@@ -186,6 +190,41 @@ class TickOutput:
             status="overrun",
             reason=f"{reason}; {out.reason}" if out.reason else reason,
         )
+
+    def _jump(self, tick: TickInput) -> str:
+        r"""Why an obstacle may cross the safety distance unseen, or ``""``.
+
+        Proximity records what is within :math:`d_i`; an obstacle that moves
+        more than :math:`d_i - d_s` in a tick (:math:`(|v| + |\omega| \rho)
+        \Delta t`) can come from beyond it to within :math:`d_s` in one tick,
+        before any row sees it. Such an obstacle is an overrun as soon as its
+        bounding sphere is within that reach of a capsule
+        (:func:`~qpslide.proximity.sphere_gap`).
+        """
+        scene, dt = self._proximity.scene, tick.dt
+        band = self.activation.detection_distance - self.activation.safety_distance
+        if not self._world_speed[0] * dt > band:  # (the tick's lane: one test)
+            return ""
+        for obstacle in scene.obstacles:
+            if obstacle.motion is None:
+                continue
+            step = obstacle.max_point_speed * dt
+            if not step > band:
+                continue
+            gap = sphere_gap(
+                tick.state.segments,
+                self._radii,
+                obstacle.bounding_center.tolist(),
+                obstacle.bounding_radius,
+            )
+            if gap < self.activation.detection_distance + step:
+                return (
+                    f"{obstacle.name} moves up to {step:.3g} m a tick, more than "
+                    f"the {band:.3g} m between the detection and safety distances, "
+                    f"and is {max(gap, 0.0):.3g} m from the arm at most: it can "
+                    "cross the safety distance before a row sees it"
+                )
+        return ""
 
     def _within_limits(self, tick: TickInput, out: ControllerStep) -> ControllerStep:
         """``out`` scaled so that no joint leaves its limits over the tick.
