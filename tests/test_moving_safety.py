@@ -184,3 +184,71 @@ def test_an_object_too_fast_to_escape_is_an_overrun_before_the_crossing(
     assert crossed.size  # 2 m/s: no arm gets out of the way
     said = [i for i, (_, status) in enumerate(ticks) if status == "overrun"]
     assert said and said[0] < crossed[0]  # said at a tick before the crossing
+
+
+def thrown(robot, judge, rng, speed):
+    """An object thrown at a random capsule point of ``robot`` at home, from
+    at least 10 cm away from every link."""
+    for _ in range(100):
+        make = _thrown(robot, rng, speed)
+        if judge.clearance(robot.home, make(0.0)) >= 0.1:
+            return make
+    raise AssertionError("no clear start")
+
+
+def _thrown(robot, rng, speed):
+    capsules = robot.kinematics(robot.home).capsules_world[2:]
+    target = capsules[rng.integers(len(capsules))]
+    aim = target.p0 + rng.uniform() * (target.p1 - target.p0)
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    start = aim - direction * (target.radius + 0.25)
+    velocity = direction * speed
+    size = rng.uniform(0.03, 0.12, size=3)
+    kind = rng.integers(3)
+    axis = np.cross(direction, rng.normal(size=3))
+
+    def make(t):
+        center = start + velocity * min(t, 0.3 / speed)
+        v = velocity if t < 0.3 / speed else np.zeros(3)
+        if kind == 0:
+            return Box(center=center, size=size, velocity=v, name="thrown")
+        if kind == 1:
+            return Cylinder(
+                center=center,
+                radius=size[0] / 2,
+                height=3 * size[1],
+                axis=axis,
+                velocity=v,
+                name="thrown",
+            )
+        return Box(
+            center=center, size=size.min() * np.ones(3), velocity=v, name="thrown"
+        )
+
+    return make
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["jaco3", "panda"])
+@pytest.mark.parametrize("seed", range(12))
+def test_thrown_objects_are_escaped_or_said_before_the_crossing(arms, name, seed):
+    """Objects thrown at a random link at 0.05-3 m/s, stopping after 30 cm of
+    travel: the hulls keep the safety distance less the gap, or an overrun was
+    said at a tick before the first crossing."""
+    robot, judge = hulls(arms, name)
+    rng = np.random.default_rng(seed)
+    speed = float(rng.choice([0.05, 0.1, 0.2, 1.0, 3.0]))
+    command = np.zeros(3) if seed % 2 else rng.normal(size=3) * 0.05
+    ctrl, _, ticks, clearances = run(
+        robot,
+        judge,
+        thrown(robot, judge, rng, speed),
+        command,
+        0.3 / speed + 0.5,
+        activation=("paper", "damper")[seed % 3 == 0],
+    )
+    crossed = np.flatnonzero(clearances < floor(ctrl))
+    if crossed.size:
+        said = [i for i, (_, status) in enumerate(ticks) if status == "overrun"]
+        assert said and said[0] <= crossed[0], (speed, crossed[0], said[:3])
