@@ -52,6 +52,16 @@ it was computed, and are skipped while ``bound - delta_i - delta_j >= d_i + 1e-6
 (the triangle inequality of the displacement ``delta``). Both tests only drop pairs
 that cannot be nearer than ``d_i``: the records are those of a fresh computation
 (``tests/test_proximity.py`` checks it along moving capsules).
+
+Across scenes (:meth:`ProximityState.follow`, a tracker's new scene each tick):
+obstacles are matched by name. One moved rigidly by at most ``s`` keeps its
+bounds, each lowered by ``s``, and the state's drift (the obstacles nobody kept
+a bound of may have come nearer) grows by the largest ``s``: a capsule takes a
+new reference once ``delta`` plus the drift since its reference exceeds
+``BAND``. A renamed or removed obstacle is dropped; a new name or a changed
+shape (a new point cloud) makes every capsule take a new reference
+(``tests/test_moving.py`` checks the records against fresh ones over 300
+scenes).
 """
 
 from __future__ import annotations
@@ -587,8 +597,9 @@ class ProximityState:
     mixing the two calls' data. Use one state per thread.
 
     Args:
-        scene: The scene the state serves (its culling bounds index the scene's
-            obstacles); :func:`segment_proximities` refuses it for another one.
+        scene: The scene the state serves first (its culling bounds index the
+            scene's obstacles); given another one, :func:`segment_proximities`
+            makes the state :meth:`follow` it.
 
     Raises:
         InvalidInputError: ``scene`` is not a :class:`~qpslide.scene.Scene`.

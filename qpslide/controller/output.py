@@ -144,6 +144,9 @@ class TickOutput:
         :math:`(d - d_s) / (-\dot d)`. A violated record is an overrun while
         it gets deeper (:math:`\dot d < 0`).
         """
+        speed, turning = self._world_speed
+        if not (speed or turning):  # a still scene (the tick's lane: one test)
+            return out
         jump = self._jump(tick)
         if jump:
             reason = f"{jump}; {out.reason}" if out.reason else jump
@@ -203,7 +206,7 @@ class TickOutput:
         """
         scene, dt = self._proximity.scene, tick.dt
         band = self.activation.detection_distance - self.activation.safety_distance
-        if not self._world_speed[0] * dt > band:  # (the tick's lane: one test)
+        if not self._world_speed[0] * dt > band:
             return ""
         for obstacle in scene.obstacles:
             if obstacle.motion is None:

@@ -528,12 +528,12 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         self._take_scene(scene)
         command, clamped = self.task.clamp(v_u, self.max_speed)
         if self.strict:
-            tick = self.tick_input(q, dt)
+            tick = self._input(q, dt)
             rows, problem = self.build(tick)
             out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
         else:
             try:
-                tick = self.tick_input(q, dt)
+                tick = self._input(q, dt)
             except SingularJacobianError:  # the same rows over q̇: nothing inverted
                 tick = self._joint_input(q, dt)
             built = None

@@ -138,6 +138,10 @@ class TickInputStages:
             InvalidInputError: ``scene`` is not a Scene.
         """
         self._take_scene(scene)
+        return self._input(q, dt)
+
+    def _input(self, q: np.ndarray, dt: float) -> TickInput:
+        """:meth:`tick_input` on the scene already taken (the tick's own call)."""
         if self.joint_space:
             return self._joint_input(q, dt)
         state, J_inv, det = self._kinematics(q)
