@@ -102,3 +102,14 @@ def test_the_own_urdf_recipe_gives_what_it_says():
     np.testing.assert_allclose(step.velocity[:2], [0.0, 0.05], atol=2e-3)
     assert -0.02 < step.velocity[2] <= 0.0  # the 0.1 m/s push down is taken out
     assert step.min_clearance >= 0.01 - 5e-4
+
+
+def test_the_moving_obstacle_example_gives_what_it_says():
+    (block,) = [b for p in [README, *PAGES] for b in _blocks(p) if "scene=scene" in b]
+    env: dict = {}
+    exec(block, env)
+    assert env["statuses"] == {"ok", "giving way"}
+    assert 0.045 <= env["clearance"] <= 0.05
+    robot, q = env["robot"], env["q"]
+    moved = robot.kinematics(q).ee_position - robot.kinematics(robot.home).ee_position
+    np.testing.assert_allclose(moved, [0.0, 0.1, 0.0], atol=0.01)

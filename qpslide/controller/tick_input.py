@@ -20,6 +20,7 @@ from qpslide.halfspaces import as_vector
 from qpslide.kinematics import KinematicState
 from qpslide.limitations import TickInput
 from qpslide.proximity import Proximity, segment_proximities
+from qpslide.scene import Scene
 
 #: Largest accepted Frobenius condition number ``||J||_F ||J^-1||_F`` of the
 #: end-effector Jacobian (>= its 2-norm condition number).
@@ -90,6 +91,27 @@ def inverse3(
     return inv, det, math.sqrt(fro2 * inv2)
 
 
+def fastest(scene: Scene) -> tuple[float, tuple[tuple[float, ...], ...]]:
+    r"""How fast the scene's objects move: ``(speed, turning zones)``.
+
+    ``speed`` [m/s] is the largest :math:`|v| + |\omega| \rho` of an obstacle
+    (:attr:`~qpslide.geometry.Obstacle.max_point_speed`) or the :math:`|v|`
+    of a zone that only translates. A turning zone's planes are unbounded, so
+    its speed near the arm depends on where the arm is: its motion
+    ``(v, w, c)`` is returned for :meth:`TickInputStages._world` to bound at
+    the tick.
+    """
+    speed, turning = 0.0, []
+    for item in scene:
+        if not item.moving:
+            continue
+        if math.isfinite(item.max_point_speed):
+            speed = max(speed, item.max_point_speed)
+        else:
+            turning.append(item.motion)
+    return speed, tuple(turning)
+
+
 class TickInputStages:
     """Stages 0-2 of :class:`~qpslide.controller.SlidingController`'s tick.
 
@@ -98,18 +120,28 @@ class TickInputStages:
     proximity state), one method a stage so that a benchmark can time them.
     """
 
-    def tick_input(self, q: np.ndarray, dt: float) -> TickInput:
+    def tick_input(
+        self, q: np.ndarray, dt: float, scene: Scene | None = None
+    ) -> TickInput:
         """Kinematics, Jacobian inverse and proximity of ``q`` (steps 1-2).
 
         Args:
             q: A configuration already checked by ``robot.check_configuration``,
                 shape (nq,).
             dt: Tick duration [s], > 0 (checked by the caller).
+            scene: The latest scene (it becomes ``controller.scene``), or
+                ``None``: the last one.
 
         Raises:
             SingularJacobianError: :math:`J` singular or ill-conditioned (the
                 3-D case only: in joint space nothing is inverted).
+            InvalidInputError: ``scene`` is not a Scene.
         """
+        self._take_scene(scene)
+        return self._input(q, dt)
+
+    def _input(self, q: np.ndarray, dt: float) -> TickInput:
+        """:meth:`tick_input` on the scene already taken (the tick's own call)."""
         if self.joint_space:
             return self._joint_input(q, dt)
         state, J_inv, det = self._kinematics(q)
@@ -166,13 +198,51 @@ class TickInputStages:
         state = self.robot.kinematics(q)
         return state, self.robot.angle_values(q), self.task.jacobian(state)
 
+    def _take_scene(self, scene: Scene | None) -> None:
+        """The tick's scene, read once: ``scene``, else the latest one.
+
+        The proximity state follows it (obstacles matched by name); every
+        later stage of the tick reads ``self._proximity.scene``, never
+        :attr:`scene` again, so a scene handed over by another thread during
+        the tick waits for the next one.
+        """
+        if scene is not None:
+            self.scene = scene  # (checks it)
+        latest = self._scene  # one read: the whole tick sees this scene
+        if latest is not self._proximity.scene:
+            self._proximity.follow(latest)
+            self._world_speed = fastest(latest)
+
+    def _world(self, tick: TickInput) -> float:
+        r"""How far [m] the tick's objects may move in it, near the arm.
+
+        :math:`W = s\,\Delta t`, ``s`` the scene's fastest point
+        (:func:`fastest`); a turning zone's points within :math:`d_i` of a
+        capsule are at most :math:`\rho = \max_e |e - c| + r + d_i` from its
+        center (capsule ends :math:`e`, radii :math:`r`), so they move at most
+        at :math:`|v| + |\omega| \rho`.
+        """
+        speed, turning = self._world_speed
+        if turning:
+            far = max(self._radii) + self._d_i
+            for vx, vy, vz, wx, wy, wz, cx, cy, cz in turning:
+                rho = far + max(
+                    math.dist(end, (cx, cy, cz))
+                    for x0, y0, z0, x1, y1, z1 in tick.state.segments
+                    for end in ((x0, y0, z0), (x1, y1, z1))
+                )
+                spin = math.sqrt(wx * wx + wy * wy + wz * wz)
+                move = math.sqrt(vx * vx + vy * vy + vz * vz)
+                speed = max(speed, move + spin * rho)
+        return speed * tick.dt
+
     def _proximities(self, state: KinematicState) -> tuple[Proximity, ...]:
         """Proximity records of the state's capsules (stage 2)."""
         return segment_proximities(
             state.capsule_names,
             state.segments,
             self._radii,
-            self.scene,
+            self._proximity.scene,
             self._d_i,
             self._self_indices,
             self._proximity,
