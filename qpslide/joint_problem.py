@@ -96,7 +96,7 @@ class JointProblem:
             vectors of the wrong length or not finite, weights that are not > 0.
     """
 
-    __slots__ = ("_J", "_decomposition", "_qp", "_rows", "_v_u", "_w")
+    __slots__ = ("_J", "_decomposition", "_qp", "_rows", "_v_u", "_w", "_weighted")
 
     def __init__(
         self,
@@ -136,6 +136,42 @@ class JointProblem:
         self._J, self._rows, self._v_u = _frozen(J), rows, _frozen(v_u)
         self._w, self._qp = _frozen(w), _frozen(q_p)
         self._decomposition: tuple[np.ndarray, ...] | None = None
+        self._weighted: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def checked(
+        cls,
+        jacobian: np.ndarray,
+        rows: HalfSpaces,
+        v_user: np.ndarray,
+        weights: tuple[float, ...],
+        qdot_target: np.ndarray | None = None,
+    ) -> JointProblem:
+        r"""A problem from values its caller has already checked, not copied.
+
+        For a controller's tick: :math:`J` from Pinocchio at a checked
+        configuration, ``v_user`` checked by ``step``, the task's weights
+        (checked when the task was made), rows over ``nv`` joint velocities.
+        The problem keeps read-only views of the arrays, not copies: the
+        caller must not change them afterwards. Nothing else differs from the
+        constructor (which checks and copies them: ~7 us of a UR5 tick,
+        measured).
+
+        Args:
+            jacobian: :math:`J`, float64, shape (k, nv), finite.
+            rows: Over the joint velocity, ``n = nv``.
+            v_user: :math:`v_u`, float64, shape (k,), finite.
+            weights: :math:`w`, k floats > 0.
+            qdot_target: :math:`\dot q_p`, float64, shape (nv,), finite, or
+                ``None`` for zeros.
+        """
+        problem = cls.__new__(cls)
+        q_p = np.zeros(jacobian.shape[1]) if qdot_target is None else qdot_target
+        problem._J, problem._rows = _frozen(jacobian.view()), rows
+        problem._v_u, problem._qp = _frozen(v_user.view()), _frozen(q_p.view())
+        problem._w = _frozen(np.array(weights, dtype=np.float64))
+        problem._decomposition = problem._weighted = None
+        return problem
 
     @property
     def jacobian(self) -> np.ndarray:
@@ -190,7 +226,7 @@ class JointProblem:
             ``(U1, sigma, V)``: shapes (k, r), (r,) and (nv, nv), read-only.
         """
         if self._decomposition is None:
-            Jw = np.sqrt(self._w)[:, None] * self._J
+            Jw = self.weighted()[0]
             U, sigma, Vt = np.linalg.svd(Jw, full_matrices=True)
             top = float(sigma[0]) if sigma.size else 0.0
             r = int(np.count_nonzero(sigma > RANK_RTOL * top)) if top > 0 else 0
@@ -200,6 +236,20 @@ class JointProblem:
                 _frozen(np.ascontiguousarray(Vt.T)),
             )
         return self._decomposition  # type: ignore[return-value]
+
+    def weighted(self) -> tuple[np.ndarray, np.ndarray]:
+        r"""The weighted task, :math:`(W^{1/2} J,\ W^{1/2} v_u)`, built once.
+
+        Returns:
+            Shapes (k, nv) and (k,), read-only.
+        """
+        if self._weighted is None:
+            root = np.sqrt(self._w)
+            self._weighted = (
+                _frozen(root[:, None] * self._J),
+                _frozen(root * self._v_u),
+            )
+        return self._weighted
 
     @property
     def rank(self) -> int:

@@ -37,7 +37,11 @@ then not thin where two rows of a slab are both tight.
 
 **Methods.**
 
-* ``"face"`` (default; the controller's, with the workspace it keeps): daqp
+* ``"face"`` (default; the controller's, with the workspace it keeps): the
+  last certified answer's face is solved first (none on a free tick), and
+  taken when that answer meets every row and its multipliers certify it at
+  once: daqp is then not asked (the answer is unique, so any certified face
+  gives it). Otherwise daqp
   (:mod:`qpslide.methods.daqp_joint`, one reused workspace, warm-started from
   the previous answer's face by the rows' labels) solves both levels merged
   into one strictly convex QP, whose answer is not taken: only its active set
@@ -114,6 +118,7 @@ kind reported infeasible).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -255,10 +260,10 @@ def solve_joint(
     rows = problem.rows
     U1, sigma, V = problem.decomposition()
     r, nv, m = sigma.shape[0], problem.nv, rows.m
-    cu = U1.T @ (np.sqrt(problem.weights) * problem.v_user)
-    speed = float(np.linalg.norm(cu / sigma)) if r else 0.0
+    cu = U1.T @ problem.weighted()[1]
+    speed = _length(cu / sigma) if r else 0.0
     level1_scale = max(speed, rows.demand())
-    scale = max(level1_scale, float(np.linalg.norm(problem.qdot_target)))
+    scale = max(level1_scale, _length(problem.qdot_target))
     if scale == 0.0:  # J^T W v_u = 0, q_p = 0, h <= 0: q = 0 is the answer
         return _finish(problem, np.zeros(nv), 0.0, np.zeros(m), method, solver, "")
     if not scale < MAX_SCALE:
@@ -373,6 +378,18 @@ def _face_route(  # type: ignore[no-untyped-def]
     """
     if workspace is None:
         workspace = JointWorkspace()
+    if not thicken:
+        # the last certified face first (the free tick's is none): when its
+        # answer meets every row, the search starts there and daqp is not
+        # asked (measured: ~15 us of a UR5 wall-push tick's ~110 us solve)
+        kept = workspace.kept_face(problem.rows.labels)
+        nothing = np.zeros(problem.m)
+        result, _ = _face_answer(
+            problem, data, b, unit, scale, (None, kept), nothing, workspace
+        )
+        if result is not None:
+            workspace.warm, workspace.iterations = bool(kept.size), 0
+            return result, ""
     start = _face_start(problem, data, b, unit, scale, workspace, on_infeasible)
     if isinstance(start, str):
         return None, start
@@ -390,14 +407,16 @@ def _face_route(  # type: ignore[no-untyped-def]
             relaxation = relaxation + thin * unit * problem.rows.norms
             xi = proposal[0]
             proposal = xi, independent_rows(data.A, b, xi, feas_tol)
-        result, why = _face_answer(problem, data, b, unit, scale, proposal, relaxation)
+        result, why = _face_answer(
+            problem, data, b, unit, scale, proposal, relaxation, workspace
+        )
         if result is None and thickness:  # daqp on the thickened set, cold
             labels = problem.rows.labels
             args = (data.A, b, data.sigma, data.c, data.xi_p, labels)
             again = workspace.propose(*args, warm=False)
             if again is not None:
                 result, why = _face_answer(
-                    problem, data, b, unit, scale, again, relaxation
+                    problem, data, b, unit, scale, again, relaxation, workspace
                 )
         if result is not None:
             return result, ""
@@ -444,29 +463,34 @@ def _face_start(  # type: ignore[no-untyped-def]
 
 
 def _face_answer(  # type: ignore[no-untyped-def]
-    problem, data, b, unit, scale, proposal, relaxation
+    problem, data, b, unit, scale, proposal, relaxation, workspace
 ) -> tuple[JointResult | None, str]:
-    """The search from ``proposal``, its answer certified and gated (or why not)."""
+    """The search from ``proposal``, its answer certified and gated (or why not).
+
+    ``proposal = (xi, face)``, ``xi`` ``None`` for the face's own answer
+    (:func:`qpslide.methods.joint_face.search`). A certified answer's face is
+    kept in ``workspace`` for the next tick.
+    """
     feas_tol = FEAS_RTOL * scale / unit
-    searched = _search(
-        data, b, proposal, feas_tol, FACE_STEPS_PER_JOINT * problem.nv + 4
-    )
+    # the kept face is taken only when it is right at once (else daqp's is
+    # tried: where the face changes, daqp finds it in fewer steps, measured)
+    steps = 1 if proposal[0] is None else FACE_STEPS_PER_JOINT * problem.nv + 4
+    searched = _search(data, b, proposal, feas_tol, steps)
     if searched is None:
         return None, "no face found from daqp's (degenerate rows)"
     face, found = searched
     V, r = problem.decomposition()[2], data.r
     q = V @ found.xi * unit
-    if not np.linalg.norm(q) <= MAX_ANSWER * scale:
+    if not _length(q) <= MAX_ANSWER * scale:
         return None, "daqp's face gives a velocity beyond MAX_ANSWER"
-    rows = problem.rows
-    root = np.sqrt(problem.weights)
+    G, h = problem.rows.unit_normals, _offsets(problem, relaxation)
+    slack = G @ q - h  # read by the certificate and by the gate (_finish)
     cert = joint_certificate.from_multipliers(
-        root[:, None] * problem.jacobian,
-        root * problem.v_user,
+        *problem.weighted(),
         problem.qdot_target,
         V[:, r:],
-        rows.unit_normals,
-        _offsets(problem, relaxation),
+        G,
+        h,
         q,
         face,
         found.lam * unit,
@@ -475,10 +499,13 @@ def _face_answer(  # type: ignore[no-untyped-def]
         scale=scale,
         feas_tol=FEAS_RTOL * scale,
         kkt_rtol=KKT_RTOL,
+        slack=slack,
     )
     if not cert.accepted:
         return None, f"daqp's face: answer {cert.reason}"
-    return _finish(problem, q, scale, relaxation, "face", None, "", cert), ""
+    result = _finish(problem, q, scale, relaxation, "face", None, "", cert, slack)
+    workspace.keep(problem.rows.labels, face)
+    return result, ""
 
 
 def _search(  # type: ignore[no-untyped-def]
@@ -856,11 +883,16 @@ def _certify(  # type: ignore[no-untyped-def]
 
 
 def _finish(  # type: ignore[no-untyped-def]
-    problem, q, scale, relaxation, method, solver, why, cert=None
+    problem, q, scale, relaxation, method, solver, why, cert=None, slack=None
 ) -> JointResult:
-    """The gate on ``q`` (every row, own units), then the result."""
+    """The gate on ``q`` (every row, own units), then the result.
+
+    ``slack``: ``q``'s slacks on the unit rows (relaxed by ``relaxation``),
+    when the caller has computed them (``None``: computed here).
+    """
     rows = problem.rows
-    slack = rows.unit_normals @ q - _offsets(problem, relaxation)
+    if slack is None:
+        slack = rows.unit_normals @ q - _offsets(problem, relaxation)
     if slack.size and not slack.min() >= -FEAS_RTOL * scale:  # (NaN too)
         route = solver if method == "qp" and not why else "active_set"
         raise SolverFailedError(
@@ -881,3 +913,8 @@ def _finish(  # type: ignore[no-untyped-def]
         fallback_reason=why,
         scale=scale,
     )
+
+
+def _length(v: np.ndarray) -> float:
+    """Euclidean norm, cheaply (``np.linalg.norm`` costs ~2 us more a call)."""
+    return math.sqrt(float(np.vdot(v, v)))

@@ -70,6 +70,36 @@ def test_the_face_route_gives_the_exact_answer_on_random_problems(k, nv):
     assert own >= 55, own  # measured: 59-60 of 60 (poisoned rows fall back)
 
 
+def test_a_face_that_still_holds_answers_without_daqp(monkeypatch):
+    # the last certified face is solved first: where it still certifies (the
+    # same rows, the command a little longer), daqp is not asked, and the
+    # answer is still the exact one
+    rng = np.random.default_rng(19)
+    workspace, kept, asked = JointWorkspace(), 0, []
+    propose = JointWorkspace.propose
+
+    def counted(self, *args, **options):
+        asked.append(1)
+        return propose(self, *args, **options)
+
+    for _ in range(30):
+        J, G, h, v_u, w, q_p = random_problem(rng, 3, 7)
+        rows = qpslide.HalfSpaces(G, h, n=7)
+        first = JointProblem(J, rows, v_u, weights=w, qdot_target=q_p)
+        qpslide.solve_joint(first, workspace=workspace)
+        again = JointProblem(J, rows, 1.01 * v_u, weights=w, qdot_target=q_p)
+        exact = qpslide.solve_joint(again, method="active_set")
+        asked.clear()
+        with monkeypatch.context() as patch:
+            patch.setattr(JointWorkspace, "propose", counted)
+            face = qpslide.solve_joint(again, workspace=workspace)
+        s = velocity_scale(J, G, h, 1.01 * v_u, w, q_p)
+        _same(face, exact, J, w, s, 1.01 * v_u)
+        assert face.method == "face" and face.certificate.accepted
+        kept += not asked and bool(face.active)
+    assert kept >= 10, kept  # measured: 27 of 30 (the others: faces change)
+
+
 # -- (b) closed loops: a wall push, the controller's workspace ---------------------
 
 SCENES = {

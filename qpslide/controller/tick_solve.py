@@ -57,12 +57,9 @@ class TickSolve:
             target = self._posture(tick.angle_values, tick.dt)
         else:
             target = None
-        joint_problem = JointProblem(
-            tick.jacobian,
-            problem,
-            v_u,
-            weights=self.task.weights,
-            qdot_target=target,
+        # (the tick's values are checked: J at a checked q, v_u by step)
+        joint_problem = JointProblem.checked(
+            tick.jacobian, problem, v_u, self.task.weights, target
         )
         if self.method == "qp" or qp:
             return solve_joint(

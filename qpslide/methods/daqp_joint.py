@@ -22,7 +22,9 @@ answer's face: the rows carrying them are marked active (daqp's ``sense``)
 before the next solve, so that a tick whose contacts persist starts on the
 right face (typically 1-2 iterations instead of one per active row). The
 labels, not the indices, carry over: rows come and go between ticks. (Our rows
-are daqp's lower bounds, ``blower = b``: the flag is :data:`ACTIVE_AT_LOWER`.) A
+are daqp's lower bounds, ``blower = b``: the flag is :data:`ACTIVE_AT_LOWER`.) It
+also keeps the last *certified* answer's face (:meth:`JointWorkspace.keep`),
+which :mod:`qpslide.joint_sliding` solves first, before daqp is asked. A
 workspace serves one thread (the controller's ``step`` is exclusive).
 """
 
@@ -58,7 +60,8 @@ class JointWorkspace:
     __slots__ = (
         "_H",
         "_face",
-        "_face_labels",
+        "_kept",
+        "_kept_labels",
         "_labels",
         "_m",
         "_model",
@@ -74,11 +77,13 @@ class JointWorkspace:
         self._m = self._nv = -1
         self._H, self._upper = np.zeros((0, 0)), np.zeros(0)
         self._phase1: JointWorkspace | None = None
-        self._face_labels: frozenset[str] = frozenset()
         # the last face as indices into its rows' labels (reused as they are
         # when the next tick has the same rows, the common case)
         self._labels: Sequence[str] = ()
         self._face = np.zeros(0, dtype=np.intp)
+        # the last certified answer's face, and the labels of its rows
+        self._kept_labels: Sequence[str] = ()
+        self._kept = self._face
         self.warm = False
         self.iterations = 0
 
@@ -94,8 +99,27 @@ class JointWorkspace:
         return self._phase1
 
     def forget(self) -> None:
-        """Start the next proposal cold (no previous face)."""
-        self._face_labels, self._labels = frozenset(), ()
+        """Start the next proposal cold (no previous face), and keep no face."""
+        self._labels, self._face = (), np.zeros(0, dtype=np.intp)
+        self._kept_labels, self._kept = (), self._face
+
+    def keep(self, labels: Sequence[str], face: np.ndarray) -> None:
+        """Note the certified answer's face (indices into ``labels``)."""
+        self._kept_labels, self._kept = labels, face
+
+    def kept_face(self, labels: Sequence[str]) -> np.ndarray:
+        """The rows of ``labels`` that carry the last certified face's labels.
+
+        Returns:
+            Indices into ``labels``, shape (w,) (none when no face is kept).
+        """
+        kept = self._kept
+        if not kept.size or labels == self._kept_labels:
+            return kept
+        names = {self._kept_labels[i] for i in kept.tolist()}
+        return np.array(
+            [i for i, label in enumerate(labels) if label in names], dtype=np.intp
+        )
 
     def propose(
         self,
@@ -141,15 +165,17 @@ class JointWorkspace:
         f = -eps * xi_p
         f[:r] -= sigma * c
         sense = np.zeros(m, dtype=np.int32)
-        previous = self._face_labels
-        if warm and previous:
+        self.warm = False
+        if warm and self._face.size:
             if labels == self._labels:
                 sense[self._face] = ACTIVE_AT_LOWER
+                self.warm = True
             else:
+                previous = {self._labels[i] for i in self._face.tolist()}
                 for i, label in enumerate(labels):
                     if label in previous:
                         sense[i] = ACTIVE_AT_LOWER
-        self.warm = bool(sense.any())
+                        self.warm = True
         A = np.ascontiguousarray(A)
         if (m, nv) != (self._m, self._nv):
             exitflag = self._model.setup(H, f, A, self._upper, b, sense)[0]
@@ -165,16 +191,10 @@ class JointWorkspace:
         if exitflag < 1:
             return None
         face = np.flatnonzero(info["lam"])
-        self._remember(labels, face)
-        return xi, face
-
-    def _remember(self, labels: Sequence[str], face: np.ndarray) -> None:
-        """Start the next proposal from daqp's own face of this one.
-
-        (daqp's, not the certified answer's: the merged QP's face can differ
-        from the lexicographic one, and a start on the certified face made
-        daqp take it apart, measured: 5 iterations instead of 1 on most UR5
-        contact ticks.)
-        """
-        self._face_labels = frozenset(labels[i] for i in face)
+        # the next proposal starts from daqp's own face of this one (daqp's,
+        # not the certified answer's: the merged QP's face can differ from the
+        # lexicographic one, and a start on the certified face made daqp take
+        # it apart, measured: 5 iterations instead of 1 on most UR5 contact
+        # ticks); its labels are looked up only when the rows change
         self._labels, self._face = labels, face
+        return xi, face

@@ -257,6 +257,7 @@ def from_multipliers(
     scale: float,
     feas_tol: float,
     kkt_rtol: float,
+    slack: np.ndarray | None = None,
 ) -> JointCertificate:
     r"""Check ``qdot`` with given multipliers on a face (module docstring).
 
@@ -277,6 +278,8 @@ def from_multipliers(
         scale: The problem's velocity scale ``s`` [rad/s].
         feas_tol: Largest accepted violation [rad/s].
         kkt_rtol: Largest accepted relative KKT residual.
+        slack: :math:`\hat G \dot q - \hat h`, shape (m,), when the caller
+            has it (``None``: computed here).
 
     Returns:
         The :class:`JointCertificate` (``error`` 0: the face's answer is the
@@ -284,7 +287,8 @@ def from_multipliers(
     """
     m, w = h.shape[0], face.shape[0]
     multipliers, level2_multipliers = np.zeros(m), np.zeros(m)
-    slack = G @ qdot - h
+    if slack is None:
+        slack = G @ qdot - h
     violation = float(-slack.min()) if m else 0.0
     if not violation == violation or not np.isfinite(qdot).all():  # (NaN)
         return JointCertificate(
