@@ -224,12 +224,15 @@ class ContactLimitation:
 
 
 def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
-    r"""The joint-space rows :math:`g = J_P^T n` of the items, on Python floats.
+    r"""The joint-space rows :math:`g = J_P^T n` of the items, shape (m, nv).
 
     Column k is :meth:`~qpslide.kinematics.KinematicState.normal_jacobian`'s,
-    the same arithmetic in the same order; a self pair's other point is
-    subtracted in the same pass (one list a row, no call: the UR5's contact
-    rows 33 -> 29 us).
+    :math:`(n \cdot v_k + (p \times n) \cdot ω_k)` times the capsule's mask:
+    the items' 6-vectors :math:`(n, p \times n)` on Python floats, then one
+    product with the columns; a self pair's other point, its own rows, is
+    subtracted (the UR5's and the Panda's normals and ``Rows.build``: 27 ->
+    20 and 24 -> 19 us, measured against the loop on floats this replaced;
+    the joint-space solver reads arrays anyway).
 
     Args:
         items: As :func:`_end_effector_normals`.
@@ -237,32 +240,25 @@ def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
         masks: Each capsule's support mask, nv floats (0 or 1) a capsule.
 
     Returns:
-        One list of nv floats an item.
+        The rows, float64, shape (m, nv).
     """
-    normals = []
-    for c, c_other, _, coords, _ in items:
+    moments, own, selves, others, other_masks = [], [], [], [], []
+    for k, (c, c_other, _, coords, _) in enumerate(items):
         px, py, pz, qx, qy, qz, nx, ny, nz = coords
-        cx, cy, cz = py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx
-        if c_other is None:
-            normals.append(
-                [
-                    (nx * vx + ny * vy + nz * vz + cx * wx + cy * wy + cz * wz) * k
-                    for (vx, vy, vz, wx, wy, wz), k in zip(
-                        columns, masks[c], strict=True
-                    )
-                ]
-            )
-            continue
-        ox, oy, oz = qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx
-        normals.append(
-            [
-                (nx * vx + ny * vy + nz * vz + cx * wx + cy * wy + cz * wz) * k
-                - (nx * vx + ny * vy + nz * vz + ox * wx + oy * wy + oz * wz) * h
-                for (vx, vy, vz, wx, wy, wz), k, h in zip(
-                    columns, masks[c], masks[c_other], strict=True
-                )
-            ]
+        moments.append(
+            (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
         )
+        own.append(masks[c])
+        if c_other is not None:
+            selves.append(k)
+            others.append(
+                (nx, ny, nz, qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx)
+            )
+            other_masks.append(masks[c_other])
+    Jt = np.array(columns).T  # (6, nv)
+    normals = (np.array(moments) @ Jt) * np.array(own)
+    if selves:
+        normals[selves] -= (np.array(others) @ Jt) * np.array(other_masks)
     return normals
 
 
