@@ -143,9 +143,10 @@ def certify(
     size1 = top * (float(np.linalg.norm(task)) + float(np.linalg.norm(y)) + top * scale)
     size1 = size1 if size1 > 0.0 else 1.0
     gradient = Jw.T @ (task - y) / size1  # (NNLS's tolerance is absolute)
-    length = max(_length(qdot), scale)
+    q_length = _length(qdot)
+    length = max(q_length, scale)
     length = length if length > 0.0 else 1.0
-    excess = _excess(slack, h, qdot) / length
+    excess = _excess(slack, h, q_length) / length
     level1, lam = _kkt([G[T].T for T in sets], gradient, sets, m, kkt_rtol, excess)
     lam *= size1
     level2 = 0.0
@@ -206,11 +207,11 @@ def _kkt(
     return best
 
 
-def _excess(slack: np.ndarray, h: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+def _excess(slack: np.ndarray, h: np.ndarray, q_length: float) -> np.ndarray:
     r"""The slacks beyond their rounding [rad/s], shape (m,).
 
     :math:`\max(0, s_i - \rho(|\dot q| + |\hat h_i|))`, :math:`\rho` =
-    :data:`ROUNDING_RTOL`.
+    :data:`ROUNDING_RTOL`, ``q_length`` :math:`= |\dot q|`.
 
     A multiplier on a row that is only tight to the tolerance, not to
     rounding, is a complementarity gap: :math:`\lambda_i s_i` bounds how far
@@ -218,7 +219,7 @@ def _excess(slack: np.ndarray, h: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     width 1e-9) carry multipliers of 1e9 and more, and a gap of that size,
     a point far from the optimum, would otherwise be certified.
     """
-    rounding = ROUNDING_RTOL * (_length(qdot) + np.abs(h))
+    rounding = ROUNDING_RTOL * (q_length + np.abs(h))
     return np.maximum(slack - rounding, 0.0)
 
 
@@ -290,7 +291,8 @@ def from_multipliers(
     if slack is None:
         slack = G @ qdot - h
     violation = float(-slack.min()) if m else 0.0
-    if not violation == violation or not np.isfinite(qdot).all():  # (NaN)
+    q_length = _length(qdot)  # (inf or NaN when an entry is)
+    if not violation == violation or not math.isfinite(q_length):  # (NaN)
         return JointCertificate(
             np.inf,
             np.inf,
@@ -307,12 +309,12 @@ def from_multipliers(
     size1 = size1 if size1 > 0.0 else 1.0
     residual = weighted_jacobian.T @ (task - weighted_v_user)
     loose, divisor, level2, gap = 0.0, 1.0, 0.0, 0.0
-    length = max(_length(qdot), scale)
+    length = max(q_length, scale)
     length = length if length > 0.0 else 1.0
     excess = np.zeros(0)
     if w:
         loose = float(np.abs(slack[face]).max())
-        excess = _excess(slack[face], h[face], qdot)
+        excess = _excess(slack[face], h[face], q_length)
         GF = G[face]
         lam = np.maximum(lam, 0.0)
         residual = residual - GF.T @ lam
@@ -324,7 +326,7 @@ def from_multipliers(
     level1 = _length(residual) / size1 / divisor  # (backward error: _backward)
     level1 = max(level1, gap)  # (complementarity: _excess)
     if null_space.shape[1]:
-        size2 = max(_length(qdot), _length(qdot_target), scale)
+        size2 = max(q_length, _length(qdot_target), scale)
         size2 = size2 if size2 > 0.0 else 1.0
         if beta is None:
             level2 = np.inf

@@ -222,6 +222,11 @@ def _split(
     B: np.ndarray, gz: np.ndarray, lam: np.ndarray, pinned: np.ndarray, tol: float
 ) -> tuple[np.ndarray | None, int]:
     """:func:`_level2_multipliers` for one choice of the pinned rows."""
+    if pinned.all():  # (the common face: the general arithmetic, ~2 us less)
+        betaP = np.linalg.lstsq(B, gz, rcond=RCOND)[0]
+        if not (lam > 0.0).all():
+            return None, -1
+        return betaP + max(0.0, float((-betaP / lam).max())) * lam, -1
     free = ~pinned
     beta = np.zeros(lam.shape[0])
     rest = gz
