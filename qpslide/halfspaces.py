@@ -472,6 +472,9 @@ class HalfSpaces:
         the velocity scale of the problem (:func:`qpslide.solve`). Negative
         offsets never do: they only allow an approach.
         """
+        if self._python is None and self._unit_offsets is not None:
+            # (rows of arrays, the joint-space tick's: not the Python rows)
+            return max(0.0, float(self._unit_offsets.max(initial=0.0)))
         return self.python_rows()[2]
 
     def subset(self, rows: Sequence[int]) -> HalfSpaces:

@@ -98,7 +98,11 @@ def deeper(
 
 
 def breach(
-    normals: np.ndarray, offsets: np.ndarray, qdot: np.ndarray, speed: float
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    qdot: np.ndarray,
+    speed: float,
+    norms: np.ndarray | None = None,
 ) -> int:
     r"""The first row ``qdot`` breaks the safe rule on, to a fixed tolerance, or -1.
 
@@ -115,14 +119,19 @@ def breach(
         offsets: :math:`h_i`, shape (m,).
         qdot: :math:`\dot q`, shape (nv,) [rad/s].
         speed: :math:`w` [rad/s] > 0.
+        norms: :math:`\|g_i\|`, shape (m,), when the caller has them (a
+            :class:`~qpslide.halfspaces.HalfSpaces` keeps them); ``None``:
+            computed here.
     """
     if not offsets.size:
         return -1
+    rates, floor = normals @ qdot, np.minimum(offsets, 0.0)
+    if (rates >= floor).all():  # (the common tick: no tolerance needed; NaN fails)
+        return -1
+    if norms is None:
+        norms = np.linalg.norm(normals, axis=1)
     size = max(float(np.linalg.norm(qdot)), speed)
-    floor = np.minimum(offsets, 0.0) - BREACH_RTOL * size * np.linalg.norm(
-        normals, axis=1
-    )
-    bad = np.flatnonzero(~(normals @ qdot >= floor))  # (NaN too)
+    bad = np.flatnonzero(~(rates >= floor - BREACH_RTOL * size * norms))  # (NaN too)
     return int(bad[0]) if bad.size else -1
 
 

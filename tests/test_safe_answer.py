@@ -21,6 +21,7 @@ from qpslide.robot import JOINT_LIMIT_TOLERANCE
 from qpslide.safe_answer import (
     BREACH_RTOL,
     LIMIT_SLACK,
+    breach,
     broken,
     deeper,
     joint_bounds,
@@ -341,3 +342,22 @@ def test_a_joint_a_rounding_past_its_limit_does_not_freeze_the_arm():
         robot.check_configuration(q)
         assert robot.angles(q)[3] <= max(before, robot.upper[3])
     assert moving == 30
+
+
+def test_the_gate_flags_the_first_row_broken_beyond_its_tolerance():
+    # g_i^T qdot >= min(h_i, 0) - BREACH_RTOL |g_i| max(|qdot|, w), by its
+    # definition, with and without the rows' norms given, on rows broken by
+    # 0.5 and 2 tolerances (and a NaN answer)
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        m, nv = int(rng.integers(1, 12)), int(rng.integers(3, 8))
+        G, qdot = rng.standard_normal((m, nv)), rng.standard_normal(nv)
+        norms, w = np.linalg.norm(G, axis=1), float(rng.uniform(0.1, 5.0))
+        tol = BREACH_RTOL * norms * max(float(np.linalg.norm(qdot)), w)
+        h = G @ qdot + rng.choice([-1.0, 0.5, 2.0], m) * tol * rng.integers(0, 2, m)
+        floor = np.minimum(h, 0.0) - tol
+        bad = np.flatnonzero(~(G @ qdot >= floor))
+        expected = int(bad[0]) if bad.size else -1
+        assert breach(G, h, qdot, w) == expected
+        assert breach(G, h, qdot, w, norms) == expected
+    assert breach(G, h, np.full(nv, math.nan), w, norms) == 0

@@ -71,15 +71,15 @@ class SafeStep:
             result = self._solve(solved, command)
         out = self._output(tick, rows, solved, result, v_u, clamped)
         if tick.joint_space:  # every row, in physical units (breach)
-            G, h = problem.normals, problem.offsets
-            k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
+            G, h, norms = problem.normals, problem.offsets, problem.norms
+            k = safe_answer.breach(G, h, out.qdot, self._joint_speed, norms)
             if k >= 0 and self.method != "qp":
                 # the certified QP route, before the safe answer: at an exact
                 # singularity the face route's answer can break a row that
                 # its tolerance (relative to 1/sigma_min) let through
                 result = self._solve_joint(tick, solved, command, qp=True)
                 out = self._output(tick, rows, solved, result, v_u, clamped)
-                k = safe_answer.breach(G, h, out.qdot, self._joint_speed)
+                k = safe_answer.breach(G, h, out.qdot, self._joint_speed, norms)
             violated = bool(h.size) and float(h.max()) > 0.0
         else:
             k = -1
