@@ -59,8 +59,10 @@ class _Camera(Protocol):
 
     width: int
     height: int
-    position: np.ndarray
-    directions: np.ndarray
+
+    def points(
+        self, rows: np.ndarray, cols: np.ndarray, depth: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 class _Robot(Protocol):
@@ -350,9 +352,9 @@ class PointCloud:
         r"""The cloud a depth image shows: back-projected, cropped, voxelised.
 
         Pixel ``(v, u)`` (row, column) of depth ``z`` [m] is the point
-        ``position + z R d_vu`` with ``R d_vu`` the camera's ray through the pixel
+        ``position + z R (x_u, y_v, 1)``, the camera's ray through the pixel
         center scaled to a unit optical-axis component
-        (:attr:`~qpslide.sensing.DepthCamera.directions`), so ``z`` is the depth
+        (:meth:`~qpslide.sensing.DepthCamera.points`), so ``z`` is the depth
         along the optical axis, as depth cameras report it.
 
         * ``nan`` or 0 (how drivers mark "no return") give no point; so do depths
@@ -372,7 +374,7 @@ class PointCloud:
             depth: Depth image, shape (camera.height, camera.width) [m].
             camera: The camera that took it (a
                 :class:`~qpslide.sensing.DepthCamera`, or anything with
-                ``width``, ``height``, ``position`` and ``directions``).
+                ``width``, ``height`` and its ``points(rows, cols, depth)``).
             robot: The robot to cut out of the cloud, or ``None``.
             q: Its configuration at the frame (needed with ``robot``).
             name: The cloud's label, or ``None``.
@@ -402,10 +404,12 @@ class PointCloud:
             rows, cols = np.nonzero(image <= far)  # nan compares False; 0 below
         z = image[rows, cols]
         keep = z > 0.0
-        rows, cols, z = rows[keep], cols[keep], z[keep]
-        points = camera.directions[rows, cols] * z[:, None] + camera.position
+        xyz = camera.points(rows[keep], cols[keep], z[keep])
         if robot is not None:
-            points = _without_robot(points, robot, q, margin)
+            xyz = _without_robot(xyz, robot, q, margin)
+        points = np.empty((len(xyz[0]), 3))
+        for k in range(3):
+            points[:, k] = xyz[k]
         return cls(points, resolution, min_points=min_points, name=name)
 
 
@@ -436,33 +440,38 @@ def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
 
 
 def _without_robot(
-    points: np.ndarray, robot: _Robot, q: ArrayLike, margin: float
-) -> np.ndarray:
-    """``points`` (N, 3) without those within ``r + margin`` of a capsule's axis.
+    xyz: tuple[np.ndarray, ...], robot: _Robot, q: ArrayLike, margin: float
+) -> tuple[np.ndarray, ...]:
+    """Points ``(x, y, z)`` without those within ``r + margin`` of a capsule.
 
     Only the points inside the capsules' common bounding box are tested
-    against each capsule (one pass over all points, then few).
+    against each capsule (one pass over all points, then few), coordinate
+    arrays throughout (numpy's reductions over a short last axis are slow).
     """
     state = robot.kinematics(q)  # type: ignore[arg-type]
     ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
     reach = np.asarray(state.capsule_radii, dtype=float) + margin
-    lower = (ends.min(axis=1) - reach[:, None]).min(axis=0)
-    upper = (ends.max(axis=1) + reach[:, None]).max(axis=0)
-    near = np.flatnonzero(((points >= lower) & (points <= upper)).all(axis=1))
+    lower = (ends.min(axis=1) - reach[:, None]).min(axis=0).tolist()
+    upper = (ends.max(axis=1) + reach[:, None]).max(axis=0).tolist()
+    inside_box = (xyz[0] >= lower[0]) & (xyz[0] <= upper[0])
+    for k in (1, 2):
+        inside_box &= (xyz[k] >= lower[k]) & (xyz[k] <= upper[k])
+    near = np.flatnonzero(inside_box)
     if not len(near):
-        return points
-    subset = points[near]
-    inside = np.zeros(len(near), dtype=bool)
-    for (p0, p1), rho in zip(ends, reach.tolist(), strict=True):
-        u = p1 - p0
-        w = subset - p0
-        uu = float(u @ u)
-        t = np.clip(w @ u / uu, 0.0, 1.0) if uu > 1e-24 else 0.0
-        gap = w - np.multiply.outer(t, u) if uu > 1e-24 else w
-        inside |= np.einsum("ij,ij->i", gap, gap) < rho * rho
-    keep = np.ones(len(points), dtype=bool)
-    keep[near[inside]] = False
-    return points[keep]
+        return xyz
+    x, y, z = (c[near] for c in xyz)
+    robot_point = np.zeros(len(near), dtype=bool)
+    for (p0, p1), rho in zip(ends.tolist(), reach.tolist(), strict=True):
+        ux, uy, uz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+        wx, wy, wz = x - p0[0], y - p0[1], z - p0[2]
+        uu = ux * ux + uy * uy + uz * uz
+        if uu > 1e-24:
+            t = np.clip((wx * ux + wy * uy + wz * uz) * (1.0 / uu), 0.0, 1.0)
+            wx, wy, wz = wx - t * ux, wy - t * uy, wz - t * uz
+        robot_point |= wx * wx + wy * wy + wz * wz < rho * rho
+    keep = np.ones(len(xyz[0]), dtype=bool)
+    keep[near[robot_point]] = False
+    return tuple(c[keep] for c in xyz)
 
 
 def voxel_gap(resolution: float) -> float:

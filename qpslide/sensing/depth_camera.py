@@ -49,10 +49,6 @@ from qpslide.errors import InvalidInputError
 from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, Sphere, frame_from_z
 from qpslide.scene import Scene
 
-#: A ray caster: (origin (3,), directions (n, 3)) -> first hit depth (n,), inf if
-#: none.
-Caster = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
 
 def kinect_sigma(depth: np.ndarray) -> np.ndarray:
     """Kinect v1 axial noise ``0.0012 + 0.0019 (z - 0.4)^2`` [m] (module doc)."""
@@ -151,18 +147,41 @@ class DepthCamera:
             raise InvalidInputError("dropout", f"must be in [0, 1), got {dropout}")
         self._rng = np.random.default_rng(seed)
         self.focal = 0.5 * self.height / math.tan(math.radians(0.5 * self.fov))
-        u = (np.arange(self.width) - 0.5 * (self.width - 1)) / self.focal
-        v = (np.arange(self.height) - 0.5 * (self.height - 1)) / self.focal
-        local = np.empty((self.height, self.width, 3))
-        local[..., 0], local[..., 1], local[..., 2] = u[None, :], v[:, None], 1.0
-        self._directions = local @ self.rotation.T
-        for array in (self.position, self.rotation, self._directions):
+        self.principal_point = (0.5 * (self.width - 1), 0.5 * (self.height - 1))
+        #: x / z of each column's rays and y / z of each row's (camera frame)
+        self.slopes = (
+            (np.arange(self.width) - self.principal_point[0]) / self.focal,
+            (np.arange(self.height) - self.principal_point[1]) / self.focal,
+        )
+        for array in (self.position, self.rotation, *self.slopes):
             array.flags.writeable = False
 
     @property
     def directions(self) -> np.ndarray:
-        """Each pixel's ray, world, unit optical-axis component, (H, W, 3)."""
-        return self._directions
+        """Each pixel's ray, world, unit optical-axis component, (H, W, 3).
+
+        ``R (x_u, y_v, 1)`` with ``(x_u, y_v)`` = :attr:`slopes`; built at
+        each call (the camera itself works on the slopes).
+        """
+        xs, ys = self.slopes
+        local = np.empty((self.height, self.width, 3))
+        local[..., 0], local[..., 1], local[..., 2] = xs[None, :], ys[:, None], 1.0
+        return local @ self.rotation.T
+
+    def points(
+        self, rows: np.ndarray, cols: np.ndarray, depth: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World coordinates ``(x, y, z)`` of pixels at depths, each shape (n,).
+
+        ``position + depth R (x_u, y_v, 1)``: three arrays, not an (n, 3) one
+        (a 640 x 480 frame: 3 ms instead of 30 for the matrix product).
+        """
+        xs, ys = self.slopes
+        a, b = xs[cols] * depth, ys[rows] * depth
+        R, o = self.rotation, self.position
+        return tuple(  # type: ignore[return-value]
+            o[k] + R[k, 0] * a + R[k, 1] * b + R[k, 2] * depth for k in range(3)
+        )
 
     def capture(
         self, scene: Scene, robot: object | None = None, q: ArrayLike | None = None
@@ -194,13 +213,13 @@ class DepthCamera:
                 "give both robot and q to draw the robot, or neither",
             )
         depth = np.full((self.height, self.width), np.inf)
+        xs, ys = self.slopes
         for center, radius, caster in _casters(scene, robot, q):
             window = self._window(center, radius)
             if window is None:
                 continue
             rows, cols = window
-            rays = self._directions[rows, cols]
-            hit = caster(self.position, rays.reshape(-1, 3)).reshape(rays.shape[:2])
+            hit = caster(_Rays(self.position, self.rotation, xs[cols], ys[rows]))
             np.minimum(depth[rows, cols], hit, out=depth[rows, cols])
         depth[~np.isfinite(depth)] = np.nan
         if self.noise:
@@ -242,6 +261,35 @@ class DepthCamera:
             f"{self.height}, fov={self.fov} deg vertical, noise={self.noise}, "
             f"dropout={self.dropout})"
         )
+
+
+class _Rays:
+    """The rays of an image window: ``origin + t R (x_u, y_v, 1)``, t = depth.
+
+    Every quantity a caster needs is affine in ``(x_u, y_v)``: a linear map of
+    the directions costs one broadcast sum per component, (h, 1) + (1, w),
+    instead of a matrix product over every pixel.
+    """
+
+    __slots__ = ("origin", "rotation", "xs", "ys")
+
+    def __init__(
+        self, origin: np.ndarray, rotation: np.ndarray, xs: np.ndarray, ys: np.ndarray
+    ) -> None:
+        self.origin, self.rotation, self.xs, self.ys = origin, rotation, xs, ys
+
+    def along(self, axis: np.ndarray) -> np.ndarray:
+        """``axis . R (x_u, y_v, 1)`` for a world vector ``axis``, shape (h, w)."""
+        a, b, c = (np.asarray(axis, dtype=float) @ self.rotation).tolist()
+        return (a * self.xs + c)[None, :] + (b * self.ys)[:, None]
+
+    def squared(self) -> np.ndarray:
+        """``|R (x_u, y_v, 1)|^2 = x_u^2 + y_v^2 + 1``, shape (h, w)."""
+        return (self.xs * self.xs + 1.0)[None, :] + (self.ys * self.ys)[:, None]
+
+
+#: A ray caster: the window's rays -> first hit depth (h, w), inf where none.
+Caster = Callable[[_Rays], np.ndarray]
 
 
 def _casters(
@@ -287,36 +335,37 @@ def _first(enter: np.ndarray, leave: np.ndarray) -> np.ndarray:
     return np.where(hit, np.where(enter >= 0.0, enter, leave), np.inf)
 
 
-def _slabs(
-    origin: np.ndarray, rays: np.ndarray, half: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Interval of ``origin + t rays`` (local frame) in ``|x_i| <= half_i``."""
+def _slab(origin: float, rate: np.ndarray, half: float) -> tuple[np.ndarray, ...]:
+    """Interval of ``origin + t rate`` in ``[-half, half]`` (one axis).
+
+    A rate of exactly 0 gives the limits +-inf (inside the slab for every t, or
+    never); only ``origin = +-half`` exactly would give nan (a miss).
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
-        inverse = 1.0 / rays
+        inverse = 1.0 / rate
         first = (-half - origin) * inverse
         second = (half - origin) * inverse
-    near = np.fmin(first, second)  # fmin/fmax: a nan (0 * inf) is dropped
-    far = np.fmax(first, second)
-    # parallel to a slab: inside it for every t, or never
-    outside = (rays == 0.0) & (np.abs(origin) > half)
-    near = np.where(outside, np.inf, np.where(np.isnan(near), -np.inf, near))
-    far = np.where(outside, -np.inf, np.where(np.isnan(far), np.inf, far))
-    return near.max(axis=1), far.min(axis=1)
+    return np.minimum(first, second), np.maximum(first, second)
 
 
 def _box_caster(center: np.ndarray, rotation: np.ndarray, half: np.ndarray) -> Caster:
-    def cast(origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-        local = rotation.T @ (origin - center)
-        return _first(*_slabs(local, rays @ rotation, half))
+    def cast(rays: _Rays) -> np.ndarray:
+        local = rotation.T @ (rays.origin - center)
+        near, far = _slab(local[0], rays.along(rotation[:, 0]), half[0])
+        for k in (1, 2):
+            low, high = _slab(local[k], rays.along(rotation[:, k]), half[k])
+            np.maximum(near, low, out=near)
+            np.minimum(far, high, out=far)
+        return _first(near, far)
 
     return cast
 
 
 def _sphere_caster(center: np.ndarray, radius: float) -> Caster:
-    def cast(origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-        o = origin - center
-        a = np.einsum("ij,ij->i", rays, rays)
-        b = rays @ o
+    def cast(rays: _Rays) -> np.ndarray:
+        o = rays.origin - center
+        a = rays.squared()
+        b = rays.along(o)
         c = float(o @ o) - radius * radius
         disc = b * b - a * c
         root = np.sqrt(np.maximum(disc, 0.0))
@@ -327,19 +376,20 @@ def _sphere_caster(center: np.ndarray, radius: float) -> Caster:
 
 
 def _tube(
-    o: np.ndarray, rays: np.ndarray, radius: float
+    o: np.ndarray, dx: np.ndarray, dy: np.ndarray, radius: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Interval inside the infinite cylinder ``x^2 + y^2 <= radius^2`` (local)."""
-    a = rays[:, 0] ** 2 + rays[:, 1] ** 2
-    b = rays[:, 0] * o[0] + rays[:, 1] * o[1]
+    a = dx * dx + dy * dy
+    b = dx * o[0] + dy * o[1]
     c = o[0] ** 2 + o[1] ** 2 - radius * radius
     disc = b * b - a * c
     root = np.sqrt(np.maximum(disc, 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):
         enter, leave = (-b - root) / a, (-b + root) / a
     along = a <= 1e-300  # parallel to the axis: inside for every t, or never
-    enter = np.where(along, -np.inf if c <= 0.0 else np.inf, enter)
-    leave = np.where(along, np.inf if c <= 0.0 else -np.inf, leave)
+    if along.any():
+        enter = np.where(along, -np.inf if c <= 0.0 else np.inf, enter)
+        leave = np.where(along, np.inf if c <= 0.0 else -np.inf, leave)
     missed = ~along & (disc < 0.0)
     return np.where(missed, np.inf, enter), np.where(missed, -np.inf, leave)
 
@@ -347,11 +397,11 @@ def _tube(
 def _cylinder_caster(
     center: np.ndarray, rotation: np.ndarray, radius: float, half: float
 ) -> Caster:
-    def cast(origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-        o = rotation.T @ (origin - center)
-        local = rays @ rotation
-        enter, leave = _tube(o, local, radius)
-        near, far = _slabs(o[2:], local[:, 2:], np.array([half]))
+    def cast(rays: _Rays) -> np.ndarray:
+        o = rotation.T @ (rays.origin - center)
+        dx, dy = rays.along(rotation[:, 0]), rays.along(rotation[:, 1])
+        enter, leave = _tube(o, dx, dy, radius)
+        near, far = _slab(o[2], rays.along(rotation[:, 2]), half)
         return _first(np.maximum(enter, near), np.minimum(leave, far))
 
     return cast
@@ -367,10 +417,8 @@ def _capsule_caster(p0: np.ndarray, p1: np.ndarray, radius: float) -> Caster:
     )
     ends = (_sphere_caster(p0, radius), _sphere_caster(p1, radius))
 
-    def cast(origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-        return np.minimum(
-            body(origin, rays), np.minimum(ends[0](origin, rays), ends[1](origin, rays))
-        )
+    def cast(rays: _Rays) -> np.ndarray:
+        return np.minimum(body(rays), np.minimum(ends[0](rays), ends[1](rays)))
 
     return cast
 
@@ -379,14 +427,19 @@ def _hull_caster(vertices: np.ndarray) -> Caster:
     hull = ConvexHull(vertices)
     normals, offsets = hull.equations[:, :3], hull.equations[:, 3]  # n.x + o <= 0
 
-    def cast(origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-        rate = rays @ normals.T  # (n, F)
-        room = -(normals @ origin + offsets)  # (F,): t * rate <= room
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = room / rate
-        enter = np.where(rate < 0.0, t, -np.inf).max(axis=1)
-        leave = np.where(rate > 0.0, t, np.inf).min(axis=1)
-        blocked = ((rate == 0.0) & (room < 0.0)).any(axis=1)
-        return np.where(blocked, np.inf, _first(enter, leave))
+    def cast(rays: _Rays) -> np.ndarray:
+        enter = leave = None
+        blocked = False
+        for n, o in zip(normals, offsets.tolist(), strict=True):
+            rate = rays.along(n)  # n . d: t rate <= room on the inside
+            room = -(float(n @ rays.origin) + o)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = room / rate
+            low = np.where(rate < 0.0, t, -np.inf)
+            high = np.where(rate > 0.0, t, np.inf)
+            blocked = blocked | ((rate == 0.0) & (room < 0.0))
+            enter = low if enter is None else np.maximum(enter, low)
+            leave = high if leave is None else np.minimum(leave, high)
+        return np.where(blocked, np.inf, _first(enter, leave))  # type: ignore[arg-type]
 
     return cast
