@@ -12,10 +12,11 @@ spheres beside the links, 6 around the workspace). The cloud scenes add to it a
 per voxel needed), drawn uniformly, half on a 2.4 m x 2.4 m floor at the base
 (z = 0, none within 0.3 m of the base's axis: the robot's stand) and half on
 the top and sides of a table (:func:`table`) whose top is 4 cm under the hand's
-lowest capsule over it at home: the hand slides over the table all along, so the
-cloud's rows are in the problem at every tick. The configurations are those of
-``robot_ticks.py``'s closed loop (a diagonal push into the wall) on the plain
-scene with the table as a box (so that they keep clear of it, as those of a
+lowest capsule over it at home, so that the cloud's rows are in the problem
+(the JSON gives the cloud's records per tick: jaco3's hand stays over the table,
+jaco6's leaves its detection band after a few dozen ticks). The configurations
+are those of ``robot_ticks.py``'s closed loop (a diagonal push into the wall)
+on the plain scene with the table as a box (so that they keep clear of it, as those of a
 controller that sees the cloud); every scene is timed on the same ones, in the
 loop's order, the scenes interleaved tick by tick, CPU time of the thread per
 ``step()``. Each figure is a ratio to the plain tick measured in the same run:

@@ -475,3 +475,50 @@ def test_the_peers_breakdown_times_the_stages_step_runs(peers):
             expected = reference.ctrl.step(reference.q, v, reference.dt).qdot
             np.testing.assert_array_equal(out.qdot, expected, err_msg=name)
             reference.advance(expected)
+
+
+# --------------------------------------------------------------------------- #
+# The tick beside a point cloud and a depth frame -> PointCloud (clouds.py)
+# --------------------------------------------------------------------------- #
+
+
+@pytest.fixture(scope="module")
+def cloud_bench():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import clouds
+
+        yield clouds
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+
+
+def test_the_cloud_benchmark_times_ticks_and_a_frame(cloud_bench, tmp_path):
+    args = ["--ticks", "3", "--repeats", "1", "--sizes", "2000", "50000"]
+    assert cloud_bench.main([*args, "--robots", "jaco3", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "clouds.json").read_text())
+    block = r["ticks"]["jaco3"]
+    assert block["ticks"] == 3 and block["plain_us"] > 0
+    for size in (2000, 50000):
+        row = block[f"{size} points"]
+        assert row["over_plain"] > 0 and row["voxels"] > 0
+        # the hand is over the table: the cloud is in the problem every tick
+        assert row["cloud_records_per_tick_mean"] >= 1 and row["ticks_not_ok"] == 0
+    assert r["frame"]["from_depth_with_robot_ms"] > 0 and r["frame"]["voxels"] > 0
+    assert set(r["targets"]) == {"tick_50k_over_plain_at_most_3", "frame_under_33_ms"}
+    assert "jaco3" in r["targets"]["tick_50k_over_plain_at_most_3"]
+
+
+def test_the_cloud_benchmarks_points_lie_on_the_floor_and_the_table(cloud_bench):
+    from qpslide.robots import jaco3
+
+    robot = jaco3()
+    points = cloud_bench.cloud_points(robot, 4000, 0)
+    table = cloud_bench.table(robot)
+    assert points.shape == (4000, 3)
+    floor = points[:2000]
+    assert np.all(floor[:, 2] == 0.0)
+    assert np.all(np.hypot(floor[:, 0], floor[:, 1]) > cloud_bench.BASE_CLEARANCE)
+    local = (points[2000:] - table.center) @ np.asarray(table.rotation)
+    excess = np.abs(local) - 0.5 * np.asarray(table.size)
+    assert np.allclose(excess.max(axis=1), 0.0, atol=1e-12)  # on its faces
