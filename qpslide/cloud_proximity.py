@@ -18,8 +18,10 @@ numpy. With ``t*`` the minimiser, ``x = p(t*)`` and ``q`` the nearest box point:
 ``normal = (x - q) / f``, ``point = x - r normal`` (on the capsule),
 ``other_point = q``, the conventions of :mod:`qpslide.proximity`; a penetration
 with the axis outside the box (``0 < f < r``) is exact too (``f - r < 0``). When
-the axis enters the box (``f = 0``) the record leaves through the box face ``e``
-nearest to ``x``: ``distance = -(r + depth of x)``, ``normal = e``; that depth is
+the axis enters the box (``f = 0``) the record leaves through the face ``e``
+nearest to ``x`` among those whose neighbour voxel is empty (the way out of the
+union; any face of an enclosed voxel): ``distance = -(r + depth of x)``,
+``normal = e``; that depth is
 one axis point's, so it may be shallower than the capsule's true penetration
 (the sign and the way out are right; the recovery only needs those).
 
@@ -36,9 +38,11 @@ Culling. A voxel of center ``c`` is at least ``dist(c, axis) - h sqrt(3)/2 - r``
 from the capsule. For each capsule the caller's :class:`CloudTracker` keeps the
 voxels whose bound at a reference segment is below ``d_i + BAND`` (found through
 the sorted voxel codes: one binary search per row of voxels in the capsule's
-box); while the capsule stays within :data:`BAND` of the reference (displacement
-``delta``, as in :mod:`qpslide.proximity`), only those are bounded again, and
-only the voxels whose bound is below ``d_i`` reach the exact distance.
+box). While the capsule stays within :data:`BAND` of the reference (displacement
+``delta``, as in :mod:`qpslide.proximity`), a candidate reaches the exact
+distance only if its bound less ``delta`` is below ``d_i`` and the segment does
+not lie wholly beyond a face whose neighbour is occupied (its record would be
+dropped, above).
 """
 
 from __future__ import annotations
@@ -285,11 +289,52 @@ def _records(
     near: list[tuple[int, _Entry, float]],
     d: float,
 ) -> list[Hit]:
-    """Exact distances of the candidate pairs, filtered (module docstring).
+    """Exact distances of the candidate pairs, filtered (module docstring)."""
+    pairs = _gather(cloud, caps, near, d)
+    if pairs is None:
+        return []
+    m, p0, u, r, lo, hi, plus, minus = pairs
+    x, q = segment_box(p0, u, lo, hi)
+    gap = x - q
+    f = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+    # within d, and not beyond a face whose neighbour is occupied (that
+    # neighbour is strictly nearer)
+    hidden = (((x > hi) & plus) | ((x < lo) & minus)).any(axis=1)
+    keep = np.flatnonzero((f - r < d) & ~hidden)
+    if not len(keep):
+        return []
+    m, x, q, gap, f, r = m[keep], x[keep], q[keep], gap[keep], f[keep], r[keep]
+    normal = gap / np.maximum(f, 1e-300)[:, None]
+    distance = f - r
+    inside = np.flatnonzero(f <= 1e-12)
+    if len(inside):  # the axis enters the box: out through its nearest face
+        k = keep[inside]
+        e, depth = _exit(x[inside], lo[k], hi[k], plus[k], minus[k])
+        normal[inside], distance[inside] = e, -(r[inside] + depth)
+        q[inside] = x[inside] + depth[:, None] * e
+    point = x - r[:, None] * normal
+    order = np.lexsort((distance, m))
+    return _diverse(
+        cloud.name,
+        m[order].tolist(),
+        distance[order].tolist(),
+        np.hstack((point, q, normal))[order].tolist(),
+    )
 
-    Before the exact distance, a candidate is dropped when its bound at the
-    reference, less ``delta``, reaches ``d``, or when the whole segment lies
-    beyond a face whose neighbour is occupied (the record would be hidden).
+
+def _gather(
+    cloud: PointCloud,
+    caps: Sequence[tuple[float, ...]],
+    near: list[tuple[int, _Entry, float]],
+    d: float,
+) -> tuple[np.ndarray, ...] | None:
+    """The pairs worth an exact distance, as arrays (P pairs).
+
+    Capsule index (P,), axis start and vector (P, 3), radius (P,), voxel lower
+    and upper corners (P, 3), occupied neighbours at +e_i and -e_i (P, 3). A
+    candidate is left out when its bound at the reference, less ``delta``,
+    reaches ``d``, or when the whole segment lies beyond a face whose neighbour
+    is occupied (its record would be hidden).
     """
     counts = [len(entry.idx) for _, entry, _ in near]
     m = np.repeat([k for k, _, _ in near], counts)
@@ -297,57 +342,41 @@ def _records(
     p0, u, r = data[:, :3], data[:, 3:6], data[:, 6]
     lo = np.concatenate([entry.lo for _, entry, _ in near])
     hi = lo + cloud.resolution
-    p1 = p0 + u
-    low_end, high_end = np.minimum(p0, p1), np.maximum(p0, p1)
     plus = np.concatenate([entry.plus for _, entry, _ in near])
     minus = np.concatenate([entry.minus for _, entry, _ in near])
-    hidden = ((low_end > hi) & plus) | ((high_end < lo) & minus)
+    p1 = p0 + u
+    beyond = ((np.minimum(p0, p1) > hi) & plus) | ((np.maximum(p0, p1) < lo) & minus)
     bound = np.concatenate([entry.bound for _, entry, _ in near]) - np.repeat(
         [delta for _, _, delta in near], counts
     )
-    take = np.flatnonzero((bound < d + _SLACK) & ~hidden.any(axis=1))
+    take = np.flatnonzero((bound < d + _SLACK) & ~beyond.any(axis=1))
     if not len(take):
-        return []
-    m, p0, u, r, lo, hi = m[take], p0[take], u[take], r[take], lo[take], hi[take]
-    plus, minus = plus[take], minus[take]
-    x, q = segment_box(p0, u, lo, hi)
-    gap = x - q
-    f = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-    near = f - r < d
-    if not near.any():
-        return []
-    m, x, q, gap, f, r, lo, hi, plus, minus = (
-        a[near] for a in (m, x, q, gap, f, r, lo, hi, plus, minus)
-    )
-    # beyond a face whose neighbour is occupied: that neighbour is nearer
-    hidden = (((x > hi) & plus) | ((x < lo) & minus)).any(axis=1)
-    keep = np.flatnonzero(~hidden)
-    normal = np.empty((len(keep), 3))
-    distance = np.empty(len(keep))
-    other = q[keep]
-    separated = f[keep] > 1e-12
-    s = keep[separated]
-    normal[separated] = gap[s] / f[s, None]
-    distance[separated] = f[s] - r[s]
-    inside = keep[~separated]
-    if len(inside):  # the axis enters the box: out through the nearest face
-        depths = np.concatenate((x[inside] - lo[inside], hi[inside] - x[inside]), 1)
-        exit_face = np.argmin(depths, axis=1)
-        depth = depths[np.arange(len(inside)), exit_face]
-        axis, sign = exit_face % 3, np.where(exit_face < 3, -1.0, 1.0)
-        e = np.zeros((len(inside), 3))
-        e[np.arange(len(inside)), axis] = sign
-        normal[~separated] = e
-        distance[~separated] = -(r[inside] + depth)
-        other[~separated] = x[inside] + depth[:, None] * e
-    point = x[keep] - r[keep, None] * normal
-    order = np.lexsort((distance, m[keep]))
-    return _diverse(
-        cloud.name,
-        m[keep][order].tolist(),
-        distance[order].tolist(),
-        np.hstack((point, other, normal))[order].tolist(),
-    )
+        return None
+    return tuple(a[take] for a in (m, p0, u, r, lo, hi, plus, minus))
+
+
+def _exit(
+    x: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    plus: np.ndarray,
+    minus: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normal (n, 3) and depth (n,) of the way out of each box.
+
+    Through the nearest face to ``x`` whose neighbour voxel is empty (the way
+    out of the union), or the nearest face of an enclosed voxel.
+    """
+    depths = np.concatenate((x - lo, hi - x), axis=1)  # faces -x, -y, -z, +x ...
+    blocked = np.concatenate((minus, plus), axis=1)
+    open_depths = np.where(blocked, np.inf, depths)
+    enclosed = blocked.all(axis=1)
+    open_depths[enclosed] = depths[enclosed]
+    face = np.argmin(open_depths, axis=1)
+    rows = np.arange(len(x))
+    e = np.zeros((len(x), 3))
+    e[rows, face % 3] = np.where(face < 3, -1.0, 1.0)
+    return e, depths[rows, face]
 
 
 def _diverse(

@@ -21,8 +21,8 @@ obstacle is never thinner than the points. It may reach beyond the points by up 
 a voxel's diagonal ``h sqrt(3)`` (a point at one corner of its box); measured
 from the voxel's center, the surface is within ``h sqrt(3) / 2`` of every box
 point. So a distance to the cloud is at most the true one, and at least the true
-one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a face-on flat surface, one
-voxel thick, the gap is below ``h``. Choose the resolution with that margin in
+one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a flat surface parallel to
+two world axes, one voxel thick, the gap is below ``h``. Choose the resolution with that margin in
 mind: a coarse cloud stops the arm early, never late.
 
 ``min_points`` (default 1) is the number of points a voxel needs to count: 2 or
@@ -365,8 +365,12 @@ class PointCloud:
           has to cover the sensor's noise and the lag between the frame and
           ``q``. It also hides any object nearer than ``self_margin`` to a link:
           keep it below the controller's safety distance, so that such an object
-          still reads as too near (the default, 5 mm, is 2.5 sigma of a Kinect's
-          axial noise at 1 m and half the tests' 10 mm safety distance).
+          still reads as too near (the default, 5 mm, is half the default 10 mm
+          safety distance). With a noisy camera the robot's own points scatter
+          along the rays: at ``noise=1`` (the Kinect model) and ~1.2 m, 5 mm
+          leaves ~14 voxels of the arm (``min_points=2``) that the arm then
+          avoids, 10 mm none (measured); take about 3 sigma of the noise at the
+          arm's depth, and a safety distance above it.
         * A voxel needs ``min_points`` points (default 2): a single noisy pixel
           makes no obstacle.
 

@@ -140,6 +140,17 @@ def test_a_flat_layer_gives_one_row_and_a_corner_two():
     assert len(hits) <= MAX_RECORDS
 
 
+def test_an_axis_inside_a_layer_leaves_through_its_open_face():
+    """Out through the top (5 mm), not the side whose neighbour is occupied (1 mm)."""
+    xs, ys = np.meshgrid(np.linspace(0.001, 0.399, 80), np.linspace(0.001, 0.399, 80))
+    floor = PointCloud(np.column_stack([xs.ravel(), ys.ravel(), 0.01 + 0 * xs.ravel()]))
+    inside = (0.101, 0.2, 0.015, 0.0, 0.05, 0.0, 0.02)
+    hits = cloud_hits([inside], ["c"], [floor], 0.05)
+    assert hits[0][2] == pytest.approx(-(0.02 + 0.005))
+    np.testing.assert_allclose(hits[0][3][6:], (0.0, 0.0, 1.0))
+    np.testing.assert_allclose(hits[0][3][5], 0.02)  # on the layer's top
+
+
 def test_records_with_a_state_along_a_path_equal_fresh_ones():
     """The tracker's culling drops nothing that a fresh search would report."""
     cloud = PointCloud(_random_cloud(5), H, name="pile")
