@@ -160,13 +160,9 @@ def _entry(
     farther than :data:`BAND` (or its radius changed).
     """
     x, y, z, ux, uy, uz, r = data
-    lower, upper = cloud.lower, cloud.upper
     gap2 = 0.0  # squared distance between the segment's box and the cloud's
-    for a, b, lo, hi in (
-        (x, x + ux, lower[0], upper[0]),
-        (y, y + uy, lower[1], upper[1]),
-        (z, z + uz, lower[2], upper[2]),
-    ):
+    ends = zip((x, y, z), (x + ux, y + uy, z + uz), strict=True)
+    for (a, b), (lo, hi) in zip(ends, cloud._bounds[4], strict=True):
         g = max(lo - max(a, b), min(a, b) - hi, 0.0)
         gap2 += g * g
     if math.sqrt(gap2) - r >= d + _SLACK:

@@ -22,8 +22,8 @@ a voxel's diagonal ``h sqrt(3)`` (a point at one corner of its box); measured
 from the voxel's center, the surface is within ``h sqrt(3) / 2`` of every box
 point. So a distance to the cloud is at most the true one, and at least the true
 one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a flat surface parallel to
-two world axes, one voxel thick, the gap is below ``h``. Choose the resolution with that margin in
-mind: a coarse cloud stops the arm early, never late.
+two world axes, one voxel thick, the gap is below ``h``. Choose the resolution
+with that margin in mind: a coarse cloud stops the arm early, never late.
 
 ``min_points`` (default 1) is the number of points a voxel needs to count: 2 or
 more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
@@ -250,6 +250,7 @@ class PointCloud:
                 _frozen(upper.astype(float)),
                 _frozen(center),
                 0.5 * float(np.linalg.norm(upper - lower)),
+                tuple(zip(lower.tolist(), upper.tolist(), strict=True)),
             ),
         )
 
@@ -267,6 +268,13 @@ class PointCloud:
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"a PointCloud is immutable (cannot set {name!r})")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle and copy as the arguments (the voxels are rebuilt from them)."""
+        return (
+            _rebuilt,
+            (self.points, self.resolution, self.min_points, self.name),
+        )
 
     @property
     def voxel_keys(self) -> np.ndarray:
@@ -415,6 +423,12 @@ class PointCloud:
         for k in range(3):
             points[:, k] = xyz[k]
         return cls(points, resolution, min_points=min_points, name=name)
+
+
+def _rebuilt(
+    points: np.ndarray, resolution: float, min_points: int, name: str | None
+) -> PointCloud:
+    return PointCloud(points, resolution, min_points=min_points, name=name)
 
 
 def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:

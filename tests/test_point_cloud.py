@@ -7,6 +7,7 @@ capsule-box distance to every voxel box one by one.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import coal
@@ -206,6 +207,9 @@ def test_scene_names_clouds_without_recomputing_and_refuses_twins():
     with pytest.raises(AttributeError):
         cloud.resolution = 0.1  # type: ignore[misc]
     assert not cloud.points.flags.writeable
+    copied = copy.deepcopy(scene).clouds[0]  # (a scene with a cloud copies)
+    assert copied.name == "cloud1" and copied is not named
+    np.testing.assert_array_equal(copied.voxel_keys, named.voxel_keys)
 
 
 def test_an_empty_cloud_is_an_obstacle_nowhere():
