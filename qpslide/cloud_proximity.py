@@ -73,13 +73,23 @@ class _Entry:
     (n, 3) whether the face neighbour at ``+e_i`` / ``-e_i`` is occupied.
     """
 
-    __slots__ = ("bound", "idx", "lo", "minus", "plus", "radius", "segment")
+    __slots__ = (
+        "bound",
+        "idx",
+        "lo",
+        "minus",
+        "plus",
+        "radius",
+        "segment",
+        "voxels",
+    )
 
     def __init__(
         self, cloud: PointCloud, data: tuple[float, ...], reach: float
     ) -> None:
         x, y, z, ux, uy, uz, r = data
         self.segment, self.radius = (x, y, z, x + ux, y + uy, z + uz), r
+        self.voxels = cloud._voxels  # the indices are into these
         idx = _search(cloud, data, reach)
         bound = _bounds(cloud, idx, data)
         keep = bound < reach + _SLACK
@@ -96,7 +106,9 @@ class CloudTracker:
     """Each capsule's reference segment and candidate voxels, per cloud.
 
     One per :class:`~qpslide.proximity.ProximityState` (per controller): a
-    scene's clouds are only read.
+    scene's clouds are only read. An entry is used only with the voxels it was
+    found in (another cloud at the same index, as after a scene swap, gets a
+    new search).
     """
 
     __slots__ = ("reach", "refs")
@@ -170,7 +182,7 @@ def _entry(
     key = (c, name)
     entry = tracker.refs.get(key)
     moved = math.inf
-    if entry is not None and entry.radius == r:
+    if entry is not None and entry.radius == r and entry.voxels is cloud._voxels:
         x0, y0, z0, x1, y1, z1 = entry.segment
         moved = math.sqrt(
             max(

@@ -17,7 +17,7 @@ import pytest
 import qpslide
 from qpslide import InvalidInputError, PointCloud, Scene
 from qpslide.capsule import Capsule
-from qpslide.cloud_proximity import MAX_RECORDS, cloud_hits
+from qpslide.cloud_proximity import MAX_RECORDS, CloudTracker, cloud_hits
 from qpslide.geometry import frame_from_z
 from qpslide.proximity import ProximityState, proximities, segment_proximities
 from qpslide.robots import jaco3
@@ -174,6 +174,17 @@ def test_records_with_a_state_along_a_path_equal_fresh_ones():
         ]
         seen += sum(p.other == "pile" for p in fresh)
     assert seen > 100
+
+
+def test_a_tracker_never_reads_another_clouds_candidates():
+    """A tracker carried to a new cloud at the same index searches afresh."""
+    low, high = PointCloud(_random_cloud(9), H), PointCloud(_random_cloud(9) + 0.05)
+    capsule = (0.2, 0.2, 0.16, 0.1, 0.0, 0.0, 0.03)
+    tracker = CloudTracker()
+    first = cloud_hits([capsule], ["c"], [low], 0.05, tracker)
+    moved = cloud_hits([capsule], ["c"], [high], 0.05, tracker)
+    assert moved == cloud_hits([capsule], ["c"], [high], 0.05)
+    assert min(h[2] for h in moved) < min(h[2] for h in first) - 0.03
 
 
 def test_the_capsule_api_reports_cloud_records_as_obstacles():
