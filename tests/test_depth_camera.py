@@ -23,7 +23,7 @@ import qpslide
 from qpslide import InvalidInputError, PointCloud, Scene
 from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, Sphere
 from qpslide.proximity import proximities
-from qpslide.robots import jaco3
+from qpslide.robots import jaco3, jaco6
 from qpslide.sensing import DepthCamera
 from qpslide.sensing.depth_camera import kinect_sigma
 
@@ -302,9 +302,14 @@ def _mesh_octree_clearance(robot, geom, q, cloud) -> float:  # type: ignore[no-u
     return out
 
 
-def test_the_hand_slides_along_the_sensed_wall_as_along_the_box():
-    """jaco3 pushes diagonally into a wall it knows only through the camera."""
-    robot = jaco3()
+@pytest.mark.parametrize("make", [jaco3, jaco6], ids=["jaco3", "jaco6"])
+def test_the_hand_slides_along_the_sensed_wall_as_along_the_box(make):  # type: ignore[no-untyped-def]
+    """A diagonal push into a wall known only through the camera.
+
+    jaco3 in end-effector space, jaco6 in joint space; judged on the URDF's
+    meshes against the true box.
+    """
+    robot = make()
     wall, out, side = _wall(robot, gap=0.06)
     camera = DepthCamera(
         position=wall.center - out * 1.0 + (0, 0, 0.6), look_at=wall.center
