@@ -24,10 +24,11 @@ the median of the per-repeat ratios of medians, and their range. One untimed
 pass first (the controllers' first ticks build their caches).
 
 The depth frame: a 640 x 480 :class:`~qpslide.sensing.DepthCamera` 1.2 m
-behind and above the robot looking at the hand, capturing the plain scene, the
-table and the robot; timed: ``PointCloud.from_depth`` with the robot cut out
-(``robot`` and ``q``) and without, beside the camera's own ``capture`` (the
-simulator, not a cost of a real system). Target: under 33 ms (a 30 Hz camera).
+behind and 0.8 m above the hand looking at it, capturing the plain scene, the
+table and the robot, and again with a backdrop filling every other pixel;
+timed: ``PointCloud.from_depth`` with the robot cut out (``robot`` and ``q``)
+and without, beside the camera's own ``capture`` (the simulator, not a cost of
+a real system). Target: under 33 ms (a 30 Hz camera).
 
 Writes ``DIR/clouds.json`` (default ``benchmark-results/``) and prints the
 table.
@@ -193,12 +194,26 @@ def bench_ticks(
     return out
 
 
-def bench_frame(repeats: int, seed: int) -> dict[str, Any]:
-    """One 640 x 480 frame of jaco3 and its scene -> PointCloud, timed."""
+def bench_frame(repeats: int, seed: int, backdrop: bool = False) -> dict[str, Any]:
+    """One 640 x 480 frame of jaco3 and its scene -> PointCloud, timed.
+
+    With ``backdrop``, a wall 0.8 m beyond the hand fills every other pixel
+    (the worst case: 307,200 points).
+    """
     robot = robots.jaco3()
-    scene = qpslide.Scene([*robot_ticks.scenes(robot, seed)[0][10], table(robot)])
+    items = [*robot_ticks.scenes(robot, seed)[0][10], table(robot)]
     hand = np.asarray(robot.kinematics(robot.home).ee_position, dtype=float)
-    _, out, _ = robot_ticks.hand_frame(robot)
+    _, out, side = robot_ticks.hand_frame(robot)
+    if backdrop:
+        items.append(
+            qpslide.Box(
+                center=hand + 0.8 * out,
+                size=(0.1, 10.0, 10.0),
+                rotation=np.column_stack([out, side, [0.0, 0.0, 1.0]]),
+                name="backdrop",
+            )
+        )
+    scene = qpslide.Scene(items)
     camera = DepthCamera(
         position=hand - 1.2 * out + np.array([0.0, 0.0, 0.8]), look_at=hand
     )
@@ -218,6 +233,7 @@ def bench_frame(repeats: int, seed: int) -> dict[str, Any]:
         without.append((t3 - t2) * 1e3)
     return {
         "pixels_hit": int(np.isfinite(depth).sum()),
+        "points": len(cloud.points),
         "voxels": len(cloud),
         "capture_ms": float(np.median(capture)),
         "from_depth_with_robot_ms": float(np.median(with_robot)),
@@ -246,18 +262,19 @@ def report(results: dict[str, Any]) -> list[str]:
         lines.append(
             f"| {name} | {block['plain_us']:.0f} us | " + " | ".join(cells) + " |"
         )
-    frame = results["frame"]
     plain = results["ticks"].get("jaco3", {}).get("plain_us", math.nan)
-    lines += [
-        "",
-        f"640x480 frame -> PointCloud (robot cut out): "
-        f"{frame['from_depth_with_robot_ms']:.1f} ms (max "
-        f"{frame['from_depth_with_robot_max_ms']:.1f}), "
-        f"{frame['from_depth_with_robot_ms'] * 1e3 / plain:.0f}x jaco3's plain tick; "
-        f"without the cut {frame['from_depth_ms']:.1f} ms; the camera's capture "
-        f"(simulator) {frame['capture_ms']:.1f} ms; {frame['pixels_hit']} pixels "
-        f"hit, {frame['voxels']} voxels.",
-    ]
+    lines.append("")
+    for key, what in (("frame", "the scene"), ("full_frame", "every pixel hit")):
+        frame = results[key]
+        lines.append(
+            f"640x480 frame ({what}: {frame['pixels_hit']} pixels, "
+            f"{frame['voxels']} voxels) -> PointCloud, the robot cut out: "
+            f"{frame['from_depth_with_robot_ms']:.1f} ms (max "
+            f"{frame['from_depth_with_robot_max_ms']:.1f}), "
+            f"{frame['from_depth_with_robot_ms'] * 1e3 / plain:.0f}x jaco3's plain "
+            f"tick; without the cut {frame['from_depth_ms']:.1f} ms; the camera's "
+            f"capture (simulator) {frame['capture_ms']:.1f} ms."
+        )
     return lines
 
 
@@ -281,7 +298,8 @@ def main(argv: list[str] | None = None) -> int:
             name: bench_ticks(name, sizes, ticks, repeats, args.seed)
             for name in args.robots
         },
-        "frame": bench_frame(max(repeats, 3), args.seed),
+        "frame": bench_frame(3 * repeats, args.seed),
+        "full_frame": bench_frame(3 * repeats, args.seed, backdrop=True),
     }
     at = f"{50_000} points"
     results["targets"] = {
@@ -291,6 +309,8 @@ def main(argv: list[str] | None = None) -> int:
             if at in block
         },
         "frame_under_33_ms": results["frame"]["from_depth_with_robot_ms"]
+        < TARGET_FRAME_MS,
+        "full_frame_under_33_ms": results["full_frame"]["from_depth_with_robot_ms"]
         < TARGET_FRAME_MS,
     }
     args.out.mkdir(parents=True, exist_ok=True)

@@ -96,6 +96,13 @@ def _points(value: ArrayLike) -> np.ndarray:
     return array
 
 
+def _check_name(name: object) -> None:
+    if name is not None and not (isinstance(name, str) and name):
+        raise InvalidInputError(
+            "name", f"must be a non-empty string or None, got {name!r}"
+        )
+
+
 def _count(argument: str, value: object) -> int:
     if (
         isinstance(value, bool | np.bool_)
@@ -117,8 +124,19 @@ class _Voxels:
 
     __slots__ = ("centers", "codes", "counts", "dims", "keys", "low")
 
-    def __init__(self, points: np.ndarray, resolution: float, min_points: int):
-        if not len(points):
+    def __init__(
+        self,
+        columns: tuple[np.ndarray, np.ndarray, np.ndarray],
+        resolution: float,
+        min_points: int,
+    ) -> None:
+        """Voxelise the points' coordinate columns ``(x, y, z)``, each (N,) [m].
+
+        Columns, not an (N, 3) array: numpy's reductions and arithmetic on
+        contiguous 1-D arrays are several times faster (a 640 x 480 frame:
+        ~10 ms less).
+        """
+        if not len(columns[0]):
             self.keys = _frozen(np.zeros((0, 3), dtype=np.int64))
             self.codes = self.counts = _frozen(np.zeros(0, dtype=np.int64))
             self.low, self.dims = (
@@ -127,9 +145,9 @@ class _Voxels:
             )
             self.centers = _frozen(np.zeros((0, 3)))
             return
-        keys = np.floor(points / resolution).astype(np.int64)
-        low = keys.min(axis=0) - 1
-        dims = keys.max(axis=0) - low + 2
+        keys = [np.floor(c / resolution).astype(np.int64) for c in columns]
+        low = np.array([int(k.min()) - 1 for k in keys])
+        dims = np.array([int(k.max()) for k in keys]) - low + 2
         if (dims > _MAX_AXIS).any():
             raise InvalidInputError(
                 "points",
@@ -137,8 +155,10 @@ class _Voxels:
                 f"more than {_MAX_AXIS} voxels of {resolution} m: crop them to the "
                 "workspace (from_depth's max_range) or use a coarser resolution",
             )
-        local = keys - low
-        codes = (local[:, 0] * dims[1] + local[:, 1]) * dims[2] + local[:, 2]
+        codes = keys[0] - low[0]
+        for k in (1, 2):
+            codes *= dims[k]
+            codes += keys[k] - low[k]
         total = int(dims[0] * dims[1] * dims[2])
         if total <= _BINCOUNT_CELLS:
             per_cell = np.bincount(codes, minlength=total)
@@ -215,21 +235,29 @@ class PointCloud:
         min_points: int = 1,
         name: str | None = None,
     ) -> None:
-        if name is not None and not (isinstance(name, str) and name):
-            raise InvalidInputError(
-                "name", f"must be a non-empty string or None, got {name!r}"
-            )
+        _check_name(name)
         array = _points(points)
         if array is points:
             array = array.copy()  # never freeze the caller's array
         h = positive("resolution", resolution, "m")
         count = _count("min_points", min_points)
+        self._fill(array, (array[:, 0], array[:, 1], array[:, 2]), h, count, name)
+
+    def _fill(
+        self,
+        array: np.ndarray,
+        columns: tuple[np.ndarray, np.ndarray, np.ndarray],
+        h: float,
+        count: int,
+        name: str | None,
+    ) -> None:
+        """Set every field from checked values (``columns``: ``array``'s)."""
         put = object.__setattr__
         put(self, "points", _frozen(array))
         put(self, "resolution", h)
         put(self, "min_points", count)
         put(self, "name", name)
-        put(self, "_voxels", _Voxels(array, h, count))
+        put(self, "_voxels", _Voxels(columns, h, count))
         put(self, "_octree", None)
         put(self, "_octree_lock", threading.Lock())
         self._bound()
@@ -412,17 +440,22 @@ class PointCloud:
                 "give both robot and q (the configuration at the frame) to cut the "
                 "robot out of the cloud, or neither",
             )
-        with np.errstate(invalid="ignore"):
-            rows, cols = np.nonzero(image <= far)  # nan compares False; 0 below
-        z = image[rows, cols]
-        keep = z > 0.0
-        xyz = camera.points(rows[keep], cols[keep], z[keep])
+        with np.errstate(invalid="ignore"):  # nan compares False: no return
+            flat = np.flatnonzero((image > 0.0) & (image <= far))
+        z = image.ravel()[flat]
+        rows, cols = np.divmod(flat, image.shape[1])
+        xyz = camera.points(rows, cols, z)
         if robot is not None:
             xyz = _without_robot(xyz, robot, q, margin)
+        h = positive("resolution", resolution, "m")
+        count = _count("min_points", min_points)
+        _check_name(name)
         points = np.empty((len(xyz[0]), 3))
         for k in range(3):
             points[:, k] = xyz[k]
-        return cls(points, resolution, min_points=min_points, name=name)
+        cloud = object.__new__(cls)  # finite by construction: no check again
+        cloud._fill(points, xyz, h, count, name)  # the contiguous columns
+        return cloud
 
 
 def _rebuilt(

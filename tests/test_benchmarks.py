@@ -505,7 +505,12 @@ def test_the_cloud_benchmark_times_ticks_and_a_frame(cloud_bench, tmp_path):
         # the hand is over the table: the cloud is in the problem every tick
         assert row["cloud_records_per_tick_mean"] >= 1 and row["ticks_not_ok"] == 0
     assert r["frame"]["from_depth_with_robot_ms"] > 0 and r["frame"]["voxels"] > 0
-    assert set(r["targets"]) == {"tick_50k_over_plain_at_most_3", "frame_under_33_ms"}
+    assert set(r["targets"]) == {
+        "tick_50k_over_plain_at_most_3",
+        "frame_under_33_ms",
+        "full_frame_under_33_ms",
+    }
+    assert r["full_frame"]["pixels_hit"] == 640 * 480
     assert "jaco3" in r["targets"]["tick_50k_over_plain_at_most_3"]
 
 
