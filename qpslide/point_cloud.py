@@ -16,14 +16,14 @@ boxes, and its distance to a link capsule is the exact distance to that union
 the tests check both give the same distances.
 
 **The gap between the true surface and the voxels.** A measured point lies in its
-voxel's box, so every point of the sensed surface is inside the obstacle: the
-obstacle is never thinner than the points. It may reach beyond the points by up to
-a voxel's diagonal ``h sqrt(3)`` (a point at one corner of its box); measured
-from the voxel's center, the surface is within ``h sqrt(3) / 2`` of every box
-point. So a distance to the cloud is at most the true one, and at least the true
-one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a flat surface parallel to
-two world axes, one voxel thick, the gap is below ``h``. Choose the resolution
-with that margin in mind: a coarse cloud stops the arm early, never late.
+voxel's box, so what the camera saw is inside the obstacle: a distance to the
+cloud is never more than the distance to its points. A box reaches beyond its
+point by at most its diagonal ``h sqrt(3)`` (every box point is within
+``h sqrt(3) / 2`` of the voxel's center, the point too), so a distance to the
+cloud is at least the distance to the points minus ``h sqrt(3)`` (35 mm at
+``h = 0.02``); for a flat surface parallel to two world axes, minus at most ``h``.
+The error is on the safe side only: a coarse cloud stops the arm early, never
+late. (Of what the camera saw: a surface it does not see is in no cloud.)
 
 ``min_points`` (default 1) is the number of points a voxel needs to count: 2 or
 more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
@@ -44,10 +44,11 @@ from numpy.typing import ArrayLike
 from qpslide.checks import number, positive
 from qpslide.errors import InvalidInputError
 
-#: Grids of up to this many cells count points with ``np.bincount`` (linear in
-#: the points); larger ones sort (``np.unique``). Measured on 300k points in a
-#: 2 m cube at 2 cm (1e6 cells): bincount 3 ms, unique 18 ms.
-_BINCOUNT_CELLS = 1 << 24
+#: Grids of up to this many cells per point count the points with
+#: ``np.bincount`` (linear in the cells); others sort (``np.unique``). Measured,
+#: median ms, bincount / unique: 300k points in 1e6 cells 0.9 / 2.3, in 4e6
+#: 13 / 1.6; 120k in 1e6 0.65 / 0.61; 50k in 1e6 0.9 / 0.2.
+_BINCOUNT_CELLS_PER_POINT = 8
 #: At most this many voxels along one axis: the codes stay far below 2**63.
 _MAX_AXIS = 1 << 20
 #: Default margin [m] of :meth:`PointCloud.from_depth`'s removal of the robot.
@@ -160,7 +161,7 @@ class _Voxels:
             codes *= dims[k]
             codes += keys[k] - low[k]
         total = int(dims[0] * dims[1] * dims[2])
-        if total <= _BINCOUNT_CELLS:
+        if total <= _BINCOUNT_CELLS_PER_POINT * len(codes):
             per_cell = np.bincount(codes, minlength=total)
             occupied = np.flatnonzero(per_cell >= min_points)
             counts = per_cell[occupied]

@@ -42,8 +42,10 @@ def _random_capsule(rng):  # type: ignore[no-untyped-def]
     return p0, p0 + 0.15 * rng.standard_normal(3), float(rng.uniform(0.01, 0.05))
 
 
-def test_voxels_are_the_floor_cells_holding_enough_points():
-    points = _random_cloud(1, 500)
+@pytest.mark.parametrize("count", [500, 20_000], ids=["sorted", "counted"])
+def test_voxels_are_the_floor_cells_holding_enough_points(count):  # type: ignore[no-untyped-def]
+    """Both ways of counting (few points in a big grid: np.unique; many: bincount)."""
+    points = _random_cloud(1, count)
     points = np.vstack([points, [[1.0, 1.0, 1.0]]])  # one lone point
     keys = np.floor(points / H).astype(int)
     cells, counts = np.unique(keys, axis=0, return_counts=True)
