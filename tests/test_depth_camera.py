@@ -103,6 +103,11 @@ def test_the_robot_is_drawn_and_from_depth_cuts_it_out():
     seen = PointCloud.from_depth(depth, camera, min_points=1)
     cut = PointCloud.from_depth(depth, camera, robot, robot.home, min_points=1)
     assert len(seen) > 100 and len(cut) == 0
+    # the drawn capsules: every point on the surface of the union of capsules
+    capsules = robot.kinematics(robot.home).capsules_world
+    for point in seen.points[:: len(seen.points) // 150]:
+        signed = min(_axis_distance(c, point) - c.radius for c in capsules)
+        assert abs(signed) < 1e-7
     # a box beside the arm stays
     box = Box(center=(0.3, -0.6, 0.2), size=(0.2, 0.2, 0.2), name="box")
     depth = camera.capture(Scene([box]), robot, robot.home)
@@ -110,6 +115,12 @@ def test_the_robot_is_drawn_and_from_depth_cuts_it_out():
     assert len(kept) > 50
     for point in kept.points[::50]:
         assert abs(_surface_distance(point, box)) < 1e-7
+
+
+def _axis_distance(capsule, point) -> float:  # type: ignore[no-untyped-def]
+    u = capsule.p1 - capsule.p0
+    t = np.clip((point - capsule.p0) @ u / (u @ u), 0.0, 1.0)
+    return float(np.linalg.norm(capsule.p0 + t * u - point))
 
 
 def test_single_noisy_pixels_make_no_obstacle():
