@@ -29,6 +29,9 @@ late. (Of what the camera saw: a surface it does not see is in no cloud.)
 more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
 
 Clouds are immutable and safe to share between threads, like the other shapes.
+A cloud is one measurement at one instant: it is still (``velocity`` and
+``angular_velocity`` zero, ``moving`` false); a moving object seen by a camera
+is a new cloud at each frame.
 """
 
 from __future__ import annotations
@@ -51,6 +54,8 @@ from qpslide.errors import InvalidInputError
 _BINCOUNT_CELLS_PER_POINT = 8
 #: At most this many voxels along one axis: the codes stay far below 2**63.
 _MAX_AXIS = 1 << 20
+_STILL = np.zeros(3)
+_STILL.flags.writeable = False
 #: Default margin [m] of :meth:`PointCloud.from_depth`'s removal of the robot.
 SELF_MARGIN = 0.005
 
@@ -364,6 +369,44 @@ class PointCloud:
                     octree = coal.makeOctree(centers, self.resolution)
                     object.__setattr__(self, "_octree", octree)
         return octree
+
+    # A cloud is one measurement, at one instant: it does not move (a moving
+    # object seen by a camera is a new cloud each frame). The motion interface
+    # of the other scene items, still:
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [m/s]: a cloud is still."""
+        return _STILL
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [rad/s]: a cloud is still."""
+        return _STILL
+
+    @property
+    def motion_center(self) -> np.ndarray:
+        """The bounding sphere's center, shape (3,) [m] (nothing turns about it)."""
+        return self.bounding_center
+
+    @property
+    def moving(self) -> bool:
+        """``False``: a cloud is still."""
+        return False
+
+    @property
+    def motion(self) -> None:
+        """``None``: a still item's motion (as the other items')."""
+        return None
+
+    @property
+    def max_point_speed(self) -> float:
+        """0 [m/s]: no point of a cloud moves."""
+        return 0.0
+
+    def point_velocity(self, point: ArrayLike) -> np.ndarray:
+        """Zero [m/s], shape (3,), for any ``point`` (shape (3,) [m])."""
+        return np.zeros(3)
 
     def __repr__(self) -> str:
         return (

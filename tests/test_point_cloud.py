@@ -225,6 +225,14 @@ def test_scene_names_clouds_without_recomputing_and_refuses_twins():
     np.testing.assert_array_equal(copied.voxel_keys, named.voxel_keys)
 
 
+def test_a_cloud_is_still():
+    cloud = PointCloud(_random_cloud(10, 50), H)
+    assert not cloud.moving and cloud.motion is None and cloud.max_point_speed == 0
+    assert not cloud.velocity.any() and not cloud.angular_velocity.any()
+    assert not cloud.point_velocity((1.0, 2.0, 3.0)).any()
+    np.testing.assert_array_equal(cloud.motion_center, cloud.bounding_center)
+
+
 def test_an_empty_cloud_is_an_obstacle_nowhere():
     empty = PointCloud(np.zeros((0, 3)))
     assert len(empty) == 0
