@@ -16,19 +16,22 @@ boxes, and its distance to a link capsule is the exact distance to that union
 the tests check both give the same distances.
 
 **The gap between the true surface and the voxels.** A measured point lies in its
-voxel's box, so every point of the sensed surface is inside the obstacle: the
-obstacle is never thinner than the points. It may reach beyond the points by up to
-a voxel's diagonal ``h sqrt(3)`` (a point at one corner of its box); measured
-from the voxel's center, the surface is within ``h sqrt(3) / 2`` of every box
-point. So a distance to the cloud is at most the true one, and at least the true
-one minus ``h sqrt(3)`` (``h = 0.02``: 35 mm); on a face-on flat surface, one
-voxel thick, the gap is below ``h``. Choose the resolution with that margin in
-mind: a coarse cloud stops the arm early, never late.
+voxel's box, so what the camera saw is inside the obstacle: a distance to the
+cloud is never more than the distance to its points. A box reaches beyond its
+point by at most its diagonal ``h sqrt(3)`` (every box point is within
+``h sqrt(3) / 2`` of the voxel's center, the point too), so a distance to the
+cloud is at least the distance to the points minus ``h sqrt(3)`` (35 mm at
+``h = 0.02``); for a flat surface parallel to two world axes, minus at most ``h``.
+The error is on the safe side only: a coarse cloud stops the arm early, never
+late. (Of what the camera saw: a surface it does not see is in no cloud.)
 
 ``min_points`` (default 1) is the number of points a voxel needs to count: 2 or
 more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
 
 Clouds are immutable and safe to share between threads, like the other shapes.
+A cloud is one measurement at one instant: it is still (``velocity`` and
+``angular_velocity`` zero, ``moving`` false); a moving object seen by a camera
+is a new cloud at each frame.
 """
 
 from __future__ import annotations
@@ -44,12 +47,15 @@ from numpy.typing import ArrayLike
 from qpslide.checks import number, positive
 from qpslide.errors import InvalidInputError
 
-#: Grids of up to this many cells count points with ``np.bincount`` (linear in
-#: the points); larger ones sort (``np.unique``). Measured on 300k points in a
-#: 2 m cube at 2 cm (1e6 cells): bincount 3 ms, unique 18 ms.
-_BINCOUNT_CELLS = 1 << 24
+#: Grids of up to this many cells per point count the points with
+#: ``np.bincount`` (linear in the cells); others sort (``np.unique``). Measured,
+#: median ms, bincount / unique: 300k points in 1e6 cells 0.9 / 2.3, in 4e6
+#: 13 / 1.6; 120k in 1e6 0.65 / 0.61; 50k in 1e6 0.9 / 0.2.
+_BINCOUNT_CELLS_PER_POINT = 8
 #: At most this many voxels along one axis: the codes stay far below 2**63.
 _MAX_AXIS = 1 << 20
+_STILL = np.zeros(3)
+_STILL.flags.writeable = False
 #: Default margin [m] of :meth:`PointCloud.from_depth`'s removal of the robot.
 SELF_MARGIN = 0.005
 
@@ -59,8 +65,10 @@ class _Camera(Protocol):
 
     width: int
     height: int
-    position: np.ndarray
-    directions: np.ndarray
+
+    def points(
+        self, rows: np.ndarray, cols: np.ndarray, depth: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 class _Robot(Protocol):
@@ -94,6 +102,13 @@ def _points(value: ArrayLike) -> np.ndarray:
     return array
 
 
+def _check_name(name: object) -> None:
+    if name is not None and not (isinstance(name, str) and name):
+        raise InvalidInputError(
+            "name", f"must be a non-empty string or None, got {name!r}"
+        )
+
+
 def _count(argument: str, value: object) -> int:
     if (
         isinstance(value, bool | np.bool_)
@@ -115,8 +130,19 @@ class _Voxels:
 
     __slots__ = ("centers", "codes", "counts", "dims", "keys", "low")
 
-    def __init__(self, points: np.ndarray, resolution: float, min_points: int):
-        if not len(points):
+    def __init__(
+        self,
+        columns: tuple[np.ndarray, np.ndarray, np.ndarray],
+        resolution: float,
+        min_points: int,
+    ) -> None:
+        """Voxelise the points' coordinate columns ``(x, y, z)``, each (N,) [m].
+
+        Columns, not an (N, 3) array: numpy's reductions and arithmetic on
+        contiguous 1-D arrays are several times faster (a 640 x 480 frame:
+        ~10 ms less).
+        """
+        if not len(columns[0]):
             self.keys = _frozen(np.zeros((0, 3), dtype=np.int64))
             self.codes = self.counts = _frozen(np.zeros(0, dtype=np.int64))
             self.low, self.dims = (
@@ -125,9 +151,9 @@ class _Voxels:
             )
             self.centers = _frozen(np.zeros((0, 3)))
             return
-        keys = np.floor(points / resolution).astype(np.int64)
-        low = keys.min(axis=0) - 1
-        dims = keys.max(axis=0) - low + 2
+        keys = [np.floor(c / resolution).astype(np.int64) for c in columns]
+        low = np.array([int(k.min()) - 1 for k in keys])
+        dims = np.array([int(k.max()) for k in keys]) - low + 2
         if (dims > _MAX_AXIS).any():
             raise InvalidInputError(
                 "points",
@@ -135,10 +161,12 @@ class _Voxels:
                 f"more than {_MAX_AXIS} voxels of {resolution} m: crop them to the "
                 "workspace (from_depth's max_range) or use a coarser resolution",
             )
-        local = keys - low
-        codes = (local[:, 0] * dims[1] + local[:, 1]) * dims[2] + local[:, 2]
+        codes = keys[0] - low[0]
+        for k in (1, 2):
+            codes *= dims[k]
+            codes += keys[k] - low[k]
         total = int(dims[0] * dims[1] * dims[2])
-        if total <= _BINCOUNT_CELLS:
+        if total <= _BINCOUNT_CELLS_PER_POINT * len(codes):
             per_cell = np.bincount(codes, minlength=total)
             occupied = np.flatnonzero(per_cell >= min_points)
             counts = per_cell[occupied]
@@ -213,21 +241,29 @@ class PointCloud:
         min_points: int = 1,
         name: str | None = None,
     ) -> None:
-        if name is not None and not (isinstance(name, str) and name):
-            raise InvalidInputError(
-                "name", f"must be a non-empty string or None, got {name!r}"
-            )
+        _check_name(name)
         array = _points(points)
         if array is points:
             array = array.copy()  # never freeze the caller's array
         h = positive("resolution", resolution, "m")
         count = _count("min_points", min_points)
+        self._fill(array, (array[:, 0], array[:, 1], array[:, 2]), h, count, name)
+
+    def _fill(
+        self,
+        array: np.ndarray,
+        columns: tuple[np.ndarray, np.ndarray, np.ndarray],
+        h: float,
+        count: int,
+        name: str | None,
+    ) -> None:
+        """Set every field from checked values (``columns``: ``array``'s)."""
         put = object.__setattr__
         put(self, "points", _frozen(array))
         put(self, "resolution", h)
         put(self, "min_points", count)
         put(self, "name", name)
-        put(self, "_voxels", _Voxels(array, h, count))
+        put(self, "_voxels", _Voxels(columns, h, count))
         put(self, "_octree", None)
         put(self, "_octree_lock", threading.Lock())
         self._bound()
@@ -248,6 +284,7 @@ class PointCloud:
                 _frozen(upper.astype(float)),
                 _frozen(center),
                 0.5 * float(np.linalg.norm(upper - lower)),
+                tuple(zip(lower.tolist(), upper.tolist(), strict=True)),
             ),
         )
 
@@ -265,6 +302,13 @@ class PointCloud:
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"a PointCloud is immutable (cannot set {name!r})")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickle and copy as the arguments (the voxels are rebuilt from them)."""
+        return (
+            _rebuilt,
+            (self.points, self.resolution, self.min_points, self.name),
+        )
 
     @property
     def voxel_keys(self) -> np.ndarray:
@@ -305,35 +349,6 @@ class PointCloud:
         """Radius of that sphere [m]."""
         return self._bounds[3]
 
-    # A cloud is a still snapshot of what a sensor saw: the next camera frame
-    # is a new cloud (``controller.step(..., scene=new_scene)``), not a motion.
-    # These give it the motion API every obstacle and zone has (all zero).
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Zero, shape (3,) [m/s]: a cloud is a snapshot (module docstring)."""
-        return np.zeros(3)
-
-    @property
-    def angular_velocity(self) -> np.ndarray:
-        """Zero, shape (3,) [rad/s]."""
-        return np.zeros(3)
-
-    @property
-    def moving(self) -> bool:
-        """False: a new frame is a new cloud."""
-        return False
-
-    @property
-    def motion(self) -> None:
-        """``None``, as for any still obstacle (the tick's lane)."""
-        return None
-
-    @property
-    def max_point_speed(self) -> float:
-        """0 [m/s]."""
-        return 0.0
-
     @property
     def geometry(self) -> coal.OcTree:
         """The occupied voxels as coal's ``OcTree``, built on first use.
@@ -354,6 +369,44 @@ class PointCloud:
                     octree = coal.makeOctree(centers, self.resolution)
                     object.__setattr__(self, "_octree", octree)
         return octree
+
+    # A cloud is one measurement, at one instant: it does not move (a moving
+    # object seen by a camera is a new cloud each frame). The motion interface
+    # of the other scene items, still:
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [m/s]: a cloud is still."""
+        return _STILL
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """Zero, shape (3,) [rad/s]: a cloud is still."""
+        return _STILL
+
+    @property
+    def motion_center(self) -> np.ndarray:
+        """The bounding sphere's center, shape (3,) [m] (nothing turns about it)."""
+        return self.bounding_center
+
+    @property
+    def moving(self) -> bool:
+        """``False``: a cloud is still."""
+        return False
+
+    @property
+    def motion(self) -> None:
+        """``None``: a still item's motion (as the other items')."""
+        return None
+
+    @property
+    def max_point_speed(self) -> float:
+        """0 [m/s]: no point of a cloud moves."""
+        return 0.0
+
+    def point_velocity(self, point: ArrayLike) -> np.ndarray:
+        """Zero [m/s], shape (3,), for any ``point`` (shape (3,) [m])."""
+        return np.zeros(3)
 
     def __repr__(self) -> str:
         return (
@@ -379,9 +432,9 @@ class PointCloud:
         r"""The cloud a depth image shows: back-projected, cropped, voxelised.
 
         Pixel ``(v, u)`` (row, column) of depth ``z`` [m] is the point
-        ``position + z R d_vu`` with ``R d_vu`` the camera's ray through the pixel
+        ``position + z R (x_u, y_v, 1)``, the camera's ray through the pixel
         center scaled to a unit optical-axis component
-        (:attr:`~qpslide.sensing.DepthCamera.directions`), so ``z`` is the depth
+        (:meth:`~qpslide.sensing.DepthCamera.points`), so ``z`` is the depth
         along the optical axis, as depth cameras report it.
 
         * ``nan`` or 0 (how drivers mark "no return") give no point; so do depths
@@ -392,8 +445,12 @@ class PointCloud:
           has to cover the sensor's noise and the lag between the frame and
           ``q``. It also hides any object nearer than ``self_margin`` to a link:
           keep it below the controller's safety distance, so that such an object
-          still reads as too near (the default, 5 mm, is 2.5 sigma of a Kinect's
-          axial noise at 1 m and half the tests' 10 mm safety distance).
+          still reads as too near (the default, 5 mm, is half the default 10 mm
+          safety distance). With a noisy camera the robot's own points scatter
+          along the rays: at ``noise=1`` (the Kinect model) and ~1.2 m, 5 mm
+          leaves ~14 voxels of the arm (``min_points=2``) that the arm then
+          avoids, 10 mm none (measured); take about 3 sigma of the noise at the
+          arm's depth, and a safety distance above it.
         * A voxel needs ``min_points`` points (default 2): a single noisy pixel
           makes no obstacle.
 
@@ -401,7 +458,7 @@ class PointCloud:
             depth: Depth image, shape (camera.height, camera.width) [m].
             camera: The camera that took it (a
                 :class:`~qpslide.sensing.DepthCamera`, or anything with
-                ``width``, ``height``, ``position`` and ``directions``).
+                ``width``, ``height`` and its ``points(rows, cols, depth)``).
             robot: The robot to cut out of the cloud, or ``None``.
             q: Its configuration at the frame (needed with ``robot``).
             name: The cloud's label, or ``None``.
@@ -427,15 +484,28 @@ class PointCloud:
                 "give both robot and q (the configuration at the frame) to cut the "
                 "robot out of the cloud, or neither",
             )
-        with np.errstate(invalid="ignore"):
-            rows, cols = np.nonzero(image <= far)  # nan compares False; 0 below
-        z = image[rows, cols]
-        keep = z > 0.0
-        rows, cols, z = rows[keep], cols[keep], z[keep]
-        points = camera.directions[rows, cols] * z[:, None] + camera.position
+        with np.errstate(invalid="ignore"):  # nan compares False: no return
+            flat = np.flatnonzero((image > 0.0) & (image <= far))
+        z = image.ravel()[flat]
+        rows, cols = np.divmod(flat, image.shape[1])
+        xyz = camera.points(rows, cols, z)
         if robot is not None:
-            points = _without_robot(points, robot, q, margin)
-        return cls(points, resolution, min_points=min_points, name=name)
+            xyz = _without_robot(xyz, robot, q, margin)
+        h = positive("resolution", resolution, "m")
+        count = _count("min_points", min_points)
+        _check_name(name)
+        points = np.empty((len(xyz[0]), 3))
+        for k in range(3):
+            points[:, k] = xyz[k]
+        cloud = object.__new__(cls)  # finite by construction: no check again
+        cloud._fill(points, xyz, h, count, name)  # the contiguous columns
+        return cloud
+
+
+def _rebuilt(
+    points: np.ndarray, resolution: float, min_points: int, name: str | None
+) -> PointCloud:
+    return PointCloud(points, resolution, min_points=min_points, name=name)
 
 
 def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
@@ -465,33 +535,38 @@ def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
 
 
 def _without_robot(
-    points: np.ndarray, robot: _Robot, q: ArrayLike, margin: float
-) -> np.ndarray:
-    """``points`` (N, 3) without those within ``r + margin`` of a capsule's axis.
+    xyz: tuple[np.ndarray, ...], robot: _Robot, q: ArrayLike, margin: float
+) -> tuple[np.ndarray, ...]:
+    """Points ``(x, y, z)`` without those within ``r + margin`` of a capsule.
 
     Only the points inside the capsules' common bounding box are tested
-    against each capsule (one pass over all points, then few).
+    against each capsule (one pass over all points, then few), coordinate
+    arrays throughout (numpy's reductions over a short last axis are slow).
     """
     state = robot.kinematics(q)  # type: ignore[arg-type]
     ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
     reach = np.asarray(state.capsule_radii, dtype=float) + margin
-    lower = (ends.min(axis=1) - reach[:, None]).min(axis=0)
-    upper = (ends.max(axis=1) + reach[:, None]).max(axis=0)
-    near = np.flatnonzero(((points >= lower) & (points <= upper)).all(axis=1))
+    lower = (ends.min(axis=1) - reach[:, None]).min(axis=0).tolist()
+    upper = (ends.max(axis=1) + reach[:, None]).max(axis=0).tolist()
+    inside_box = (xyz[0] >= lower[0]) & (xyz[0] <= upper[0])
+    for k in (1, 2):
+        inside_box &= (xyz[k] >= lower[k]) & (xyz[k] <= upper[k])
+    near = np.flatnonzero(inside_box)
     if not len(near):
-        return points
-    subset = points[near]
-    inside = np.zeros(len(near), dtype=bool)
-    for (p0, p1), rho in zip(ends, reach.tolist(), strict=True):
-        u = p1 - p0
-        w = subset - p0
-        uu = float(u @ u)
-        t = np.clip(w @ u / uu, 0.0, 1.0) if uu > 1e-24 else 0.0
-        gap = w - np.multiply.outer(t, u) if uu > 1e-24 else w
-        inside |= np.einsum("ij,ij->i", gap, gap) < rho * rho
-    keep = np.ones(len(points), dtype=bool)
-    keep[near[inside]] = False
-    return points[keep]
+        return xyz
+    x, y, z = (c[near] for c in xyz)
+    robot_point = np.zeros(len(near), dtype=bool)
+    for (p0, p1), rho in zip(ends.tolist(), reach.tolist(), strict=True):
+        ux, uy, uz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+        wx, wy, wz = x - p0[0], y - p0[1], z - p0[2]
+        uu = ux * ux + uy * uy + uz * uz
+        if uu > 1e-24:
+            t = np.clip((wx * ux + wy * uy + wz * uz) * (1.0 / uu), 0.0, 1.0)
+            wx, wy, wz = wx - t * ux, wy - t * uy, wz - t * uz
+        robot_point |= wx * wx + wy * wy + wz * wz < rho * rho
+    keep = np.ones(len(xyz[0]), dtype=bool)
+    keep[near[robot_point]] = False
+    return tuple(c[keep] for c in xyz)
 
 
 def voxel_gap(resolution: float) -> float:

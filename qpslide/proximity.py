@@ -56,6 +56,16 @@ it was computed, and are skipped while ``bound - delta_i - delta_j >= d_i + 1e-6
 (the triangle inequality of the displacement ``delta``). Both tests only drop pairs
 that cannot be nearer than ``d_i``: the records are those of a fresh computation
 (``tests/test_proximity.py`` checks it along moving capsules).
+
+Across scenes (:meth:`ProximityState.follow`, a tracker's new scene each tick):
+obstacles are matched by name. One moved rigidly by at most ``s`` keeps its
+bounds, each lowered by ``s``, and the state's drift (the obstacles nobody kept
+a bound of may have come nearer) grows by the largest ``s``: a capsule takes a
+new reference once ``delta`` plus the drift since its reference exceeds
+``BAND``. A renamed or removed obstacle is dropped; a new name or a changed
+shape (a new point cloud) makes every capsule take a new reference
+(``tests/test_moving.py`` checks the records against fresh ones over 300
+scenes).
 """
 
 from __future__ import annotations
@@ -163,14 +173,13 @@ class Proximity:
         try:
             values = np.array((point, other_point, normal), dtype=float).reshape(9)
             distance = float(distance)  # type: ignore[arg-type]
-            moving = None if motion is None else np.array(motion, dtype=float)
-            if moving is not None:
-                moving = moving.reshape(9)
         except (TypeError, ValueError, OverflowError):
             values, distance = np.full(9, np.nan), math.nan
-        if motion is not None and not (
-            moving is not None and np.isfinite(moving).all()
-        ):
+        try:
+            moving = None if motion is None else np.array(motion, float).reshape(9)
+        except (TypeError, ValueError, OverflowError):
+            moving = np.full(9, np.nan)
+        if moving is not None and not np.isfinite(moving).all():
             raise InvalidInputError(
                 "motion",
                 f"expected None or 9 finite floats (velocity, angular velocity, "
@@ -593,8 +602,9 @@ class ProximityState:
     mixing the two calls' data. Use one state per thread.
 
     Args:
-        scene: The scene the state serves (its culling bounds index the scene's
-            obstacles); :func:`segment_proximities` refuses it for another one.
+        scene: The scene the state serves first (its culling bounds index the
+            scene's obstacles); given another one, :func:`segment_proximities`
+            makes the state :meth:`follow` it.
 
     Raises:
         InvalidInputError: ``scene`` is not a :class:`~qpslide.scene.Scene`.
@@ -646,13 +656,14 @@ class ProximityState:
                 fresh = True
             else:
                 mapping[j] = (k, shift)
-        count = len(scene.obstacles)
+        before, after = old.obstacles, scene.obstacles
+        kept = [  # coal functors hold their geometry: kept for the same object
+            (j, k) for j, (k, _) in mapping.items() if before[j] is after[k]
+        ]
         for link in self.links.values():
-            functors = [None] * count
-            for j, functor in enumerate(link.functors):
-                k = mapping.get(j, (None, None))[0]
-                if k is not None and old.obstacles[j] is scene.obstacles[k]:
-                    functors[k] = functor
+            functors = [None] * len(after)
+            for j, k in kept:
+                functors[k] = link.functors[j]
             link.functors = functors
         tracker = self.tracker
         if fresh:
@@ -680,6 +691,36 @@ _SHAPE_FIELDS: dict[type, tuple[str, ...]] = {
 }
 
 
+def sphere_gap(
+    segments: Sequence[Sequence[float]],
+    radii: Sequence[float],
+    center: Sequence[float],
+    radius: float,
+) -> float:
+    """A lower bound [m] of the distance of capsules to a ball.
+
+    The ball is an obstacle's bounding sphere (center ``c``, radius ``rho``):
+    the smallest ``|c - s| - rho - r`` over the capsules, ``s`` the axis point
+    nearest ``c``.
+
+    Args:
+        segments: Axis ends ``(x0, y0, z0, x1, y1, z1)`` [m], world.
+        radii: Capsule radii [m], one a segment.
+        center: The ball's center, 3 floats [m].
+        radius: Its radius [m].
+    """
+    cx, cy, cz = center
+    out = math.inf
+    for (x0, y0, z0, x1, y1, z1), r in zip(segments, radii, strict=True):
+        ux, uy, uz = x1 - x0, y1 - y0, z1 - z0
+        uu = ux * ux + uy * uy + uz * uz
+        t = ((cx - x0) * ux + (cy - y0) * uy + (cz - z0) * uz) / uu if uu else 0.0
+        t = _clamp(t)
+        gap = math.dist((x0 + t * ux, y0 + t * uy, z0 + t * uz), (cx, cy, cz))
+        out = min(out, gap - radius - r)
+    return out
+
+
 def displacement(old: Obstacle, new: Obstacle) -> float | None:
     r"""How far a point of ``old`` moved to become ``new``, at most [m]; or ``None``.
 
@@ -693,10 +734,22 @@ def displacement(old: Obstacle, new: Obstacle) -> float | None:
         return 0.0
     if not same_shape(old, new):
         return None
-    a, b = old.placement, new.placement
-    moved = float(np.linalg.norm(b.getTranslation() - a.getTranslation()))
-    turned = float(np.linalg.norm(b.getRotation() - a.getRotation()))
+    # (Python floats: coal's getters and numpy's norms cost ~20 us a pair, and
+    # a tracker's scene has every obstacle moved)
+    moved = math.dist(old.bounding_center.tolist(), new.bounding_center.tolist())
+    a, b = _rotation_of(old), _rotation_of(new)
+    turned = 0.0 if a is b else math.dist(a, b)  # Frobenius
     return moved + turned * old.bounding_radius + _SLACK
+
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _rotation_of(obstacle: Obstacle) -> tuple[float, ...]:
+    """The obstacle's world-from-shape rotation, 9 floats (row-major)."""
+    if isinstance(obstacle, (Sphere, ConvexPolyhedron)):
+        return _IDENTITY  # placed without rotation
+    return tuple(obstacle.placement.getRotation().ravel().tolist())
 
 
 def same_shape(old: Obstacle, new: Obstacle) -> bool:

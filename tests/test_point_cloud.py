@@ -7,6 +7,7 @@ capsule-box distance to every voxel box one by one.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import coal
@@ -16,7 +17,7 @@ import pytest
 import qpslide
 from qpslide import InvalidInputError, PointCloud, Scene
 from qpslide.capsule import Capsule
-from qpslide.cloud_proximity import MAX_RECORDS, cloud_hits
+from qpslide.cloud_proximity import MAX_RECORDS, CloudTracker, cloud_hits
 from qpslide.geometry import frame_from_z
 from qpslide.proximity import ProximityState, proximities, segment_proximities
 from qpslide.robots import jaco3
@@ -41,8 +42,10 @@ def _random_capsule(rng):  # type: ignore[no-untyped-def]
     return p0, p0 + 0.15 * rng.standard_normal(3), float(rng.uniform(0.01, 0.05))
 
 
-def test_voxels_are_the_floor_cells_holding_enough_points():
-    points = _random_cloud(1, 500)
+@pytest.mark.parametrize("count", [500, 20_000], ids=["sorted", "counted"])
+def test_voxels_are_the_floor_cells_holding_enough_points(count):  # type: ignore[no-untyped-def]
+    """Both ways of counting (few points in a big grid: np.unique; many: bincount)."""
+    points = _random_cloud(1, count)
     points = np.vstack([points, [[1.0, 1.0, 1.0]]])  # one lone point
     keys = np.floor(points / H).astype(int)
     cells, counts = np.unique(keys, axis=0, return_counts=True)
@@ -140,6 +143,17 @@ def test_a_flat_layer_gives_one_row_and_a_corner_two():
     assert len(hits) <= MAX_RECORDS
 
 
+def test_an_axis_inside_a_layer_leaves_through_its_open_face():
+    """Out through the top (5 mm), not the side whose neighbour is occupied (1 mm)."""
+    xs, ys = np.meshgrid(np.linspace(0.001, 0.399, 80), np.linspace(0.001, 0.399, 80))
+    floor = PointCloud(np.column_stack([xs.ravel(), ys.ravel(), 0.01 + 0 * xs.ravel()]))
+    inside = (0.101, 0.2, 0.015, 0.0, 0.05, 0.0, 0.02)
+    hits = cloud_hits([inside], ["c"], [floor], 0.05)
+    assert hits[0][2] == pytest.approx(-(0.02 + 0.005))
+    np.testing.assert_allclose(hits[0][3][6:], (0.0, 0.0, 1.0))
+    np.testing.assert_allclose(hits[0][3][5], 0.02)  # on the layer's top
+
+
 def test_records_with_a_state_along_a_path_equal_fresh_ones():
     """The tracker's culling drops nothing that a fresh search would report."""
     cloud = PointCloud(_random_cloud(5), H, name="pile")
@@ -162,6 +176,17 @@ def test_records_with_a_state_along_a_path_equal_fresh_ones():
         ]
         seen += sum(p.other == "pile" for p in fresh)
     assert seen > 100
+
+
+def test_a_tracker_never_reads_another_clouds_candidates():
+    """A tracker carried to a new cloud at the same index searches afresh."""
+    low, high = PointCloud(_random_cloud(9), H), PointCloud(_random_cloud(9) + 0.05)
+    capsule = (0.2, 0.2, 0.16, 0.1, 0.0, 0.0, 0.03)
+    tracker = CloudTracker()
+    first = cloud_hits([capsule], ["c"], [low], 0.05, tracker)
+    moved = cloud_hits([capsule], ["c"], [high], 0.05, tracker)
+    assert moved == cloud_hits([capsule], ["c"], [high], 0.05)
+    assert min(h[2] for h in moved) < min(h[2] for h in first) - 0.03
 
 
 def test_the_capsule_api_reports_cloud_records_as_obstacles():
@@ -195,6 +220,17 @@ def test_scene_names_clouds_without_recomputing_and_refuses_twins():
     with pytest.raises(AttributeError):
         cloud.resolution = 0.1  # type: ignore[misc]
     assert not cloud.points.flags.writeable
+    copied = copy.deepcopy(scene).clouds[0]  # (a scene with a cloud copies)
+    assert copied.name == "cloud1" and copied is not named
+    np.testing.assert_array_equal(copied.voxel_keys, named.voxel_keys)
+
+
+def test_a_cloud_is_still():
+    cloud = PointCloud(_random_cloud(10, 50), H)
+    assert not cloud.moving and cloud.motion is None and cloud.max_point_speed == 0
+    assert not cloud.velocity.any() and not cloud.angular_velocity.any()
+    assert not cloud.point_velocity((1.0, 2.0, 3.0)).any()
+    np.testing.assert_array_equal(cloud.motion_center, cloud.bounding_center)
 
 
 def test_an_empty_cloud_is_an_obstacle_nowhere():

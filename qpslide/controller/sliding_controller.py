@@ -404,10 +404,8 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         # What proximity and the recoveries keep between ticks (thread safety:
         # exclusive).
         self._proximity, self._lock = ProximityState(scene), threading.Lock()
-        # how far from the base a point of the arm gets [m], and the fastest
-        # point of the scene near it [m/s] (tick_input.fastest)
-        self._reach = float(robot.reach_radii.sum())
-        self._world_speed = fastest(scene, self._reach)
+        # how fast the scene's objects move (tick_input.fastest)
+        self._world_speed = fastest(scene)
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
         #: sqrt(sum w_k^2) [rad/s]: the physical joint speed of the gate's
@@ -530,12 +528,12 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         self._take_scene(scene)
         command, clamped = self.task.clamp(v_u, self.max_speed)
         if self.strict:
-            tick = self.tick_input(q, dt)
+            tick = self._input(q, dt)
             rows, problem = self.build(tick)
             out = self._certified(tick, rows, problem, problem, v_u, command, clamped)
         else:
             try:
-                tick = self.tick_input(q, dt)
+                tick = self._input(q, dt)
             except SingularJacobianError:  # the same rows over q̇: nothing inverted
                 tick = self._joint_input(q, dt)
             built = None
