@@ -58,3 +58,47 @@ def test_the_any_arm_example_gives_what_it_says():
     assert step.joint_rows.normals.shape[1] == 7
     assert any("wall" in label for label in step.active)
     assert step.min_clearance >= 0.01 - 5e-4
+
+
+def _experiment_commands() -> list[str]:
+    """Every ``qpslide experiment ...`` the README shows in backticks or a block."""
+    text = README.read_text()
+    found = [
+        (m.start(), m.group(1))
+        for pattern in (
+            r"`(qpslide experiment[^`]*)`",
+            r"(?m)^ {4}.*?(qpslide experiment.*)$",
+        )
+        for m in re.finditer(pattern, text)
+    ]
+    return [" ".join(s.split()) for _, s in sorted(found)]
+
+
+def test_the_experiment_commands_are_accepted_as_written(tmp_path, monkeypatch):
+    """Each parses and passes the checks made before any trial (exit status 2
+    otherwise), the quick start's first command verbatim among them."""
+    from qpslide import cli
+
+    commands = _experiment_commands()
+    assert commands[0] == "qpslide experiment"
+    assert any("--replications" in c for c in commands)
+    monkeypatch.chdir(tmp_path)
+    parser = cli.build_parser()
+    for command in commands:
+        words = command.split()[1:]
+        if "--help" in words:
+            continue
+        args = parser.parse_args(words)
+        args.check(args)  # raises SystemExit on a mistake
+
+
+def test_the_experiment_section_gives_the_replicated_claims():
+    section = README.read_text().split("## The simulated experiment")[1]
+    section = section.split("\n## ")[0]
+    assert "qpslide experiment --replications 5" in section
+    assert "qpslide experiment --sensitivity --replications 3" in section
+    claims = re.findall(r"in (\d+)/(\d+) replications", section)
+    assert len(claims) >= 5
+    assert all(int(k) <= int(n) for k, n in claims)
+    for paper in ("86.5", "46.4", "95.3", "48.3", "1.86", "1.97"):
+        assert paper in section  # the paper's numbers beside ours

@@ -296,6 +296,7 @@ def _group(rs: list[TrialResult], rng: np.random.Generator) -> dict:
         "collisions": mean_ci(per_person("collisions"), rng),
         "error_score": mean_ci(per_person("error_score"), rng),
         "protected_violations": stat([r.protected_violations for r in rs]),
+        "violation_episodes": sum(r.protected_violations for r in rs),
         "joint_limit_clamps": stat([r.joint_limit_clamps for r in rs]),
         "max_penetration_m": max(r.max_penetration_m for r in rs),
         "min_clearance_m": min(r.min_clearance_m for r in rs),
@@ -384,7 +385,7 @@ def table(summary: dict) -> str:
             _mci(g["time_s"], sd=True),
             _mci(g["collisions"]),
             _mci(g["error_score"]),
-            f"{g['protected_violations']['mean']:.1f}",
+            str(g["violation_episodes"]),
             f"{1e3 * g['max_penetration_m']:.1f}",
             _mm(g["min_clearance_m"]),
             f"{g['max_speed_ratio']:.3f}",
@@ -403,9 +404,9 @@ _NOTE = (
     "Times: trials not completed count at the time-out. Errors: 3 per "
     "collision, plus 2 per omitted and 1 per wrongly named colour (divided). "
     "Violations: episodes of penetration deeper than 1 mm into a protected "
-    "limitation. Each condition against slide, paired by participant: 95% "
-    "bootstrap intervals; p one-tailed (the condition slower / more errors "
-    "than slide)."
+    "limitation, all trials together. Each condition against slide, paired "
+    "by participant: 95% bootstrap intervals; p one-tailed (the condition "
+    "slower / more errors than slide)."
 )
 
 
@@ -438,7 +439,7 @@ def _replicated_table(summary: dict) -> str:
             "; ".join(_mci(e["groups"][key]["time_s"]) for e in each),
             _range(s["error_score"], ".1f"),
             "; ".join(_mci(e["groups"][key]["error_score"]) for e in each),
-            f"{g['protected_violations']['mean']:.1f}",
+            str(g["violation_episodes"]),
             f"{1e3 * g['max_penetration_m']:.1f}",
             _mm(g["min_clearance_m"]),
             f"{g['max_speed_ratio']:.3f}",
