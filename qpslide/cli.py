@@ -180,6 +180,10 @@ def _add_solvers(sub: argparse._SubParsersAction) -> None:
 #: :data:`qpslide.experiment.task.ROBOTS`, listed here so that building the
 #: parser imports no Pinocchio; a test holds them to the module).
 EXPERIMENT_ROBOTS = ("jaco3", "jaco6", "panda")
+#: ``qpslide experiment --task`` names (the keys of
+#: :data:`qpslide.experiment.task.TASKS`, listed here for the same reason; a test
+#: holds them to the registry: a new task is added to both).
+EXPERIMENT_TASKS = ("paper", "singularities")
 
 
 def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
@@ -408,7 +412,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--task",
-        choices=("paper", "singularities"),
+        choices=EXPERIMENT_TASKS,
         default="paper",
         help=(
             "the way points: paper (the Fig. 6-like scene) or singularities "

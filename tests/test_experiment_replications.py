@@ -236,3 +236,10 @@ def test_the_json_replays_a_trial(repeated):
     )
     assert replace(again, participant_params={}).time_s == first.time_s
     assert again.escapes == first.escapes and again.path_length_m == first.path_length_m
+
+
+def test_the_command_line_lists_every_task_of_the_registry():
+    from qpslide import cli
+    from qpslide.experiment.task import TASKS
+
+    assert cli.EXPERIMENT_TASKS == tuple(TASKS)

@@ -3,10 +3,12 @@
 ``qpslide experiment`` has simulated participants
 (:mod:`~qpslide.experiment.participants`, each with its own parameters) do every
 condition (:mod:`~qpslide.experiment.conditions`) as seeded operators
-(:mod:`~qpslide.experiment.operator`) on the task scene
+(:mod:`~qpslide.experiment.operator`, who perceive only what a person sees,
+:mod:`~qpslide.experiment.perception`) on the task scene
 (:mod:`~qpslide.experiment.task`), and reports the metrics
 (:mod:`~qpslide.experiment.trial`, :mod:`~qpslide.experiment.runner`) with
-paired statistics (:mod:`~qpslide.experiment.stats`); ``--sensitivity``
+paired statistics (:mod:`~qpslide.experiment.stats`), over independent
+replications of the participants if asked; ``--sensitivity``
 (:mod:`~qpslide.experiment.sensitivity`) shows how the result moves with the
 operator model. These are simulation results of a stated operator model, not
 claims about people.
