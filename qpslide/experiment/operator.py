@@ -69,11 +69,9 @@ The model, per decision (all parameters in :class:`OperatorModel`):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-
-from qpslide.experiment.perception import Percept
 
 __all__ = [
     "ESCAPES",
@@ -171,6 +169,39 @@ class CylinderView:
 
     center: np.ndarray
     radius: float
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What the operator sees of the visible protected surfaces near the arm.
+
+    Built by :func:`qpslide.experiment.perception.perceive` from the scene's
+    geometry and the arm's pose (kept here, so that this module needs no
+    geometry library).
+
+    Attributes:
+        normals: Unit directions away from each perceived surface, at the arm
+            part nearest to it, shape (m, 3), base frame.
+        at_hand: Shape (m,): True if that part is the hand.
+        gaps: Shape (m,) [m]: the arm part's distance to the surface (negative
+            inside it).
+        names: The obstacles' names, m of them.
+    """
+
+    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    at_hand: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    gaps: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    names: tuple[str, ...] = ()
+
+    def within(self, notice: float) -> Percept:
+        """The surfaces nearer than ``notice`` [m] (what this person notices)."""
+        keep = self.gaps <= notice
+        return Percept(
+            self.normals[keep],
+            self.at_hand[keep],
+            self.gaps[keep],
+            tuple(n for n, k in zip(self.names, keep, strict=True) if k),
+        )
 
 
 class Operator:

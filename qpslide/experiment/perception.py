@@ -30,12 +30,12 @@ real view; what it knows is still only geometry anyone could see.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
 import numpy as np
 
 from qpslide.capsule import Capsule
+from qpslide.experiment.operator import Percept
 from qpslide.proximity import proximities
 from qpslide.scene import Scene
 
@@ -45,35 +45,6 @@ PERCEPTION_RANGE = 0.10
 #: Link capsules whose axis passes within this of the end-effector point are
 #: "the hand" [m].
 HAND_REACH = 0.10
-
-
-@dataclass(frozen=True)
-class Percept:
-    """What the operator sees of the visible protected surfaces near the arm.
-
-    Attributes:
-        normals: Unit directions away from each perceived surface, at the arm
-            part nearest to it, shape (m, 3), base frame.
-        at_hand: Shape (m,): True if that part is the hand.
-        gaps: Shape (m,) [m]: the arm part's distance to the surface (negative
-            inside it).
-        names: The obstacles' names, m of them.
-    """
-
-    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    at_hand: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    gaps: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    names: tuple[str, ...] = ()
-
-    def within(self, notice: float) -> Percept:
-        """The surfaces nearer than ``notice`` [m] (what this person notices)."""
-        keep = self.gaps <= notice
-        return Percept(
-            self.normals[keep],
-            self.at_hand[keep],
-            self.gaps[keep],
-            tuple(n for n, k in zip(self.names, keep, strict=True) if k),
-        )
 
 
 def perceive(

@@ -46,8 +46,8 @@ from qpslide.experiment.conditions import (
     command,
     joint_command,
 )
-from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
-from qpslide.experiment.perception import Percept, perceive
+from qpslide.experiment.operator import CylinderView, Operator, OperatorModel, Percept
+from qpslide.experiment.perception import perceive
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
 from qpslide.limitations.joint_limits import JointLimits
 from qpslide.proximity import proximities
