@@ -180,6 +180,10 @@ def _add_solvers(sub: argparse._SubParsersAction) -> None:
 #: :data:`qpslide.experiment.task.ROBOTS`, listed here so that building the
 #: parser imports no Pinocchio; a test holds them to the module).
 EXPERIMENT_ROBOTS = ("jaco3", "jaco6", "panda")
+#: ``qpslide experiment --task`` names (the keys of
+#: :data:`qpslide.experiment.task.TASKS`, listed here for the same reason; a test
+#: holds them to the registry: a new task is added to both).
+EXPERIMENT_TASKS = ("paper", "singularities")
 
 
 def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
@@ -329,10 +333,12 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
             "(--robot: or the 6-joint JACO, or the 7-joint Panda) and its task\n"
             "scene: simulated participants, each with its own drawn parameters,\n"
             "bring the end-effector through four way points with full\n"
-            "and divided attention under each condition (stop, slide,\n"
-            "slide-damper, sequential, potential-field), in a counterbalanced\n"
-            "order. Prints the table of times, collisions, errors and clearances\n"
-            "with 95% bootstrap intervals and each condition against slide, paired\n"
+            "and divided attention under each condition (stop, stop-scaled,\n"
+            "slide, slide-damper, sequential, potential-field), in a\n"
+            "counterbalanced order; with --replications, on R independent\n"
+            "participant sets. Prints the table of times, collisions, errors\n"
+            "and clearances with 95% bootstrap intervals and each condition\n"
+            "against slide, paired\n"
             "by participant; writes the figures to --out and, with --json, every\n"
             "trial's metrics and its participant's parameters. The defaults take\n"
             "about two minutes of CPU on jaco3. These are results of a stated\n"
@@ -406,7 +412,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--task",
-        choices=("paper", "singularities"),
+        choices=EXPERIMENT_TASKS,
         default="paper",
         help=(
             "the way points: paper (the Fig. 6-like scene) or singularities "
