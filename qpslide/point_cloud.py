@@ -29,9 +29,14 @@ late. (Of what the camera saw: a surface it does not see is in no cloud.)
 more makes single noisy pixels (a depth camera's flying pixels) no obstacle.
 
 Clouds are immutable and safe to share between threads, like the other shapes.
-A cloud is one measurement at one instant: it is still (``velocity`` and
-``angular_velocity`` zero, ``moving`` false); a moving object seen by a camera
-is a new cloud at each frame.
+A cloud is one measurement at one instant, a snapshot like the other shapes:
+nothing moves its voxels. Like every obstacle it takes ``velocity`` [m/s] and
+``angular_velocity`` [rad/s] (world frame, default zero), the rigid motion of
+what it shows at that instant, about its :attr:`~PointCloud.motion_center` (the
+center of its voxels' bounding box): its records then carry that motion, and
+the rows anticipate it as a primitive's (:mod:`qpslide.geometry`'s module
+docstring). A camera cannot measure it in one frame;
+:class:`qpslide.sensing.MovingClouds` estimates it over successive frames.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ from numpy.typing import ArrayLike
 
 from qpslide.checks import number, positive
 from qpslide.errors import InvalidInputError
+from qpslide.geometry import _Moving, _set_motion
 
 #: Grids of up to this many cells per point count the points with
 #: ``np.bincount`` (linear in the cells); others sort (``np.unique``). Measured,
@@ -56,6 +62,8 @@ _BINCOUNT_CELLS_PER_POINT = 8
 _MAX_AXIS = 1 << 20
 _STILL = np.zeros(3)
 _STILL.flags.writeable = False
+_ARGUMENTS = ("points", "resolution", "min_points", "_voxels", "_bounds")
+_MOTION = ("velocity", "angular_velocity", "_motion", "_center")
 #: Default margin [m] of :meth:`PointCloud.from_depth`'s removal of the robot.
 SELF_MARGIN = 0.005
 
@@ -204,7 +212,7 @@ class _Voxels:
         return self.codes[at] == codes
 
 
-class PointCloud:
+class PointCloud(_Moving):
     r"""A cloud of measured points as an obstacle: the union of its occupied voxels.
 
     See the module docstring for the surface (the voxels' boxes) and the gap to the
@@ -218,17 +226,24 @@ class PointCloud:
             1; 2 or more drops isolated noisy points). A cloud with no occupied
             voxel is allowed: it is an obstacle nowhere.
         name: Label, or ``None`` to let the scene name it (prefix ``"cloud"``).
+        velocity: Velocity of the motion center (the voxels' bounding-box
+            center), world, shape (3,) [m/s] (default zero: still).
+        angular_velocity: Angular velocity about it, world, shape (3,) [rad/s]
+            (default zero).
 
     Attributes:
         points: The given points, read-only, shape (N, 3) [m].
         resolution: ``h`` [m].
         min_points: As given.
         name: The label (``None`` until a scene names it).
+        velocity: As given, read-only, shape (3,) [m/s].
+        angular_velocity: As given, read-only, shape (3,) [rad/s].
 
     Raises:
         InvalidInputError: ``points`` not a finite (N, 3) array, ``resolution``
-            not > 0, ``min_points`` not an integer >= 1, an empty name, or points
-            spanning more than 2**20 voxels along an axis.
+            not > 0, ``min_points`` not an integer >= 1, an empty name, points
+            spanning more than 2**20 voxels along an axis, or a velocity that is
+            not 3 finite numbers.
     """
 
     prefix: ClassVar[str] = "cloud"
@@ -240,6 +255,8 @@ class PointCloud:
         *,
         min_points: int = 1,
         name: str | None = None,
+        velocity: ArrayLike = _STILL,
+        angular_velocity: ArrayLike = _STILL,
     ) -> None:
         _check_name(name)
         array = _points(points)
@@ -248,6 +265,13 @@ class PointCloud:
         h = positive("resolution", resolution, "m")
         count = _count("min_points", min_points)
         self._fill(array, (array[:, 0], array[:, 1], array[:, 2]), h, count, name)
+        self._move(velocity, angular_velocity)
+
+    def _move(self, velocity: ArrayLike, angular_velocity: ArrayLike) -> None:
+        """Check and keep the motion (as :mod:`qpslide.geometry`'s items)."""
+        object.__setattr__(self, "velocity", velocity)
+        object.__setattr__(self, "angular_velocity", angular_velocity)
+        _set_motion(self, self.bounding_center)
 
     def _fill(
         self,
@@ -293,11 +317,31 @@ class PointCloud:
         if not (isinstance(name, str) and name):
             raise InvalidInputError("name", f"must be a non-empty string, got {name!r}")
         copy = object.__new__(PointCloud)
-        for key in ("points", "resolution", "min_points", "_voxels", "_bounds"):
+        for key in (*_ARGUMENTS, *_MOTION):
             object.__setattr__(copy, key, getattr(self, key))
         object.__setattr__(copy, "name", name)
         object.__setattr__(copy, "_octree", self._octree)
         object.__setattr__(copy, "_octree_lock", threading.Lock())
+        return copy
+
+    def moving_at(
+        self, velocity: ArrayLike, angular_velocity: ArrayLike = _STILL
+    ) -> PointCloud:
+        """The same cloud (arrays shared, nothing recomputed) with this motion.
+
+        Args:
+            velocity: Of the motion center, world, shape (3,) [m/s].
+            angular_velocity: About it, world, shape (3,) [rad/s].
+
+        Raises:
+            InvalidInputError: Not 3 finite numbers each.
+        """
+        copy = object.__new__(PointCloud)
+        for key in (*_ARGUMENTS, "name"):
+            object.__setattr__(copy, key, getattr(self, key))
+        object.__setattr__(copy, "_octree", self._octree)
+        object.__setattr__(copy, "_octree_lock", threading.Lock())
+        copy._move(velocity, angular_velocity)
         return copy
 
     def __setattr__(self, name: str, value: object) -> None:
@@ -307,7 +351,14 @@ class PointCloud:
         """Pickle and copy as the arguments (the voxels are rebuilt from them)."""
         return (
             _rebuilt,
-            (self.points, self.resolution, self.min_points, self.name),
+            (
+                self.points,
+                self.resolution,
+                self.min_points,
+                self.name,
+                self.velocity,
+                self.angular_velocity,
+            ),
         )
 
     @property
@@ -370,49 +421,23 @@ class PointCloud:
                     object.__setattr__(self, "_octree", octree)
         return octree
 
-    # A cloud is one measurement, at one instant: it does not move (a moving
-    # object seen by a camera is a new cloud each frame). The motion interface
-    # of the other scene items, still:
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Zero, shape (3,) [m/s]: a cloud is still."""
-        return _STILL
-
-    @property
-    def angular_velocity(self) -> np.ndarray:
-        """Zero, shape (3,) [rad/s]: a cloud is still."""
-        return _STILL
-
     @property
     def motion_center(self) -> np.ndarray:
-        """The bounding sphere's center, shape (3,) [m] (nothing turns about it)."""
-        return self.bounding_center
-
-    @property
-    def moving(self) -> bool:
-        """``False``: a cloud is still."""
-        return False
-
-    @property
-    def motion(self) -> None:
-        """``None``: a still item's motion (as the other items')."""
-        return None
-
-    @property
-    def max_point_speed(self) -> float:
-        """0 [m/s]: no point of a cloud moves."""
-        return 0.0
-
-    def point_velocity(self, point: ArrayLike) -> np.ndarray:
-        """Zero [m/s], shape (3,), for any ``point`` (shape (3,) [m])."""
-        return np.zeros(3)
+        """The voxels' bounding-box center ``c``, world, shape (3,) [m]."""
+        return self._center
 
     def __repr__(self) -> str:
         return (
             f"PointCloud(name={self.name!r}, {len(self.points)} points, "
             f"{len(self)} voxels of {self.resolution} m, "
-            f"min_points={self.min_points})"
+            f"min_points={self.min_points}"
+            + (
+                ""
+                if self._motion is None
+                else f", velocity={self.velocity.tolist()}, "
+                f"angular_velocity={self.angular_velocity.tolist()}"
+            )
+            + ")"
         )
 
     @classmethod
@@ -499,13 +524,26 @@ class PointCloud:
             points[:, k] = xyz[k]
         cloud = object.__new__(cls)  # finite by construction: no check again
         cloud._fill(points, xyz, h, count, name)  # the contiguous columns
+        cloud._move(_STILL, _STILL)
         return cloud
 
 
 def _rebuilt(
-    points: np.ndarray, resolution: float, min_points: int, name: str | None
+    points: np.ndarray,
+    resolution: float,
+    min_points: int,
+    name: str | None,
+    velocity: np.ndarray = _STILL,
+    angular_velocity: np.ndarray = _STILL,
 ) -> PointCloud:
-    return PointCloud(points, resolution, min_points=min_points, name=name)
+    return PointCloud(
+        points,
+        resolution,
+        min_points=min_points,
+        name=name,
+        velocity=velocity,
+        angular_velocity=angular_velocity,
+    )
 
 
 def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:

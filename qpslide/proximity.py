@@ -1156,12 +1156,19 @@ def _record(
 def _clouds(
     caps: _Capsules, scene: Scene, d: float, tracker: CloudTracker | None = None
 ) -> list[Proximity]:
-    """Records of kind ``"obstacle"`` of the scene's point clouds."""
+    """Records of kind ``"obstacle"`` of the scene's point clouds.
+
+    A moving cloud's records carry its motion (``(v, w, c)``), as a moving
+    primitive's do.
+    """
     if not scene.clouds or not caps.names:
         return []
     names = caps.names
+    motions = {cloud.name: cloud.motion for cloud in scene.clouds}
     return [
-        Proximity._of(names[m], cloud, "obstacle", distance, coordinates)
+        Proximity._of(
+            names[m], cloud, "obstacle", distance, coordinates, motions[cloud]
+        )
         for m, cloud, distance, coordinates in cloud_hits(
             caps.data, names, scene.clouds, d, tracker
         )

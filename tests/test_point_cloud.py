@@ -225,12 +225,108 @@ def test_scene_names_clouds_without_recomputing_and_refuses_twins():
     np.testing.assert_array_equal(copied.voxel_keys, named.voxel_keys)
 
 
-def test_a_cloud_is_still():
+def test_a_cloud_is_still_by_default():
     cloud = PointCloud(_random_cloud(10, 50), H)
     assert not cloud.moving and cloud.motion is None and cloud.max_point_speed == 0
     assert not cloud.velocity.any() and not cloud.angular_velocity.any()
     assert not cloud.point_velocity((1.0, 2.0, 3.0)).any()
     np.testing.assert_array_equal(cloud.motion_center, cloud.bounding_center)
+
+
+def test_a_cloud_moves_like_the_other_obstacles():
+    """Motion ``(v, w, c)`` about the voxels' box center, kept by every copy."""
+    v, w = np.array([0.1, -0.2, 0.05]), np.array([0.0, 0.3, -0.4])
+    cloud = PointCloud(
+        _random_cloud(11, 200), H, name="seen", velocity=v, angular_velocity=w
+    )
+    c = 0.5 * (cloud.lower + cloud.upper)
+    assert cloud.moving and not cloud.velocity.flags.writeable
+    np.testing.assert_array_equal(cloud.motion_center, c)
+    np.testing.assert_allclose(cloud.motion, (*v, *w, *c))
+    p = np.array([0.3, 0.1, 0.0])
+    np.testing.assert_allclose(cloud.point_velocity(p), v + np.cross(w, p - c))
+    assert cloud.max_point_speed == pytest.approx(
+        np.linalg.norm(v) + np.linalg.norm(w) * cloud.bounding_radius
+    )
+    named = Scene([PointCloud(cloud.points, H, velocity=v)]).clouds[0]
+    assert named.name == "cloud0" and named.motion == pytest.approx((*v, 0, 0, 0, *c))
+    for copied in (cloud.renamed("x"), copy.deepcopy(cloud)):
+        assert copied.motion == cloud.motion
+    turned = cloud.moving_at(-v)
+    assert turned.voxel_keys is cloud.voxel_keys and turned.name == "seen"
+    np.testing.assert_array_equal(turned.velocity, -v)
+    assert not cloud.moving_at((0, 0, 0)).moving
+    assert "velocity=" in repr(cloud) and "velocity=" not in repr(
+        turned.moving_at(0 * v)
+    )
+    for bad in ({"velocity": (0, 1)}, {"angular_velocity": (0, math.inf, 0)}):
+        with pytest.raises(InvalidInputError) as error:
+            PointCloud(cloud.points, H, **bad)  # type: ignore[arg-type]
+        assert error.value.argument == next(iter(bad))
+
+
+def _box_surface(center, size, step=0.005):  # type: ignore[no-untyped-def]
+    """Points on the six faces of an axis-aligned box, every ``step`` [m]."""
+    half, faces = np.asarray(size) / 2, []
+    for k in range(3):
+        i, j = (k + 1) % 3, (k + 2) % 3
+        a = np.arange(-half[i], half[i] + 1e-9, step)
+        b = np.arange(-half[j], half[j] + 1e-9, step)
+        aa, bb = np.meshgrid(a, b)
+        for sign in (-1.0, 1.0):
+            face = np.zeros((aa.size, 3))
+            face[:, i], face[:, j], face[:, k] = aa.ravel(), bb.ravel(), sign * half[k]
+            faces.append(face)
+    return np.vstack(faces) + np.asarray(center)
+
+
+def test_a_moving_cloud_is_given_way_to_and_overruns_as_a_box():
+    """The box of tests/test_moving.py as a cloud of its surface: the same statuses."""
+    robot = jaco3()
+    center, size = (0.01, -0.66, 0.686), (0.1, 0.1, 0.1)
+    points = _box_surface(center, size)
+    for speed, status in ((0.15, "giving way"), (2.0, "overrun")):
+        cloud = PointCloud(points, H, name="seen", velocity=(0, speed, 0))
+        ctrl = qpslide.SlidingController(robot, Scene([cloud]))
+        step = ctrl.step(robot.home, [0.0, 0.0, 0.0], 0.01)
+        assert step.status == status and "seen" in step.reason
+        moving = [p for p in ctrl.tick_input(robot.home, 0.01).proximities]
+        assert moving and all(p.motion == cloud.motion for p in moving)
+        if speed < 1.0:
+            assert step.velocity[1] > 0.1  # away, along the cloud's motion
+    still = qpslide.SlidingController(robot, Scene([PointCloud(points, H)]))
+    assert not still.step(robot.home, [0.0, 0.0, 0.0], 0.01).qdot.any()
+
+
+def test_a_moving_cloud_over_many_ticks_and_scenes_gives_the_fresh_records():
+    """The culling stays exact for a moving cloud kept over ticks, then moved on.
+
+    Each cloud is a snapshot (its voxels do not move while it is the scene's);
+    every 3 ticks a new one, translated by its velocity, replaces it (a camera's
+    next frame): the tracked records are the fresh ones, with the motion.
+    """
+    base, v = _random_cloud(12, 3000), np.array([0.0, 0.3, 0.1])
+    names, radii, seen, scene = ("a", "b"), np.array([0.03, 0.02]), 0, None
+    state = None
+    for k in range(150):
+        if k % 3 == 0:
+            cloud = PointCloud(base + v * 0.01 * k, H, name="pile", velocity=v)
+            scene = Scene([cloud, qpslide.Sphere(center=(1.0, 1.0, 1.0), radius=0.1)])
+            state = state or ProximityState(scene)
+        s = k / 149.0
+        segments = np.array(
+            [
+                [[-0.2 + 0.8 * s, 0.2, 0.22], [-0.1 + 0.8 * s, 0.25, 0.17]],
+                [[0.2, -0.2 + 0.8 * s, 0.18], [0.2, 0.8 * s, 0.22 + 0.1 * s]],
+            ]
+        )
+        tracked = segment_proximities(names, segments, radii, scene, 0.05, state=state)
+        fresh = segment_proximities(names, segments, radii, scene, 0.05)
+        assert [(p.link, p.other, p.distance, p.motion) for p in tracked] == [
+            (p.link, p.other, p.distance, p.motion) for p in fresh
+        ]
+        seen += sum(p.other == "pile" and p.motion is not None for p in fresh)
+    assert seen > 50
 
 
 def test_an_empty_cloud_is_an_obstacle_nowhere():

@@ -208,7 +208,7 @@ class TickOutput:
         band = self.activation.detection_distance - self.activation.safety_distance
         if not self._world_speed[0] * dt > band:
             return ""
-        for obstacle in scene.obstacles:
+        for obstacle in (*scene.obstacles, *scene.clouds):
             if obstacle.motion is None:
                 continue
             step = obstacle.max_point_speed * dt
