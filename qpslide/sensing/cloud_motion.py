@@ -17,9 +17,9 @@ z up), [m], [s], [m/s] throughout.
   (default 1 s) while no moving object held it (a still object that stays
   becomes background; one that moves never does).
 
-The background voxels of the current frame (and the objects' voxels whose
-velocity is not known, below) are the still cloud, named ``"background"``, a
-cloud at every frame (empty when nothing is still).
+The background voxels of the current frame, with the objects too small to
+follow (below), are the still cloud, named ``"background"``, a cloud at every
+frame (empty when nothing is there).
 
 **Objects.** The current frame's other voxels are grouped into objects: voxels
 sharing a face, an edge or a corner (26-connectivity) are one object. An
