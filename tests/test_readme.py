@@ -116,10 +116,26 @@ def test_the_moving_obstacle_example_gives_what_it_says():
 
 
 def test_the_point_cloud_example_gives_what_it_says():
-    (block,) = [b for b in _blocks(ROOT / "docs" / "moving.md") if "from_depth" in b]
+    (block,) = [
+        b
+        for b in _blocks(ROOT / "docs" / "moving.md")
+        if "from_depth" in b and "MovingClouds" not in b
+    ]
     env: dict = {}
     exec(block, env)
     step = env["step"]
     np.testing.assert_allclose(step.velocity, [0.05, 0.0, 0.0], atol=5e-3)
     assert step.active == ("obstacle camera @ j2s6s200_link_6",)
     assert step.min_clearance >= 0.01 - 5e-4
+
+
+def test_the_moving_cloud_example_gives_what_it_says():
+    (block,) = [b for b in _blocks(ROOT / "docs" / "moving.md") if "MovingClouds" in b]
+    env: dict = {}
+    exec(block, env)
+    (velocity,) = env["estimate"].values()
+    np.testing.assert_allclose(velocity, [0.0, 0.15, 0.0], atol=0.02)
+    assert env["statuses"] == {"ok", "giving way"}
+    robot, q = env["robot"], env["q"]
+    moved = robot.kinematics(q).ee_position - robot.kinematics(robot.home).ee_position
+    np.testing.assert_allclose(moved, [0.0, 0.1, 0.0], atol=0.015)
