@@ -376,6 +376,26 @@ class PointCloud(_Moving):
         """Centers ``(k + 1/2) h`` of the occupied voxels, world, shape (V, 3) [m]."""
         return self._voxels.centers
 
+    def point_voxels(self) -> np.ndarray:
+        """Index into :attr:`voxel_keys` of each point's voxel, -1 if unoccupied.
+
+        Shape (N,) (a point's voxel holds fewer than ``min_points`` points:
+        -1). Computed at each call (coordinate columns, one binary search a
+        point: ~5 ms for 300k points).
+        """
+        voxels, h = self._voxels, self.resolution
+        if not len(voxels.codes):
+            return np.full(len(self.points), -1, dtype=np.int64)
+        code = None
+        for k in range(3):
+            key = np.floor(np.ascontiguousarray(self.points[:, k]) / h).astype(np.int64)
+            key -= voxels.low[k]
+            code = key if code is None else code * voxels.dims[k] + key
+        at = np.searchsorted(voxels.codes, code)
+        np.minimum(at, len(voxels.codes) - 1, out=at)
+        at[voxels.codes[at] != code] = -1
+        return at
+
     def __len__(self) -> int:
         """The number V of occupied voxels."""
         return len(self._voxels.codes)

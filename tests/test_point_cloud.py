@@ -398,3 +398,16 @@ def test_a_new_frames_cloud_is_seen_while_the_arm_stands_still():
     fresh = qpslide.SlidingController(robot, nearer).step(robot.home, np.zeros(3), 0.01)
     assert step.min_clearance == pytest.approx(fresh.min_clearance, abs=1e-12)
     assert step.min_clearance < first.min_clearance - 0.02
+
+
+def test_each_point_knows_its_voxel():
+    points = np.vstack([_random_cloud(13, 500), [[2.0, 2.0, 2.0]]])  # a lone point
+    cloud = PointCloud(points, H, min_points=2)
+    at = cloud.point_voxels()
+    assert at[-1] == -1  # its voxel holds one point: not occupied
+    inside = at >= 0
+    np.testing.assert_array_equal(
+        cloud.voxel_keys[at[inside]], np.floor(points[inside] / H).astype(int)
+    )
+    counts = np.bincount(at[inside], minlength=len(cloud))
+    np.testing.assert_array_equal(counts, cloud.voxel_counts)

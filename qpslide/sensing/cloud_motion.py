@@ -150,30 +150,27 @@ def _components(codes: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 def _point_sums(
-    cloud: PointCloud,
-    codes: np.ndarray,
-    free: np.ndarray,
-    labels: np.ndarray,
-    count: int,
+    cloud: PointCloud, free: np.ndarray, labels: np.ndarray, count: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum (count, 3) [m] and number (count,) of the measured points of each group.
 
-    ``codes`` the cloud's voxel codes (sorted), ``free[i]`` the voxel of group
-    ``labels[i]``. The points' mean moves smoothly with the object; the voxel
-    centers' would step by a layer as a face crosses a voxel plane.
+    ``free[i]`` is the index of a voxel of group ``labels[i]``. The points' mean
+    moves smoothly with the object; the voxel centers' would step by a layer
+    as a face crosses a voxel plane.
     """
-    h, points = cloud.resolution, cloud.points
-    group = np.full(len(codes), -1, dtype=np.int64)
-    group[free] = labels
-    point_codes = _pack(np.floor(points / h).astype(np.int64))
-    at = np.minimum(np.searchsorted(codes, point_codes), len(codes) - 1)
-    mine = group[at]
-    take = np.flatnonzero((codes[at] == point_codes) & (mine >= 0))
-    mine = mine[take]
+    group = np.full(len(cloud) + 1, count, dtype=np.int64)  # count: no group
+    group[free] = labels  # (and [-1], a point of no voxel: no group)
+    mine = group[cloud.point_voxels()]
+    size = count + 1
     sums = np.column_stack(
-        [np.bincount(mine, weights=points[take, k], minlength=count) for k in range(3)]
+        [
+            np.bincount(mine, np.ascontiguousarray(cloud.points[:, k]), minlength=size)[
+                :count
+            ]
+            for k in range(3)
+        ]
     )
-    return sums, np.bincount(mine, minlength=count).astype(float)
+    return sums, np.bincount(mine, minlength=size)[:count].astype(float)
 
 
 @dataclass
@@ -363,7 +360,7 @@ class MovingClouds:
         if len(free):
             count, labels = _components(codes[free])
             sizes = np.bincount(labels, minlength=count)
-            sums, weights = _point_sums(cloud, codes, free, labels, count)
+            sums, weights = _point_sums(cloud, free, labels, count)
             grouped = np.argsort(labels, kind="stable")
             bounds = np.concatenate(([0], np.cumsum(sizes)))
             for c in range(count):
