@@ -116,7 +116,11 @@ def test_the_moving_obstacle_example_gives_what_it_says():
 
 
 def test_the_point_cloud_example_gives_what_it_says():
-    (block,) = [b for b in _blocks(ROOT / "docs" / "moving.md") if "from_depth" in b]
+    (block,) = [
+        b
+        for b in _blocks(ROOT / "docs" / "moving.md")
+        if "from_depth" in b and "MovingClouds" not in b
+    ]
     env: dict = {}
     exec(block, env)
     step = env["step"]
@@ -173,3 +177,15 @@ def test_the_experiment_page_gives_the_replicated_claims():
     assert all(int(k) <= int(n) for k, n in claims)
     for paper in ("86.5", "46.4", "95.3", "48.3", "1.86", "1.97"):
         assert paper in section  # the paper's numbers beside ours
+
+
+def test_the_moving_cloud_example_gives_what_it_says():
+    (block,) = [b for b in _blocks(ROOT / "docs" / "moving.md") if "MovingClouds" in b]
+    env: dict = {}
+    exec(block, env)
+    (velocity,) = env["estimate"].values()
+    np.testing.assert_allclose(velocity, [0.0, 0.15, 0.0], atol=0.02)
+    assert env["statuses"] == {"ok", "giving way"}
+    robot, q = env["robot"], env["q"]
+    moved = robot.kinematics(q).ee_position - robot.kinematics(robot.home).ee_position
+    np.testing.assert_allclose(moved, [0.0, 0.1, 0.0], atol=0.015)
