@@ -406,11 +406,14 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--task",
-        choices=("paper", "singularities"),
+        choices=("paper", "singularities", "moving"),
         default="paper",
         help=(
-            "the way points: paper (the Fig. 6-like scene) or singularities "
-            "(way points over the base and beyond reach) (default: %(default)s)"
+            "the way points: paper (the Fig. 6-like scene), singularities "
+            "(way points over the base and beyond reach) or moving (the paper "
+            "scene, and a box moved into the path from W3 to W4 at 0.1 m/s "
+            "once the hand crosses W3, known to the controller only through a "
+            "simulated 30 Hz depth camera's point cloud) (default: %(default)s)"
         ),
     )
     parser.add_argument(

@@ -24,6 +24,7 @@ trials.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -302,6 +303,23 @@ def _group(rs: list[TrialResult], rng: np.random.Generator) -> dict:
         "path_length_m": stat([r.path_length_m for r in rs]),
         "max_speed_ratio": max(r.max_speed_ratio for r in rs),
         "time_escaping_s": stat([r.time_escaping_s for r in rs]),
+        **_box(rs),
+    }
+
+
+def _box(rs: list[TrialResult]) -> dict:
+    """``--task moving``'s box, measured on its true geometry (none otherwise)."""
+    if all(r.box_in_path is None for r in rs):
+        return {}
+    started = [r for r in rs if r.box_started_s is not None]
+    clear = [r.box_min_clearance_m for r in rs if r.box_min_clearance_m is not None]
+    return {
+        "box": {
+            "moved_in": len(started),
+            "in_path": sum(bool(r.box_in_path) for r in started),
+            "min_clearance_m": min(clear, default=math.inf),
+            "frames": sum(r.camera_frames for r in rs),
+        }
     }
 
 
@@ -391,6 +409,7 @@ def table(summary: dict) -> str:
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("\n" + _NOTE)
+    lines += box_lines(summary)
     for op, comps in summary["comparisons"].items():
         lines.append("")
         paper = summary.get("paper", PAPER).get(op)
@@ -407,6 +426,35 @@ _NOTE = (
     "bootstrap intervals; p one-tailed (the condition slower / more errors "
     "than slide)."
 )
+
+
+def box_lines(summary: dict) -> list[str]:
+    """``--task moving``'s box per group (nothing for the other tasks).
+
+    The trials in which the box moved in, those in which it stood in the
+    hand's straight path, the arm's least clearance to it.
+    """
+    rows = [(k, g["box"]) for k, g in summary["groups"].items() if "box" in g]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "| operator/condition | box moved in (hand past W3) | box in the hand's "
+        "straight path | least clearance to the box [mm] | camera frames |",
+        "|---|---|---|---|---|",
+    ]
+    for key, b in rows:
+        trials = summary["groups"][key]["trials"]
+        lines.append(
+            f"| {key} | {b['moved_in']}/{trials} | {b['in_path']}/{b['moved_in']} "
+            f"| {_mm(b['min_clearance_m'])} | {b['frames']} |"
+        )
+    lines.append(
+        "\nThe box (--task moving) is measured on its true geometry; the "
+        "controller knew it only as the camera's cloud. Its clearance and "
+        "penetration are in the columns above too; '-': never within 5 cm."
+    )
+    return lines
 
 
 def _done(g: dict) -> str:
@@ -445,6 +493,7 @@ def _replicated_table(summary: dict) -> str:
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("\n" + _NOTE + " Collisions are in the JSON.")
+    lines += box_lines(summary)
     for op, comps in summary["comparisons"].items():
         lines.append("")
         paper = summary.get("paper", PAPER).get(op)

@@ -79,6 +79,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qpslide.errors import InvalidInputError
+from qpslide.experiment.moving import BOX_TRAVEL, MovingBox
 from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, HalfSpaceZone
 from qpslide.scene import Scene
 
@@ -214,6 +215,9 @@ class Task:
             controllers leave out (:data:`DROPPED_SELF_PAIRS`).
         joint_ranges: ``(k, lower, upper)`` [rad]: joint ``k`` (from 0) kept
             in that range, as by a joint limit (:data:`JOINT_RANGES`).
+        moving: A box moved into the path during each trial, known to the
+            controller only through a depth camera (:func:`moving_task`), or
+            ``None``.
     """
 
     protected: Scene
@@ -225,6 +229,7 @@ class Task:
     placement: Placement = field(default_factory=Placement)
     dropped_self_pairs: tuple[tuple[str, str], ...] = ()
     joint_ranges: tuple[tuple[int, float, float], ...] = ()
+    moving: MovingBox | None = None
 
     def placed(self, robot: str) -> Task:
         """This (jaco3) task placed for ``robot`` (:data:`PLACEMENTS`).
@@ -361,5 +366,54 @@ def singularity_task(robot: str = "jaco3") -> Task:
     )
 
 
+#: Where the moving box comes to rest: this share of the way from W3 to W4.
+MOVING_REST = 0.45
+
+
+def moving_task(robot: str = "jaco3") -> Task:
+    """The paper task with a box moved into the path (``--task moving``).
+
+    The scene, the cylinders and the way points of :func:`default_task`; the
+    box of :mod:`qpslide.experiment.moving` waits beside the straight path
+    from W3 to W4 and moves in, square to it and horizontally, from the left
+    (the robot's -x side, above the prism), when the hand crosses W3, to
+    :data:`MOVING_REST` of the way. The controllers know it only through the
+    camera (the trial builds their scenes).
+
+    Raises:
+        InvalidInputError: ``robot`` is not ``"jaco3"``.
+    """
+    if robot != "jaco3":
+        raise InvalidInputError(
+            "robot",
+            f"the moving task is laid out and its camera placed for jaco3; "
+            f"{robot!r} runs --task paper",
+        )
+    task = default_task()
+    w3, w4 = task.waypoints[2], task.waypoints[3]
+    rest = w3 + MOVING_REST * (w4 - w3)
+    along = (w4 - w3)[:2] / np.linalg.norm((w4 - w3)[:2])
+    direction = np.array([-along[1], along[0], 0.0])  # square to the path
+    if direction[0] < 0.0:
+        direction = -direction  # it comes from -x, moving toward +x
+    box = MovingBox(
+        start=tuple(rest - BOX_TRAVEL * direction),  # type: ignore[arg-type]
+        direction=tuple(direction),  # type: ignore[arg-type]
+        trigger=2,  # W3
+    )
+    return Task(
+        task.protected,
+        task.unprotected,
+        task.waypoints,
+        task.start_angles,
+        task.ignore,
+        moving=box,
+    )
+
+
 #: The tasks of ``qpslide experiment --task``.
-TASKS = {"paper": default_task, "singularities": singularity_task}
+TASKS = {
+    "paper": default_task,
+    "singularities": singularity_task,
+    "moving": moving_task,
+}

@@ -46,6 +46,7 @@ from qpslide.experiment.conditions import (
     command,
     joint_command,
 )
+from qpslide.experiment.moving import CLOUD_NAME, LiveScenes
 from qpslide.experiment.operator import CylinderView, Operator, OperatorModel
 from qpslide.experiment.perception import Percept, perceive
 from qpslide.experiment.task import WAYPOINT_RADIUS, Task
@@ -84,6 +85,15 @@ class TrialResult:
     ``solver_failures`` counts the ticks of a joint-space arm where the joint
     solver gave no certified answer: the arm was held still (zero joint
     velocity) for that tick.
+
+    ``--task moving`` only (:mod:`qpslide.experiment.moving`; ``None`` and 0
+    otherwise): ``box_started_s`` when the box started to move in (``None``:
+    the hand never crossed its way point), ``box_in_path`` whether the hand,
+    going straight from where it was to its next way point, would have run
+    into the box at some tick (its true geometry), ``box_min_clearance_m``
+    the arm's least clearance to the box (``inf`` if never within the
+    detection distance; the box also counts in the protected clearance and
+    violations), ``camera_frames`` the frames the controller was given.
     """
 
     condition: str
@@ -117,6 +127,10 @@ class TrialResult:
     solver_failures: int = 0
     joint_limit_clamps: int = 0
     replication: int = 0
+    box_started_s: float | None = None
+    box_in_path: bool | None = None
+    box_min_clearance_m: float | None = None
+    camera_frames: int = 0
 
     def as_json(self) -> dict:
         """The dict written to ``--json``."""
@@ -207,13 +221,17 @@ def run_trial(
     ]
     q = robot.configuration(task.start_angles)
     m = _Metrics(controller.contact.skips)
-    seen = (task.protected, task.ignore)  # every protected obstacle is visible
+    live = (
+        None if task.moving is None else LiveScenes(task.protected, task.moving, robot)
+    )
     wp, path = 0, []
     steps = round(time_out / dt)
     for k in range(steps):
         t = k * dt
+        # the box moves, the camera's frame (if one is due) becomes the scene
+        frame = None if live is None else live.advance(t, wp, q)
         try:
-            tick = controller.tick_input(q, dt)
+            tick = controller.tick_input(q, dt, scene=frame)
         except SingularJacobianError:
             m.faulted = True
             break
@@ -230,9 +248,14 @@ def run_trial(
             m.completion = t
             break
         _, problem = controller.build(tick)
+        # every protected obstacle is visible, the moving box where it is now
+        seen = task.protected if live is None else live.visible()
 
-        def percept(state=state) -> Percept:  # type: ignore[no-untyped-def]
-            return perceive(state.capsules_world, state.ee_position, *seen)
+        def percept(state=state, seen=seen) -> Percept:  # type: ignore[no-untyped-def]
+            return perceive(state.capsules_world, state.ee_position, seen, task.ignore)
+
+        if live is not None:
+            m.observe_box(live, state, task.waypoints[wp], wp)
 
         if tick.joint_space:
             J = tick.jacobian
@@ -299,6 +322,29 @@ class _Metrics:
         self.ticks = 0
         self.active: dict[str, int] = {}
         self.solver_failures = 0
+        # --task moving: the true box's distances this tick, and its own metrics
+        self.box_distances: list[float] = []
+        self.box: dict | None = None
+
+    def observe_box(self, live, state, target, wp) -> None:  # type: ignore[no-untyped-def]
+        """The moving box this tick, measured on its true geometry (not the cloud)."""
+        box = self.box
+        if box is None:
+            box = self.box = {
+                "box_started_s": None,
+                "box_in_path": False,
+                "box_min_clearance_m": math.inf,
+                "camera_frames": 0,
+            }
+        self.box_distances = live.clearances(state)
+        box["box_min_clearance_m"] = min(
+            box["box_min_clearance_m"], *self.box_distances, math.inf
+        )
+        box["box_started_s"] = live.started
+        box["camera_frames"] = live.frames
+        if not box["box_in_path"] and wp == live.moving.trigger + 1:
+            hand = float(state.capsule_radii[-1])
+            box["box_in_path"] = live.in_path(state.ee_position, target, hand)
 
     def observe(self, tick, state, task, v_u, v_m, problem, dt, probe=None) -> None:  # type: ignore[no-untyped-def]
         """One tick; ``probe`` is what the rows test (default ``v_u``)."""
@@ -306,8 +352,9 @@ class _Metrics:
         protected = [
             p.distance
             for p in tick.proximities
-            if not self.skips(p.link, p.other, p.kind)
-        ]
+            if not self.skips(p.link, p.other, p.kind) and p.other != CLOUD_NAME
+        ]  # the camera's cloud is the controller's estimate: the true box counts
+        protected += self.box_distances
         d_min = min(protected, default=math.inf)
         self.min_clearance = min(self.min_clearance, d_min)
         violating = d_min < -PENETRATION_TOL
@@ -372,6 +419,7 @@ class _Metrics:
                 k: v / max(self.ticks, 1) for k, v in sorted(self.active.items())
             },
             solver_failures=self.solver_failures,
+            **(self.box or {}),
             **who,
         )
 
