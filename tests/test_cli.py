@@ -77,6 +77,10 @@ MISTAKES = {
         ["experiment", "--robot", "panda", "--task", "singularities"],
         "--task singularities",
     ),
+    "robot with the moving task": (
+        ["experiment", "--robot", "jaco6", "--task", "moving"],
+        "--task moving",
+    ),
     "robot with sensitivity": (
         ["experiment", "--robot", "jaco6", "--sensitivity"],
         "--sensitivity",

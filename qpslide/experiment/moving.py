@@ -19,9 +19,9 @@ controller's scene is the task's static obstacles and zones (primitives, as in
 :meth:`~qpslide.controller.SlidingController.tick_input`). The box itself is
 never in the controller's scene. The camera (:data:`CAMERA`) is a
 :class:`~qpslide.sensing.DepthCamera`, noiseless, :data:`CAMERA_RATE` = 30 Hz,
-frames delivered without latency; it stands in front of and to the right of
-the robot, above the table, where it sees the box's faces toward the arm. Each
-frame:
+frames delivered without latency; it stands beside the base on the +x side,
+0.8 m above the table, looking at where the box comes to rest, so that it sees
+the box's faces toward the arm (the arm can hide them). Each frame:
 
 1. the camera's depth image of the world (the static obstacles, the box, the
    arm's capsules at the frame's ``q``);
@@ -114,8 +114,8 @@ class CameraSetup:
         )
 
 
-#: The camera of ``--task moving``: 160 x 120 pixels (at the box, 0.9 m away,
-#: about 6 mm apart: some 16 pixels a voxel face), 60 deg vertical.
+#: The camera of ``--task moving``: 160 x 120 pixels, 60 deg vertical (at the
+#: box, 0.9 m away, pixels 8.7 mm apart: about 5 pixels a voxel face).
 CAMERA = CameraSetup(position=(0.55, -0.05, 0.85), look_at=(-0.13, -0.45, 0.42))
 
 
@@ -430,8 +430,9 @@ class LiveScenes:
     def in_path(self, hand: np.ndarray, target: np.ndarray, radius: float) -> bool:
         """Whether the hand going straight to ``target`` would run into the box.
 
-        The straight segment swept by a sphere of the hand capsule's
-        ``radius`` [m] meets the box.
+        The straight segment from ``hand`` swept by a sphere of ``radius`` [m]
+        meets the box (the trial passes the arm's last capsule's radius:
+        jaco3's finger, 17 mm).
         """
         if self.started is None:
             return False

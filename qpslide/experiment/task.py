@@ -375,8 +375,8 @@ def moving_task(robot: str = "jaco3") -> Task:
 
     The scene, the cylinders and the way points of :func:`default_task`; the
     box of :mod:`qpslide.experiment.moving` waits beside the straight path
-    from W3 to W4 and moves in, square to it and horizontally, from the left
-    (the robot's -x side, above the prism), when the hand crosses W3, to
+    from W3 to W4 and moves in, square to it and horizontally, from the -x
+    side (above the prism), when the hand crosses W3, to
     :data:`MOVING_REST` of the way. The controllers know it only through the
     camera (the trial builds their scenes).
 

@@ -90,7 +90,9 @@ class TrialResult:
     otherwise): ``box_started_s`` when the box started to move in (``None``:
     the hand never crossed its way point), ``box_in_path`` whether the hand,
     going straight from where it was to its next way point, would have run
-    into the box at some tick (its true geometry), ``box_min_clearance_m``
+    into the box at some tick after it started (its true geometry, the
+    straight line swept by the arm's last capsule's radius),
+    ``box_min_clearance_m``
     the arm's least clearance to the box (``inf`` if never within the
     detection distance; the box also counts in the protected clearance and
     violations), ``camera_frames`` the frames the controller was given.
