@@ -32,12 +32,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from qpslide.capsule import Capsule
-from qpslide.proximity import proximities
-from qpslide.scene import Scene
+
+if TYPE_CHECKING:  # at run time in perceive(): the command line's help stays light
+    from qpslide.scene import Scene
 
 #: Arm parts nearer than this to a surface are reported [m] (at least every
 #: participant's ``notice``).
@@ -91,6 +93,8 @@ def perceive(
             visible.
         ignore: ``(link, other)`` name patterns not reported (``*`` matches any).
     """
+    from qpslide.proximity import proximities  # coal: only once a trial runs
+
     ee = np.asarray(ee_position, dtype=float)
     hand = {c.name for c in capsules if _to_segment(ee, c) <= HAND_REACH}
     best: dict[tuple[str, bool], tuple[float, np.ndarray]] = {}
