@@ -139,6 +139,20 @@ def top_view(task: Task, paths: Mapping[str, np.ndarray]) -> Figure:
         centre = np.asarray(cyl.center)[:2]
         ax.add_patch(Circle(centre, cyl.radius, color="k"))
         taken.append(centre)
+    if task.moving is not None:  # --task moving: where the box waits, where it stays
+        box = task.moving
+        start, rest = box.at(None), box.at(box.duration)
+        ax.add_patch(Polygon(_footprint(start), fill=False, ls="--", ec="tab:orange"))
+        ax.add_patch(
+            Polygon(_footprint(rest), color="tab:orange", alpha=0.6, label="moving box")
+        )
+        ax.annotate(
+            "",
+            rest.center[:2],
+            start.center[:2],
+            arrowprops={"arrowstyle": "->", "color": "tab:orange"},
+        )
+        taken += [start.center[:2], rest.center[:2]]
     drawn: dict[str, np.ndarray] = {}
     for condition, p in paths.items():
         colour = MARKERS.get(condition, ("", "k"))[1]
