@@ -183,7 +183,7 @@ EXPERIMENT_ROBOTS = ("jaco3", "jaco6", "panda")
 #: ``qpslide experiment --task`` names (the keys of
 #: :data:`qpslide.experiment.task.TASKS`, listed here for the same reason; a test
 #: holds them to the registry: a new task is added to both).
-EXPERIMENT_TASKS = ("paper", "singularities")
+EXPERIMENT_TASKS = ("paper", "singularities", "moving")
 
 
 def experiment(args: argparse.Namespace, out: TextIO | None = None) -> int:
@@ -415,8 +415,11 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         choices=EXPERIMENT_TASKS,
         default="paper",
         help=(
-            "the way points: paper (the Fig. 6-like scene) or singularities "
-            "(way points over the base and beyond reach) (default: %(default)s)"
+            "the way points: paper (the Fig. 6-like scene), singularities "
+            "(way points over the base and beyond reach) or moving (the paper "
+            "scene, and a box moved into the path from W3 to W4 at 0.1 m/s "
+            "once the hand crosses W3, known to the controller only through a "
+            "simulated 30 Hz depth camera's point cloud) (default: %(default)s)"
         ),
     )
     parser.add_argument(
