@@ -306,7 +306,7 @@ def test_a_tick_imports_nothing():
         import sys
         import numpy as np
         import qpslide
-        import qpslide.joint_sliding as js
+        import qpslide.joint_sliding.call as js
         from qpslide.methods import active_set
         from qpslide.robots import ur5
 

@@ -1,0 +1,202 @@
+r"""The joint-space call, :func:`solve_joint`: options checked, routes in turn.
+
+The problem is put in the coordinates of :mod:`qpslide.joint_sliding`, then
+answered by the face route (``"face"``), or the exact phase 1 and the QP route
+(``"qp"``) or the active-set method (``"active_set"``, and every fallback).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from qpslide.errors import InvalidInputError, SolverFailedError, UnknownMethodError
+from qpslide.joint_problem import JointProblem
+from qpslide.joint_result import JointResult
+from qpslide.joint_sliding.answer import _certify, _finish
+from qpslide.joint_sliding.coordinates import _length, _Scaled
+from qpslide.joint_sliding.face_route import _face_route
+from qpslide.joint_sliding.feasibility import _feasibility, _phase1
+from qpslide.joint_sliding.levels import _active_set_route, _qp_route
+from qpslide.joint_sliding.polish import _RejectedError
+from qpslide.joint_sliding.tolerances import FAR, THICKEN
+from qpslide.methods import active_set
+from qpslide.methods import qp as qp_backends
+from qpslide.methods.daqp_joint import JointWorkspace
+from qpslide.sliding import DEFAULT_SOLVER, MAX_SCALE
+
+METHODS = ("face", "active_set", "qp")
+ON_INFEASIBLE = ("raise", "least_violation")
+
+
+def solve_joint(
+    problem: JointProblem,
+    *,
+    method: str = "face",
+    solver: str | None = None,
+    fallback: bool = True,
+    on_infeasible: str = "raise",
+    workspace: JointWorkspace | None = None,
+) -> JointResult:
+    """Solve a joint-space sliding problem exactly, and say what shaped it.
+
+    Args:
+        problem: The :class:`~qpslide.joint_problem.JointProblem`.
+        method: ``"face"`` (daqp's face, solved exactly and certified from
+            its multipliers; the exact method when it is not), ``"active_set"``
+            (exact, numpy) or ``"qp"``.
+        solver: The QP backend of ``method="qp"`` (default ``"daqp"``).
+        fallback: With ``method="qp"``, answer by ``"active_set"`` when the
+            backend fails or its answer is rejected. (``"face"`` always falls
+            back: its own route never answers uncertified.)
+        on_infeasible: ``"raise"`` or ``"least_violation"``.
+        workspace: With ``method="face"``, the
+            :class:`~qpslide.methods.daqp_joint.JointWorkspace` to reuse and
+            warm-start from (one per caller and thread: a controller keeps
+            one); ``None``: a new one, cold.
+
+    Returns:
+        A :class:`~qpslide.joint_result.JointResult` whose ``qdot`` violates
+        no row by more than ``FEAS_RTOL * s`` in that row's own units (the
+        contract of :mod:`qpslide.joint_sliding`) and passed the certificate.
+
+    Raises:
+        InvalidInputError: ``problem`` is not a ``JointProblem``; bad options;
+            a scale of :data:`~qpslide.sliding.MAX_SCALE` or more.
+        UnknownMethodError: ``method`` is not one of :data:`METHODS`.
+        UnknownSolverError, SolverNotInstalledError: No such QP solver here.
+        SolverFailedError: No route produced a certified answer.
+        InfeasibleLimitationsError: The rows contradict each other and
+            ``on_infeasible="raise"``.
+    """
+    if not isinstance(problem, JointProblem):
+        raise InvalidInputError("problem", "expected a qpslide.JointProblem")
+    solver = _check_options(method, solver, fallback, on_infeasible)
+    if workspace is not None and not isinstance(workspace, JointWorkspace):
+        raise InvalidInputError(
+            "workspace", "expected a qpslide.methods.daqp_joint.JointWorkspace"
+        )
+    rows = problem.rows
+    U1, sigma, V = problem.decomposition()
+    r, nv, m = sigma.shape[0], problem.nv, rows.m
+    cu = U1.T @ problem.weighted()[1]
+    speed = _length(cu / sigma) if r else 0.0
+    level1_scale = max(speed, rows.demand())
+    scale = max(level1_scale, _length(problem.qdot_target))
+    if scale == 0.0:  # J^T W v_u = 0, q_p = 0, h <= 0: q = 0 is the answer
+        return _finish(problem, np.zeros(nv), 0.0, np.zeros(m), method, solver, "")
+    if not scale < MAX_SCALE:
+        raise InvalidInputError(
+            "v_user" if speed >= scale else "rows",
+            f"the velocity scale {scale:.3g} reaches {MAX_SCALE:.0e}: the solvers "
+            "square it; use other units",
+        )
+    # the unit of xi: level 1's own scale, so that q_p (level 2 only) changes
+    # nothing in level 1, not even its tolerances
+    unit = level1_scale if level1_scale > 0.0 else scale
+    data = _Scaled(
+        A=rows.unit_normals @ V,
+        sigma=sigma,
+        c=cu / unit,
+        xi_p=V.T @ problem.qdot_target / unit,
+    )
+    b = np.maximum(rows.unit_offsets / unit, -FAR)
+    if method != "face":
+        return _exact_routes(
+            problem, data, b, unit, scale, method, solver, fallback, on_infeasible, ""
+        )
+    answer, why = _face_route(problem, data, b, unit, scale, workspace, on_infeasible)
+    if answer is not None:
+        return answer
+    try:
+        return _exact_routes(
+            problem, data, b, unit, scale, method, None, True, on_infeasible, why
+        )
+    except SolverFailedError:
+        if on_infeasible != "least_violation":
+            raise
+        # the last resort: the relaxed rows thickened (THICKEN) for the search
+        answer, _ = _face_route(
+            problem, data, b, unit, scale, workspace, on_infeasible, THICKEN
+        )
+        if answer is None:
+            raise
+        return replace(
+            answer,
+            fallback=True,
+            fallback_reason=f"{why}; the exact method failed too: answered on "
+            "the relaxed rows lowered a little more (result.relaxation)",
+        )
+
+
+def _exact_routes(  # type: ignore[no-untyped-def]
+    problem, data, b, unit, scale, method, solver, fallback, on_infeasible, why
+) -> JointResult:
+    """The exact phase 1, then the QP route (``method="qp"``), then the active set."""
+    V, nv = problem.decomposition()[2], problem.nv
+    feasibility = _feasibility(problem, data, b, unit, method, on_infeasible)
+    b, start, relaxation, pinned = feasibility
+    if method == "qp":
+        try:
+            xi, error = _qp_route(data, b, solver)  # type: ignore[arg-type]
+            q = V @ xi * unit
+            cert = _certify(problem, q, relaxation, scale, error * unit)
+            if not cert.accepted:
+                raise _RejectedError(f"answer {cert.reason}")
+        except _RejectedError as err:
+            if not fallback:
+                raise SolverFailedError(
+                    str(solver),
+                    str(err),
+                    fallback=False,
+                    advice="Use method='active_set' (exact), another solver, or "
+                    "fallback=True",
+                ) from None
+            why = str(err)
+        else:
+            return _finish(problem, q, scale, relaxation, method, solver, "", cert)
+    if start is None:
+        start = np.zeros(nv) if not (b > 0).any() else _phase1(data.A, b)[1]
+    try:
+        xi = _active_set_route(data, b, start, [])
+    except active_set.ActiveSetError as err:
+        if not pinned:
+            raise SolverFailedError("active_set", str(err)) from None
+        # a thin relaxed set (cycling on its slab): phase 1's support as
+        # equalities (_phase1; only then: its numerical rank may pin a
+        # direction that is free to the contract's tolerance)
+        try:
+            xi = _active_set_route(data, b, start, pinned)
+        except active_set.ActiveSetError as again:
+            raise SolverFailedError("active_set", str(again)) from None
+    q = V @ xi * unit
+    cert = _certify(problem, q, relaxation, scale, 0.0)
+    if not cert.accepted:
+        raise SolverFailedError("active_set", f"answer {cert.reason}")
+    return _finish(problem, q, scale, relaxation, method, solver, why, cert)
+
+
+def _check_options(
+    method: str, solver: str | None, fallback: bool, on_infeasible: str
+) -> str | None:
+    if method not in METHODS:
+        raise UnknownMethodError(str(method), METHODS)
+    if on_infeasible not in ON_INFEASIBLE:
+        raise InvalidInputError("on_infeasible", f"expected one of {ON_INFEASIBLE}")
+    if not isinstance(fallback, bool):
+        raise InvalidInputError("fallback", f"expected True or False, got {fallback!r}")
+    if method != "qp":
+        if solver is not None:
+            raise InvalidInputError(
+                "solver", f"only used with method='qp', not {method!r}"
+            )
+        return None
+    solver = DEFAULT_SOLVER if solver is None else solver
+    if not isinstance(solver, str):
+        raise InvalidInputError("solver", f"expected a solver name, got {solver!r}")
+    qp_backends.get_backend(solver)  # raises now for unknown or missing solvers
+    return solver
+
+
+__all__ = ["METHODS", "ON_INFEASIBLE", "solve_joint"]
