@@ -506,6 +506,7 @@ def _check_experiment(
                 ("--operator", args.operator),
                 ("--escape", args.escape),
                 ("--out", args.out),
+                ("--view", True if args.view else None),
             )
             if value is not None
         ]
@@ -513,8 +514,13 @@ def _check_experiment(
             parser.error(
                 f"--sensitivity cannot honour {', '.join(given)}: its rows run "
                 "stop and slide, both attention levels, each row's escape, and "
-                "draw no figures; drop it or drop --sensitivity"
+                "draw no figures or views; drop it or drop --sensitivity"
             )
+    if args.view and args.replications != 1:
+        parser.error(
+            f"--view replays one trial; --replications {args.replications} would "
+            "not be shown: drop --replications"
+        )
     twice = sorted({c for c in args.condition or () if args.condition.count(c) > 1})
     if twice:
         parser.error(

@@ -472,7 +472,7 @@ class PointCloud(_Moving):
         resolution: float = 0.02,
         max_range: float = 3.0,
         min_points: int = 2,
-        self_margin: float = SELF_MARGIN,
+        self_margin: float | None = None,
     ) -> PointCloud:
         r"""The cloud a depth image shows: back-projected, cropped, voxelised.
 
@@ -489,13 +489,17 @@ class PointCloud(_Moving):
           is removed. The capsules enclose the links' meshes, so the margin only
           has to cover the sensor's noise and the lag between the frame and
           ``q``. It also hides any object nearer than ``self_margin`` to a link:
-          keep it below the controller's safety distance, so that such an object
-          still reads as too near (the default, 5 mm, is half the default 10 mm
-          safety distance). With a noisy camera the robot's own points scatter
-          along the rays: at ``noise=1`` (the Kinect model) and ~1.2 m, 5 mm
-          leaves ~14 voxels of the arm (``min_points=2``) that the arm then
-          avoids, 10 mm none (measured); take about 3 sigma of the noise at the
-          arm's depth, and a safety distance above it.
+          keep it below the controller's safety distance where you can, so that
+          such an object still reads as too near. The default (``None``) is
+          :data:`SELF_MARGIN` (5 mm, half the default 10 mm safety distance)
+          plus 3 sigma of the camera's own depth noise at each point's depth,
+          ``3 * camera.depth_sigma(z)`` (0 for a noiseless camera or one without
+          that method; 7 mm more at 1.2 m with ``noise=1``): a noisy camera's
+          points of the robot scatter along the rays, and a fixed 5 mm left ~14
+          voxels of the arm that the arm then avoided (measured, Kinect model at
+          ~1.2 m). Near a
+          noisy camera's arm, an object is thus hidden within 5 mm + 3 sigma of
+          a link: that is the sensor's floor, not the controller's.
         * A voxel needs ``min_points`` points (default 2): a single noisy pixel
           makes no obstacle.
 
@@ -511,7 +515,8 @@ class PointCloud(_Moving):
             max_range: Largest depth kept [m], > 0.
             min_points: Points a voxel needs, integer >= 1.
             self_margin: Added to the capsules' radii when cutting the robot out
-                [m], >= 0.
+                [m], >= 0; ``None``: 5 mm plus 3 sigma of the camera's noise at
+                each point's depth (above).
 
         Returns:
             The cloud (possibly with no voxel, if nothing is in range).
@@ -522,7 +527,8 @@ class PointCloud(_Moving):
         """
         image = _depth(depth, camera)
         far = positive("max_range", max_range, "m")
-        margin = positive("self_margin", self_margin, "m", zero_ok=True)
+        if self_margin is not None:
+            margin = positive("self_margin", self_margin, "m", zero_ok=True)
         if (robot is None) != (q is None):
             raise InvalidInputError(
                 "q" if q is None else "robot",
@@ -535,6 +541,9 @@ class PointCloud(_Moving):
         rows, cols = np.divmod(flat, image.shape[1])
         xyz = camera.points(rows, cols, z)
         if robot is not None:
+            if self_margin is None:  # 3 sigma of the camera's own noise, per point
+                sigma = getattr(camera, "depth_sigma", None)
+                margin = SELF_MARGIN + (3.0 * sigma(z) if sigma else 0.0)
             xyz = _without_robot(xyz, robot, q, margin)
         h = positive("resolution", resolution, "m")
         count = _count("min_points", min_points)
@@ -593,9 +602,14 @@ def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
 
 
 def _without_robot(
-    xyz: tuple[np.ndarray, ...], robot: _Robot, q: ArrayLike, margin: float
+    xyz: tuple[np.ndarray, ...],
+    robot: _Robot,
+    q: ArrayLike,
+    margin: float | np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     """Points ``(x, y, z)`` without those within ``r + margin`` of a capsule.
+
+    ``margin`` [m]: one number, or one per point (shape (N,)).
 
     Only the points inside the capsules' common bounding box are tested
     against each capsule (one pass over all points, then few), coordinate
@@ -603,7 +617,12 @@ def _without_robot(
     """
     state = robot.kinematics(q)  # type: ignore[arg-type]
     ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
-    reach = np.asarray(state.capsule_radii, dtype=float) + margin
+    per_point = np.ndim(margin) > 0
+    widest = float(np.max(margin)) if per_point and len(margin) else float(
+        np.max(margin, initial=0.0)
+    )
+    radii = np.asarray(state.capsule_radii, dtype=float)
+    reach = radii + widest
     lower = (ends.min(axis=1) - reach[:, None]).min(axis=0).tolist()
     upper = (ends.max(axis=1) + reach[:, None]).max(axis=0).tolist()
     inside_box = (xyz[0] >= lower[0]) & (xyz[0] <= upper[0])
@@ -613,8 +632,10 @@ def _without_robot(
     if not len(near):
         return xyz
     x, y, z = (c[near] for c in xyz)
+    extra = np.asarray(margin, dtype=float)[near] if per_point else float(margin)
     robot_point = np.zeros(len(near), dtype=bool)
-    for (p0, p1), rho in zip(ends.tolist(), reach.tolist(), strict=True):
+    for (p0, p1), radius in zip(ends.tolist(), radii.tolist(), strict=True):
+        rho = radius + extra
         ux, uy, uz = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
         wx, wy, wz = x - p0[0], y - p0[1], z - p0[2]
         uu = ux * ux + uy * uy + uz * uz

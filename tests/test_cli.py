@@ -68,6 +68,14 @@ MISTAKES = {
             ("--out", "figures"),
         )
     },
+    "sensitivity with --view": (
+        ["experiment", "--sensitivity", "--view"],
+        "--sensitivity cannot honour --view",
+    ),
+    "view with replications": (
+        ["experiment", "--view", "--replications", "2"],
+        "--view replays one trial",
+    ),
     "trials not a number": (["experiment", "--trials", "abc"], "whole number"),
     "no trials": (["experiment", "--trials", "0"], "--trials"),
     "unknown condition": (["experiment", "--condition", "fly"], "'fly'"),

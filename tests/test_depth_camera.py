@@ -353,3 +353,41 @@ def test_the_hand_slides_along_the_sensed_wall_as_along_the_box(make):  # type: 
     # damper and the arm's joints keep ~0.06 in both), and hardly toward it
     assert seen[-1] @ side > 0.95 * (box[-1] @ side) > 0.7 * 0.0707
     assert seen[-1] @ out < 0.25 * 0.0707
+
+
+@pytest.mark.parametrize("robot_name", ["panda", "ur5"])
+def test_a_noisy_cameras_own_arm_is_no_obstacle(robot_name):
+    """The Kinect preset (noise 1, dropout 1 %) watching the arm in an empty scene:
+    with from_depth's default margin (5 mm + 3 sigma of the camera's noise) none of
+    the arm's scattered points survives, so a zero command leaves it still (a fixed
+    5 mm left voxels of the arm that pushed it 66-124 mm in 2 s)."""
+    robot = getattr(qpslide.robots, robot_name)()
+    q = robot.home
+    hand = robot.kinematics(q).ee_position
+    camera = DepthCamera(
+        position=hand + np.array([1.0, 0.6, 0.5]),
+        look_at=hand - np.array([0.0, 0.0, 0.2]),
+        width=320,
+        height=240,
+        noise=1.0,
+        dropout=0.01,
+        seed=1,
+    )
+    controller = qpslide.SlidingController(robot, Scene())
+    for i in range(150):
+        if i % 3 == 0:
+            depth = camera.capture(Scene(), robot, q)
+            cloud = PointCloud.from_depth(depth, camera, robot, q)
+            assert len(cloud) == 0
+        step = controller.step(q, np.zeros(3), 0.01, scene=Scene([cloud]))
+        assert step.status == "ok"
+        q = robot.integrate(q, step.qdot, 0.01)
+    np.testing.assert_allclose(robot.kinematics(q).ee_position, hand, atol=1e-9)
+
+
+def test_the_cameras_depth_sigma_is_its_noise_model():
+    camera = DepthCamera(position=(1, 0, 1), look_at=(0, 0, 0), noise=0.5)
+    z = np.array([0.5, 1.2, 3.0])
+    np.testing.assert_allclose(camera.depth_sigma(z), 0.5 * kinect_sigma(z))
+    quiet = DepthCamera(position=(1, 0, 1), look_at=(0, 0, 0))
+    np.testing.assert_array_equal(quiet.depth_sigma(z), 0.0)

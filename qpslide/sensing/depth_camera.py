@@ -183,6 +183,15 @@ class DepthCamera:
             o[k] + R[k, 0] * a + R[k, 1] * b + R[k, 2] * depth for k in range(3)
         )
 
+    def depth_sigma(self, depth: ArrayLike) -> np.ndarray:
+        """Standard deviation of this camera's depth noise at ``depth`` [m].
+
+        ``noise * kinect_sigma(depth)`` (module docstring), shape of ``depth``;
+        0 for a noiseless camera. ``PointCloud.from_depth`` widens its cut of
+        the robot by 3 of them.
+        """
+        return self.noise * kinect_sigma(np.asarray(depth, dtype=float))
+
     def capture(
         self, scene: Scene, robot: object | None = None, q: ArrayLike | None = None
     ) -> np.ndarray:
