@@ -90,6 +90,8 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 def _points(value: ArrayLike) -> np.ndarray:
     """``value`` as a float (N, 3) array of finite numbers, N >= 1."""
+    if np.iscomplexobj(value):
+        raise InvalidInputError("points", "expected real coordinates [m], got complex")
     if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
         array = value.astype(np.float64, copy=False)
     else:
@@ -541,6 +543,7 @@ class PointCloud(_Moving):
         rows, cols = np.divmod(flat, image.shape[1])
         xyz = camera.points(rows, cols, z)
         if robot is not None:
+            _check_robot(robot)
             if self_margin is None:  # 3 sigma of the camera's own noise, per point
                 sigma = getattr(camera, "depth_sigma", None)
                 margin = SELF_MARGIN + (3.0 * sigma(z) if sigma else 0.0)
@@ -575,8 +578,24 @@ def _rebuilt(
     )
 
 
+def _check_robot(robot: object) -> None:
+    """``robot`` is a qpslide Robot (it has the capsules' kinematics)."""
+    if not (hasattr(robot, "kinematics") and hasattr(robot, "capsules")):
+        raise InvalidInputError(
+            "robot", f"expected a qpslide Robot, got {type(robot).__name__}"
+        )
+
+
 def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
     """``depth`` checked: shape (H, W) of the camera, each >= 0, finite or nan."""
+    if not all(hasattr(camera, a) for a in ("width", "height", "points")):
+        raise InvalidInputError(
+            "camera",
+            f"expected the qpslide.sensing.DepthCamera that took the image, got "
+            f"{type(camera).__name__}",
+        )
+    if np.iscomplexobj(depth):
+        raise InvalidInputError("depth", "expected real depths [m], got complex")
     try:
         image = np.asarray(depth, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -618,8 +637,10 @@ def _without_robot(
     state = robot.kinematics(q)  # type: ignore[arg-type]
     ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
     per_point = np.ndim(margin) > 0
-    widest = float(np.max(margin)) if per_point and len(margin) else float(
-        np.max(margin, initial=0.0)
+    widest = (
+        float(np.max(margin))
+        if per_point and len(margin)
+        else float(np.max(margin, initial=0.0))
     )
     radii = np.asarray(state.capsule_radii, dtype=float)
     reach = radii + widest

@@ -206,6 +206,13 @@ def test_bad_frames_name_their_argument():
         (lambda: PointCloud.from_depth(good, camera, self_margin=-1.0), "self_margin"),
         (lambda: camera.capture([]), "scene"),  # type: ignore[arg-type]
         (lambda: camera.capture(Scene(), robot), "q"),
+        (lambda: camera.capture(Scene(), "x", robot.home), "robot"),
+        (lambda: PointCloud.from_depth(good, None), "camera"),  # type: ignore[arg-type]
+        (lambda: PointCloud.from_depth(good, camera, "x", robot.home), "robot"),
+        (lambda: PointCloud.from_depth(good * 1j, camera), "depth"),
+        (lambda: PointCloud(np.ones((3, 3)) * 1j), "points"),
+        (lambda: DepthCamera(position=(1, 0, 0), look_at=(0, 0, 0), seed="a"), "seed"),
+        (lambda: DepthCamera(position=(1, 0, 0), look_at=(0, 0, 0), seed=-1), "seed"),
     ]
     for call, argument in cases:
         with pytest.raises(InvalidInputError) as error:

@@ -145,6 +145,12 @@ class DepthCamera:
         self.dropout = number("dropout", dropout, "")
         if not 0.0 <= self.dropout < 1.0:
             raise InvalidInputError("dropout", f"must be in [0, 1), got {dropout}")
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+        ):
+            raise InvalidInputError(
+                "seed", f"expected None or a whole number >= 0, got {seed!r:.40}"
+            )
         self._rng = np.random.default_rng(seed)
         self.focal = 0.5 * self.height / math.tan(math.radians(0.5 * self.fov))
         self.principal_point = (0.5 * (self.width - 1), 0.5 * (self.height - 1))
@@ -220,6 +226,12 @@ class DepthCamera:
             raise InvalidInputError(
                 "q" if q is None else "robot",
                 "give both robot and q to draw the robot, or neither",
+            )
+        if robot is not None and not (
+            hasattr(robot, "kinematics") and hasattr(robot, "capsules")
+        ):
+            raise InvalidInputError(
+                "robot", f"expected a qpslide Robot, got {type(robot).__name__}"
             )
         depth = np.full((self.height, self.width), np.inf)
         xs, ys = self.slopes
