@@ -264,3 +264,18 @@ __all__ = [
     "text",
     "values_by_name",
 ]
+
+
+def robot_like(argument: str, value: object) -> None:
+    """``value`` is a qpslide Robot: it has capsules and their kinematics.
+
+    Read by the modules that take a robot without importing
+    :mod:`qpslide.robot` (the sensing side of the scene).
+
+    Raises:
+        InvalidInputError: It has not.
+    """
+    if not (hasattr(value, "kinematics") and hasattr(value, "capsules")):
+        raise InvalidInputError(
+            argument, f"expected a qpslide Robot, got {type(value).__name__}"
+        )

@@ -49,7 +49,7 @@ import coal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide.checks import number, positive
+from qpslide.checks import number, positive, robot_like
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import _Moving, _set_motion
 
@@ -543,7 +543,7 @@ class PointCloud(_Moving):
         rows, cols = np.divmod(flat, image.shape[1])
         xyz = camera.points(rows, cols, z)
         if robot is not None:
-            _check_robot(robot)
+            robot_like("robot", robot)
             if self_margin is None:  # 3 sigma of the camera's own noise, per point
                 sigma = getattr(camera, "depth_sigma", None)
                 margin = SELF_MARGIN + (3.0 * sigma(z) if sigma else 0.0)
@@ -576,14 +576,6 @@ def _rebuilt(
         velocity=velocity,
         angular_velocity=angular_velocity,
     )
-
-
-def _check_robot(robot: object) -> None:
-    """``robot`` is a qpslide Robot (it has the capsules' kinematics)."""
-    if not (hasattr(robot, "kinematics") and hasattr(robot, "capsules")):
-        raise InvalidInputError(
-            "robot", f"expected a qpslide Robot, got {type(robot).__name__}"
-        )
 
 
 def _depth(depth: ArrayLike, camera: _Camera) -> np.ndarray:
@@ -636,14 +628,9 @@ def _without_robot(
     """
     state = robot.kinematics(q)  # type: ignore[arg-type]
     ends = np.asarray(state.capsule_segments_world, dtype=float)  # (K, 2, 3)
-    per_point = np.ndim(margin) > 0
-    widest = (
-        float(np.max(margin))
-        if per_point and len(margin)
-        else float(np.max(margin, initial=0.0))
-    )
+    margins = np.broadcast_to(np.asarray(margin, dtype=float), xyz[0].shape)
     radii = np.asarray(state.capsule_radii, dtype=float)
-    reach = radii + widest
+    reach = radii + float(np.max(margins, initial=0.0))
     lower = (ends.min(axis=1) - reach[:, None]).min(axis=0).tolist()
     upper = (ends.max(axis=1) + reach[:, None]).max(axis=0).tolist()
     inside_box = (xyz[0] >= lower[0]) & (xyz[0] <= upper[0])
@@ -653,7 +640,7 @@ def _without_robot(
     if not len(near):
         return xyz
     x, y, z = (c[near] for c in xyz)
-    extra = np.asarray(margin, dtype=float)[near] if per_point else float(margin)
+    extra = margins[near]
     robot_point = np.zeros(len(near), dtype=bool)
     for (p0, p1), radius in zip(ends.tolist(), radii.tolist(), strict=True):
         rho = radius + extra

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import ConvexHull
 
-from qpslide.checks import as_array, number, positive
+from qpslide.checks import as_array, number, positive, robot_like
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import Box, ConvexPolyhedron, Cylinder, Sphere, frame_from_z
 from qpslide.scene import Scene
@@ -227,12 +227,8 @@ class DepthCamera:
                 "q" if q is None else "robot",
                 "give both robot and q to draw the robot, or neither",
             )
-        if robot is not None and not (
-            hasattr(robot, "kinematics") and hasattr(robot, "capsules")
-        ):
-            raise InvalidInputError(
-                "robot", f"expected a qpslide Robot, got {type(robot).__name__}"
-            )
+        if robot is not None:
+            robot_like("robot", robot)
         depth = np.full((self.height, self.width), np.inf)
         xs, ys = self.slopes
         for center, radius, caster in _casters(scene, robot, q):
