@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from qpslide import safe_answer
-from qpslide.controller.step import ControllerStep, step_of
+from qpslide.controller.step import ControllerStep
 from qpslide.halfspaces import HalfSpaces
 from qpslide.joint_result import JointResult
 from qpslide.limitations import Rows, TickInput
@@ -106,24 +106,24 @@ class TickOutput:
         elif done.held:
             status = "held"
             reason = held
-        return step_of(
-            np.array(rates),
-            velocity,
-            v_u,
-            result.active_labels,
-            self._clearance(tick.proximities),
-            result,
-            problem,
-            tick.proximities,
-            rows.unavoidable,
-            tick.det_jacobian,
-            rows.slowed,
-            alpha,
-            limited,
-            tick.jacobian,
-            tick.joint_space,
-            status,
-            reason,
+        return ControllerStep(
+            qdot=np.array(rates),
+            velocity=velocity,
+            v_user=v_u,
+            active=result.active_labels,
+            min_clearance=self._clearance(tick.proximities),
+            result=result,
+            problem=problem,
+            proximities=tick.proximities,
+            unavoidable=rows.unavoidable,
+            det_jacobian=tick.det_jacobian,
+            slowed=rows.slowed,
+            scale=alpha,
+            limited=limited,
+            jacobian=tick.jacobian,
+            joint_space=tick.joint_space,
+            status=status,
+            reason=reason,
         )
 
     def _overrun(

@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from qpslide import safe_answer
-from qpslide.controller.step import ControllerStep, over_joints, step_of
+from qpslide.controller.step import ControllerStep, over_joints
 from qpslide.errors import QPSlideError, SolverFailedError
 from qpslide.halfspaces import HalfSpaces
 from qpslide.joint_result import JointResult
@@ -193,23 +193,23 @@ class SafeStep:
             fallback=True,
             fallback_reason=why,
         )
-        stopped = step_of(
-            qdot,
-            velocity,
-            v_u,
-            result.active_labels,
-            self._clearance(tick.proximities),
-            result,
-            problem,
-            tick.proximities,
-            rows.unavoidable,
-            tick.det_jacobian,
-            rows.slowed,
-            alpha,
-            limited,
-            J,
-            tick.joint_space,
-            status,
-            reason,
+        stopped = ControllerStep(
+            qdot=qdot,
+            velocity=velocity,
+            v_user=v_u,
+            active=result.active_labels,
+            min_clearance=self._clearance(tick.proximities),
+            result=result,
+            problem=problem,
+            proximities=tick.proximities,
+            unavoidable=rows.unavoidable,
+            det_jacobian=tick.det_jacobian,
+            slowed=rows.slowed,
+            scale=alpha,
+            limited=limited,
+            jacobian=J,
+            joint_space=tick.joint_space,
+            status=status,
+            reason=reason,
         )
         return stopped, rows

@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from qpslide._frozen import positional_maker
 from qpslide.halfspaces import HalfSpaces
 from qpslide.proximity import Proximity
 from qpslide.result import SlidingResult
@@ -124,7 +123,3 @@ def over_joints(problem: HalfSpaces, jacobian: np.ndarray) -> HalfSpaces:
     """
     normals = problem.normals @ jacobian
     return HalfSpaces(normals, problem.offsets, problem.labels, n=normals.shape[1])
-
-
-#: The tick's records built without their ``__init__`` (:mod:`qpslide._frozen`).
-step_of = positional_maker(ControllerStep)

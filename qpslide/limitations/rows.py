@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from qpslide._frozen import slot_filler
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces
 from qpslide.limitations.tick_input import _readonly
@@ -67,7 +66,7 @@ class Rows:
             a = a.reshape(-1, 3)
         a = _readonly(a)
         b = _readonly(np.array(offsets, dtype=float).reshape(-1))
-        _fill(self, None, a, b, tuple(labels), tuple(unavoidable), ())
+        self._set(None, a, b, tuple(labels), tuple(unavoidable), ())
 
     @classmethod
     def _of(
@@ -79,8 +78,26 @@ class Rows:
     ) -> Rows:
         """Rows from floats the library built and checked (tuples, not copied)."""
         rows = cls.__new__(cls)
-        _fill(rows, floats, None, None, labels, unavoidable, slowed)
+        rows._set(floats, None, None, labels, unavoidable, slowed)
         return rows
+
+    def _set(
+        self,
+        floats: tuple[tuple, tuple] | None,
+        normals: np.ndarray | None,
+        offsets: np.ndarray | None,
+        labels: tuple[str, ...],
+        unavoidable: tuple[str, ...],
+        slowed: tuple[str, ...],
+    ) -> None:
+        """Set every slot once, at construction (``__setattr__`` refuses)."""
+        put = object.__setattr__
+        put(self, "_floats", floats)
+        put(self, "_normals", normals)
+        put(self, "_offsets", offsets)
+        put(self, "labels", labels)
+        put(self, "unavoidable", unavoidable)
+        put(self, "slowed", slowed)
 
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"Rows are immutable (cannot set {name!r})")
@@ -170,14 +187,8 @@ class Rows:
         The floats are read off them on first use (:meth:`floats`).
         """
         rows = cls.__new__(cls)
-        _fill(
-            rows,
-            None,
-            _readonly(normals),
-            _readonly(offsets),
-            labels,
-            unavoidable,
-            slowed,
+        rows._set(
+            None, _readonly(normals), _readonly(offsets), labels, unavoidable, slowed
         )
         return rows
 
@@ -353,12 +364,6 @@ def _square(row: tuple[float, ...]) -> float:
         x, y, z = row
         return x * x + y * y + z * z
     return sum(x * x for x in row)
-
-
-#: Fills a new ``Rows``'s slots (its ``__setattr__`` refuses every assignment).
-_fill = slot_filler(
-    Rows, ("_floats", "_normals", "_offsets", "labels", "unavoidable", "slowed")
-)
 
 
 _EMPTY = Rows(np.zeros((0, 3)), np.zeros(0), ())

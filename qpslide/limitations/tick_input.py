@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 
-from qpslide._frozen import slot_filler
 from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
@@ -129,8 +128,7 @@ class TickInput:
             raise InvalidInputError(
                 "proximities", "expected a sequence of qpslide Proximity records"
             )
-        _fill_tick(
-            self,
+        self._set(
             angles,
             jacobian,
             inverse,
@@ -161,8 +159,7 @@ class TickInput:
         that ``jacobian_inverse_rows`` are the identity's.
         """
         tick = cls.__new__(cls)
-        _fill_tick(
-            tick,
+        tick._set(
             None,
             jacobian,
             None,
@@ -176,8 +173,35 @@ class TickInput:
         )
         return tick
 
+    def _set(
+        self,
+        angles: np.ndarray | None,
+        jacobian: np.ndarray | None,
+        jacobian_inverse: np.ndarray | None,
+        jacobian_inverse_rows: tuple[tuple[float, ...], ...] | None,
+        angle_values: tuple[float, ...] | None,
+        det_jacobian: float,
+        dt: float,
+        joint_space: bool,
+        proximities: tuple[Proximity, ...],
+        state: KinematicState,
+    ) -> None:
+        """Set every slot once, at construction (``__setattr__`` refuses)."""
+        put = object.__setattr__
+        put(self, "_angles", angles)
+        put(self, "_jacobian", jacobian)
+        put(self, "_jacobian_inverse", jacobian_inverse)
+        put(self, "_jacobian_inverse_rows", jacobian_inverse_rows)
+        put(self, "_angle_values", angle_values)
+        put(self, "det_jacobian", det_jacobian)
+        put(self, "dt", dt)
+        put(self, "joint_space", joint_space)
+        put(self, "proximities", proximities)
+        put(self, "state", state)
+
     def _keep(self, slot: str, value: object) -> None:
-        _TICK_SLOTS[slot](self, value)
+        """Keep a value built on first read (the record's only later write)."""
+        object.__setattr__(self, slot, value)
 
     @property
     def angles(self) -> np.ndarray:
@@ -263,24 +287,5 @@ def _finite_array(value: object, name: str, ndim: int) -> np.ndarray:
         )
     return _readonly(array)
 
-
-#: Fills a new ``TickInput``'s slots; and each slot's setter, for the values it
-#: builds on first read.
-_fill_tick = slot_filler(
-    TickInput,
-    (
-        "_angles",
-        "_jacobian",
-        "_jacobian_inverse",
-        "_jacobian_inverse_rows",
-        "_angle_values",
-        "det_jacobian",
-        "dt",
-        "joint_space",
-        "proximities",
-        "state",
-    ),
-)
-_TICK_SLOTS = {name: TickInput.__dict__[name].__set__ for name in TickInput.__slots__}
 
 __all__ = ["TickInput"]
