@@ -28,7 +28,8 @@ import numpy as np
 
 from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
-from qpslide.geometry import Obstacle, Zone, _frozen
+from qpslide.geometry import Obstacle, Zone
+from qpslide.geometry.fields import read_only
 from qpslide.point_cloud import PointCloud
 
 Item = Obstacle | Zone | PointCloud
@@ -167,16 +168,16 @@ class Scene:
 
     def _prepare_arrays(self, faces: list[str]) -> None:
         centers = [o.bounding_center for o in self._obstacles]
-        self._centers = _frozen(np.array(centers, dtype=float).reshape(-1, 3))
-        self._radii = _frozen(
+        self._centers = read_only(np.array(centers, dtype=float).reshape(-1, 3))
+        self._radii = read_only(
             np.array([o.bounding_radius for o in self._obstacles], dtype=float)
         )
         normals = [z.normals for z in self._zones]
         offsets = [z.offsets for z in self._zones]
-        self._normals = _frozen(
+        self._normals = read_only(
             np.concatenate(normals) if normals else np.zeros((0, 3))
         )
-        self._offsets = _frozen(np.concatenate(offsets) if offsets else np.zeros(0))
+        self._offsets = read_only(np.concatenate(offsets) if offsets else np.zeros(0))
         self._face_names = tuple(faces)
 
     @property

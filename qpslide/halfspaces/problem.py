@@ -125,11 +125,11 @@ class HalfSpaces:
 
     def _set_arrays(self, A: np.ndarray, b: np.ndarray, norms: np.ndarray) -> None:
         self._n = A.shape[1]
-        self._normals = _frozen(A)
-        self._offsets = _frozen(b)
-        self._norms = _frozen(norms)
-        self._unit_normals = _frozen(A / norms[:, None])
-        self._unit_offsets = _frozen(b / norms)
+        self._normals = _read_only(A)
+        self._offsets = _read_only(b)
+        self._norms = _read_only(norms)
+        self._unit_normals = _read_only(A / norms[:, None])
+        self._unit_offsets = _read_only(b / norms)
         self._python = self._floats = None
 
     @classmethod
@@ -238,7 +238,7 @@ class HalfSpaces:
         return self
 
     def _array(self, values: object, shape: tuple[int, ...]) -> np.ndarray:
-        return _frozen(np.array(values, dtype=np.float64).reshape(shape))
+        return _read_only(np.array(values, dtype=np.float64).reshape(shape))
 
     @property
     def normals(self) -> np.ndarray:
@@ -413,7 +413,7 @@ class HalfSpaces:
         return f"HalfSpaces(m={self.m}, n={self.n}, labels={list(self.labels)!r})"
 
 
-def _frozen(array: np.ndarray) -> np.ndarray:
+def _read_only(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
 
