@@ -93,14 +93,30 @@ the tick is scaled so that no joint leaves its limits (``"joint k limit"`` in
 ``step.limited``): the controller's output is always accepted by its next tick.
 """
 
+from qpslide.controller.settings import (
+    ControllerSettings,
+    DamperSettings,
+    LimitationSettings,
+    RecoverySettings,
+    SolverSettings,
+    SpeedSettings,
+    TaskSettings,
+)
 from qpslide.controller.sliding_controller import SlidingController
 from qpslide.controller.step import ControllerStep
 from qpslide.controller.tick_input import MAX_CONDITION, SingularJacobianError, inverse3
 
 __all__ = [
     "MAX_CONDITION",
+    "ControllerSettings",
     "ControllerStep",
+    "DamperSettings",
+    "LimitationSettings",
+    "RecoverySettings",
     "SingularJacobianError",
     "SlidingController",
+    "SolverSettings",
+    "SpeedSettings",
+    "TaskSettings",
     "inverse3",
 ]
