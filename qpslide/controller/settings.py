@@ -13,19 +13,17 @@ controller under its own snake-case name::
         limitation_settings=LimitationSettings(ignore=[("base_link", "*")]),
     )
 
-=====================  =====================================================
-``task_settings``      :class:`TaskSettings`: the pose metric's length, how the
-                       joints are chosen among those giving :math:`v_m`
-``solver_settings``    :class:`SolverSettings`: the method, the QP backend,
-                       the joint-space task tolerance, ``strict``
-``damper_settings``    :class:`DamperSettings`: the approach speeds at
-                       :math:`d_i` (``activation="damper"``)
-``recovery_settings``  :class:`RecoverySettings`: how fast a violation is left
-``speed_settings``     :class:`SpeedSettings`: the bounds a tick obeys after the
-                       solve
-``limitation_settings``  :class:`LimitationSettings`: which limitations beyond
-                       obstacles and zones, and their bands
-=====================  =====================================================
+* ``task_settings``: :class:`TaskSettings`, the pose metric's length and how
+  the joints are chosen among those giving :math:`v_m`;
+* ``solver_settings``: :class:`SolverSettings`, the method, the QP backend, the
+  joint-space task tolerance and ``strict``;
+* ``damper_settings``: :class:`DamperSettings`, the approach speeds at
+  :math:`d_i` (``activation="damper"``);
+* ``recovery_settings``: :class:`RecoverySettings`, how fast a violation is left;
+* ``speed_settings``: :class:`SpeedSettings`, the bounds a tick obeys after the
+  solve;
+* ``limitation_settings``: :class:`LimitationSettings`, which limitations beyond
+  obstacles and zones, and their bands.
 
 The flat keywords of earlier versions (``damper_gain=0.2``) are still accepted:
 each is the field of the same name of exactly one settings object

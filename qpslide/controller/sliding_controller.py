@@ -89,14 +89,19 @@ class SlidingController(Assembly, TickInputStages, TickSolve, TickOutput, SafeSt
 
     Every setting is readable afterwards: ``controller.settings``
     (:class:`~qpslide.controller.settings.ControllerSettings`, also by flat
-    name: ``controller.settings.damper_gain``).
+    name: ``controller.settings.damper_gain``). For example::
+
+        controller = SlidingController(
+            robot, scene, activation="damper", safety_distance=0.02,
+            speed_settings=SpeedSettings(max_speed=0.1),
+        )
 
     After the solve a tick is scaled by one factor :math:`\alpha \le 1` into
     the bounds of :mod:`qpslide.tick_bounds` (``controller.bounds``): the
     end-effector speed, each joint's speed limit and travel, the recovery speed,
     a displacement of at most :math:`d_i - d_s` for every capsule point (so
     that no limitation is met that proximity had not looked at), and the
-    second-order error bound above. A free command within ``max_speed`` at
+    second-order error bound (``SpeedSettings.max_tick_error``). A free command within ``max_speed`` at
     100 Hz meets all of them; a long tick is slowed (``step.scale``,
     ``step.limited``).
 
