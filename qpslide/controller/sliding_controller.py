@@ -101,9 +101,9 @@ class SlidingController(Assembly, TickInputStages, TickSolve, TickOutput, SafeSt
     end-effector speed, each joint's speed limit and travel, the recovery speed,
     a displacement of at most :math:`d_i - d_s` for every capsule point (so
     that no limitation is met that proximity had not looked at), and the
-    second-order error bound (``SpeedSettings.max_tick_error``). A free command within ``max_speed`` at
-    100 Hz meets all of them; a long tick is slowed (``step.scale``,
-    ``step.limited``).
+    second-order error bound (``SpeedSettings.max_tick_error``). A free command
+    within ``max_speed`` at 100 Hz meets all of them; a long tick is slowed
+    (``step.scale``, ``step.limited``).
 
     Thread safety: a controller keeps per-tick state; use one per thread.
 
