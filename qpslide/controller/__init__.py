@@ -1,5 +1,9 @@
 r"""The control tick: configuration and user velocity in, joint velocities out.
 
+``SlidingController(robot, scene, task=..., activation=..., detection_distance=...,
+safety_distance=...)``: every other setting has a documented default in one of six
+settings objects (:mod:`qpslide.controller.settings`).
+
 One :meth:`SlidingController.step` runs the data's way once::
 
     q ──kinematics──> KinematicState ──proximity──> Proximity records
