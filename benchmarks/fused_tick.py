@@ -44,6 +44,8 @@ from qpslide.limitations.joint_limits import JointLimits
 from qpslide.limitations.joint_velocity_limits import JointVelocityLimits
 from qpslide.limitations.singularity import ElbowSingularity, ShoulderSingularity
 from qpslide.methods.enumeration import project3
+from qpslide.proximity.obstacles import _Link
+from qpslide.proximity.scene_cache import _cache
 from qpslide.sliding import FEAS_RTOL
 
 _IDENTITY = np.eye(4)
@@ -95,10 +97,10 @@ class FusedTick:
         self.radii = list(ctrl._radii)
         self.pairs = list(ctrl._self_indices)
         self.scene = ctrl.scene
-        cache = proximity._cache(ctrl.scene)  # read-only, shared by every caller
+        cache = _cache(ctrl.scene)  # read-only, shared by every caller
         self.request, self.result = cache.request, coal.DistanceResult()
         self.placements = cache.placements
-        self.links = [proximity._Link(len(self.placements)) for _ in self.radii]
+        self.links = [_Link(len(self.placements)) for _ in self.radii]
         self.d_i = ctrl.activation.detection_distance
         self.reach = self.d_i + proximity.BAND
         plain, continuous = robot._fast_angles

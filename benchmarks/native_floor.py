@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 import qpslide
-from qpslide import proximity
+from qpslide.proximity.scene_cache import _CACHES
 
 #: One recorded tick: ``(q, [(recorder, capsule placement, obstacle placement,
 #: request), ...])``, the recorder holding the functor and its geometries.
@@ -70,7 +70,7 @@ def record(
     finally:
         coal.ComputeDistance = _REAL  # type: ignore[misc]
         _Recording.calls = []
-        proximity._CACHES.pop(scene, None)
+        _CACHES.pop(scene, None)
     return out
 
 

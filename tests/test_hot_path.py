@@ -14,14 +14,14 @@ from qpslide.errors import ConfigurationError
 from qpslide.geometry import HalfSpaceZone
 from qpslide.limitations import Rows
 from qpslide.proximity import (
-    _cache,
-    _Capsules,
     cull,
     obstacle_proximities,
     proximities,
     segment_proximities,
     self_pair_indices,
 )
+from qpslide.proximity.capsules import _Capsules
+from qpslide.proximity.scene_cache import _cache
 from qpslide.robot import JOINT_LIMIT_TOLERANCE
 from qpslide.robots import JACO3_SELF_COLLISION_PAIRS, jaco3
 

@@ -29,10 +29,6 @@ from qpslide.proximity import (
     Proximity,
     ProximityError,
     ProximityState,
-    _cache,
-    _Capsules,
-    _lower_bounds_python,
-    _request,
     cull,
     lower_bounds,
     obstacle_proximities,
@@ -42,6 +38,8 @@ from qpslide.proximity import (
     self_proximities,
     zone_proximities,
 )
+from qpslide.proximity.capsules import _Capsules
+from qpslide.proximity.scene_cache import _cache, _request
 from qpslide.scene import Scene
 
 CUBE = np.array(list(itertools.product((-0.5, 0.5), repeat=3)))
@@ -499,26 +497,50 @@ def test_cull_is_conservative_but_drops_far_spheres():
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_the_bounds_in_python_floats_are_the_numpy_bounds(seed):
-    # the tick's renewals take the float version for few pairs; the culling
-    # is only exact if both are the same lower bounds
+def test_the_bounds_are_below_every_distance_and_boxes_tighten_them(seed):
+    # the culling (and the tick's renewals) is only exact if every bound is at
+    # most the true distance; a box's separating-axis gap must be used
     rng = np.random.default_rng(950 + seed)
     scene = random_scene(rng, 30)
-    cache = _cache(scene)
-    assert any(box is not None for *_, box in cache.bound_data)
     capsules = [
         cap(f"l{i}", *rng.uniform(-1, 1, (2, 3)), rng.uniform(0.02, 0.1))
         for i in range(5)
     ]
     p = rng.uniform(-1, 1, 3)
-    capsules.append(cap("point", p, p, 0.05))  # zero length: the sphere case
-    caps = _Capsules(capsules)
+    point = cap("point", p, p, 0.05)  # zero length: the sphere case
+    caps = _Capsules([*capsules, point])
     which = [5, 0, 3]
-    fast = np.array(_lower_bounds_python(caps, cache, which))
-    np.testing.assert_allclose(
-        fast, lower_bounds(caps, cache, which), rtol=0, atol=1e-12
-    )
-    assert fast.shape == (3, 30)
+    bounds = lower_bounds(caps, _cache(scene), which)
+    assert bounds.shape == (3, 30)
+    reference = brute_force(capsules, scene, 1.0)
+    request = coal.DistanceRequest()
+    request.enable_signed_distance = True
+    ball = coal.Sphere(point.radius)
+    for obstacle in scene.obstacles:
+        result = coal.DistanceResult()
+        reference[("point", obstacle.name)] = coal.distance(
+            ball,
+            coal.Transform3s(np.eye(3), p),
+            obstacle.geometry,
+            obstacle.placement,
+            request,
+            result,
+        )
+    tighter = 0
+    for row, m in zip(bounds, which, strict=True):
+        start, axis, radius = (
+            np.array(caps.data[m][:3]),
+            caps.data[m][3:6],
+            caps.data[m][6],
+        )
+        for k, obstacle in enumerate(scene.obstacles):
+            assert row[k] <= reference[(caps.names[m], obstacle.name)] + 1e-9
+            center = obstacle.bounding_center
+            gap = point_segment(center, start, start + axis)[0]
+            sphere = gap - obstacle.bounding_radius - radius
+            assert row[k] >= sphere - 1e-12  # never looser than the sphere's
+            tighter += isinstance(obstacle, Box) and row[k] > sphere + 1e-3
+    assert tighter > 0  # the boxes' gap is taken
 
 
 @pytest.mark.parametrize("seed", range(3))

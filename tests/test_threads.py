@@ -219,7 +219,7 @@ def test_a_proximity_state_follows_the_scene_it_is_given():
 
 
 def test_the_scene_cache_is_never_written():
-    from qpslide.proximity import _cache
+    from qpslide.proximity.scene_cache import _cache
 
     cache = _cache(Scene(ITEMS))
     with pytest.raises(AttributeError, match="never written"):
