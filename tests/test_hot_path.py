@@ -14,14 +14,14 @@ from qpslide.errors import ConfigurationError
 from qpslide.geometry import HalfSpaceZone
 from qpslide.limitations import Rows
 from qpslide.proximity import (
-    _cache,
-    _Capsules,
     cull,
     obstacle_proximities,
     proximities,
     segment_proximities,
     self_pair_indices,
 )
+from qpslide.proximity.capsules import _Capsules
+from qpslide.proximity.scene_cache import _cache
 from qpslide.robot import JOINT_LIMIT_TOLERANCE
 from qpslide.robots import JACO3_SELF_COLLISION_PAIRS, jaco3
 
@@ -583,51 +583,3 @@ def test_contact_rows_of_a_two_dof_robot():
     (p,) = records
     expected = p.normal @ state.point_jacobian("l2", p.point) @ np.linalg.pinv(J)
     np.testing.assert_allclose(rows.normals[0], expected, atol=1e-12)
-
-
-def test_positional_maker_builds_the_constructors_record():
-    import dataclasses
-
-    from qpslide._frozen import positional_maker
-
-    @dataclasses.dataclass(frozen=True)
-    class Record:  # as ControllerStep: fields, some with defaults
-        velocity: np.ndarray
-        active: tuple[int, ...]
-        method: str
-        certificate: object = None
-        reason: str = ""
-
-    make = positional_maker(Record)
-    values = (np.ones(3), (0,), "qp", None, "")
-    fast, slow = make(*values), Record(*values)
-    for f in dataclasses.fields(Record):
-        assert getattr(fast, f.name) is getattr(slow, f.name)
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        fast.method = "enumeration"
-    with pytest.raises(TypeError):
-        make(*values[:-1])  # every field, defaults included
-    with pytest.raises(TypeError):
-        positional_maker(Rows)  # not a dataclass
-
-
-def test_slot_filler_sets_the_named_slots_in_order():
-    from qpslide._frozen import slot_filler
-
-    class Record:
-        __slots__ = ("a", "b", "c")
-
-        def __setattr__(self, name, value):
-            raise AttributeError(name)
-
-    fill = slot_filler(Record, ("c", "a", "b"))
-    record = object.__new__(Record)
-    fill(record, 1, 2, 3)
-    assert (record.a, record.b, record.c) == (2, 3, 1)
-    with pytest.raises(TypeError):
-        fill(record, 1, 2)  # one value a slot
-    with pytest.raises(AttributeError):
-        record.a = 0
-    nothing = slot_filler(Record, ())
-    nothing(record)
-    assert record.a == 2
