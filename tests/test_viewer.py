@@ -169,17 +169,18 @@ def test_update_draws_the_tick_and_highlights_the_active_limitation(
     viewer.update(q, step)
     hand = robot.end_effector_position(q)
     np.testing.assert_allclose(viewer.hand, hand, atol=1e-12)
-    block = viewer._nodes["block"][0]
+    nodes, arrows = viewer._scene_nodes.nodes, viewer._tick_nodes.arrows
+    block = nodes["block"][0]
     assert tuple(block.color) == module.ACTIVE
-    assert tuple(viewer._nodes["table"][0].color) == module.ZONE  # not active
-    user, sliding = viewer._arrows["v_user"], viewer._arrows["v_sliding"]
+    assert tuple(nodes["table"][0].color) == module.ZONE  # not active
+    user, sliding = arrows["v_user"], arrows["v_sliding"]
     assert user.visible and sliding.visible
     np.testing.assert_allclose(
         sliding.points[0],
         [hand, hand + module.ARROW_SECONDS * step.velocity],
         atol=1e-6,
     )
-    normals = viewer._normals["normals"][1].points
+    normals = viewer._tick_nodes.normals["normals"][1].points
     record = next(
         p for p in step.proximities if p.other == "block" and p.link.endswith("link_6")
     )
@@ -197,11 +198,12 @@ def test_update_draws_the_tick_and_highlights_the_active_limitation(
 
 def test_capsules_toggle(viewer_factory):
     viewer = viewer_factory()
-    assert not viewer._capsule_root.visible
+    root = viewer._robot_nodes.capsule_root
+    assert not root.visible
     viewer.capsules_checkbox.value = True  # what a click in the page does
-    assert viewer._capsule_root.visible
+    assert root.visible
     viewer.show_capsules(False)
-    assert not viewer._capsule_root.visible and not viewer.capsules_checkbox.value
+    assert not root.visible and not viewer.capsules_checkbox.value
 
 
 def _moving_box(y, name="box", speed=0.15):
@@ -227,19 +229,19 @@ def test_a_cloud_and_a_moving_box_are_drawn_with_its_velocity(viewer_factory):
 
     box, cloud = _moving_box(-0.72), _sheet(0.55)
     viewer = viewer_factory(qpslide.Scene([box, cloud]))
-    (drawn,) = viewer._drawn["seen"].handles
+    (drawn,) = viewer._scene_nodes.drawn["seen"].handles
     np.testing.assert_allclose(drawn.points, cloud.voxel_centers, atol=1e-6)
     assert drawn.point_size == pytest.approx(cloud.resolution)
     assert tuple(drawn.colors) == module.CLOUD
-    arrow = viewer._drawn["box"].arrow
+    arrow = viewer._scene_nodes.drawn["box"].arrow
     np.testing.assert_allclose(
         arrow.points[0],
         [box.center, box.center + module.ARROW_SECONDS * box.velocity],
         atol=1e-6,
     )
-    assert viewer._drawn["seen"].arrow is None  # a cloud is a still snapshot
+    assert viewer._scene_nodes.drawn["seen"].arrow is None  # a still snapshot
     points = viewer_factory(qpslide.Scene([cloud]), cloud="points")
-    (drawn,) = points._drawn["seen"].handles
+    (drawn,) = points._scene_nodes.drawn["seen"].handles
     np.testing.assert_allclose(drawn.points, cloud.points, atol=1e-6)
     assert drawn.point_size < cloud.resolution
     with pytest.raises(qpslide.InvalidInputError, match="cloud"):
@@ -250,31 +252,34 @@ def test_a_new_scene_replaces_the_drawn_items_by_name(robot, viewer_factory):
     from qpslide.viewer import viewer as module
 
     viewer = viewer_factory(qpslide.Scene([_moving_box(-0.72), _sheet(0.55)]))
-    box_node = viewer._drawn["box"].handles[0]
-    cloud_node = viewer._drawn["seen"].handles[0]
+    box_node = viewer._scene_nodes.drawn["box"].handles[0]
+    cloud_node = viewer._scene_nodes.drawn["seen"].handles[0]
     moved, nearer = _moving_box(-0.70), _sheet(0.60, n=30)
     scene = qpslide.Scene([moved, nearer])
     viewer.update(robot.home, scene=scene)
     assert viewer.scene is scene
     # the box moved rigidly: the same node, at its new place, its arrow redrawn
-    assert viewer._drawn["box"].handles[0] is box_node
+    assert viewer._scene_nodes.drawn["box"].handles[0] is box_node
     np.testing.assert_allclose(box_node.position, moved.center)
     np.testing.assert_allclose(
-        viewer._drawn["box"].arrow.points[0, 0], moved.center, atol=1e-6
+        viewer._scene_nodes.drawn["box"].arrow.points[0, 0], moved.center, atol=1e-6
     )
     # the new frame's cloud: a new node with its own voxels, the old one gone
-    (new_node,) = viewer._drawn["seen"].handles
+    (new_node,) = viewer._scene_nodes.drawn["seen"].handles
     assert new_node is not cloud_node
     np.testing.assert_allclose(new_node.points, nearer.voxel_centers, atol=1e-6)
-    assert viewer._nodes["seen"] == [new_node]
+    assert viewer._scene_nodes.nodes["seen"] == [new_node]
     # a box of another size under the same name is drawn anew; a still one has
     # no arrow; a name the scene lacks is removed
     bigger = qpslide.Box(center=(0.01, -0.7, 0.686), size=(0.2, 0.1, 0.1), name="box")
     viewer.set_scene(qpslide.Scene([bigger]))
-    assert viewer._drawn["box"].handles[0] is not box_node
-    assert viewer._drawn["box"].arrow is None
-    assert set(viewer._drawn) == {"box"} and "seen" not in viewer._nodes
-    assert tuple(viewer._drawn["box"].handles[0].color) == module.OBSTACLE
+    assert viewer._scene_nodes.drawn["box"].handles[0] is not box_node
+    assert viewer._scene_nodes.drawn["box"].arrow is None
+    assert (
+        set(viewer._scene_nodes.drawn) == {"box"}
+        and "seen" not in viewer._scene_nodes.nodes
+    )
+    assert tuple(viewer._scene_nodes.drawn["box"].handles[0].color) == module.OBSTACLE
     with pytest.raises(qpslide.InvalidInputError, match="scene"):
         viewer.update(robot.home, scene=[bigger])
 
@@ -292,14 +297,14 @@ def test_an_active_cloud_is_highlighted_and_the_status_shown(robot, viewer_facto
         q = robot.integrate(q, step.qdot, 0.01)
     assert any("seen" in label for label in step.active)
     viewer.update(q, step)
-    node = viewer._drawn["seen"].handles[0]
+    node = viewer._scene_nodes.drawn["seen"].handles[0]
     assert tuple(node.colors) == module.ACTIVE
     # a new frame of the same sheet while it is active: drawn active again
     again = qpslide.Scene([_sheet(0.55)])
     viewer.update(
         q, controller.step(q, [0.0, 0.0, -0.1], 0.01, scene=again), scene=again
     )
-    node = viewer._drawn["seen"].handles[0]
+    node = viewer._scene_nodes.drawn["seen"].handles[0]
     assert tuple(node.colors) == module.ACTIVE
     viewer.update(q)
     assert tuple(node.colors) == module.CLOUD
@@ -407,7 +412,7 @@ def test_the_live_moving_scene_gives_way_and_draws_what_each_tick_saw(robot):
             session.tick()
             statuses.add(session.last_step.status)
             clearances.append(session.last_step.min_clearance)
-        drawn = viewer._drawn
+        drawn = viewer._scene_nodes.drawn
         assert {"box", "seen"} <= set(drawn)
         np.testing.assert_allclose(
             drawn["box"].handles[0].position, viewer.scene["box"].center, atol=1e-6
@@ -560,7 +565,10 @@ def test_live_session_slides_every_arm_along_the_wall(arms, name):
             active.update(step.active)
             if drawn is None and any("wall" in label for label in step.active):
                 viewer.update(q, step)  # the first tick the wall shaped
-                drawn = viewer._normals["normals"][1], viewer._normals["rows"][1]
+                drawn = (
+                    viewer._tick_nodes.normals["normals"][1],
+                    viewer._tick_nodes.normals["rows"][1],
+                )
         moved = robot.end_effector_position(session.q) - start
     assert drawn is not None, f"the wall never shaped a tick: {active}"
     # the wall's normal at the link is drawn; a row over q_dot has no hand normal
