@@ -3,7 +3,10 @@
 Needs the ``viewer`` extra (``pip install 'qpslide[viewer]'``: viser).
 
 * :class:`Viewer` (:mod:`qpslide.viewer.viewer`): serves the page; call
-  ``viewer.update(q, step)`` after each ``controller.step``.
+  ``viewer.update(q, step)`` after each ``controller.step``. Its parts:
+  :mod:`~qpslide.viewer.server`, :mod:`~qpslide.viewer.palette`,
+  :mod:`~qpslide.viewer.robot_nodes`, :mod:`~qpslide.viewer.scene_nodes`,
+  :mod:`~qpslide.viewer.tick_nodes`.
 * :class:`LiveSession` (:mod:`qpslide.viewer.live`): the controller run at 100 Hz,
   driven from the page's controls (``qpslide view``).
 * :func:`replay`, :func:`record_replay` (an animation to embed in a
