@@ -194,7 +194,7 @@ class Scene:
     def clouds(self) -> tuple[PointCloud, ...]:
         """The point clouds, in the given order (not among :attr:`obstacles`).
 
-        Their proximity is computed in :mod:`qpslide.cloud_proximity`; their
+        Their proximity is computed in :mod:`qpslide.proximity.clouds`; their
         records are of kind ``"obstacle"`` like the obstacles'.
         """
         return self._clouds

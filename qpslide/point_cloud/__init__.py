@@ -11,7 +11,7 @@ cloud, and become rows like any obstacle's.
 the points ``p`` with ``floor(p / h) = k``. A voxel is *occupied* when it holds at
 least ``min_points`` points; the obstacle is the union of the occupied voxels'
 boxes, and its distance to a link capsule is the exact distance to that union
-(:mod:`qpslide.cloud_proximity`). The voxels are those of coal's
+(:mod:`qpslide.proximity.clouds`). The voxels are those of coal's
 ``coal.makeOctree(points, h)`` (:attr:`PointCloud.geometry`, an ``OcTree``):
 the tests check both give the same distances.
 

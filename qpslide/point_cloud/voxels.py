@@ -5,7 +5,7 @@ multiples of ``h``: voxel ``k = (i, j, l)`` (integers) is the closed box
 ``[k h, (k + 1) h]`` and holds the points ``p`` with ``floor(p / h) = k``; it is
 occupied when it holds at least ``min_points`` points. :class:`_Voxels` keeps the
 occupied voxels sorted by an integer code, so that a voxel's presence is one
-binary search (:mod:`qpslide.cloud_proximity`'s lookups). :func:`voxel_gap` is
+binary search (:mod:`qpslide.proximity.clouds`'s lookups). :func:`voxel_gap` is
 how far a voxel's box reaches beyond the points it holds.
 """
 
@@ -38,7 +38,7 @@ class _Voxels:
     ``code = ((i - lo_i) D_j + (j - lo_j)) D_l + (l - lo_l)`` with ``lo`` the
     smallest key minus 1 and ``D`` the grid's size plus 2 along each axis: the
     face neighbours of every occupied voxel have codes too (for
-    :mod:`qpslide.cloud_proximity`'s lookups).
+    :mod:`qpslide.proximity.clouds`'s lookups).
     """
 
     __slots__ = ("centers", "codes", "counts", "dims", "keys", "low")

@@ -198,7 +198,7 @@ def _record(
     )
 
 
-# --- point clouds (qpslide.cloud_proximity computes, this wraps the records) ---
+# --- point clouds (qpslide.proximity.clouds computes, this wraps the records) ---
 
 
 def obstacle_proximities(
