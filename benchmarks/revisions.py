@@ -3,8 +3,8 @@ r"""The control tick's cost at two git revisions, interleaved in one run.
 Issue 22's restructure must not slow the tick by more than 5 %: this script
 checks such a claim on this machine. For each revision it exports the
 package's tree (``git archive``, no checkout of the working tree), then runs
-the same timing worker alternately against each, ``--rounds`` times, each in a
-fresh process whose ``PYTHONPATH`` is that revision's tree. The worker is
+the same timing worker alternately against each, robot by robot, ``--rounds``
+times, each in a fresh process whose ``PYTHONPATH`` is that revision's tree. The worker is
 :func:`worker` below: every robot of ``--robots`` (the factories of
 :mod:`qpslide.robots`), the 10-obstacle scene of
 :mod:`benchmarks.robot_ticks` (the wall, the near spheres, 5 around), the
@@ -118,9 +118,11 @@ def main(argv: list[str] | None = None) -> int:
         rounds: list[dict[str, dict[str, float]]] = []
         for k in range(args.rounds):
             order = ("before", "after") if k % 2 == 0 else ("after", "before")
-            rounds.append(
-                {label: _run(trees[label], args.robots, args.ticks) for label in order}
-            )
+            one: dict[str, dict[str, float]] = {"before": {}, "after": {}}
+            for name in args.robots:  # robot by robot, the two trees back to back
+                for label in order:
+                    one[label].update(_run(trees[label], [name], args.ticks))
+            rounds.append(one)
     load = os.getloadavg()[0]
     print(f"{args.before} -> {args.after}, {args.rounds} rounds, load {load:.1f}")
     print("| robot | before, us | after, us | after / before (range) |")
