@@ -4,7 +4,8 @@ Issue 22's restructure must not slow the tick by more than 5 %: this script
 checks such a claim on this machine. For each revision it exports the
 package's tree (``git archive``, no checkout of the working tree), then runs
 the same timing worker alternately against each, robot by robot, ``--rounds``
-times, each in a fresh process whose ``PYTHONPATH`` is that revision's tree. The worker is
+times, each in a fresh process whose ``PYTHONPATH`` is that revision's tree. The
+worker is
 :func:`worker` below: every robot of ``--robots`` (the factories of
 :mod:`qpslide.robots`), the 10-obstacle scene of
 :mod:`benchmarks.robot_ticks` (the wall, the near spheres, 5 around), the
