@@ -35,6 +35,16 @@ directions ``J`` cannot produce are left out, as a pseudo-inverse does.
 Singular values below :data:`RANK_RTOL` times the largest are treated as zero
 (see :meth:`JointProblem.decomposition`).
 
+**A task tolerance** :math:`\delta` [m/s] (``task_tolerance``, default 0: the
+exact answer above, always) lets the executed task velocity differ from
+:math:`v_m` by at most :math:`\delta` in every W-weighted component,
+:math:`|w_j^{1/2} (J \dot q - v_m)_j| \le \delta`, where the exact level 2 is
+a *sliver*: a thin set whose last :math:`\delta` of task velocity costs joint
+speed out of all proportion. There, and only there, the answer is the least
+:math:`\|\dot q - \dot q_p\|` among the joint velocities that meet every row
+and lie within that box (:mod:`qpslide.joint_sliding.task_tolerance` says when
+and how); everywhere else it is the exact answer, bit for bit.
+
 Example::
 
     problem = JointProblem(J, HalfSpaces(G, h, labels), v_u)
@@ -46,6 +56,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide.checks import positive
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
 
@@ -89,14 +100,28 @@ class JointProblem:
             ones (the Euclidean metric).
         qdot_target: The posture target :math:`\dot q_p` [rad/s], shape (nv,);
             ``None`` for zeros (the least joint speed).
+        task_tolerance: :math:`\delta` [m/s] >= 0, the task tolerance of the
+            module docstring (for a twist its angular part is :math:`\delta /
+            L` [rad/s] with the weights :math:`(1, 1, 1, L^2, L^2, L^2)`); 0:
+            the exact answer always.
 
     Raises:
         InvalidInputError: Naming the argument: a Jacobian that is not a finite
             2-D array, rows that are not a ``HalfSpaces`` of dimension ``nv``,
-            vectors of the wrong length or not finite, weights that are not > 0.
+            vectors of the wrong length or not finite, weights that are not > 0,
+            a task tolerance that is not a finite number >= 0.
     """
 
-    __slots__ = ("_J", "_decomposition", "_qp", "_rows", "_v_u", "_w", "_weighted")
+    __slots__ = (
+        "_J",
+        "_decomposition",
+        "_qp",
+        "_rows",
+        "_tolerance",
+        "_v_u",
+        "_w",
+        "_weighted",
+    )
 
     def __init__(
         self,
@@ -106,6 +131,7 @@ class JointProblem:
         *,
         weights: ArrayLike | None = None,
         qdot_target: ArrayLike | None = None,
+        task_tolerance: float = 0.0,
     ) -> None:
         J = _jacobian(jacobian)
         k, nv = J.shape
@@ -133,6 +159,7 @@ class JointProblem:
             if qdot_target is None
             else as_vector(qdot_target, "qdot_target", nv)
         )
+        self._tolerance = positive("task_tolerance", task_tolerance, "m/s", True)
         self._J, self._rows, self._v_u = _frozen(J), rows, _frozen(v_u)
         self._w, self._qp = _frozen(w), _frozen(q_p)
         self._decomposition: tuple[np.ndarray, ...] | None = None
@@ -146,6 +173,7 @@ class JointProblem:
         v_user: np.ndarray,
         weights: tuple[float, ...],
         qdot_target: np.ndarray | None = None,
+        task_tolerance: float = 0.0,
     ) -> JointProblem:
         r"""A problem from values its caller has already checked, not copied.
 
@@ -164,6 +192,8 @@ class JointProblem:
             weights: :math:`w`, k floats > 0.
             qdot_target: :math:`\dot q_p`, float64, shape (nv,), finite, or
                 ``None`` for zeros.
+            task_tolerance: :math:`\delta` [m/s], a float >= 0 (checked by the
+                caller, e.g. when the controller was made).
         """
         problem = cls.__new__(cls)
         q_p = np.zeros(jacobian.shape[1]) if qdot_target is None else qdot_target
@@ -171,6 +201,7 @@ class JointProblem:
         problem._v_u, problem._qp = _frozen(v_user.view()), _frozen(q_p.view())
         problem._w = _frozen(np.array(weights, dtype=np.float64))
         problem._decomposition = problem._weighted = None
+        problem._tolerance = task_tolerance
         return problem
 
     @property
@@ -197,6 +228,11 @@ class JointProblem:
     def qdot_target(self) -> np.ndarray:
         r""":math:`\dot q_p`, read-only, shape (nv,)."""
         return self._qp
+
+    @property
+    def task_tolerance(self) -> float:
+        r""":math:`\delta` [m/s] (0: the exact answer always; module docstring)."""
+        return self._tolerance
 
     @property
     def k(self) -> int:

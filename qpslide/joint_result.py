@@ -37,6 +37,19 @@ class JointResult:
         fallback_reason: Why, when ``fallback`` is True.
         scale: The problem's velocity scale ``s`` [rad/s] of the tolerance
             contract (:mod:`qpslide.joint_sliding`).
+        exact_velocity: The exact sliding velocity :math:`v_m`, shape (k,),
+            when the task tolerance acted (``velocity`` is then within
+            :math:`\delta` of it in every W-weighted component,
+            :mod:`qpslide.joint_sliding.task_tolerance`); ``None`` when
+            ``velocity`` is :math:`v_m` itself.
+        exact_qdot: The exact answer's joint velocity [rad/s], shape (nv,),
+            when the task tolerance acted (``None`` otherwise): the one
+            ``certificate`` certified.
+        task_deviation: :math:`\max_j |w_j^{1/2} (v - v_m)_j|` [m/s] of the
+            executed ``velocity`` (0 when the tolerance did not act).
+        tolerance_note: Why the tolerance did not act on a sliver (the
+            tolerant answer failed its check, so the exact one was kept);
+            empty otherwise.
     """
 
     qdot: np.ndarray
@@ -51,11 +64,20 @@ class JointResult:
     fallback: bool = False
     fallback_reason: str = ""
     scale: float = 0.0
+    exact_velocity: np.ndarray | None = None
+    exact_qdot: np.ndarray | None = None
+    task_deviation: float = 0.0
+    tolerance_note: str = ""
 
     @property
     def modified(self) -> bool:
         """True when the task velocity differs from the user's."""
         return bool(np.any(self.velocity != self.v_user))
+
+    @property
+    def tolerant(self) -> bool:
+        """True when the task tolerance acted (``exact_velocity`` is set)."""
+        return self.exact_velocity is not None
 
     def __repr__(self) -> str:
         q = np.array2string(self.qdot, precision=6)
@@ -64,5 +86,6 @@ class JointResult:
             f"JointResult(qdot={q}, velocity={v}, active={list(self.active_labels)}, "
             f"method={self.method!r}, solver={self.solver!r}"
             + (", fallback=True" if self.fallback else "")
+            + (f", task_deviation={self.task_deviation:.3g}" if self.tolerant else "")
             + ")"
         )

@@ -61,6 +61,8 @@ from qpslide.tick_error import tick_error_model
 SECONDARIES = ("least speed", "posture")
 #: Largest posture gain [1/s].
 MAX_POSTURE_GAIN = 100.0
+#: The default task tolerance [m/s] (``task_tolerance``).
+TASK_TOLERANCE = 5e-5
 
 
 def _limitations(extra: object) -> list[Limitation]:
@@ -180,6 +182,14 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
             record, :mod:`qpslide.tick_error`) is kept within what each
             record's clearance can spare above :math:`d_s - E`, and a
             violation shallower than :math:`E/2` is not pushed out.
+        task_tolerance: :math:`\delta` [m/s] >= 0 of the joint-space solve
+            (:mod:`qpslide.joint_sliding.task_tolerance`): where the exact
+            answer is a sliver (its last :math:`\delta` of task velocity costs
+            joint speed out of proportion), the executed task velocity may
+            differ from :math:`v_m` by :math:`\delta` in each weighted
+            component (``step.result.exact_velocity``); elsewhere the answer
+            is exact. The default keeps the sliding error within 0.1 mm/s; 0:
+            exact always.
         strict: ``False`` (default): on valid input :meth:`step` never raises;
             a tick no route certifies returns the safe answer (``step.status``
             ``"recovering"`` or ``"stopped"``, ``step.reason`` says why).
@@ -234,6 +244,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         max_speed: float = 0.25,
         velocity_limit_scale: float = 1.0,
         max_tick_error: float = 5e-4,
+        task_tolerance: float = TASK_TOLERANCE,
         strict: bool = False,
     ) -> None:
         if not isinstance(robot, Robot):
@@ -408,6 +419,7 @@ class SlidingController(TickInputStages, TickSolve, TickOutput, SafeStep):
         self._world_speed = fastest(scene)
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = checks.flag("strict", strict)
+        self.task_tolerance = _positive("task_tolerance", task_tolerance, "m/s", True)
         #: sqrt(sum w_k^2) [rad/s]: the physical joint speed of the gate's
         #: tolerance (qpslide.safe_answer.breach).
         self._joint_speed = math.sqrt(sum(w * w for w in self._speeds.limits))

@@ -29,7 +29,8 @@ class TickSolve:
     """Stage 4 of :class:`~qpslide.controller.SlidingController`'s tick.
 
     A part of the controller (it reads ``method``, ``solver``, ``task``,
-    ``secondary``, ``posture_gain``, ``bounds`` and the daqp workspace).
+    ``secondary``, ``posture_gain``, ``task_tolerance``, ``bounds`` and the daqp
+    workspace).
     """
 
     def _solve(self, problem: HalfSpaces, v_u: np.ndarray) -> SlidingResult:
@@ -61,7 +62,7 @@ class TickSolve:
             target = None
         # (the tick's values are checked: J at a checked q, v_u by step)
         joint_problem = JointProblem.checked(
-            tick.jacobian, problem, v_u, self.task.weights, target
+            tick.jacobian, problem, v_u, self.task.weights, target, self.task_tolerance
         )
         if self.method == "qp" or qp:
             return solve_joint(

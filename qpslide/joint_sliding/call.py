@@ -20,11 +20,13 @@ from qpslide.joint_sliding.face_route import _face_route
 from qpslide.joint_sliding.feasibility import _feasibility, _phase1
 from qpslide.joint_sliding.levels import _active_set_route, _qp_route
 from qpslide.joint_sliding.polish import _RejectedError
-from qpslide.joint_sliding.tolerances import FAR, THICKEN
+from qpslide.joint_sliding.task_tolerance import tolerant
+from qpslide.joint_sliding.tolerances import FAR, KKT_RTOL, THICKEN
 from qpslide.methods import active_set
 from qpslide.methods import qp as qp_backends
 from qpslide.methods.daqp_joint import JointWorkspace
-from qpslide.sliding import DEFAULT_SOLVER, MAX_SCALE
+from qpslide.methods.joint_certificate import JointCertificate
+from qpslide.sliding import DEFAULT_SOLVER, FEAS_RTOL, MAX_SCALE
 
 METHODS = ("face", "active_set", "qp")
 ON_INFEASIBLE = ("raise", "least_violation")
@@ -59,7 +61,9 @@ def solve_joint(
     Returns:
         A :class:`~qpslide.joint_result.JointResult` whose ``qdot`` violates
         no row by more than ``FEAS_RTOL * s`` in that row's own units (the
-        contract of :mod:`qpslide.joint_sliding`) and passed the certificate.
+        contract of :mod:`qpslide.joint_sliding`) and passed the certificate;
+        with ``problem.task_tolerance > 0``, on a sliver, the checked tolerant
+        answer instead (:mod:`qpslide.joint_sliding.task_tolerance`).
 
     Raises:
         InvalidInputError: ``problem`` is not a ``JointProblem``; bad options;
@@ -77,6 +81,14 @@ def solve_joint(
         raise InvalidInputError(
             "workspace", "expected a qpslide.methods.daqp_joint.JointWorkspace"
         )
+    exact = _exact(problem, method, solver, fallback, on_infeasible, workspace)
+    return tolerant(problem, exact)
+
+
+def _exact(  # type: ignore[no-untyped-def]
+    problem, method, solver, fallback, on_infeasible, workspace
+) -> JointResult:
+    """The exact lexicographic answer, certified (:func:`solve_joint`'s routes)."""
     rows = problem.rows
     U1, sigma, V = problem.decomposition()
     r, nv, m = sigma.shape[0], problem.nv, rows.m
@@ -142,7 +154,7 @@ def _exact_routes(  # type: ignore[no-untyped-def]
             xi, error = _qp_route(data, b, solver)  # type: ignore[arg-type]
             q = V @ xi * unit
             cert = _certify(problem, q, relaxation, scale, error * unit)
-            if not cert.accepted:
+            if not cert.accepted and not _level1_only(problem, cert, scale):
                 raise _RejectedError(f"answer {cert.reason}")
         except _RejectedError as err:
             if not fallback:
@@ -172,9 +184,27 @@ def _exact_routes(  # type: ignore[no-untyped-def]
             raise SolverFailedError("active_set", str(again)) from None
     q = V @ xi * unit
     cert = _certify(problem, q, relaxation, scale, 0.0)
-    if not cert.accepted:
+    if not cert.accepted and not _level1_only(problem, cert, scale):
         raise SolverFailedError("active_set", f"answer {cert.reason}")
     return _finish(problem, q, scale, relaxation, method, solver, why, cert)
+
+
+def _level1_only(problem: JointProblem, cert: JointCertificate, scale: float) -> bool:
+    """Whether only level 2 failed the certificate, and a task tolerance may answer.
+
+    Every row met and level 1's KKT at rounding level certify :math:`v_m`
+    (unique) whatever level 2 did; a level 2 too thin to certify (a sliver:
+    multipliers of 1e7 and more, their products' rounding above the
+    certificate's tolerance) is then what the task tolerance answers. The
+    answer is returned with its refused certificate, and
+    :func:`~qpslide.joint_sliding.task_tolerance.tolerant` raises unless its
+    checked tolerant answer replaces it.
+    """
+    return (
+        problem.task_tolerance > 0.0
+        and cert.primal_violation <= FEAS_RTOL * scale
+        and cert.level1_residual <= KKT_RTOL
+    )
 
 
 def _check_options(
