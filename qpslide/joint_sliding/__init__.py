@@ -129,6 +129,8 @@ The package, one module a concept:
 * :mod:`~qpslide.joint_sliding.answer` - the certificate, the gate, the result;
 * :mod:`~qpslide.joint_sliding.coordinates` - the problem in :math:`\xi`;
 * :mod:`~qpslide.joint_sliding.tolerances` - the thresholds the routes use.
+* :mod:`~qpslide.joint_sliding.task_tolerance` - where the exact level 2 is a
+  sliver, the least joint speed within ``problem.task_tolerance`` of :math:`v_m`.
 """
 
 from qpslide.joint_sliding.call import METHODS, ON_INFEASIBLE, solve_joint
