@@ -44,6 +44,11 @@ import pinocchio as pin
 
 from qpslide.geometry import Box, Sphere
 
+#: A joint above this share of its speed limit is spending it (``fast_ticks``).
+FAST = 0.9
+#: A joint speed reversal counts as a sign flip above this [rad/s].
+FLIP_SPEED = 0.1
+
 
 @dataclass(frozen=True)
 class Law:
@@ -313,9 +318,25 @@ class Judge:
             "max_joint_speed": float(np.abs(np.asarray(qdots)).max())
             if len(qdots)
             else 0.0,
+            **self.joint_speed_use(qdots),
             "flags": flags,
             "positions": np.array(positions),
         }
+
+    def joint_speed_use(self, qdots: Sequence[np.ndarray]) -> dict[str, int]:
+        """How much of the joint speed limits a trajectory spends.
+
+        ``fast_ticks``: ticks with a joint above :data:`FAST` of its speed
+        limit; ``sign_flips``: summed over the joints, the ticks whose joint
+        speed above :data:`FLIP_SPEED` [rad/s] has the opposite sign of the
+        tick before (a wrist turned back and forth).
+        """
+        qd = np.asarray(qdots, dtype=float).reshape(len(qdots), -1)
+        if not len(qd):
+            return {"fast_ticks": 0, "sign_flips": 0}
+        fast = int((np.abs(qd) > FAST * self.speeds).any(axis=1).sum())
+        flips = (np.sign(qd[1:]) * np.sign(qd[:-1]) < 0) & (np.abs(qd[1:]) > FLIP_SPEED)
+        return {"fast_ticks": fast, "sign_flips": int(flips.sum())}
 
 
 def damper(excess: float, gain: float, dt: float) -> float:

@@ -743,7 +743,11 @@ def report(result: dict[str, Any]) -> list[str]:
         "= |J q̇ - v_exact|, **tracking** = mean |J q̇ - v_user|, "
         "**progress** = distance moved along the command / distance asked; "
         "**path gap** = the largest distance between the end-effector's path "
-        "and qpslide's at the same tick.",
+        "and qpslide's at the same tick; **ticks > 0.9 limit** = ticks with a "
+        "joint above 0.9 of its speed limit, **sign flips** = joint speeds "
+        "above 0.1 rad/s reversed from one tick to the next, summed over the "
+        "joints (the joint speed a library spends, e.g. turning a wrist back "
+        "and forth).",
         "",
         f"Lines of user code (setup, tick, integration and helpers; "
         f"`peers.code_lines`): qpslide {code['qpslide']}, pink {code['pink']}, "
@@ -758,14 +762,15 @@ def report(result: dict[str, Any]) -> list[str]:
                 "",
                 "| library | tick us (p10-p90) | / qpslide (range) | path gap mm | "
                 "angle gap rad | sliding error max / median mm/s | tracking mm/s | "
-                "progress | min clearance mm (self) | max joint speed rad/s | flags |",
-                "|---|---|---|---|---|---|---|---|---|---|---|",
+                "progress | min clearance mm (self) | max joint speed rad/s | "
+                "ticks > 0.9 limit | sign flips | flags |",
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             ]
             for name in result["libraries"]:
                 b = block[name]
                 j = b["judge"]
                 if b["median_us"] is None:
-                    lines.append(f"| {name} | FAILED: {b['error']} |" + " |" * 9)
+                    lines.append(f"| {name} | FAILED: {b['error']} |" + " |" * 11)
                     continue
                 rr = b["ratio_range"]
                 flags = "; ".join(j["flags"][:3]) + (
@@ -780,10 +785,11 @@ def report(result: dict[str, Any]) -> list[str]:
                     f"{_mm(j['sliding_error_median'])} | "
                     f"{_mm(j['tracking_error_mean'])} | {j['sliding_progress']:.3f} | "
                     f"{_mm(j['min_clearance'])} ({_mm(j['min_self_clearance'])}) | "
-                    f"{j['max_joint_speed']:.3f} | {flags or 'none'} |"
+                    f"{j['max_joint_speed']:.3f} | {j['fast_ticks']} | "
+                    f"{j['sign_flips']} | {flags or 'none'} |"
                 )
                 if b["error"]:
-                    lines.append(f"| | stopped: {b['error']} |" + " |" * 9)
+                    lines.append(f"| | stopped: {b['error']} |" + " |" * 11)
             lines += [
                 "",
                 "Where each tick goes: CPU us, median (p10-p90), each part timed "

@@ -345,6 +345,19 @@ def test_the_judge_flags_joint_speeds_over_their_limits(peers):
     assert any("over its limit" in f for f in verdict["flags"])
 
 
+def test_the_judge_counts_fast_ticks_and_sign_flips(peers):
+    _, judge = peers
+    robot = qpslide.robots.ur5()
+    limit = robot.velocity_limits[4]
+    # joint 5 back and forth at 0.95 of its limit on 4 ticks, then 0.05 rad/s
+    # reversed (below the flip speed) on 2 more
+    qdots = [np.zeros(6) for _ in range(7)]
+    for k, speed in enumerate([0.95, -0.95, 0.95, -0.95, 0.05, -0.05]):
+        qdots[k][4] = speed * (limit if abs(speed) > 0.5 else 1.0)
+    use = judge.Judge(robot, []).joint_speed_use(qdots)
+    assert use == {"fast_ticks": 4, "sign_flips": 3}
+
+
 def test_the_judge_measures_what_qpslide_measures(peers):
     # Its clearances (coal on the same capsules, its own placements) are
     # qpslide's; its projection (a raw daqp call) is qpslide's exact one.
