@@ -222,7 +222,15 @@ def test_the_step_velocity_is_an_independent_qp_on_its_joint_rows(name):
             assert step.joint_rows.normals.shape[1] == robot.nv
             assert step.joint_space == (name != "jaco3")
             reference = _independent_velocity(step, v_user, np.ones(3))
-            np.testing.assert_allclose(step.velocity / step.scale, reference, atol=1e-6)
+            executed = step.velocity / step.scale
+            # where the task tolerance acted (a sliver: the jaco6's fingers on
+            # the wall), v_m is exact_velocity and the executed one within
+            # task_tolerance of it in each component
+            result = getattr(step.result, "exact_velocity", None)
+            exact = executed if result is None else result
+            np.testing.assert_allclose(exact, reference, atol=1e-6)
+            tolerance = controller.task_tolerance * (1 + 1e-9)
+            np.testing.assert_array_less(np.abs(executed - exact), tolerance + 1e-15)
         q = robot.integrate(q, step.qdot, DT)
     assert step.active, "the wall was never met: the comparison would be trivial"
 

@@ -126,8 +126,10 @@ def _recorded_loop(name, task, **options):
     """The wall push: every tick's (JointProblem, answer, warm start)."""
     factory, obstacles = SCENES[name]
     robot = factory()
+    # exact ticks (task_tolerance=0): the tolerant answers on slivers are
+    # tests/test_task_tolerance.py's
     ctrl = qpslide.SlidingController(
-        robot, qpslide.Scene(obstacles), task=task, **options
+        robot, qpslide.Scene(obstacles), task=task, task_tolerance=0.0, **options
     )
     ticks, solve = [], ctrl._solve_joint
 
