@@ -14,13 +14,19 @@ component). With a task tolerance :math:`\delta > 0`
 
     \dot q_\delta = \arg\min_{\dot q} \tfrac12 \|\dot q - \dot q_p\|^2
     \quad \text{s.t.} \quad \hat G \dot q \ge \hat h + \mu,
-    \quad |W^{1/2}(J \dot q - v_m)|_j \le \delta \ (j = 1..k),
+    \quad |e - e_m|_j \le \delta \ (j = 1..k),
+    \quad e_m^T (e - e_m) \ge 0,
 
-every row met (raised by the margin :math:`\mu =` :data:`MARGIN_RTOL` ``s``, so
-that daqp's rounding stays on the safe side), the task velocity within
-:math:`\delta` of :math:`v_m` in each W-weighted component (for a twist with
-the weights :math:`(1, 1, 1, L^2, L^2, L^2)`: :math:`\delta` [m/s] and
-:math:`\delta / L` [rad/s]).
+with :math:`e = W^{1/2} J \dot q` and :math:`e_m = W^{1/2} v_m`: every row met
+(raised by the margin :math:`\mu =` :data:`MARGIN_RTOL` ``s``, so that daqp's
+rounding stays on the safe side), the task velocity within :math:`\delta` of
+:math:`v_m` in each W-weighted component (for a twist with the weights
+:math:`(1, 1, 1, L^2, L^2, L^2)`: :math:`\delta` [m/s] and :math:`\delta / L`
+[rad/s]) and never slower along :math:`v_m` than :math:`v_m` (the least joint
+speed in the box alone tends to its corner that goes slower; measured on the
+pushes of ``benchmarks/peers.py`` at 5e-5 m/s, the judge's sliding error
+median with the box alone / with this row: UR5 0.087 / 0.063 mm/s, Panda 0.071
+/ 0.001 mm/s, the same joint speeds).
 
 **When (the trigger).** Write :math:`d = \dot q^* - \dot q_p` for the exact
 answer and :math:`W^{1/2} J = U_1 \Sigma_1 V_1^T`, :math:`V = [V_1\ V_2]`. Its
@@ -168,9 +174,9 @@ def _tolerant_answer(
     G, h = problem.rows.unit_normals, _offsets(problem, result.relaxation)
     e_m = Jw @ result.qdot
     nv = Jw.shape[1]
-    A = np.ascontiguousarray(np.vstack([Jw, G]))
-    upper = np.concatenate([e_m + delta, np.full(h.shape[0], _INF)])
-    lower = np.concatenate([e_m - delta, h + MARGIN_RTOL * scale])
+    A = np.ascontiguousarray(np.vstack([Jw, G, e_m @ Jw]))
+    upper = np.concatenate([e_m + delta, np.full(h.shape[0] + 1, _INF)])
+    lower = np.concatenate([e_m - delta, h + MARGIN_RTOL * scale, [e_m @ e_m]])
     q, _, exitflag, info = daqp.solve(
         np.eye(nv),
         -problem.qdot_target,
@@ -208,11 +214,11 @@ def _check(  # type: ignore[no-untyped-def]
     problem, q, lam, A, upper, lower, delta, result
 ) -> str:
     """Why the tolerant answer ``q`` is refused (empty when it passes)."""
-    k = upper.shape[0] - problem.m
+    k = upper.shape[0] - problem.m - 1
     if not np.isfinite(q).all():
         return "the tolerant answer is not finite"
     Aq = A @ q
-    slack = Aq[k:] - (lower[k:] - MARGIN_RTOL * result.scale)
+    slack = Aq[k:-1] - (lower[k:-1] - MARGIN_RTOL * result.scale)
     if slack.size and not slack.min() >= 0.0:
         return f"the tolerant answer violates a row by {-slack.min():.3g}"
     box = np.abs(Aq[:k] - 0.5 * (upper[:k] + lower[:k]))
