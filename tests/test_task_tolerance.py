@@ -310,3 +310,33 @@ def test_bad_tolerances_are_refused(bad):
     with pytest.raises(InvalidInputError) as err:
         qpslide.SlidingController(ur5(), qpslide.Scene(), task_tolerance=bad)
     assert err.value.argument == "task_tolerance"
+
+
+def test_a_twist_is_within_delta_and_delta_over_l():
+    # the pose task's metric w = (1, 1, 1, L^2, L^2, L^2): the linear part
+    # within delta [m/s], the angular part within delta / L [rad/s]
+    # (the Panda: a pose task leaves it one null-space direction; the wall
+    # and table push of benchmarks/peers.py)
+    robot = panda()
+    length = 0.1
+    ctrl = qpslide.SlidingController(
+        robot,
+        _scene("panda"),
+        task="pose",
+        characteristic_length=length,
+        task_tolerance=DELTA,
+    )
+    q, acted = robot.home, 0
+    for v in _commands(150):
+        step = ctrl.step(q, np.concatenate([v, np.zeros(3)]), DT)
+        result = step.result
+        problem = JointProblem(
+            step.jacobian, step.problem, result.v_user, weights=ctrl.task.weights
+        )
+        exact = solve_joint(problem, on_infeasible="least_violation")
+        error = result.velocity - exact.velocity
+        assert np.abs(error[:3]).max() <= DELTA * (1 + 1e-6)
+        assert np.abs(error[3:]).max() <= DELTA / length * (1 + 1e-6)
+        acted += result.tolerant
+        q = robot.integrate(q, step.qdot, DT)
+    assert acted >= 10
