@@ -86,7 +86,6 @@ why). The result keeps ``velocity = J q̇`` (executed) and gains
 
 from __future__ import annotations
 
-from ctypes import c_int
 from dataclasses import replace
 
 import daqp
@@ -183,7 +182,7 @@ def _tolerant_answer(
         A,
         upper,
         lower,
-        np.zeros(upper.shape[0], dtype=c_int),
+        np.zeros(upper.shape[0], dtype=np.intc),
         primal_tol=PRIMAL_RTOL * scale,
     )
     if exitflag != 1:
