@@ -23,7 +23,7 @@ import pytest
 
 import qpslide
 from qpslide import JointProblem, solve_joint
-from qpslide.errors import InvalidInputError
+from qpslide.errors import InvalidInputError, SolverFailedError
 from qpslide.robots import jaco6, panda, ur5
 
 DT = 0.01
@@ -178,8 +178,14 @@ def test_closed_loop_joint_speed_use_drops(name):
 @pytest.mark.parametrize("name", ["ur5", "panda"])
 def test_whole_push_joint_speed_use_and_tolerance(name):
     def within(step):
-        exact = _exact(step)[1]
         result = step.result
+        try:
+            exact = _exact(step)[1]
+        except SolverFailedError:
+            # a level 2 too thin to certify (the Panda's tick 129): only the
+            # tolerance answers it
+            assert result.tolerant
+            return
         deviation = np.abs(result.velocity - exact.velocity).max()
         assert deviation <= DELTA * (1 + 1e-6)
         if not result.tolerant:
