@@ -26,7 +26,12 @@ class JointResult:
             for).
         solver: The QP backend asked for (``None`` with ``"active_set"``).
         certificate: The check the answer passed
-            (:class:`~qpslide.methods.joint_certificate.JointCertificate`).
+            (:class:`~qpslide.methods.joint_certificate.JointCertificate`);
+            when the task tolerance acted, the exact answer's (``exact_qdot``:
+            its level 1 certifies ``exact_velocity``; its level 2 may have
+            been too thin to certify, ``accepted`` False), the tolerant answer
+            having passed its own check
+            (:mod:`qpslide.joint_sliding.task_tolerance`).
         relaxation: How much each row's offset was lowered, shape (m,), unit of
             the offsets: zeros unless the rows were infeasible and
             ``on_infeasible="least_violation"`` (only positive offsets are ever
