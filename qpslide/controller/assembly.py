@@ -60,6 +60,7 @@ class Assembly:
         self.method, self.solver = solving.method, solving.solver
         #: Whether a tick no route certifies raises instead of answering safely.
         self.strict = solving.strict
+        self.task_tolerance = solving.task_tolerance
         if self.method == "enumeration" and self.joint_space:
             get_backend("daqp")  # the joint fallback's: imported now, not in a tick
         self.robot, self._scene = robot, scene
