@@ -45,6 +45,8 @@ class KinematicState:
         capsule_segments_world: Capsule axis end points in the world frame,
             ``[k, 0] = p0``, ``[k, 1] = p1`` [m]. Shape (K, 2, 3).
         capsule_radii: Capsule radii [m]. Shape (K,).
+        world_jacobian: ``data.J`` (the columns' array), shape (6, nv).
+        capsule_masks: Each capsule's support mask, shape (K, nv).
     """
 
     __slots__ = (
@@ -71,8 +73,12 @@ class KinematicState:
         pin.computeJointJacobians(model, data, self.q)
         # Python floats for the hot path (numpy's per-call cost dominates at
         # these sizes); the arrays are built from them on first use.
-        # nv lists (v_O, ω), world (data.J reads as (6,) when nv = 1: eigenpy)
-        self.columns = data.J.reshape(6, -1).T.tolist()
+        # nv lists (v_O, ω), world (data.J reads as (6,) when nv = 1: eigenpy),
+        # and the array itself (a copy: data is the thread's, overwritten by
+        # its next pass), which the joint-space rows read
+        J = data.J.reshape(6, -1).copy()
+        J.setflags(write=False)
+        self.columns = J.T.tolist()
         # Every capsule end and the end-effector point in one product:
         # [H_base | H_j1 | ... | H_jG] @ local_points, shape (4, 2K + 1).
         oMi = data.oMi.tolist()  # the placements (views), read in one call
@@ -97,7 +103,7 @@ class KinematicState:
         self.capsule_radii = layout.capsule_radii
         self._layout = layout
         self._capsules: tuple[Capsule, ...] | None = None
-        self._arrays: dict[str, np.ndarray] = {}
+        self._arrays: dict[str, np.ndarray] = {"J": J}
 
     def _array(self, name: str, build) -> np.ndarray:  # type: ignore[no-untyped-def]
         array = self._arrays.get(name)
@@ -145,16 +151,22 @@ class KinematicState:
         return self._array("segments", lambda: self.segments).reshape(-1, 2, 3)
 
     @property
-    def _world_jacobian(self) -> np.ndarray:
-        """``data.J`` of this ``q``: column k = ``(v_O, ω)`` of dof k. Shape (6, nv)."""
-        return self._array("J", lambda: list(zip(*self.columns, strict=True))).reshape(
-            6, -1
-        )
+    def world_jacobian(self) -> np.ndarray:
+        """``data.J`` of this ``q``: column k = ``(v_O, ω)`` of dof k [m/rad, 1].
+
+        World frame, at the world origin. Shape (6, nv), read-only.
+        """
+        return self._arrays["J"]
 
     @property
     def capsule_mask_rows(self) -> tuple[tuple[float, ...], ...]:
         """Support mask of each capsule's joint, K tuples of nv floats (0 or 1)."""
         return self._layout.capsule_mask_rows
+
+    @property
+    def capsule_masks(self) -> np.ndarray:
+        """Support mask of each capsule's joint (0 or 1). Shape (K, nv)."""
+        return self._layout.capsule_masks
 
     @property
     def capsule_names(self) -> tuple[str, ...]:
@@ -208,7 +220,7 @@ class KinematicState:
                 (0.0, 0.0, 1.0, y, -x, 0.0),
             )
         )
-        return (shift @ self._world_jacobian) * mask
+        return (shift @ self.world_jacobian) * mask
 
     def normal_jacobian(
         self, capsule: int, point: Sequence[float], normal: Sequence[float]
@@ -281,7 +293,7 @@ class KinematicState:
         """
         # (ω × p)_a = ε_abc ω_b p_c: all m matrices (ε_abc p_c)_ab in one product.
         cross = (pts @ _LEVI_CIVITA).reshape(3 * idx.size, 3)
-        jac = self._world_jacobian
+        jac = self.world_jacobian
         out = (cross @ jac[3:]).reshape(idx.size, 3, jac.shape[1]) + jac[:3]
         out *= self._layout.support_masks[self._layout.capsule_joints[idx]][:, None, :]
         return out

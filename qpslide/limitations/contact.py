@@ -213,7 +213,7 @@ class ContactLimitation:
         if isinstance(state, KinematicState) and tick.joint_space:
             # Python floats: g = J_P^T n from data.J, arrays at the end (the
             # joint-space solver reads arrays)
-            normals = _joint_normals(items, state.columns, state.capsule_mask_rows)
+            normals = _joint_normals(items, state.world_jacobian, state.capsule_masks)
             return Rows.build(normals, offsets, labels)
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) M, J_P from data.J (the numpy calls
@@ -268,42 +268,46 @@ def _relative(offsets, items, records):  # type: ignore[no-untyped-def]
     return out
 
 
-def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
+def _joint_normals(items, jacobian, masks):  # type: ignore[no-untyped-def]
     r"""The joint-space rows :math:`g = J_P^T n` of the items, shape (m, nv).
 
     Column k is :meth:`~qpslide.kinematics.KinematicState.normal_jacobian`'s,
     :math:`(n \cdot v_k + (p \times n) \cdot ω_k)` times the capsule's mask:
-    the items' 6-vectors :math:`(n, p \times n)` on Python floats, then one
-    product with the columns; a self pair's other point, its own rows, is
-    subtracted (the UR5's and the Panda's normals and ``Rows.build``: 27 ->
-    20 and 24 -> 19 us, measured against the loop on floats this replaced;
-    the joint-space solver reads arrays anyway).
+    the items' 6-vectors :math:`(n, p \times n)` on Python floats, and those of
+    the self pairs' other points after them, then one product with ``data.J``
+    and one with the masks; a self pair's other point, its own row, is
+    subtracted (the joint-space solver reads arrays). The 6-vectors stay on
+    floats: one array operation for all the items' crosses and end points
+    was measured slower at these sizes (UR5, ~17 items: 87 against 47 us for
+    the whole contact rows), numpy's cost a call being the arithmetic's.
 
     Args:
         items: As :func:`_end_effector_normals`.
-        columns: ``data.J``'s columns ``(v_O, ω)``, nv tuples of 6 floats.
-        masks: Each capsule's support mask, nv floats (0 or 1) a capsule.
+        jacobian: ``data.J``, shape (6, nv) (``KinematicState.world_jacobian``).
+        masks: Each capsule's support mask, shape (K, nv) (0 or 1).
 
     Returns:
         The rows, float64, shape (m, nv).
     """
-    moments, own, selves, others, other_masks = [], [], [], [], []
+    moments, capsules, selves, others, other_capsules = [], [], [], [], []
     for k, (c, c_other, _, coords, _) in enumerate(items):
         px, py, pz, qx, qy, qz, nx, ny, nz = coords
         moments.append(
             (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
         )
-        own.append(masks[c])
+        capsules.append(c)
         if c_other is not None:
             selves.append(k)
             others.append(
                 (nx, ny, nz, qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx)
             )
-            other_masks.append(masks[c_other])
-    Jt = np.array(columns).T  # (6, nv)
-    normals = (np.array(moments) @ Jt) * np.array(own)
+            other_capsules.append(c_other)
+    m = len(moments)
+    # the items' rows, then their self partners' (one product each)
+    rows = (np.array(moments + others) @ jacobian) * masks[capsules + other_capsules]
+    normals = rows[:m]
     if selves:
-        normals[selves] -= (np.array(others) @ Jt) * np.array(other_masks)
+        normals[selves] -= rows[m:]
     return normals
 
 
