@@ -144,12 +144,12 @@ class Recovery:
         """
         if not tick.joint_space:
             rows = rows.capped(self.max_recovery_speed)
-        normals, offsets = rows.floats()
         depth = self._violations(tick)
-        if not depth and (not offsets or not max(offsets) > 0.0):
+        if not depth and not rows.largest_offset > 0.0:  # (no floats built)
             self._watch.clear()
             self.last = RecoveryTick()
             return rows
+        normals, offsets = rows.floats()
         for label in [lab for lab in self._watch if lab not in depth]:
             del self._watch[label]  # out (or no record): forgotten
         lowered, slowed, recovering, held, giving = [], [], [], [], []

@@ -547,3 +547,21 @@ def test_rows_of_another_dimension_than_the_ticks_are_refused():
     with pytest.raises(InvalidInputError):
         mixed.halfspaces(6)
     assert Rows.empty().halfspaces(7).n == 7
+
+
+def test_largest_offset_is_the_same_from_arrays_and_floats():
+    """The largest offset a recovery asks, NaN skipped, -inf without a number."""
+    normals = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
+    for offsets, largest in (
+        ([-0.5, 0.02, -0.1], 0.02),
+        ([math.nan, -0.3, -0.1], -0.1),
+        ([math.nan] * 3, -math.inf),
+    ):
+        from_arrays = Rows._of_arrays(
+            np.array(normals), np.array(offsets), ("a", "b", "c")
+        )
+        from_floats = Rows.of_floats(normals, offsets, ("a", "b", "c"))
+        assert from_arrays.largest_offset == largest
+        assert from_floats.largest_offset == largest
+        assert from_arrays._floats is None  # asked without building the floats
+    assert Rows.empty().largest_offset == -math.inf

@@ -133,6 +133,20 @@ class Rows:
         normals = self.floats()[0]
         return len(normals[0]) if normals else None
 
+    @property
+    def largest_offset(self) -> float:
+        """The largest :math:`b_i` that is a number (``-inf`` without one).
+
+        A NaN offset is skipped (:meth:`halfspaces` refuses it). Read off the
+        arrays when the rows were built from them (the joint-space tick's),
+        so that asking builds no floats.
+        """
+        if self._floats is None:
+            offsets = self._offsets
+            largest = float(np.fmax.reduce(offsets)) if offsets.size else -math.inf
+            return -math.inf if math.isnan(largest) else largest
+        return max((b for b in self._floats[1] if b == b), default=-math.inf)
+
     def floats(self) -> tuple[tuple, tuple]:
         """``(normals, offsets)`` as Python floats: m n-tuples, m floats (tuples)."""
         if self._floats is None:
@@ -243,6 +257,13 @@ class Rows:
             return cls.empty()
         if len(parts) == 1:
             return parts[0]
+        labels: tuple[str, ...] = ()
+        unavoidable: tuple[str, ...] = ()
+        slowed: tuple[str, ...] = ()
+        for p in parts:  # (a few tuples: added, not read label by label)
+            labels += p.labels
+            unavoidable += p.unavoidable
+            slowed += p.slowed
         arrays = [p._normals for p in parts]
         if (
             all(a is not None for a in arrays)
@@ -253,9 +274,9 @@ class Rows:
             return cls._of_arrays(
                 np.concatenate(arrays),
                 np.concatenate([p._offsets for p in parts]),
-                tuple(lab for p in parts for lab in p.labels),
-                tuple(lab for p in parts for lab in p.unavoidable),
-                tuple(lab for p in parts for lab in p.slowed),
+                labels,
+                unavoidable,
+                slowed,
             )
         normals: tuple = ()
         offsets: tuple = ()
@@ -263,12 +284,7 @@ class Rows:
             a, b = p.floats()
             normals += a
             offsets += b
-        return cls._of(
-            (normals, offsets),
-            tuple(lab for p in parts for lab in p.labels),
-            tuple(lab for p in parts for lab in p.unavoidable),
-            tuple(lab for p in parts for lab in p.slowed),
-        )
+        return cls._of((normals, offsets), labels, unavoidable, slowed)
 
     def capped(self, speed: float) -> Rows:
         r"""These rows, no recovery asking the end-effector for more than ``speed``.
@@ -284,12 +300,9 @@ class Rows:
         Args:
             speed: Largest end-effector speed [m/s] a recovery may ask, > 0.
         """
-        if self._floats is None:  # built from arrays: read them
-            if not self._offsets.size or not self._offsets.max() > 0.0:
-                return self
-        normals, offsets = self.floats()
-        if not offsets or not max(offsets) > 0.0:
+        if not self.largest_offset > 0.0:
             return self
+        normals, offsets = self.floats()
         lowered, slowed = [], []
         for a, b, label in zip(normals, offsets, self.labels, strict=True):
             if b > 0.0:
