@@ -555,6 +555,7 @@ def test_largest_offset_is_the_same_from_arrays_and_floats():
     for offsets, largest in (
         ([-0.5, 0.02, -0.1], 0.02),
         ([math.nan, -0.3, -0.1], -0.1),
+        ([-0.3, math.nan, 0.5], 0.5),
         ([math.nan] * 3, -math.inf),
     ):
         from_arrays = Rows._of_arrays(

@@ -145,7 +145,11 @@ class Rows:
             offsets = self._offsets
             largest = float(np.fmax.reduce(offsets)) if offsets.size else -math.inf
             return -math.inf if math.isnan(largest) else largest
-        return max((b for b in self._floats[1] if b == b), default=-math.inf)
+        values = self._floats[1]
+        largest = max(values, default=-math.inf)  # skips a NaN but a first one
+        if largest != largest:
+            return max((b for b in values if b == b), default=-math.inf)
+        return largest
 
     def floats(self) -> tuple[tuple, tuple]:
         """``(normals, offsets)`` as Python floats: m n-tuples, m floats (tuples)."""
