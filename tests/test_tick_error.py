@@ -218,3 +218,32 @@ def test_watched_answers_each_tick_afresh_and_the_same_tick_once():
     assert fresh == first and fresh is not first
     listed.pop()  # a list may change: never kept
     assert model.watched(listed, state, 0.01) is not fresh
+
+
+def test_the_speed_caps_do_not_depend_on_where_their_search_starts(arm):
+    """Warm starts (the last tick's thresholds) only speed the search up.
+
+    A slowly shrinking budget, as on consecutive ticks, and starts that are
+    far off (tiny, huge): every time the caps of the plain bisection, bit for
+    bit, and each start is then moved to the body's threshold.
+    """
+    from qpslide.tick_error.caps import joint_caps
+
+    model = TickError(arm, arm.self_collision_pairs, 5e-4, Activation())
+    bodies = list(model.capsules) + list(model.pairs.values())
+    rng = np.random.default_rng(11)
+    limits = rng.uniform(0.5, 3.0, arm.nv).tolist()
+    for lv in rng.choice(len(bodies), size=min(4, len(bodies)), replace=False):
+        body = bodies[lv]
+        full = acceleration(limits, body)
+        if not full > 0.0:
+            continue
+        starts = {}
+        for share in np.linspace(0.9, 0.2, 15):  # consecutive ticks
+            tight = [(body, float(share) * full)]
+            assert joint_caps(limits, tight, starts) == _bisected_caps(limits, tight)
+        found = starts[body]
+        for start in (1e-12, found * 1e-3, found * 1e3, 1e12):
+            starts = {body: start}
+            tight = [(body, 0.5 * full)]
+            assert joint_caps(limits, tight, starts) == _bisected_caps(limits, tight)

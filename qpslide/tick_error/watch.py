@@ -82,6 +82,8 @@ class TickError:
         # A at the speed limits of each body (for the limits last given)
         self._limits: Sequence[float] | None = None
         self._at_limits: dict[Levers, float] = {}
+        # where each body's cap threshold was last found (joint_caps' starts)
+        self._starts: dict[Levers, float] = {}
         # watched's last tick ((records, state, dt, answer)) and, per record
         # kind, link and other, its capsule, bodies and whether they share
         self._seen: tuple = (None, None, None, {})
@@ -219,7 +221,7 @@ class TickError:
                 tight.append((lv, allowed * scale))
         if not tight:
             return None
-        return joint_caps(limits, tight)
+        return joint_caps(limits, tight, self._starts)
 
 
 def tick_error_model(
