@@ -289,22 +289,32 @@ def _joint_normals(items, jacobian, masks):  # type: ignore[no-untyped-def]
     Returns:
         The rows, float64, shape (m, nv).
     """
-    moments, capsules, selves, others, other_capsules = [], [], [], [], []
+    moments: list[float] = []  # 6 floats an item, then 6 a self partner
+    others: list[float] = []
+    capsules, selves, other_capsules = [], [], []
     for k, (c, c_other, _, coords, _) in enumerate(items):
         px, py, pz, qx, qy, qz, nx, ny, nz = coords
-        moments.append(
-            (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
-        )
+        moments += (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
         capsules.append(c)
         if c_other is not None:
             selves.append(k)
-            others.append(
-                (nx, ny, nz, qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx)
+            others += (
+                nx,
+                ny,
+                nz,
+                qy * nz - qz * ny,
+                qz * nx - qx * nz,
+                qx * ny - qy * nx,
             )
             other_capsules.append(c_other)
-    m = len(moments)
-    # the items' rows, then their self partners' (one product each)
-    rows = (np.array(moments + others) @ jacobian) * masks[capsules + other_capsules]
+    m = len(capsules)
+    count = m + len(other_capsules)
+    # the items' rows, then their self partners' (one product each); a flat
+    # list read by fromiter and the masks taken by index: 8 -> 3 and 3.7 ->
+    # 1.7 us against np.array of 6-tuples and fancy indexing (25 rows)
+    moments += others
+    rows = np.fromiter(moments, float, 6 * count).reshape(count, 6) @ jacobian
+    rows *= masks.take(capsules + other_capsules, axis=0)
     normals = rows[:m]
     if selves:
         normals[selves] -= rows[m:]
