@@ -129,7 +129,7 @@ class Task:
         """
         if self.size == 3:
             return state.ee_jacobian
-        return np.vstack([state.ee_jacobian, state.ee_angular_jacobian])
+        return np.concatenate((state.ee_jacobian, state.ee_angular_jacobian))
 
     def __repr__(self) -> str:
         if self.size == 3:

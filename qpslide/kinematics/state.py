@@ -134,13 +134,8 @@ class KinematicState:
         on the joints that move the end-effector. Shape (3, nv), read-only.
         """
         mask = self._layout.ee_mask
-        return self._array(
-            "ee_angular",
-            lambda: [
-                [c[axis] * k for c, k in zip(self.columns, mask, strict=True)]
-                for axis in (3, 4, 5)
-            ],
-        )
+        # (the same products as on the columns' floats, in one array operation)
+        return self._array("ee_angular", lambda: self.world_jacobian[3:] * mask)
 
     @property
     def capsule_segments_world(self) -> np.ndarray:
