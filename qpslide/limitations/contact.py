@@ -204,10 +204,14 @@ class ContactLimitation:
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         near, damped = self._near, self._damper.offset
-        # a self pair within d_i everywhere is damped (module docstring)
-        offsets = [
-            (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
-        ]
+        # a self pair within d_i everywhere is damped (module docstring; only
+        # with "paper": else no pair is)
+        if near:
+            offsets = [
+                (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
+            ]
+        else:
+            offsets = [offset(item[4], dt) for item in items]
         if any(p.motion is not None for p in records):
             offsets = _relative(offsets, items, records)
         if isinstance(state, KinematicState) and tick.joint_space:

@@ -150,10 +150,12 @@ class TickError:
                 _, _, _, qx, qy, qz, nx, ny, nz = p.coordinates
                 x0, y0, z0, x1, y1, z1 = segments[c]
                 r = radii[c]
-                for ex, ey, ez in ((x0, y0, z0), (x1, y1, z1)):
-                    h = nx * (ex - qx) + ny * (ey - qy) + nz * (ez - qz) - r
-                    if h < m:
-                        m = h
+                h = nx * (x0 - qx) + ny * (y0 - qy) + nz * (z0 - qz) - r  # end 0
+                if h < m:
+                    m = h
+                h = nx * (x1 - qx) + ny * (y1 - qy) + nz * (z1 - qz) - r  # end 1
+                if h < m:
+                    m = h
             b = offset(m, dt)
             allowed = max(m + dt * b - floor, 0.5 * dt * b)
             if p.motion is not None:  # a turning object's own curvature
