@@ -302,14 +302,8 @@ def _joint_normals(items, jacobian, masks):  # type: ignore[no-untyped-def]
         capsules.append(c)
         if c_other is not None:
             selves.append(k)
-            others += (
-                nx,
-                ny,
-                nz,
-                qy * nz - qz * ny,
-                qz * nx - qx * nz,
-                qx * ny - qy * nx,
-            )
+            ox, oy, oz = qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx
+            others += (nx, ny, nz, ox, oy, oz)
             other_capsules.append(c_other)
     m = len(capsules)
     count = m + len(other_capsules)
