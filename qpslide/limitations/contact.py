@@ -204,16 +204,20 @@ class ContactLimitation:
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         near, damped = self._near, self._damper.offset
-        # a self pair within d_i everywhere is damped (module docstring)
-        offsets = [
-            (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
-        ]
+        # a self pair within d_i everywhere is damped (module docstring; only
+        # with "paper": else no pair is)
+        if near:
+            offsets = [
+                (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
+            ]
+        else:
+            offsets = [offset(item[4], dt) for item in items]
         if any(p.motion is not None for p in records):
             offsets = _relative(offsets, items, records)
         if isinstance(state, KinematicState) and tick.joint_space:
             # Python floats: g = J_P^T n from data.J, arrays at the end (the
             # joint-space solver reads arrays)
-            normals = _joint_normals(items, state.columns, state.capsule_mask_rows)
+            normals = _joint_normals(items, state.world_jacobian, state.capsule_masks)
             return Rows.build(normals, offsets, labels)
         if isinstance(state, KinematicState):
             # Python floats: a = (n^T J_P) M, J_P from data.J (the numpy calls
@@ -268,42 +272,50 @@ def _relative(offsets, items, records):  # type: ignore[no-untyped-def]
     return out
 
 
-def _joint_normals(items, columns, masks):  # type: ignore[no-untyped-def]
+def _joint_normals(items, jacobian, masks):  # type: ignore[no-untyped-def]
     r"""The joint-space rows :math:`g = J_P^T n` of the items, shape (m, nv).
 
     Column k is :meth:`~qpslide.kinematics.KinematicState.normal_jacobian`'s,
     :math:`(n \cdot v_k + (p \times n) \cdot ω_k)` times the capsule's mask:
-    the items' 6-vectors :math:`(n, p \times n)` on Python floats, then one
-    product with the columns; a self pair's other point, its own rows, is
-    subtracted (the UR5's and the Panda's normals and ``Rows.build``: 27 ->
-    20 and 24 -> 19 us, measured against the loop on floats this replaced;
-    the joint-space solver reads arrays anyway).
+    the items' 6-vectors :math:`(n, p \times n)` on Python floats, and those of
+    the self pairs' other points after them, then one product with ``data.J``
+    and one with the masks; a self pair's other point, its own row, is
+    subtracted (the joint-space solver reads arrays). The 6-vectors stay on
+    floats: one array operation for all the items' crosses and end points
+    was measured slower at these sizes (UR5, ~17 items: 87 against 47 us for
+    the whole contact rows), numpy's cost a call being the arithmetic's.
 
     Args:
         items: As :func:`_end_effector_normals`.
-        columns: ``data.J``'s columns ``(v_O, ω)``, nv tuples of 6 floats.
-        masks: Each capsule's support mask, nv floats (0 or 1) a capsule.
+        jacobian: ``data.J``, shape (6, nv) (``KinematicState.world_jacobian``).
+        masks: Each capsule's support mask, shape (K, nv) (0 or 1).
 
     Returns:
         The rows, float64, shape (m, nv).
     """
-    moments, own, selves, others, other_masks = [], [], [], [], []
+    moments: list[float] = []  # 6 floats an item, then 6 a self partner
+    others: list[float] = []
+    capsules, selves, other_capsules = [], [], []
     for k, (c, c_other, _, coords, _) in enumerate(items):
         px, py, pz, qx, qy, qz, nx, ny, nz = coords
-        moments.append(
-            (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
-        )
-        own.append(masks[c])
+        moments += (nx, ny, nz, py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)
+        capsules.append(c)
         if c_other is not None:
             selves.append(k)
-            others.append(
-                (nx, ny, nz, qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx)
-            )
-            other_masks.append(masks[c_other])
-    Jt = np.array(columns).T  # (6, nv)
-    normals = (np.array(moments) @ Jt) * np.array(own)
+            ox, oy, oz = qy * nz - qz * ny, qz * nx - qx * nz, qx * ny - qy * nx
+            others += (nx, ny, nz, ox, oy, oz)
+            other_capsules.append(c_other)
+    m = len(capsules)
+    count = m + len(other_capsules)
+    # the items' rows, then their self partners' (one product each); a flat
+    # list read by fromiter and the masks taken by index: 8 -> 3 and 3.7 ->
+    # 1.7 us against np.array of 6-tuples and fancy indexing (25 rows)
+    moments += others
+    rows = np.fromiter(moments, float, 6 * count).reshape(count, 6) @ jacobian
+    rows *= masks.take(capsules + other_capsules, axis=0)
+    normals = rows[:m]
     if selves:
-        normals[selves] -= (np.array(others) @ Jt) * np.array(other_masks)
+        normals[selves] -= rows[m:]
     return normals
 
 

@@ -82,6 +82,8 @@ class TickError:
         # A at the speed limits of each body (for the limits last given)
         self._limits: Sequence[float] | None = None
         self._at_limits: dict[Levers, float] = {}
+        # where each body's cap threshold was last found (joint_caps' starts)
+        self._starts: dict[Levers, float] = {}
         # watched's last tick ((records, state, dt, answer)) and, per record
         # kind, link and other, its capsule, bodies and whether they share
         self._seen: tuple = (None, None, None, {})
@@ -148,10 +150,12 @@ class TickError:
                 _, _, _, qx, qy, qz, nx, ny, nz = p.coordinates
                 x0, y0, z0, x1, y1, z1 = segments[c]
                 r = radii[c]
-                for ex, ey, ez in ((x0, y0, z0), (x1, y1, z1)):
-                    h = nx * (ex - qx) + ny * (ey - qy) + nz * (ez - qz) - r
-                    if h < m:
-                        m = h
+                h = nx * (x0 - qx) + ny * (y0 - qy) + nz * (z0 - qz) - r  # end 0
+                if h < m:
+                    m = h
+                h = nx * (x1 - qx) + ny * (y1 - qy) + nz * (z1 - qz) - r  # end 1
+                if h < m:
+                    m = h
             b = offset(m, dt)
             allowed = max(m + dt * b - floor, 0.5 * dt * b)
             if p.motion is not None:  # a turning object's own curvature
@@ -219,7 +223,7 @@ class TickError:
                 tight.append((lv, allowed * scale))
         if not tight:
             return None
-        return joint_caps(limits, tight)
+        return joint_caps(limits, tight, self._starts)
 
 
 def tick_error_model(
