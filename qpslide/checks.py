@@ -26,6 +26,12 @@ from qpslide.errors import InvalidInputError
 _NOT_NUMBERS = (bool, np.bool_, str, bytes, complex, np.complexfloating)
 
 
+def read_only(array: np.ndarray) -> np.ndarray:
+    """``array`` itself, made read-only: what a check validated is handed on so."""
+    array.flags.writeable = False
+    return array
+
+
 def _has_non_number(value: object) -> bool:
     """True if a (nested) list or tuple holds a bool, string or complex entry.
 

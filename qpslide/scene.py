@@ -26,10 +26,9 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from qpslide.checks import positive
+from qpslide.checks import positive, read_only
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import Obstacle, Zone
-from qpslide.geometry.fields import read_only
 from qpslide.point_cloud import PointCloud
 
 Item = Obstacle | Zone | PointCloud

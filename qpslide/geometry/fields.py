@@ -11,17 +11,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide.checks import as_array, positive
+from qpslide.checks import as_array, positive, read_only
 from qpslide.errors import InvalidInputError
 
 #: Accepted departure of a rotation from orthonormality, ``max|R^T R - I|``.
 ROTATION_TOL = 1e-6
-
-
-def read_only(array: np.ndarray) -> np.ndarray:
-    """``array`` itself, made read-only."""
-    array.flags.writeable = False
-    return array
 
 
 def finite(argument: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from qpslide.checks import read_only
 from qpslide.checks import real_array as _as_real_array
 from qpslide.errors import InvalidInputError
 
@@ -125,11 +126,11 @@ class HalfSpaces:
 
     def _set_arrays(self, A: np.ndarray, b: np.ndarray, norms: np.ndarray) -> None:
         self._n = A.shape[1]
-        self._normals = _read_only(A)
-        self._offsets = _read_only(b)
-        self._norms = _read_only(norms)
-        self._unit_normals = _read_only(A / norms[:, None])
-        self._unit_offsets = _read_only(b / norms)
+        self._normals = read_only(A)
+        self._offsets = read_only(b)
+        self._norms = read_only(norms)
+        self._unit_normals = read_only(A / norms[:, None])
+        self._unit_offsets = read_only(b / norms)
         self._python = self._floats = None
 
     @classmethod
@@ -238,7 +239,7 @@ class HalfSpaces:
         return self
 
     def _array(self, values: object, shape: tuple[int, ...]) -> np.ndarray:
-        return _read_only(np.array(values, dtype=np.float64).reshape(shape))
+        return read_only(np.array(values, dtype=np.float64).reshape(shape))
 
     @property
     def normals(self) -> np.ndarray:
@@ -411,11 +412,6 @@ class HalfSpaces:
 
     def __repr__(self) -> str:
         return f"HalfSpaces(m={self.m}, n={self.n}, labels={list(self.labels)!r})"
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array.setflags(write=False)
-    return array
 
 
 __all__ = ["MIN_NORMAL_NORM", "HalfSpaces"]

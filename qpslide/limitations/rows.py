@@ -14,9 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from qpslide.checks import read_only
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces
-from qpslide.limitations.tick_input import _readonly
 
 #: Rows whose normal is at most this long are dropped (dimensionless for contact
 #: rows, whose normals are ~1 for a point at the end-effector).
@@ -64,8 +64,8 @@ class Rows:
         a = np.array(normals, dtype=float)
         if a.ndim != 2:  # one row, or no row given as []: of dimension 3
             a = a.reshape(-1, 3)
-        a = _readonly(a)
-        b = _readonly(np.array(offsets, dtype=float).reshape(-1))
+        a = read_only(a)
+        b = read_only(np.array(offsets, dtype=float).reshape(-1))
         self._set(None, a, b, tuple(labels), tuple(unavoidable), ())
 
     @classmethod
@@ -116,7 +116,7 @@ class Rows:
         if self._normals is None:
             rows = self._floats[0]  # type: ignore[index]
             array = np.array(rows, dtype=float).reshape(len(rows), -1 if rows else 3)
-            object.__setattr__(self, "_normals", _readonly(array))
+            object.__setattr__(self, "_normals", read_only(array))
         return self._normals  # type: ignore[return-value]
 
     @property
@@ -124,7 +124,7 @@ class Rows:
         """:math:`b_i`, shape (m,), read-only."""
         if self._offsets is None:
             array = np.array(self._floats[1], dtype=float)  # type: ignore[index]
-            object.__setattr__(self, "_offsets", _readonly(array))
+            object.__setattr__(self, "_offsets", read_only(array))
         return self._offsets  # type: ignore[return-value]
 
     @property
@@ -206,7 +206,7 @@ class Rows:
         """
         rows = cls.__new__(cls)
         rows._set(
-            None, _readonly(normals), _readonly(offsets), labels, unavoidable, slowed
+            None, read_only(normals), read_only(offsets), labels, unavoidable, slowed
         )
         return rows
 

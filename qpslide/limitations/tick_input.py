@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from qpslide.checks import read_only
 from qpslide.errors import InvalidInputError
 from qpslide.kinematics import KinematicState
 from qpslide.proximity import Proximity
@@ -207,7 +208,7 @@ class TickInput:
     def angles(self) -> np.ndarray:
         """Joint angles [rad], shape (nv,)."""
         if self._angles is None:
-            self._keep("_angles", _readonly(np.array(self._angle_values, dtype=float)))
+            self._keep("_angles", read_only(np.array(self._angle_values, dtype=float)))
         return self._angles  # type: ignore[return-value]
 
     @property
@@ -230,7 +231,7 @@ class TickInput:
         """:math:`M` (:math:`J^{-1}` [rad/m] or the identity), shape (nv, n)."""
         if self._jacobian_inverse is None:
             array = np.array(self._jacobian_inverse_rows, dtype=float)
-            self._keep("_jacobian_inverse", _readonly(array))
+            self._keep("_jacobian_inverse", read_only(array))
         return self._jacobian_inverse  # type: ignore[return-value]
 
     @property
@@ -270,11 +271,6 @@ class TickInput:
         )
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 def _finite_array(value: object, name: str, ndim: int) -> np.ndarray:
     """A read-only float copy of ``value``, checked finite and of rank ``ndim``."""
     try:
@@ -285,7 +281,7 @@ def _finite_array(value: object, name: str, ndim: int) -> np.ndarray:
         raise InvalidInputError(
             name, f"expected a finite {ndim}-D array of numbers, got {value!r}"
         )
-    return _readonly(array)
+    return read_only(array)
 
 
 __all__ = ["TickInput"]

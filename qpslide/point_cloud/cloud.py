@@ -16,11 +16,11 @@ import coal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide.checks import positive
+from qpslide.checks import positive, read_only
 from qpslide.errors import InvalidInputError
 from qpslide.geometry import _Moving, _set_motion
 from qpslide.point_cloud.depth_image import _Camera, _Robot, depth_points
-from qpslide.point_cloud.voxels import _read_only, _Voxels
+from qpslide.point_cloud.voxels import _Voxels
 
 _STILL = np.zeros(3)
 _STILL.flags.writeable = False
@@ -122,7 +122,7 @@ class PointCloud(_Moving):
         h = positive("resolution", resolution, "m")
         count = _count("min_points", min_points)
         put = object.__setattr__  # the record refuses assignment once built
-        put(self, "points", _read_only(array))
+        put(self, "points", read_only(array))
         put(self, "resolution", h)
         put(self, "min_points", count)
         put(self, "name", name)
@@ -150,9 +150,9 @@ class PointCloud(_Moving):
             self,
             "_bounds",
             (
-                _read_only(lower.astype(float)),
-                _read_only(upper.astype(float)),
-                _read_only(center),
+                read_only(lower.astype(float)),
+                read_only(upper.astype(float)),
+                read_only(center),
                 0.5 * float(np.linalg.norm(upper - lower)),
                 tuple(zip(lower.tolist(), upper.tolist(), strict=True)),
             ),

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from qpslide.checks import number
+from qpslide.checks import number, read_only
 from qpslide.errors import InvalidInputError
 
 #: Grids of up to this many cells per point count the points with
@@ -25,11 +25,6 @@ from qpslide.errors import InvalidInputError
 _BINCOUNT_CELLS_PER_POINT = 8
 #: At most this many voxels along one axis: the codes stay far below 2**63.
 _MAX_AXIS = 1 << 20
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
 
 
 class _Voxels:
@@ -57,13 +52,13 @@ class _Voxels:
         ones (300k points: 14.6 against 13.8 ms, measured once).
         """
         if not len(columns[0]):
-            self.keys = _read_only(np.zeros((0, 3), dtype=np.int64))
-            self.codes = self.counts = _read_only(np.zeros(0, dtype=np.int64))
+            self.keys = read_only(np.zeros((0, 3), dtype=np.int64))
+            self.codes = self.counts = read_only(np.zeros(0, dtype=np.int64))
             self.low, self.dims = (
-                _read_only(np.zeros(3, np.int64)),
-                _read_only(np.ones(3, np.int64)),
+                read_only(np.zeros(3, np.int64)),
+                read_only(np.ones(3, np.int64)),
             )
-            self.centers = _read_only(np.zeros((0, 3)))
+            self.centers = read_only(np.zeros((0, 3)))
             return
         keys = [np.floor(c / resolution).astype(np.int64) for c in columns]
         low = np.array([int(k.min()) - 1 for k in keys])
@@ -89,16 +84,16 @@ class _Voxels:
             keep = counts >= min_points
             occupied, counts = occupied[keep], counts[keep]
         plane = dims[1] * dims[2]
-        self.keys = _read_only(
+        self.keys = read_only(
             np.column_stack(
                 (occupied // plane, (occupied // dims[2]) % dims[1], occupied % dims[2])
             )
             + low
         )
-        self.centers = _read_only((self.keys + 0.5) * resolution)
-        self.codes = _read_only(occupied)
-        self.counts = _read_only(counts)
-        self.low, self.dims = _read_only(low), _read_only(dims)
+        self.centers = read_only((self.keys + 0.5) * resolution)
+        self.codes = read_only(occupied)
+        self.counts = read_only(counts)
+        self.low, self.dims = read_only(low), read_only(dims)
 
     def code(self, keys: np.ndarray) -> np.ndarray:
         """Codes of integer keys, shape (..., 3) -> (...); keys inside the grid."""
