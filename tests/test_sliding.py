@@ -376,6 +376,7 @@ def test_osqp_at_its_defaults_would_be_rejected():
         ([-1e155, 0, 0], [[1, 0, 0]], None, "v_user"),  # |v|^2 overflows
         ([-1e150, 0, 0], [[1, 0, 0]], None, "v_user"),  # the solvers' squares would
         ([-1.0, 0, 0], [[1, 0, 0]], [1e151], "offsets"),
+        ([-1.0, 0, 0], [[1e-12, 0, 0]], [1e300], "offsets"),  # b / |a| overflows
     ],
 )
 def test_bad_input_is_a_clear_error(v_user, normals, offsets, argument):

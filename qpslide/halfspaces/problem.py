@@ -121,7 +121,17 @@ class HalfSpaces:
                 f"rows {bad}{_named(labels, bad)} have a zero normal (norm < "
                 f"{MIN_NORMAL_NORM}); a limitation needs a direction: drop the row",
             )
-        self._set_arrays(A, b, norms)
+        with np.errstate(over="ignore"):
+            self._set_arrays(A, b, norms)
+        huge = np.flatnonzero(~np.isfinite(self._unit_offsets))
+        if huge.size:
+            bad = huge.tolist()
+            raise InvalidInputError(
+                "offsets",
+                f"rows {bad}{_named(labels, bad)} have an offset over their normal's "
+                "norm, b / |a|, that overflows: scale the offsets down (b / |a| is the "
+                "row's distance in the velocity's unit)",
+            )
         self.labels = self._labels(labels, m)
 
     def _set_arrays(self, A: np.ndarray, b: np.ndarray, norms: np.ndarray) -> None:
