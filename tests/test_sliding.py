@@ -360,6 +360,7 @@ def test_osqp_at_its_defaults_would_be_rejected():
 # --- errors ----------------------------------------------------------------------
 
 
+@pytest.mark.filterwarnings("error")  # an error, not numpy's warning first
 @pytest.mark.parametrize(
     ("v_user", "normals", "offsets", "argument"),
     [
