@@ -58,6 +58,7 @@ _EXPORTS = {
     "solve_joint": "qpslide.joint_sliding",
     "installed_solvers": "qpslide.methods.qp",
     "known_solvers": "qpslide.methods.qp",
+    "Result": "qpslide.result",
     "SlidingResult": "qpslide.result",
     "Robot": "qpslide.robot",
     "load_robot": "qpslide.robot",
@@ -89,6 +90,7 @@ __all__ = [
     "PointCloud",
     "QPSlideError",
     "RecoverySettings",
+    "Result",
     "Robot",
     "Scene",
     "SingularJacobianError",
@@ -167,7 +169,7 @@ if TYPE_CHECKING:  # what static tools see: the same names, eagerly
     from qpslide.joint_sliding import solve_joint
     from qpslide.methods.qp import installed_solvers, known_solvers
     from qpslide.point_cloud import PointCloud
-    from qpslide.result import SlidingResult
+    from qpslide.result import Result, SlidingResult
     from qpslide.robot import Robot, load_robot
     from qpslide.scene import Scene
     from qpslide.sliding import METHODS, slide, solve

@@ -45,10 +45,20 @@ speed out of all proportion. There, and only there, the answer is the least
 and lie within that box (:mod:`qpslide.joint_sliding.task_tolerance` says when
 and how); everywhere else it is the exact answer, bit for bit.
 
+**One problem, any dimension.** With :math:`J = I` (``k = n_v = n``) and
+:math:`W = I` the problem is the projection :func:`qpslide.solve` computes,
+:math:`\min \|v - v_u\|^2` s.t. :math:`A v \ge b` (level 2 is then the
+single point :math:`v_m`): :meth:`JointProblem.of_rows` builds it from the rows
+over the task velocity (``jacobian=None``, or an identity given, does the
+same; :attr:`JointProblem.task_space` says so), and
+:func:`~qpslide.joint_sliding.solve_joint` answers it in R^2 and R^3 by the
+3-D stack's exact closed form (``method="enumeration"``, its default there).
+
 Example::
 
     problem = JointProblem(J, HalfSpaces(G, h, labels), v_u)
     result = qpslide.solve_joint(problem)        # result.qdot, result.velocity
+    same = qpslide.solve_joint(JointProblem.of_rows(rows, v_u))  # = solve(rows, v_u)
 """
 
 from __future__ import annotations
@@ -91,7 +101,8 @@ class JointProblem:
     Args:
         jacobian: The task Jacobian :math:`J`, shape (k, nv): [m/rad] rows for a
             linear velocity, [1] rows for an angular one. Any rank (see the
-            module docstring).
+            module docstring). ``None``: the identity of ``rows.n``, the task
+            space itself (:meth:`of_rows`).
         rows: The limitations :math:`G \dot q \ge h` over the joint velocity, a
             :class:`~qpslide.halfspaces.HalfSpaces` with ``n = nv`` (offsets in
             the unit of :math:`g_i^T \dot q`).
@@ -117,6 +128,7 @@ class JointProblem:
         "_decomposition",
         "_qp",
         "_rows",
+        "_task_space",
         "_tolerance",
         "_v_u",
         "_w",
@@ -125,7 +137,7 @@ class JointProblem:
 
     def __init__(
         self,
-        jacobian: ArrayLike,
+        jacobian: ArrayLike | None,
         rows: HalfSpaces,
         v_user: ArrayLike,
         *,
@@ -133,12 +145,14 @@ class JointProblem:
         qdot_target: ArrayLike | None = None,
         task_tolerance: float = 0.0,
     ) -> None:
-        J = _jacobian(jacobian)
-        k, nv = J.shape
+        J = None if jacobian is None else _jacobian(jacobian)
         if not isinstance(rows, HalfSpaces):
             raise InvalidInputError(
                 "rows", "expected a qpslide.HalfSpaces over the joint velocity"
             )
+        if J is None:  # the task space itself (of_rows)
+            J = np.eye(rows.n)
+        k, nv = J.shape
         if rows.n != nv:
             raise InvalidInputError(
                 "rows",
@@ -162,8 +176,49 @@ class JointProblem:
         self._tolerance = positive("task_tolerance", task_tolerance, "m/s", True)
         self._J, self._rows, self._v_u = _frozen(J), rows, _frozen(v_u)
         self._w, self._qp = _frozen(w), _frozen(q_p)
+        self._task_space = k == nv and bool(np.array_equal(J, np.eye(k)))
         self._decomposition: tuple[np.ndarray, ...] | None = None
         self._weighted: tuple[np.ndarray, np.ndarray] | None = None
+
+    @classmethod
+    def of_rows(
+        cls,
+        rows: HalfSpaces,
+        v_user: ArrayLike,
+        *,
+        weights: ArrayLike | None = None,
+        qdot_target: ArrayLike | None = None,
+        task_tolerance: float = 0.0,
+    ) -> JointProblem:
+        r"""The problem over the task velocity itself: :math:`J = I`, ``k = nv = n``.
+
+        ``JointProblem.of_rows(rows, v_user)`` is the problem of
+        ``qpslide.solve(rows, v_user)``, :math:`\min \|v - v_u\|^2` s.t.
+        :math:`A v \ge b` (the module docstring's "one problem"), which
+        :func:`~qpslide.joint_sliding.solve_joint` answers by the enumeration
+        in R^2 and R^3 and by any of its own methods in any dimension.
+
+        Args:
+            rows: The limitations :math:`A v \ge b`, a
+                :class:`~qpslide.halfspaces.HalfSpaces` of dimension ``n``.
+            v_user: :math:`v_u`, shape (n,).
+            weights: As the constructor's (ones: the 3-D problem).
+            qdot_target: As the constructor's (with :math:`J = I` it cannot
+                change the answer: level 2 is a single point).
+            task_tolerance: As the constructor's (with :math:`J = I` it never
+                acts: there is no null space).
+
+        Raises:
+            InvalidInputError: As the constructor.
+        """
+        return cls(
+            None,
+            rows,
+            v_user,
+            weights=weights,
+            qdot_target=qdot_target,
+            task_tolerance=task_tolerance,
+        )
 
     @classmethod
     def checked(
@@ -183,7 +238,9 @@ class JointProblem:
         The problem keeps read-only views of the arrays, not copies: the
         caller must not change them afterwards. Nothing else differs from the
         constructor (which checks and copies them: ~7 us of a UR5 tick,
-        measured).
+        measured), except that the Jacobian is not compared with the identity:
+        such a problem is never :attr:`task_space` (a tick's :math:`J` is
+        Pinocchio's, and its route stays the joint-space one).
 
         Args:
             jacobian: :math:`J`, float64, shape (k, nv), finite.
@@ -202,6 +259,7 @@ class JointProblem:
         problem._w = _frozen(np.array(weights, dtype=np.float64))
         problem._decomposition = problem._weighted = None
         problem._tolerance = task_tolerance
+        problem._task_space = False
         return problem
 
     @property
@@ -233,6 +291,16 @@ class JointProblem:
     def task_tolerance(self) -> float:
         r""":math:`\delta` [m/s] (0: the exact answer always; module docstring)."""
         return self._tolerance
+
+    @property
+    def task_space(self) -> bool:
+        r"""Whether :math:`J` is the identity: the rows are over the task velocity.
+
+        True for :meth:`of_rows`, ``jacobian=None`` and a given identity
+        (``k = nv``); never for :meth:`checked`. The 3-D stack's methods
+        (``"enumeration"``, ``"paper"``) answer only such problems.
+        """
+        return self._task_space
 
     @property
     def k(self) -> int:

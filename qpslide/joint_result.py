@@ -7,11 +7,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from qpslide.methods.joint_certificate import JointCertificate
+from qpslide.result import Result
 
 
 @dataclass(frozen=True)
-class JointResult:
-    r"""The joint velocity sent on and what shaped it.
+class JointResult(Result):
+    r"""The joint-space call's :class:`~qpslide.result.Result`: the joint velocity too.
+
+    What it adds to the common contract: ``qdot``, the certificate's type
+    (:class:`~qpslide.methods.joint_certificate.JointCertificate`), the scale
+    and the task tolerance's fields. ``modified`` and ``removed`` are the
+    base's.
 
     Attributes:
         qdot: :math:`\dot q^*` [rad/s], shape (nv,): level 2's answer (see
@@ -23,7 +29,9 @@ class JointResult:
             ``ACTIVE_RTOL * s``), increasing.
         active_labels: Their labels.
         method: ``"face"``, ``"active_set"`` or ``"qp"`` (the method asked
-            for).
+            for); ``"enumeration"`` or ``"paper"`` when the 3-D stack answered
+            a task-space problem (:attr:`JointProblem.task_space
+            <qpslide.joint_problem.JointProblem.task_space>`).
         solver: The QP backend asked for (``None`` with ``"active_set"``).
         certificate: The check the answer passed
             (:class:`~qpslide.methods.joint_certificate.JointCertificate`);
@@ -31,7 +39,9 @@ class JointResult:
             its level 1 certifies ``exact_velocity``; its level 2 may have
             been too thin to certify, ``accepted`` False), the tolerant answer
             having passed its own check
-            (:mod:`qpslide.joint_sliding.task_tolerance`).
+            (:mod:`qpslide.joint_sliding.task_tolerance`); ``None`` when the
+            3-D enumeration or the paper's rule answered (exact by
+            construction, gated by :func:`qpslide.solve`).
         relaxation: How much each row's offset was lowered, shape (m,), unit of
             the offsets: zeros unless the rows were infeasible and
             ``on_infeasible="least_violation"`` (only positive offsets are ever
@@ -73,11 +83,6 @@ class JointResult:
     exact_qdot: np.ndarray | None = None
     task_deviation: float = 0.0
     tolerance_note: str = ""
-
-    @property
-    def modified(self) -> bool:
-        """True when the task velocity differs from the user's."""
-        return bool(np.any(self.velocity != self.v_user))
 
     @property
     def tolerant(self) -> bool:

@@ -1,18 +1,89 @@
-"""The result of one sliding computation: the velocity and what shaped it."""
+"""The result of one sliding computation: the velocity and what shaped it.
+
+:class:`Result` is what every sliding answer says, in any dimension: the task
+velocity sent on, the one asked for, the rows that shaped it and how it was
+obtained. :class:`SlidingResult` is the 3-D call's (:func:`qpslide.solve` on
+rows over the velocity itself), :class:`~qpslide.joint_result.JointResult` the
+joint-space call's (:func:`qpslide.solve_joint`), which adds the joint velocity.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from qpslide.methods.certificate import Certificate
 
+if TYPE_CHECKING:
+    from qpslide.methods.joint_certificate import JointCertificate
 
-class SlidingResult:
-    """The sliding velocity and how it was obtained (immutable).
 
-    The answer (``velocity``) is built with the result; what describes it
+class Result:
+    r"""What every sliding answer says, whatever its dimension (immutable).
+
+    The answer to :math:`\min \|J \dot q - v_u\|_W^2` s.t. :math:`G \dot q
+    \ge h` (:mod:`qpslide.joint_problem`; the 3-D problem of
+    :func:`qpslide.solve` is its case :math:`J = I`, :math:`W = I`). The two
+    subclasses keep their own storage (``SlidingResult`` builds its
+    diagnostics when read, ``JointResult`` is a frozen dataclass); this class
+    names the attributes both have, and derives ``modified`` and ``removed``.
+
+    Attributes:
+        velocity: The task velocity sent on, :math:`v_m`, shape (k,), unit of
+            ``v_user`` (for the end-effector: [m/s] in the base frame).
+        v_user: The task velocity asked for, :math:`v_u`, shape (k,).
+        active: Indices of the rows tight at the answer (slack within
+            ``ACTIVE_RTOL * s``, :mod:`qpslide.sliding`), increasing.
+        active_labels: Their labels.
+        method: The method that was asked for (``"enumeration"``, ``"face"``,
+            ``"active_set"``, ``"qp"``, ...).
+        solver: The QP backend asked for (``None`` for the other methods).
+        certificate: The check the answer passed, or ``None`` where the
+            method is exact by construction (the enumeration): a
+            :class:`~qpslide.methods.certificate.Certificate` in 3-D, a
+            :class:`~qpslide.methods.joint_certificate.JointCertificate` in
+            joint space.
+        fallback: True when the route asked for did not produce a certified
+            answer and an exact method answered instead.
+        fallback_reason: Why, when ``fallback`` is True (else empty).
+        relaxation: How much each row's offset was lowered, shape (m,), unit
+            of the offsets, with ``on_infeasible="least_violation"`` on an
+            infeasible set; when nothing was lowered ``SlidingResult`` gives
+            ``None`` and ``JointResult`` zeros.
+        modified: True when ``velocity`` differs from ``v_user``.
+        removed: ``v_user - velocity``, shape (k,).
+    """
+
+    __slots__ = ()
+
+    velocity: np.ndarray
+    v_user: np.ndarray
+    active: tuple[int, ...]
+    active_labels: tuple[str, ...]
+    method: str
+    solver: str | None
+    certificate: Certificate | JointCertificate | None
+    fallback: bool
+    fallback_reason: str
+    relaxation: np.ndarray | None
+
+    @property
+    def modified(self) -> bool:
+        """True when the task velocity differs from the user's."""
+        return bool(np.any(self.velocity != self.v_user))
+
+    @property
+    def removed(self) -> np.ndarray:
+        """The part of the user's velocity that was removed, ``v_user - velocity``."""
+        return self.v_user - self.velocity
+
+
+class SlidingResult(Result):
+    """The 3-D call's :class:`Result`: the sliding velocity and how it was obtained.
+
+    Immutable. The answer (``velocity``) is built with the result; what describes it
     (``v_user`` as an array, ``active_labels``, ``modified``) is derived from
     what the solve already had, when it is first read: most callers of the
     one-shot calls read the velocity only, and at the paper's sizes building
@@ -172,11 +243,6 @@ class SlidingResult:
     def relaxation(self) -> np.ndarray | None:
         """How much each row's offset was lowered (least violation), or None."""
         return self._relaxation
-
-    @property
-    def removed(self) -> np.ndarray:
-        """The part of the user's velocity that was removed, ``v_user - velocity``."""
-        return self.v_user - self.velocity
 
     def __repr__(self) -> str:
         v = np.array2string(self.velocity, precision=6)

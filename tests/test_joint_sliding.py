@@ -417,7 +417,9 @@ def test_a_scale_the_solvers_cannot_square_is_refused():
         np.eye(3), qpslide.HalfSpaces.empty(3), [1e150, 0, 0]
     )
     with pytest.raises(qpslide.InvalidInputError) as err:
-        qpslide.solve_joint(problem)
+        # (the joint routes' check; J = I's default, the enumeration, answers
+        # v_u itself when there is no row to square it against)
+        qpslide.solve_joint(problem, method="face")
     assert err.value.argument == "v_user"
 
 
@@ -518,7 +520,8 @@ def test_bad_problems_name_the_argument(change, argument):
 @pytest.mark.parametrize(
     "options, error",
     [
-        ({"method": "enumeration"}, qpslide.UnknownMethodError),
+        ({"method": "simplex"}, qpslide.UnknownMethodError),
+        ({"method": "enumeration"}, qpslide.InvalidInputError),  # J is 3 x 6
         ({"solver": "daqp"}, qpslide.InvalidInputError),
         ({"method": "qp", "solver": "nope"}, qpslide.UnknownSolverError),
         ({"on_infeasible": "ignore"}, qpslide.InvalidInputError),

@@ -10,7 +10,7 @@ import numpy as np
 
 from qpslide.halfspaces import HalfSpaces
 from qpslide.proximity import Proximity
-from qpslide.result import SlidingResult
+from qpslide.result import Result
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,8 +29,12 @@ class ControllerStep:
         min_clearance: Smallest signed distance among the tick's proximity
             records [m], the ``ignore``-d pairs left out (``inf`` if none was
             within the detection distance).
-        result: The :class:`~qpslide.result.SlidingResult` (in joint space a
-            :class:`~qpslide.joint_result.JointResult`).
+        result: The solve's :class:`~qpslide.result.Result` (the common
+            contract: ``velocity``, ``active_labels``, ``method``,
+            ``certificate``, ``fallback``, ...): a
+            :class:`~qpslide.result.SlidingResult` in the 3-D case, a
+            :class:`~qpslide.joint_result.JointResult` (with ``qdot``) in joint
+            space.
         problem: The rows, a :class:`~qpslide.halfspaces.HalfSpaces`.
         proximities: The proximity records of the tick.
         unavoidable: Labels of violated limitations no end-effector velocity can
@@ -84,7 +88,7 @@ class ControllerStep:
     v_user: np.ndarray
     active: tuple[str, ...]
     min_clearance: float
-    result: SlidingResult
+    result: Result
     problem: HalfSpaces
     proximities: tuple[Proximity, ...] = ()
     unavoidable: tuple[str, ...] = ()

@@ -3,6 +3,15 @@ r"""The joint-space call, :func:`solve_joint`: options checked, routes in turn.
 The problem is put in the coordinates of :mod:`qpslide.joint_sliding`, then
 answered by the face route (``"face"``), or the exact phase 1 and the QP route
 (``"qp"``) or the active-set method (``"active_set"``, and every fallback).
+
+A problem over the task velocity itself (:attr:`JointProblem.task_space
+<qpslide.joint_problem.JointProblem.task_space>`: :math:`J = I`) in R^2 or R^3,
+with unit weights and no posture target, is :func:`qpslide.solve`'s projection,
+:math:`\min \|v - v_u\|^2` s.t. :math:`A v \ge b`: ``"enumeration"`` (its
+default) and ``"paper"`` hand it to the 3-D stack (:mod:`qpslide.sliding`, the
+exact closed form of :mod:`qpslide.methods.enumeration`), gated there, and the
+answer comes back as a :class:`~qpslide.joint_result.JointResult` with
+``qdot = velocity``.
 """
 
 from __future__ import annotations
@@ -26,16 +35,19 @@ from qpslide.methods import active_set
 from qpslide.methods import qp as qp_backends
 from qpslide.methods.daqp_joint import JointWorkspace
 from qpslide.methods.joint_certificate import JointCertificate
-from qpslide.sliding import DEFAULT_SOLVER, FEAS_RTOL, MAX_SCALE
+from qpslide.result import SlidingResult
+from qpslide.sliding import DEFAULT_SOLVER, FEAS_RTOL, MAX_SCALE, solve
 
-METHODS = ("face", "active_set", "qp")
+METHODS = ("face", "active_set", "qp", "enumeration", "paper")
+#: The methods the 3-D stack answers, on task-space problems in R^2 and R^3.
+TASK_SPACE_METHODS = ("enumeration", "paper")
 ON_INFEASIBLE = ("raise", "least_violation")
 
 
 def solve_joint(
     problem: JointProblem,
     *,
-    method: str = "face",
+    method: str | None = None,
     solver: str | None = None,
     fallback: bool = True,
     on_infeasible: str = "raise",
@@ -47,7 +59,11 @@ def solve_joint(
         problem: The :class:`~qpslide.joint_problem.JointProblem`.
         method: ``"face"`` (daqp's face, solved exactly and certified from
             its multipliers; the exact method when it is not), ``"active_set"``
-            (exact, numpy) or ``"qp"``.
+            (exact, numpy) or ``"qp"``; on a task-space problem in R^2 or R^3
+            with unit weights and no posture target also ``"enumeration"``
+            (the 3-D stack's exact closed form) or ``"paper"`` (the paper's
+            rule, ``h = 0`` only; not the projection). ``None`` (default):
+            ``"enumeration"`` where it applies, else ``"face"``.
         solver: The QP backend of ``method="qp"`` (default ``"daqp"``).
         fallback: With ``method="qp"``, answer by ``"active_set"`` when the
             backend fails or its answer is rejected. (``"face"`` always falls
@@ -67,7 +83,9 @@ def solve_joint(
 
     Raises:
         InvalidInputError: ``problem`` is not a ``JointProblem``; bad options;
-            a scale of :data:`~qpslide.sliding.MAX_SCALE` or more.
+            ``"enumeration"`` or ``"paper"`` on a problem they do not answer
+            (naming ``method``); a scale of :data:`~qpslide.sliding.MAX_SCALE`
+            or more.
         UnknownMethodError: ``method`` is not one of :data:`METHODS`.
         UnknownSolverError, SolverNotInstalledError: No such QP solver here.
         SolverFailedError: No route produced a certified answer.
@@ -76,13 +94,80 @@ def solve_joint(
     """
     if not isinstance(problem, JointProblem):
         raise InvalidInputError("problem", "expected a qpslide.JointProblem")
+    if method is None:  # (a tick's problem is never task_space: "face")
+        closed = problem.task_space and not _task_space_misfit(problem)
+        method = "enumeration" if closed else "face"
     solver = _check_options(method, solver, fallback, on_infeasible)
     if workspace is not None and not isinstance(workspace, JointWorkspace):
         raise InvalidInputError(
             "workspace", "expected a qpslide.methods.daqp_joint.JointWorkspace"
         )
+    if method in TASK_SPACE_METHODS:
+        why = _task_space_misfit(problem)
+        if why:
+            raise InvalidInputError(
+                "method",
+                f"{method!r} is the 3-D stack's, for a problem over the task "
+                f"velocity itself in R^2 or R^3 (JointProblem.of_rows) with unit "
+                f"weights and no posture target; this one {why}: use "
+                "method='face' or 'active_set'",
+            )
+        answer = solve(
+            problem.rows,
+            problem.v_user,
+            method=method,
+            fallback=fallback,
+            on_infeasible=on_infeasible,
+        )
+        return _from_task_space(problem, answer)
     exact = _exact(problem, method, solver, fallback, on_infeasible, workspace)
     return tolerant(problem, exact)
+
+
+def _task_space_misfit(problem: JointProblem) -> str:
+    r"""Why the 3-D stack cannot answer ``problem`` exactly (empty when it can).
+
+    It answers :math:`\min \|v - v_u\|^2` s.t. :math:`A v \ge b` in R^2 and
+    R^3: the problem's with :math:`J = I`, :math:`W = I`. The posture target
+    cannot change that answer (level 2 is the single point :math:`v_m`), but
+    it enters the joint contract's scale ``s``, so it is refused rather than
+    ignored. A task tolerance is allowed: with :math:`J = I` it never acts
+    (:mod:`~qpslide.joint_sliding.task_tolerance`: no null space).
+    """
+    if not problem.task_space:
+        return "has a Jacobian that is not the identity"
+    if problem.nv not in (2, 3):
+        return f"has n = {problem.nv}"
+    if (problem.weights != 1.0).any():
+        return "has weights other than 1"
+    if problem.qdot_target.any():
+        return "has a posture target"
+    return ""
+
+
+def _from_task_space(problem: JointProblem, answer: SlidingResult) -> JointResult:
+    r"""The 3-D stack's answer to a task-space problem, as a ``JointResult``.
+
+    With :math:`J = I`, ``qdot`` is the velocity; the scale is the joint
+    contract's (:math:`\|v_u\|` or the largest demand, as in 3-D); the
+    relaxation zeros when nothing was lowered (the joint results' convention).
+    """
+    velocity = answer.velocity
+    relaxation = answer.relaxation
+    return JointResult(
+        qdot=velocity.copy(),
+        velocity=velocity,
+        v_user=problem.v_user.copy(),
+        active=answer.active,
+        active_labels=answer.active_labels,
+        method=answer.method,
+        solver=answer.solver,
+        certificate=None,
+        relaxation=np.zeros(problem.m) if relaxation is None else relaxation,
+        fallback=answer.fallback,
+        fallback_reason=answer.fallback_reason,
+        scale=max(_length(problem.v_user), problem.rows.demand()),
+    )
 
 
 def _exact(  # type: ignore[no-untyped-def]
@@ -229,4 +314,4 @@ def _check_options(
     return solver
 
 
-__all__ = ["METHODS", "ON_INFEASIBLE", "solve_joint"]
+__all__ = ["METHODS", "ON_INFEASIBLE", "TASK_SPACE_METHODS", "solve_joint"]

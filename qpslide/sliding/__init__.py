@@ -12,6 +12,12 @@ Methods:
 * ``"paper"``: the paper's literal rule (:mod:`qpslide.methods.paper`), ``b = 0``
   only; feasible, but not the projection (can be faster than the user asked).
 
+The same problem in any dimension is :class:`~qpslide.joint_problem.JointProblem`
+(this one is its case :math:`J = I`, :meth:`JointProblem.of_rows
+<qpslide.joint_problem.JointProblem.of_rows>`): :func:`solve` hands one to
+:func:`~qpslide.joint_sliding.solve_joint`, which hands a task-space problem in
+R^2 or R^3 back here (its ``method="enumeration"``, the default there).
+
 The tolerance contract. Every row is measured in its own units, as the signed
 distance of the answer to its plane, :math:`(\hat a_i^T v - \hat b_i)` on the unit
 row :math:`\hat a_i = a_i/\|a_i\|`, :math:`\hat b_i = b_i/\|a_i\|` [m/s for

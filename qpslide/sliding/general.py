@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,6 +18,7 @@ from numpy.typing import ArrayLike
 from qpslide import checks
 from qpslide.errors import InfeasibleLimitationsError, InvalidInputError, QPSlideError
 from qpslide.halfspaces import HalfSpaces, as_vector
+from qpslide.joint_problem import JointProblem
 from qpslide.methods import least_violation
 from qpslide.result import SlidingResult
 from qpslide.sliding import answers, floats
@@ -31,6 +33,9 @@ from qpslide.sliding.contract import (
     gate,
 )
 from qpslide.sliding.options import ON_INFEASIBLE, check_options
+
+if TYPE_CHECKING:
+    from qpslide.joint_result import JointResult
 
 
 def slide(
@@ -87,21 +92,56 @@ def _length(value: ArrayLike) -> int | None:
         return None
 
 
+@overload
 def solve(
     problem: HalfSpaces,
     v_user: ArrayLike,
     *,
-    method: str = "enumeration",
+    method: str | None = None,
     solver: str | None = None,
     fallback: bool = True,
     on_infeasible: str = "raise",
-) -> SlidingResult:
+) -> SlidingResult: ...
+
+
+@overload
+def solve(
+    problem: JointProblem,
+    v_user: None = None,
+    *,
+    method: str | None = None,
+    solver: str | None = None,
+    fallback: bool = True,
+    on_infeasible: str = "raise",
+) -> JointResult: ...
+
+
+def solve(
+    problem: HalfSpaces | JointProblem,
+    v_user: ArrayLike | None = None,
+    *,
+    method: str | None = None,
+    solver: str | None = None,
+    fallback: bool = True,
+    on_infeasible: str = "raise",
+) -> SlidingResult | JointResult:
     """Solve a built problem and say which limitations shaped the answer.
 
+    One entry for the one problem (:mod:`qpslide.joint_problem`): rows over
+    the velocity itself are answered here; a
+    :class:`~qpslide.joint_problem.JointProblem` (any dimension, ``v_user``
+    inside it) is handed to :func:`~qpslide.joint_sliding.solve_joint` with
+    the same options, whose default for a task-space problem in R^2 or R^3 is
+    this call's enumeration.
+
     Args:
-        problem: The limitations.
-        v_user: The user's velocity, shape (problem.n,).
-        method: ``"enumeration"``, ``"qp"`` or ``"paper"``.
+        problem: The limitations, or a ``JointProblem``.
+        v_user: The user's velocity, shape (problem.n,); ``None`` with a
+            ``JointProblem`` (it carries its own).
+        method: ``"enumeration"`` (``None``, the default), ``"qp"`` or
+            ``"paper"``; with a ``JointProblem`` any method of
+            :func:`~qpslide.joint_sliding.solve_joint` (``None``: its
+            default).
         solver: QP backend (``method="qp"`` only); see
             :func:`qpslide.methods.qp.get_backend`.
         fallback: With ``method="qp"``, answer by the exact enumeration when the
@@ -109,7 +149,10 @@ def solve(
         on_infeasible: ``"raise"`` or ``"least_violation"``.
 
     Returns:
-        A :class:`~qpslide.result.SlidingResult`. Its velocity violates no row
+        A :class:`~qpslide.result.SlidingResult` (with a ``JointProblem``,
+        :func:`~qpslide.joint_sliding.solve_joint`'s
+        :class:`~qpslide.joint_result.JointResult`; both are a
+        :class:`~qpslide.result.Result`). Its velocity violates no row
         by more than ``FEAS_RTOL * s`` in that row's own units, with ``s =
         max(|v_u|, max_i max(b_i / |a_i|, 0))`` (the module docstring's
         tolerance contract); ``result.active`` lists the rows within
@@ -131,7 +174,7 @@ def solve(
     if fallback is not True and fallback is not False:
         checks.flag("fallback", fallback)  # raises unless a numpy bool
     if (
-        method == "enumeration"
+        (method is None or method == "enumeration")
         and solver is None
         and on_infeasible in ON_INFEASIBLE
         and isinstance(problem, HalfSpaces)
@@ -140,7 +183,18 @@ def solve(
         if fast is not None:
             return fast
     if not isinstance(problem, HalfSpaces):
-        raise InvalidInputError("problem", "expected a qpslide.HalfSpaces")
+        if isinstance(problem, JointProblem):
+            options = (method, solver, fallback, on_infeasible)
+            return _solve_joint(problem, v_user, *options)
+        raise InvalidInputError(
+            "problem", "expected a qpslide.HalfSpaces or a qpslide.JointProblem"
+        )
+    if v_user is None:
+        raise InvalidInputError(
+            "v_user", "the user's velocity is needed with rows (a HalfSpaces)"
+        )
+    if method is None:
+        method = "enumeration"
     v_u = as_vector(v_user, "v_user", problem.n)
     solver = check_options(
         method, solver, on_infeasible, problem.n, problem.homogeneous
@@ -165,6 +219,31 @@ def solve(
     if float(problem.unit_offsets.min()) < -IRRELEVANT * scale:
         return _solve_relevant(problem, v_u, scale, *options)  # rows set aside
     return _solve_whole(problem, v_u, scale, *options)
+
+
+def _solve_joint(  # type: ignore[no-untyped-def]
+    problem: JointProblem, v_user, method, solver, fallback, on_infeasible
+) -> JointResult:
+    """:func:`solve` of a ``JointProblem``: :func:`~qpslide.joint_sliding.solve_joint`.
+
+    Imported here, not at the top: :mod:`qpslide.joint_sliding` imports this
+    package (its constants, and this call for its task-space methods), so
+    this is the one way back, taken only when a ``JointProblem`` comes.
+    """
+    from qpslide.joint_sliding.call import solve_joint
+
+    if v_user is not None:
+        raise InvalidInputError(
+            "v_user",
+            "a JointProblem carries its own v_user; call solve(problem) alone",
+        )
+    return solve_joint(
+        problem,
+        method=method,
+        solver=solver,
+        fallback=fallback,
+        on_infeasible=on_infeasible,
+    )
 
 
 def _solve_whole(  # type: ignore[no-untyped-def]
