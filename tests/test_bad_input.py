@@ -477,7 +477,7 @@ def test_slide_refuses(argument, value):
     ("argument", "value"),
     [("problem", v) for v in [None, NORMALS, "abc"]]
     + [("v_user", v) for v in V_PROBES]
-    + [("method", v) for v in [None, 42, "magic"]]
+    + [("method", v) for v in [42, "magic"]]  # (None: the default, test_one_problem)
     + [("fallback", v) for v in ["yes", None, 1]]
     + [("on_infeasible", v) for v in [None, 42, "ignore"]],
 )

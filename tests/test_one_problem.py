@@ -130,6 +130,8 @@ def test_solve_on_a_joint_problem_is_solve_joint():
         assert via_solve.active == direct.active
     assert qpslide.solve(joint).method == "face"  # solve_joint's default, not 3-D's
     assert qpslide.solve(task).method == "enumeration"
+    # method=None is each problem's default: the enumeration for rows too
+    assert qpslide.solve(rows, v_u, method=None).method == "enumeration"
 
 
 def test_the_default_is_the_enumeration_only_where_it_is_exact():

@@ -16,7 +16,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qpslide import checks
-from qpslide.errors import InfeasibleLimitationsError, InvalidInputError, QPSlideError
+from qpslide.errors import (
+    InfeasibleLimitationsError,
+    InvalidInputError,
+    QPSlideError,
+    UnknownMethodError,
+)
 from qpslide.halfspaces import HalfSpaces, as_vector
 from qpslide.joint_problem import JointProblem
 from qpslide.methods import least_violation
@@ -32,7 +37,7 @@ from qpslide.sliding.contract import (
     check_length,
     gate,
 )
-from qpslide.sliding.options import ON_INFEASIBLE, check_options
+from qpslide.sliding.options import METHODS, ON_INFEASIBLE, check_options
 
 if TYPE_CHECKING:
     from qpslide.joint_result import JointResult
@@ -78,6 +83,8 @@ def slide(
         answer = floats.slide_floats(v_user, normals, offsets)
         if answer is not None:
             return answer
+    if method is None:  # (solve's None is a JointProblem's default; not slide's)
+        raise UnknownMethodError("None", METHODS)
     n = _length(v_user)  # so that no rows ([]) means no limitation on v_user
     return solve(
         HalfSpaces(normals, offsets, n=n), v_user, method=method, solver=solver
@@ -162,7 +169,10 @@ def solve(
         InvalidInputError: ``v_user`` of the wrong shape or not finite; a
             scale ``max(|v_u|, b_i / |a_i|)`` of :data:`MAX_SCALE` or more; a
             ``solver`` without ``method="qp"``; the enumeration or the paper's
-            rule outside R^2/R^3; the paper's rule with non-zero offsets.
+            rule outside R^2/R^3; the paper's rule with non-zero offsets;
+            ``v_user`` missing with rows, or given with a ``JointProblem``;
+            ``problem`` neither. With a ``JointProblem``, whatever
+            :func:`~qpslide.joint_sliding.solve_joint` raises.
         UnknownMethodError: ``method`` is not one of :data:`METHODS`.
         UnknownSolverError: No such QP solver.
         SolverNotInstalledError: The solver's package is missing.
@@ -241,7 +251,7 @@ def _solve_joint(  # type: ignore[no-untyped-def]
         problem,
         method=method,
         solver=solver,
-        fallback=fallback,
+        fallback=bool(fallback),  # (a numpy bool was accepted above)
         on_infeasible=on_infeasible,
     )
 
