@@ -66,17 +66,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from qpslide.checks import positive
+from qpslide.checks import positive, read_only
 from qpslide.errors import InvalidInputError
 from qpslide.halfspaces import HalfSpaces, as_vector
 
 #: Singular values of :math:`W^{1/2} J` below this times the largest count as 0.
 RANK_RTOL = 1e-12
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array.setflags(write=False)
-    return array
 
 
 def _jacobian(value: ArrayLike) -> np.ndarray:
@@ -174,8 +169,8 @@ class JointProblem:
             else as_vector(qdot_target, "qdot_target", nv)
         )
         self._tolerance = positive("task_tolerance", task_tolerance, "m/s", True)
-        self._J, self._rows, self._v_u = _frozen(J), rows, _frozen(v_u)
-        self._w, self._qp = _frozen(w), _frozen(q_p)
+        self._J, self._rows, self._v_u = read_only(J), rows, read_only(v_u)
+        self._w, self._qp = read_only(w), read_only(q_p)
         self._task_space = k == nv and bool(np.array_equal(J, np.eye(k)))
         self._decomposition: tuple[np.ndarray, ...] | None = None
         self._weighted: tuple[np.ndarray, np.ndarray] | None = None
@@ -254,9 +249,9 @@ class JointProblem:
         """
         problem = cls.__new__(cls)
         q_p = np.zeros(jacobian.shape[1]) if qdot_target is None else qdot_target
-        problem._J, problem._rows = _frozen(jacobian.view()), rows
-        problem._v_u, problem._qp = _frozen(v_user.view()), _frozen(q_p.view())
-        problem._w = _frozen(np.array(weights, dtype=np.float64))
+        problem._J, problem._rows = read_only(jacobian.view()), rows
+        problem._v_u, problem._qp = read_only(v_user.view()), read_only(q_p.view())
+        problem._w = read_only(np.array(weights, dtype=np.float64))
         problem._decomposition = problem._weighted = None
         problem._tolerance = task_tolerance
         problem._task_space = False
@@ -335,9 +330,9 @@ class JointProblem:
             top = float(sigma[0]) if sigma.size else 0.0
             r = int(np.count_nonzero(sigma > RANK_RTOL * top)) if top > 0 else 0
             self._decomposition = (
-                _frozen(np.ascontiguousarray(U[:, :r])),
-                _frozen(sigma[:r].copy()),
-                _frozen(np.ascontiguousarray(Vt.T)),
+                read_only(np.ascontiguousarray(U[:, :r])),
+                read_only(sigma[:r].copy()),
+                read_only(np.ascontiguousarray(Vt.T)),
             )
         return self._decomposition  # type: ignore[return-value]
 
@@ -350,8 +345,8 @@ class JointProblem:
         if self._weighted is None:
             root = np.sqrt(self._w)
             self._weighted = (
-                _frozen(root[:, None] * self._J),
-                _frozen(root * self._v_u),
+                read_only(root[:, None] * self._J),
+                read_only(root * self._v_u),
             )
         return self._weighted
 

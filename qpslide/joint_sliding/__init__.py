@@ -85,6 +85,11 @@ then not thin where two rows of a slab are both tight.
   failure or a rejection is answered by ``"active_set"`` when
   ``fallback=True`` (``result.fallback``), else
   :class:`~qpslide.errors.SolverFailedError`.
+* ``"enumeration"`` and ``"paper"``: the task-space problem only
+  (:meth:`JointProblem.of_rows <qpslide.joint_problem.JointProblem.of_rows>`:
+  :math:`J = I`, ``n`` 2 or 3, unit weights, no posture target), answered by
+  the 3-D stack (:func:`qpslide.solve`: the exact closed form, or the paper's
+  rule); the default there is the enumeration.
 
 **The tolerance contract (the safety gate)**. Joint rows are measured in their
 own units, :math:`\hat g_i^T \dot q - \hat h_i` [rad/s] on unit rows, and every
