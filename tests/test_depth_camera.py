@@ -398,3 +398,13 @@ def test_the_cameras_depth_sigma_is_its_noise_model():
     np.testing.assert_allclose(camera.depth_sigma(z), 0.5 * kinect_sigma(z))
     quiet = DepthCamera(position=(1, 0, 1), look_at=(0, 0, 0))
     np.testing.assert_array_equal(quiet.depth_sigma(z), 0.0)
+
+
+def test_a_camera_inside_a_box_sees_its_far_wall():
+    """As the class docstring says: from inside a shape, each ray's depth is the
+    far wall ahead of it (here the box's face at x = 0.5, which every ray of the
+    field of view meets: a depth of 0.5 m at every pixel), not an empty image."""
+    camera = DepthCamera([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], width=8, height=6)
+    depth = camera.capture(Scene([Box([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])]))
+    assert np.isfinite(depth).all()
+    np.testing.assert_allclose(depth, 0.5, atol=1e-12)

@@ -116,6 +116,10 @@ class DepthCamera:
     A camera with ``noise`` or ``dropout`` draws random numbers at each
     :meth:`capture`: use it from one thread at a time (a noiseless one is only
     read).
+
+    A camera placed inside a shape sees that shape's far wall from the inside
+    (the first crossing ahead of it along each ray), not a blank image: keep
+    its optical center outside every obstacle and capsule.
     """
 
     def __init__(
