@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import qpslide
-from qpslide import JointProblem, solve_joint
+from qpslide import HalfSpaces, JointProblem, solve_joint
 from qpslide.errors import InvalidInputError, SolverFailedError
 from qpslide.robots import jaco6, panda, ur5
 
@@ -382,3 +382,93 @@ def test_the_controller_solves_with_the_default_tolerance():
             q = robot.integrate(q, step.qdot, 0.01)
     assert tolerant["exact"] == 0
     assert tolerant["default"] > 0
+
+
+# --- found by review: random problems, regenerated from their seeds ---------
+
+
+def _zero_command_problem(index: int):
+    """Problem ``index`` of a seeded stream: a zero command, rows with h <= 0
+    near the task space (slivers) and a posture target."""
+    rng = np.random.default_rng(1)
+    for _ in range(index + 1):
+        k, nv = 3, 7
+        J = rng.normal(size=(k, nv))
+        lim = rng.uniform(0.5, 3, nv)
+        Gs, hs = [np.eye(nv), -np.eye(nv)], [-lim, -lim]
+        for _ in range(rng.integers(1, 5)):
+            g = rng.normal(size=k) @ J + rng.normal(size=nv) * 10 ** rng.uniform(-6, -1)
+            Gs.append((g / np.linalg.norm(g))[None])
+            hs.append(np.array([-rng.uniform(0, 0.01)]))
+        qp = rng.normal(size=nv) * rng.uniform(0.1, 2)
+    return J, HalfSpaces(np.vstack(Gs), np.concatenate(hs)), qp
+
+
+def test_a_zero_command_keeps_the_hand_still_with_a_posture_target():
+    """No command, nothing violated, a posture target the rows block: the
+    tolerance must not trade the hand's stillness for posture (it moved the
+    hand at delta, with 8x the joint speed, before its box was bounded by
+    |v_m|)."""
+    J, rows, qp = _zero_command_problem(2480)
+    assert (rows.offsets <= 0).all()
+    problem = JointProblem(J, rows, np.zeros(3), qdot_target=qp, task_tolerance=DELTA)
+    result = solve_joint(problem)
+    exact = solve_joint(
+        JointProblem(J, rows, np.zeros(3), qdot_target=qp, task_tolerance=0.0)
+    )
+    assert not result.tolerant
+    np.testing.assert_array_equal(result.qdot, exact.qdot)
+    assert np.abs(J @ result.qdot).max() <= 1e-12
+
+
+def test_tolerant_answers_are_never_slower_along_v_m_nor_faster_in_joints():
+    """Random slivers (rows near n^T J with a small null-space part, slabs,
+    thin tolerances at large scales): every tolerant answer meets every row,
+    stays in its box, is not slower along v_m and spends no more joint speed
+    than the exact answer. (Before the along-row was written in the task's
+    unit and checked, 35 of ~1,200 such answers went backwards along v_m.)"""
+    rng = np.random.default_rng(0)
+    tolerant = 0
+    for _ in range(400):
+        k, nv = int(rng.choice([3, 6])), int(rng.choice([6, 7]))
+        J = rng.normal(size=(k, nv))
+        if rng.random() < 0.3:
+            J[-1] = J[0] * (1 + 1e-6 * rng.normal()) + 1e-7 * rng.normal(size=nv)
+        lim = rng.uniform(0.5, 3, nv)
+        Gs, hs = [np.eye(nv), -np.eye(nv)], [-lim, -lim]
+        for _ in range(rng.integers(0, 8)):
+            g = rng.normal(size=k) @ J
+            if rng.random() < 0.7:
+                g = g + rng.normal(size=nv) * 10 ** rng.uniform(-6, -1)
+            g /= np.linalg.norm(g)
+            Gs.append(g[None])
+            hs.append(np.array([rng.choice([0.0, -rng.uniform(0, 0.2)])]))
+            if rng.random() < 0.3:  # a slab with it
+                g2 = -(g + rng.normal(size=nv) * 10 ** rng.uniform(-7, -2))
+                Gs.append((g2 / np.linalg.norm(g2))[None])
+                hs.append(np.array([-rng.uniform(0, 1e-3)]))
+        rows = HalfSpaces(np.vstack(Gs), np.concatenate(hs))
+        v_u = rng.normal(size=k) * 10 ** rng.uniform(-3, 0)
+        qp = None if rng.random() < 0.5 else rng.normal(size=nv) * 0.3
+        delta = 10 ** rng.uniform(-7, -2)
+        try:
+            result = solve_joint(
+                JointProblem(J, rows, v_u, qdot_target=qp, task_tolerance=delta)
+            )
+        except SolverFailedError:
+            # the exact routes' own failure (see test_joint_sliding): the
+            # tolerance must not be what raises
+            with pytest.raises(SolverFailedError):
+                solve_joint(JointProblem(J, rows, v_u, qdot_target=qp))
+            continue
+        if not result.tolerant:
+            continue
+        tolerant += 1
+        q, e_m = result.qdot, result.exact_velocity
+        e = J @ q
+        assert (rows.unit_normals @ q - rows.unit_offsets).min() >= 0.0
+        bound = min(delta, float(np.linalg.norm(e_m)))
+        assert np.abs(e - e_m).max() <= bound * (1 + 1e-9)
+        assert e_m @ e >= (e_m @ e_m) * (1 - 1e-9)
+        assert np.linalg.norm(q) <= np.linalg.norm(result.exact_qdot) * (1 + 1e-9)
+    assert tolerant >= 20  # the sweep reaches the tolerant solve

@@ -50,9 +50,10 @@ from qpslide.task import CHARACTERISTIC_LENGTH, Task
 SECONDARIES = ("least speed", "posture")
 #: Largest posture gain [1/s].
 MAX_POSTURE_GAIN = 100.0
-#: The default task tolerance of the joint-space solve [m/s]: the largest that
-#: keeps the judge's sliding error median under 0.1 mm/s on the UR5's and the
-#: Panda's wall pushes (3e-5: 0.03, 5e-5: 0.06, 1e-4: 0.14 mm/s on the UR5).
+#: The default task tolerance of the joint-space solve [m/s]: of the values
+#: tried (3e-5, 5e-5, 1e-4) the largest that keeps the judge's sliding error
+#: median under 0.1 mm/s on the UR5's and the Panda's wall pushes (UR5: 0.03,
+#: 0.06, 0.14 mm/s; its ticks above 0.9 of a speed limit 34, 7, 18).
 TASK_TOLERANCE = 5e-5
 
 

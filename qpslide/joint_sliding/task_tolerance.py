@@ -14,15 +14,19 @@ component). With a task tolerance :math:`\delta > 0`
 
     \dot q_\delta = \arg\min_{\dot q} \tfrac12 \|\dot q - \dot q_p\|^2
     \quad \text{s.t.} \quad \hat G \dot q \ge \hat h + \mu,
-    \quad |e - e_m|_j \le \delta \ (j = 1..k),
-    \quad e_m^T (e - e_m) \ge 0,
+    \quad |e - e_m|_j \le \delta' \ (j = 1..k),
+    \quad \hat e_m^T e \ge \|e_m\|,
+    \qquad \delta' = \min(\delta, \|e_m\|),
 
 with :math:`e = W^{1/2} J \dot q` and :math:`e_m = W^{1/2} v_m`: every row met
 (raised by the margin :math:`\mu =` :data:`MARGIN_RTOL` ``s``, so that daqp's
 rounding stays on the safe side), the task velocity within :math:`\delta` of
 :math:`v_m` in each W-weighted component (for a twist with the weights
 :math:`(1, 1, 1, L^2, L^2, L^2)`: :math:`\delta` [m/s] and :math:`\delta / L`
-[rad/s]) and never slower along :math:`v_m` than :math:`v_m` (the least joint
+[rad/s]; never more than :math:`\|e_m\|` itself, so that a zero :math:`v_m`, no
+command and nothing to leave, keeps the hand still whatever the posture target
+asks), and never slower along :math:`v_m` than :math:`v_m` (:math:`\hat e_m =
+e_m / \|e_m\|`, a row in the task's unit; the least joint
 speed in the box alone tends to its corner that goes slower; measured on the
 pushes of ``benchmarks/peers.py`` at 5e-5 m/s, the judge's sliding error
 median with the box alone / with this row: UR5 0.087 / 0.063 mm/s, Panda 0.071
@@ -78,10 +82,12 @@ optimal and it meets every row (:math:`\hat G \dot q - \hat h \ge 0`), the box
 (to :data:`BOX_RTOL` :math:`\delta`), and its KKT system with daqp's own
 multipliers (:math:`\dot q - \dot q_p + A^T \lambda = 0` to
 :data:`~qpslide.joint_sliding.tolerances.KKT_RTOL`, each :math:`\lambda` of
-the sign of its bound, non-zero only on a tight bound), and costs less than the
-exact answer. Otherwise the exact answer stays (``result.tolerance_note`` says
-why). The result keeps ``velocity = J q̇`` (executed) and gains
-``exact_velocity``, ``exact_qdot`` and ``task_deviation``.
+the sign of its bound, non-zero only on a tight bound), is not slower along
+:math:`v_m`, costs less than the exact answer and spends no more joint speed
+:math:`\|\dot q\|` (with a posture target the tolerance saves joint speed; it
+never buys posture with task error). Otherwise the exact answer stays
+(``result.tolerance_note`` says why). The result keeps ``velocity = J q̇``
+(executed) and gains ``exact_velocity``, ``exact_qdot`` and ``task_deviation``.
 """
 
 from __future__ import annotations
@@ -133,8 +139,12 @@ def tolerant(problem: JointProblem, result: JointResult) -> JointResult:
             answer on only with a tolerance) and the tolerant answer failed
             its check too.
     """
-    delta = problem.task_tolerance
-    if delta == 0.0 or result.certificate is None:
+    if problem.task_tolerance == 0.0 or result.certificate is None:
+        return result
+    # never more error than the task velocity itself: a zero v_m (no command,
+    # nothing to leave) keeps the hand still, whatever the posture target asks
+    delta = min(problem.task_tolerance, _length(problem.weighted()[0] @ result.qdot))
+    if delta == 0.0 and result.certificate.accepted:
         return result
     if not result.certificate.accepted:
         # level 1 certified, level 2 too thin to certify (call._level1_only):
@@ -173,9 +183,13 @@ def _tolerant_answer(
     G, h = problem.rows.unit_normals, _offsets(problem, result.relaxation)
     e_m = Jw @ result.qdot
     nv = Jw.shape[1]
-    A = np.ascontiguousarray(np.vstack([Jw, G, e_m @ Jw]))
+    speed = _length(e_m)
+    # never slower along v_m: the unit direction's row, e_m^T e / |e_m| >= |e_m|
+    # (in the task's own unit, so daqp's tolerance means the same as on the box)
+    along = e_m / speed if speed > 0.0 else np.zeros_like(e_m)
+    A = np.ascontiguousarray(np.vstack([Jw, G, along @ Jw]))
     upper = np.concatenate([e_m + delta, np.full(h.shape[0] + 1, _INF)])
-    lower = np.concatenate([e_m - delta, h + MARGIN_RTOL * scale, [e_m @ e_m]])
+    lower = np.concatenate([e_m - delta, h + MARGIN_RTOL * scale, [speed]])
     q, _, exitflag, info = daqp.solve(
         np.eye(nv),
         -problem.qdot_target,
@@ -223,6 +237,8 @@ def _check(  # type: ignore[no-untyped-def]
     box = np.abs(Aq[:k] - 0.5 * (upper[:k] + lower[:k]))
     if not box.max() <= delta * (1.0 + BOX_RTOL):
         return f"the tolerant answer leaves the box by {box.max() - delta:.3g}"
+    if not Aq[-1] >= lower[-1] * (1.0 - BOX_RTOL):
+        return f"the tolerant answer is slower along v_m by {lower[-1] - Aq[-1]:.3g}"
     d = q - problem.qdot_target
     size = max(_length(q), _length(problem.qdot_target), result.scale)
     residual = _length(d + A.T @ lam)
@@ -238,6 +254,10 @@ def _check(  # type: ignore[no-untyped-def]
         return "a multiplier of the tolerant answer is on a loose bound or signed wrong"
     if not 0.5 * float(d @ d) < 0.5 * _length(result.qdot - problem.qdot_target) ** 2:
         return "the tolerant answer saves nothing"
+    if not _length(q) <= _length(result.qdot) * (1.0 + BOX_RTOL):
+        # (a posture target: the tolerance saves joint speed, it never buys
+        # posture with task error)
+        return "the tolerant answer spends more joint speed than the exact one"
     return ""
 
 
