@@ -323,8 +323,12 @@ def test_the_judge_flags_a_trajectory_that_enters_an_obstacle(peers):
     assert verdict["sliding_error_max"] > 0.05  # it did not slide: 0.1 m/s into it
     # the same command through qpslide's damper: not flagged, slides (stops)
     ctrl = qpslide.SlidingController(
-        robot, qpslide.Scene([wall]), activation="damper", detection_distance=0.05,
-        safety_distance=0.01, damper_gain=0.1,
+        robot,
+        qpslide.Scene([wall]),
+        activation="damper",
+        detection_distance=0.05,
+        safety_distance=0.01,
+        damper_gain=0.1,
     )
     q_all, steps = ctrl.rollout(robot.home, commands[0], 0.01, len(commands))
     safe = ref.judge(
@@ -392,9 +396,7 @@ def test_lines_of_user_code_leave_out_docstrings_and_comments(peers):
         """A docstring
         over two lines."""
         # a comment
-        y = (
-            x + 1
-        )
+        y = x + 1
 
         return y
 
