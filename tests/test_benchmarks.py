@@ -392,13 +392,17 @@ def test_the_judge_measures_what_qpslide_measures(peers):
 def test_lines_of_user_code_leave_out_docstrings_and_comments(peers):
     bench, _ = peers
 
+    # fmt: off
     def example(x):
         """A docstring
         over two lines."""
         # a comment
-        y = x + 1
+        y = (
+            x + 1
+        )
 
         return y
+    # fmt: on
 
     assert bench.code_lines(example) == 5  # def, the three lines of y, return
     counts = bench.user_code()
