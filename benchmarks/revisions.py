@@ -42,8 +42,13 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
 
-def worker(names: list[str], ticks: int) -> dict[str, float]:
-    """Median CPU time of ``step()`` [us] per robot, in this process."""
+def worker(names: list[str], ticks: int, exact: bool = False) -> dict[str, float]:
+    """Median CPU time of ``step()`` [us] per robot, in this process.
+
+    ``exact``: build the controllers with ``task_tolerance=0`` where the
+    revision has that setting (the same answers as a revision without it: a
+    restructure's cost is then compared on the same work).
+    """
     sys.path.insert(0, str(HERE))
     import numpy as np
     import robot_ticks  # the scene builders of this tree, the package of PYTHONPATH
@@ -56,10 +61,13 @@ def worker(names: list[str], ticks: int) -> dict[str, float]:
         robot = getattr(robots, name)()
         by_count, _ = robot_ticks.scenes(robot, seed=7)
         v = robot_ticks.push(robot)
+        options = {}
+        if exact and "task_tolerance" in _flat_names(qpslide):
+            options["task_tolerance"] = 0.0
         qs, _ = robot_ticks.closed_loop(
-            qpslide.SlidingController(robot, by_count[10]), v, ticks
+            qpslide.SlidingController(robot, by_count[10], **options), v, ticks
         )
-        ctrl = qpslide.SlidingController(robot, by_count[10])
+        ctrl = qpslide.SlidingController(robot, by_count[10], **options)
         times = []
         for q in qs:
             start = time.thread_time()
@@ -67,6 +75,18 @@ def worker(names: list[str], ticks: int) -> dict[str, float]:
             times.append(time.thread_time() - start)
         out[name] = float(np.median(times)) * 1e6
     return out
+
+
+def _flat_names(package: object) -> set[str]:
+    """The controller's keyword names at this revision (flat or grouped)."""
+    import inspect
+
+    names = set(inspect.signature(package.SlidingController).parameters)
+    try:
+        from qpslide.controller.settings import FLAT
+    except ImportError:
+        return names
+    return names | set(FLAT)
 
 
 def _tree(revision: str, into: Path) -> Path:
@@ -85,10 +105,10 @@ def _tree(revision: str, into: Path) -> Path:
     return target
 
 
-def _run(tree: Path, names: list[str], ticks: int) -> dict[str, float]:
+def _run(tree: Path, names: list[str], ticks: int, exact: bool) -> dict[str, float]:
     code = (
         f"import json, sys; sys.path.insert(0, {str(HERE)!r}); import revisions; "
-        f"print(json.dumps(revisions.worker({names!r}, {ticks})))"
+        f"print(json.dumps(revisions.worker({names!r}, {ticks}, {exact!r})))"
     )
     env = dict(os.environ, PYTHONPATH=str(tree))
     done = subprocess.run(
@@ -110,6 +130,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", nargs="+", default=["jaco3", "ur5", "panda"])
     parser.add_argument("--rounds", type=int, default=6)
     parser.add_argument("--ticks", type=int, default=200)
+    parser.add_argument(
+        "--exact",
+        action="store_true",
+        help="task_tolerance=0 where a revision has it (the same work on both)",
+    )
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         trees = {
@@ -122,10 +147,14 @@ def main(argv: list[str] | None = None) -> int:
             one: dict[str, dict[str, float]] = {"before": {}, "after": {}}
             for name in args.robots:  # robot by robot, the two trees back to back
                 for label in order:
-                    one[label].update(_run(trees[label], [name], args.ticks))
+                    times = _run(trees[label], [name], args.ticks, args.exact)
+                    one[label].update(times)
             rounds.append(one)
     load = os.getloadavg()[0]
-    print(f"{args.before} -> {args.after}, {args.rounds} rounds, load {load:.1f}")
+    print(
+        f"{args.before} -> {args.after}, {args.rounds} rounds, load {load:.1f}"
+        + (", task_tolerance=0" if args.exact else "")
+    )
     print("| robot | before, us | after, us | after / before (range) |")
     print("|---|---|---|---|")
     for name in args.robots:
