@@ -4,8 +4,8 @@ Used by ``run.py`` (report section 2c). For each robot the obstacle field is
 built from the robot itself, deterministically (``seed``):
 
 * **the wall**: a box 5 cm thick, 1.2 m x 1.2 m, facing the hand
-  :data:`WALL_GAP` in front of its point at home (inside the detection
-  distance: the wall shapes the answer from the first tick);
+  :data:`WALL_GAP` in front of the arm's front-most capsule at home (inside
+  the detection distance: the wall shapes the answer from the first tick);
 * **near links**: :data:`NEAR` spheres of radius 3 cm, each beside a moving
   link's capsule at home, their clearance to every capsule between
   ``safety_distance`` and the detection distance (so proximity reports them
@@ -64,11 +64,20 @@ def hand_frame(robot: qpslide.Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def wall(robot: qpslide.Robot, gap: float = WALL_GAP) -> Box:
-    """A wall facing the hand, ``gap`` [m] in front of its point at home."""
+    """A wall facing the hand, ``gap`` [m] in front of the arm at home.
+
+    In front of the front-most capsule surface along ``out`` (not of the
+    hand's point: the UR5's wrist capsules reach 6 cm beyond its point, and a
+    wall 3 cm in front of the point had the arm start inside it, so its tick
+    measured an arm held in a wall).
+    """
     point, out, side = hand_frame(robot)
+    segments = _segments(robot, robot.home)
+    radii = np.array([c.radius for c in robot.capsules])
+    front = float(((segments @ out).max(axis=1) + radii).max())
     thickness = 0.05
     return Box(
-        center=point + out * (gap + thickness / 2),
+        center=point + out * (front - float(point @ out) + gap + thickness / 2),
         size=(thickness, 1.2, 1.2),
         rotation=np.column_stack([out, side, [0.0, 0.0, 1.0]]),
         name="wall",
