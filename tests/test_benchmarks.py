@@ -267,9 +267,12 @@ def test_each_obstacle_field_is_placed_around_its_robot(bench, fields, name):
     segments = np.array(state.segments).reshape(-1, 2, 3)
     radii = np.array([c.radius for c in robot.capsules])
     wall, near = everything[0], everything[1 : 1 + rt.NEAR]
-    point, out, _ = rt.hand_frame(robot)
-    face = (wall.center - point) @ out - wall.size[0] / 2
-    np.testing.assert_allclose(face, rt.WALL_GAP, atol=1e-12)
+    _, out, _ = rt.hand_frame(robot)
+    face = wall.center @ out - wall.size[0] / 2
+    front = ((segments @ out).max(axis=1) + radii).max()  # the arm's front
+    np.testing.assert_allclose(face - front, rt.WALL_GAP, atol=1e-12)
+    wall_only = qpslide.SlidingController(robot, qpslide.Scene([wall]))
+    assert wall_only.step(robot.home, np.zeros(3), 0.01).status == "ok"  # not inside
     for sphere in near:
         gaps = rt._segment_distances(sphere.center, segments) - radii - sphere.radius
         assert 0.01 < gaps.min() < DETECTION_DISTANCE, (sphere.name, gaps.min())
