@@ -254,60 +254,6 @@ def test_each_capsule_end_near_the_supporting_plane_has_its_row(robot, kind):
                 assert rows.normals[row] @ v == pytest.approx(rate, abs=1e-7)
 
 
-@pytest.mark.parametrize("mode", ["damper", "paper"])
-def test_an_end_above_the_witness_may_reach_the_witness_bound_and_no_lower(robot, mode):
-    """A capsule tilted away from the plane, its witness at end 0: the far end's
-    row lets that end end the tick where the witness row lets the clearance
-    (h_1 + dt b_1 = d + dt b(d), every point of the segment kept there), which is
-    less than the activation of the end's own plane distance, b(h_1), asks."""
-    act = Activation(mode, 0.05, 0.01, 0.1)
-    lim = ContactLimitation(robot, act)
-    name = P + "link_3"
-    k = [c.name for c in robot.capsules].index(name)
-    r = robot.capsules[k].radius
-    rng = np.random.default_rng(11)
-    for q in random_configurations(robot, 3, 3):
-        e0, e1 = robot.kinematics(q).capsule_segments_world[k]
-        axis = (e1 - e0) / np.linalg.norm(e1 - e0)
-        side = np.cross(axis, rng.normal(size=3))
-        side /= np.linalg.norm(side)
-        n = side + 0.04 * axis  # end 1 above the plane through the witness
-        n /= np.linalg.norm(n)
-        d, dt = 0.015, 0.01
-        point = e0 - r * n  # the witness at end 0
-        record = Proximity(name, "box0", "obstacle", d, point, point - d * n, n)
-        rows = lim.rows(tick_of(robot, q, [record], dt))
-        assert rows.labels[1:] == (rows.labels[0] + " (end 1)",)
-        h = float(n @ (e1 - (point - d * n))) - r
-        assert d < h < act.detection_distance
-        b_end = rows.offsets[1]
-        assert h + dt * b_end == pytest.approx(d + dt * act.offset(d, dt), abs=1e-12)
-        assert b_end < act.offset(h, dt) - 1.0  # [m/s]: far below b(h_1)
-
-
-def test_an_end_below_the_witness_keeps_its_own_bound(robot):
-    """h_1 < d (the plane under-estimates the end's clearance): b(h_1)."""
-    act = Activation("damper", 0.05, 0.01, 0.1)
-    lim = ContactLimitation(robot, act)
-    name = P + "link_3"
-    k = [c.name for c in robot.capsules].index(name)
-    r = robot.capsules[k].radius
-    q = robot.home
-    e0, e1 = robot.kinematics(q).capsule_segments_world[k]
-    axis = (e1 - e0) / np.linalg.norm(e1 - e0)
-    side = np.cross(axis, [0.0, 0.0, 1.0])
-    side /= np.linalg.norm(side)
-    n = side - 0.02 * axis
-    n /= np.linalg.norm(n)
-    d = 0.03
-    point = e0 - r * n
-    record = Proximity(name, "box0", "obstacle", d, point, point - d * n, n)
-    rows = lim.rows(tick_of(robot, q, [record]))
-    h = float(n @ (e1 - (point - d * n))) - r
-    assert act.safety_distance < h < d
-    assert rows.offsets[1] == pytest.approx(act.offset(h, 0.01), rel=1e-12)
-
-
 def test_an_end_beyond_the_detection_distance_or_a_penetration_adds_no_row(robot):
     lim = ContactLimitation(robot, Activation("paper", 0.05, 0.01))
     q = robot.home

@@ -38,31 +38,12 @@ along the segment, so it is smallest at an end: each end :math:`e_k` whose
 plane distance :math:`h_k = n^T (e_k - P') - r` is below :math:`d_i` (and which
 is not the witness's own end) adds the row
 
-.. math::  n^T (J_{e_k} - J'_{e_k})\, J^{-1} v \ \ge\ b_k,
-           \qquad b_k = \min\bigl(b(h_k),\ b(d) - (h_k - d) / \Delta t\bigr)
-           \quad (h_k > d; \text{ else } b_k = b(h_k)),
+.. math::  n^T (J_{e_k} - J'_{e_k})\, J^{-1} v \ \ge\ b(h_k),
 
 :math:`J'_{e_k}` the Jacobian of the point :math:`e_k` moving with the other
 object (zero for obstacles and zones; the second link for a self pair, so that
-the plane moves with it), labelled ``"... (end k)"``, :math:`\Delta t` the
-tick [s]. The witness row lets the capsule's clearance end the tick at
-:math:`d + \Delta t\, b(d)`; an end above the witness (:math:`h_k > d`) may
-end it there too, and no lower: after the tick every point of the segment is
-at least :math:`d + \Delta t\, b(d)` from the plane (to first order), the
-activation's guarantee for the whole capsule (wherever :math:`x + \Delta t\,
-b(x)` grows with :math:`x`, as it does outside the safety distance when
-:math:`\Delta t` times the damper's rate is below 1; the min keeps
-:math:`b_k \le b(h_k)` everywhere, never a stricter row). Bounding the end by the
-activation of its own plane distance, :math:`b(h_k)`, would ask more (the
-end's approach slowed as if it were the clearance): on the UR5 pushed into the
-wall/table edge of ``benchmarks/peers.py`` the nearly spherical
-``wrist_3_link`` capsule (a 2.7 mm segment, 41 mm radius) lies within 0.1 mm
-of parallel to the table, its far end's row then bound the hand 0.3-5.6 mm/s
-below the exact sliding velocity of the capsule's clearance and cost 0.0023 of
-the progress along the command (measured: 0.8920 with :math:`b(h_k)`, 0.8943
-with :math:`b_k`). An end below the witness's distance (:math:`h_k < d`: the
-plane under-estimates the end's clearance, at an edge or a corner) keeps
-:math:`b(h_k)`.
+the plane moves with it), labelled ``"... (end k)"``. With the witness row, the
+capsule's whole segment then keeps the activation's guarantee to first order.
 A penetrating record (:math:`d < 0`) has no supporting plane and adds no end
 rows; its witness row leads it out.
 
@@ -219,27 +200,18 @@ class ContactLimitation:
             for (c, o, label, _), p in zip(pairs, records, strict=True)
         ]
         ends = [pair[3] for pair in pairs]
-        end_items, witnesses = _end_items(
-            items, ends, tick.state.segments, self._radii, d_i
-        )
-        items += end_items
+        items += _end_items(items, ends, tick.state.segments, self._radii, d_i)
         labels = [item[2] for item in items]
         state, offset, dt = tick.state, self.activation.offset, tick.dt
         near, damped = self._near, self._damper.offset
         # a self pair within d_i everywhere is damped (module docstring; only
         # with "paper": else no pair is)
         if near:
-            rules = [damped if (c, o) in near else offset for c, o, _, _, _ in items]
+            offsets = [
+                (damped if (c, o) in near else offset)(d, dt) for c, o, _, _, d in items
+            ]
         else:
-            rules = [offset] * len(items)
-        offsets = [rule(item[4], dt) for rule, item in zip(rules, items, strict=True)]
-        # an end row: never slower than the capsule's own bound asks (module
-        # docstring, "The whole capsule")
-        m = len(records)
-        for k, d in enumerate(witnesses, start=m):
-            h = items[k][4]
-            if h > d:
-                offsets[k] = min(offsets[k], rules[k](d, dt) - (h - d) / dt)
+            offsets = [offset(item[4], dt) for item in items]
         if any(p.motion is not None for p in records):
             offsets = _relative(offsets, items, records)
         if isinstance(state, KinematicState) and tick.joint_space:
@@ -432,13 +404,12 @@ def _end_items(items, ends, segments, radii, d_i):  # type: ignore[no-untyped-de
         d_i: Detection distance [m].
 
     Returns:
-        ``(items, distances)``: the same kind of items for the ends (point
-        ``e_k - r n``, on the end's ball, nearest the plane; the same point as
-        the other object's point, so that a self pair's plane moves with the
-        second link; the record's normal and the plane distance :math:`h_k`),
-        and each one's record distance :math:`d` [m].
+        The same kind of items for the ends: point ``e_k - r n`` (on the end's
+        ball, nearest the plane), the same point as the other object's point
+        (so that a self pair's plane moves with the second link), the record's
+        normal and the plane distance :math:`h_k`.
     """
-    out, witnesses = [], []
+    out = []
     for (c, c_other, _, coords, distance), (end0, end1) in zip(
         items, ends, strict=True
     ):
@@ -456,8 +427,7 @@ def _end_items(items, ends, segments, radii, d_i):  # type: ignore[no-untyped-de
             if h < d_i:
                 point = (ex - r * nx, ey - r * ny, ez - r * nz)
                 out.append((c, c_other, label, (*point, *point, nx, ny, nz), h))
-                witnesses.append(distance)
-    return out, witnesses
+    return out
 
 
 __all__ = ["ContactLimitation", "contact_label"]
