@@ -70,13 +70,42 @@ DUAL_RTOL = 1e-11
 DUAL_FLOOR = 1e-15
 #: Longest move (relative) of a polish after this method's own iterations.
 POLISH_MOVE_RTOL = 1e-6
-#: ``rcond`` of the least-squares solves (relative singular-value cut-off).
+#: ``rcond`` of the least-squares solves (relative singular-value cut-off; in
+#: the solves with :math:`D`, relative to :math:`\|D\|` too: :func:`lstsq`).
 RCOND = 1e-12
 
 
 def norm(v: np.ndarray) -> float:
     """Euclidean norm of a vector, or Frobenius norm of a matrix (cheap)."""
     return math.sqrt(float(np.vdot(v, v)))
+
+
+def lstsq(M: np.ndarray, y: np.ndarray, floor: float) -> np.ndarray:
+    r"""The minimum-norm least-squares solution of :math:`M u = y`, cut at ``floor``.
+
+    Singular values of :math:`M` at most :data:`RCOND` times its largest, or
+    at most ``floor``, are taken as 0. numpy's ``rcond`` alone is relative to
+    :math:`M`'s own largest: where :math:`M = D Z` is rounding as a whole
+    (rows that span the row space of :math:`D`, so that :math:`Z` lies in
+    :math:`\ker D` but for rounding: task-space rows at the apex of a pointed
+    cone), it takes that rounding for directions and answers :math:`|u| \sim
+    10^{15}` (measured), where 0 is exact. The second solve runs only then.
+
+    Args:
+        M: Shape (p, k).
+        y: Shape (p,).
+        floor: The absolute cut-off (``RCOND`` times the size of the
+            matrix :math:`M` was made from, :math:`\|D\|`).
+
+    Returns:
+        ``u``, shape (k,).
+    """
+    u, _, _, s = np.linalg.lstsq(M, y, rcond=RCOND)
+    if s.size and s[0] > 0.0 and s[s > RCOND * s[0]].min() <= floor:
+        if not s[0] > floor:
+            return np.zeros(M.shape[1])
+        u = np.linalg.lstsq(M, y, rcond=floor / s[0])[0]
+    return u
 
 
 class ActiveSetError(Exception):
@@ -139,7 +168,7 @@ def minimise(
         if not full_step:
             Z = null_basis(A[working], n)
             if Z.shape[1]:
-                u = np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+                u = lstsq(D @ Z, c - D @ x, RCOND * top)
                 p = Z @ u
             size = norm(p)
         x_size = norm(x)
@@ -219,7 +248,7 @@ def polish(
         x = x + np.linalg.lstsq(AF, b[F] - AF @ x, rcond=RCOND)[0]
     Z = null_basis(AF, n) if F else np.eye(n)
     if Z.shape[1]:
-        x = x + Z @ np.linalg.lstsq(D @ Z, c - D @ x, rcond=RCOND)[0]
+        x = x + Z @ lstsq(D @ Z, c - D @ x, RCOND * norm(D))
     if max_move is not None and (
         not norm(x - near) <= max_move * (1.0 + norm(near))
         or _violation(A, b, x) > max(_violation(A, b, near), 1e-13 * (1 + norm(near)))

@@ -46,6 +46,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from qpslide.methods.active_set import lstsq
+
 #: A face whose smallest singular value (unit rows) is below this is dependent.
 FACE_RANK_MIN = 1e-9
 #: ``rcond`` of the pseudo-inverse of :math:`M` and of :math:`B` (relative).
@@ -158,7 +160,9 @@ def solve_face(
         if r:
             M = sigma[:, None] * Q2[:r]
             e = c - sigma * xi[:r] - M @ u_p
-            u_p = u_p + np.linalg.lstsq(M, e, rcond=RCOND)[0]
+            # (cut at RCOND sigma_1 too: a face spanning the row space of D
+            # makes M rounding as a whole, active_set.lstsq)
+            u_p = u_p + lstsq(M, e, RCOND * float(sigma[0]))
         xi = xi + Q2 @ u_p
     g1 = np.zeros(nv)
     g1[:r] = sigma * (sigma * xi[:r] - c)
