@@ -30,7 +30,7 @@ from qpslide.joint_sliding.feasibility import _feasibility, _phase1
 from qpslide.joint_sliding.levels import _active_set_route, _qp_route
 from qpslide.joint_sliding.polish import _RejectedError
 from qpslide.joint_sliding.task_tolerance import tolerant
-from qpslide.joint_sliding.tolerances import FAR, KKT_RTOL, THICKEN
+from qpslide.joint_sliding.tolerances import FAR, KKT_RTOL, NULL_ROW_MIN, THICKEN
 from qpslide.methods import active_set
 from qpslide.methods import qp as qp_backends
 from qpslide.methods.daqp_joint import JointWorkspace
@@ -193,7 +193,7 @@ def _exact(  # type: ignore[no-untyped-def]
     # nothing in level 1, not even its tolerances
     unit = level1_scale if level1_scale > 0.0 else scale
     data = _Scaled(
-        A=rows.unit_normals @ V,
+        A=_task_parts_exact(rows.unit_normals @ V, r),
         sigma=sigma,
         c=cu / unit,
         xi_p=V.T @ problem.qdot_target / unit,
@@ -272,6 +272,27 @@ def _exact_routes(  # type: ignore[no-untyped-def]
     if not cert.accepted and not _level1_only(problem, cert, scale):
         raise SolverFailedError("active_set", f"answer {cert.reason}")
     return _finish(problem, q, scale, relaxation, method, solver, why, cert)
+
+
+def _task_parts_exact(A: np.ndarray, r: int) -> np.ndarray:
+    r"""The rows in :math:`\xi`, with null-space parts of rounding size made 0.
+
+    A row in the range of :math:`J^T` (a task-space row, :math:`\hat g_i = J^T
+    n_i`) has a null-space part :math:`V_2^T \hat g_i` of 1e-17, not 0. Where
+    such rows span task space (the apex of a pointed cone), a solver moving
+    :math:`z`, on which level 1 has no cost, by 1e15 meets them in floats while
+    missing them by 0.756 in exact arithmetic (ProxQP, and the active-set
+    method before its cut-off, measured): level 1 sees them as they are, with
+    no null-space part. Parts below ``NULL_ROW_MIN`` are those level 2
+    already ignores (:func:`~qpslide.joint_sliding.levels._level2`); the
+    certificate and the gate check the answer against the rows as given.
+    """
+    if r == A.shape[1]:
+        return A
+    null = np.sqrt(np.einsum("ij,ij->i", A[:, r:], A[:, r:])) <= NULL_ROW_MIN
+    if null.any():
+        A[np.ix_(null, np.arange(r, A.shape[1]))] = 0.0
+    return A
 
 
 def _level1_only(problem: JointProblem, cert: JointCertificate, scale: float) -> bool:
