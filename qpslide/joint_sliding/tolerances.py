@@ -6,15 +6,14 @@ to :data:`~qpslide.sliding.FEAS_RTOL` ``s``) is in :mod:`qpslide.joint_sliding`.
 
 from __future__ import annotations
 
-from qpslide.methods import active_set, joint_face
+from qpslide.methods import active_set
 from qpslide.sliding import ACTIVE_RTOL, FEAS_RTOL
 
 #: Largest relative KKT residual the certificate accepts (both levels).
 KKT_RTOL = 1e-8
 #: Level 2 ignores rows whose null-space part :math:`\|V_2^T \hat g_i\|` is
-#: below this (with :math:`|z| \le` MAX_ANSWER they move by < 1e-9 s); the face
-#: method's level-2 multipliers too.
-NULL_ROW_MIN = joint_face.NULL_ROW_MIN
+#: below this (with :math:`|z| \le` MAX_ANSWER they move by < 1e-9 s).
+NULL_ROW_MIN = 1e-14
 #: Face multipliers of a polished answer below ``-`` this (relative) are negative.
 FACE_DUAL_RTOL = 1e-9
 #: Tightness thresholds (scaled) tried in turn to find a QP answer's face.

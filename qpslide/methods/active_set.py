@@ -100,8 +100,8 @@ def lstsq(M: np.ndarray, y: np.ndarray, floor: float) -> np.ndarray:
     Returns:
         ``u``, shape (k,).
     """
-    u, _, _, s = np.linalg.lstsq(M, y, rcond=RCOND)
-    if s.size and s[0] > 0.0 and s[s > RCOND * s[0]].min() <= floor:
+    u, _, rank, s = np.linalg.lstsq(M, y, rcond=RCOND)
+    if rank and s[rank - 1] <= floor:  # (s decreasing: its smallest kept value)
         if not s[0] > floor:
             return np.zeros(M.shape[1])
         u = np.linalg.lstsq(M, y, rcond=floor / s[0])[0]

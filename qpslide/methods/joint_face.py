@@ -58,10 +58,6 @@ PIN_RTOL = 1e-9
 #: Level-1 multipliers above this (same scale) are positive, not rounding:
 #: such a row is pinned when level 2 asks for it (:func:`_level2_multipliers`).
 PIN_FLOOR_RTOL = 1e-13
-#: Rows whose null-space part :math:`\|\hat a_{i,z}\|` is below this have none
-#: (rounding: ~1e-17 for a task-space row, :math:`\hat g_i` in the range of
-#: :math:`J^T`); level 2 cannot move them, and their :math:`\beta_i` is 0.
-NULL_ROW_MIN = 1e-14
 #: Level-2 multipliers below ``-`` this times ``1 + |g_z|`` are negative.
 BETA_RTOL = 1e-12
 #: A row blocks a step only when :math:`\hat a_i^T p < -` this times ``|p|``.
@@ -198,28 +194,12 @@ def _level2_multipliers(
     ``P`` and the split is solved again (every such row, when :math:`\Pi B_U`
     is rank-deficient).
 
-    A row with no null-space part (:data:`NULL_ROW_MIN`) has :math:`\beta_i =
-    0` and is left out: its column of :math:`B` is rounding, and so would be
-    its multiplier's sign (a face of task-space rows at the apex of a pointed
-    cone, every column 1e-17: "undecided", and the search gave up, measured).
-
     Returns:
         ``(beta, -1)`` with :math:`\beta \ge 0`; ``(None, i)``: the row at
         position ``i`` of the face (in ``U``, :math:`\lambda_i \le 0`) has the
         most negative :math:`\beta_i`, the row to drop; ``(None, -1)``:
         :math:`\Pi B_U` is rank-deficient (undecided).
     """
-    live = np.sqrt(np.einsum("ij,ij->i", Az, Az)) > NULL_ROW_MIN
-    if not live.all():
-        beta = np.zeros(lam.shape[0])
-        if not live.any():
-            return beta, -1
-        some = None if forced is None else forced[live]
-        found, drop = _level2_multipliers(Az[live], gz, lam[live], pin, some)
-        if found is None:
-            return None, -1 if drop < 0 else int(np.flatnonzero(live)[drop])
-        beta[live] = found
-        return beta, -1
     B = Az.T  # (nv - r, w)
     pinned = lam > pin
     if forced is not None:
