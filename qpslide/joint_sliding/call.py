@@ -283,7 +283,7 @@ def _task_parts_exact(A: np.ndarray, r: int) -> np.ndarray:
     :math:`z`, on which level 1 has no cost, by 1e15 meets them in floats while
     missing them by 0.756 in exact arithmetic (ProxQP, and the active-set
     method before its cut-off, measured): level 1 sees them as they are, with
-    no null-space part. Parts below ``NULL_ROW_MIN`` are those level 2
+    no null-space part. Parts of at most ``NULL_ROW_MIN`` are those level 2
     already ignores (:func:`~qpslide.joint_sliding.levels._level2`); the
     certificate and the gate check the answer against the rows as given.
     """

@@ -89,7 +89,8 @@ def lstsq(M: np.ndarray, y: np.ndarray, floor: float) -> np.ndarray:
     (rows that span the row space of :math:`D`, so that :math:`Z` lies in
     :math:`\ker D` but for rounding: task-space rows at the apex of a pointed
     cone), it takes that rounding for directions and answers :math:`|u| \sim
-    10^{15}` (measured), where 0 is exact. The second solve runs only then.
+    10^{15}` (measured; phase 1 too, its D = [0 I]), where 0 is exact. The
+    second solve runs only then.
 
     Args:
         M: Shape (p, k).
