@@ -6,7 +6,7 @@ From the repository root::
     PYTHONPATH=. python benchmarks/clouds.py --quick     # a few seconds
 
 For each robot (jaco3, and jaco6 in joint space) the plain scene is
-``robot_ticks.py``'s 10 primitives (a wall 3 cm in front of the hand, 3
+``robot_ticks.py``'s 10 primitives (a wall 3 cm in front of the arm, 3
 spheres beside the links, 6 around the workspace). The cloud scenes add to it a
 :class:`~qpslide.PointCloud` of 10k, 50k or 300k points (2 cm voxels, 1 point
 per voxel needed), drawn uniformly, half on a 2.4 m x 2.4 m floor at the base

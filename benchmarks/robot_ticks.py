@@ -367,7 +367,7 @@ def report_lines(block: dict[str, Any]) -> list[str]:
         "## 2c. The tick of each robot",
         "",
         "Each robot in its own obstacle field (`benchmarks/robot_ticks.py`): a "
-        f"wall {WALL_GAP * 100:.0f} cm in front of the hand, {NEAR} spheres "
+        f"wall {WALL_GAP * 100:.0f} cm in front of the arm, {NEAR} spheres "
         "beside the links within the detection distance, the rest around the "
         "workspace; the configurations of a "
         f"{block.get('ticks', 0)}-tick diagonal push into the wall on the "
