@@ -106,3 +106,25 @@ def test_task_space_rows_give_the_3d_answer_on_every_route(seed):
 @pytest.mark.parametrize("seed", range(100, 110))
 def test_task_space_rows_give_the_3d_answer_on_every_route_long(seed):
     _check_sweep(seed, 500)
+
+
+@pytest.mark.parametrize(
+    ("normal", "v6", "expected"),
+    [((1.0, 1, 0, 0, 0, 0), 1e-9, 1e-9 / 1.2e-12), ((1.0, 0, 0, 0, 0, 1), 0.0, 1e3)],
+)
+def test_every_route_keeps_the_directions_the_rank_keeps(normal, v6, expected):
+    """J's smallest singular value 1.2e-12 of its largest, above the rank cut
+    (RANK_RTOL = 1e-12): every route keeps that direction and gives the same
+    certified answer (the least squares' cut at RCOND times the Frobenius norm
+    of D, sqrt(5) sigma_1, dropped it: 0 where 833 is exact; found by review)."""
+    J = np.hstack([np.diag([1, 1, 1, 1, 1, 1.2e-12]), np.zeros((6, 1))])
+    limits = np.vstack([np.eye(7), -np.eye(7)])
+    g = np.asarray(normal) @ J
+    rows = qpslide.HalfSpaces(
+        np.vstack([limits, g / np.linalg.norm(g)]), np.append(np.full(14, -1e3), 0.0)
+    )
+    problem = qpslide.JointProblem(J, rows, [-1, 0.5, 0, 0, 0, v6])
+    for method in ("face", "active_set", "qp"):
+        result = qpslide.solve_joint(problem, method=method)
+        assert not result.fallback, method
+        assert result.qdot[5] == pytest.approx(expected, rel=1e-6), method

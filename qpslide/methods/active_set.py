@@ -71,7 +71,7 @@ DUAL_FLOOR = 1e-15
 #: Longest move (relative) of a polish after this method's own iterations.
 POLISH_MOVE_RTOL = 1e-6
 #: ``rcond`` of the least-squares solves (relative singular-value cut-off; in
-#: the solves with :math:`D`, relative to :math:`\|D\|` too: :func:`lstsq`).
+#: the solves with :math:`D`, relative to :math:`\|D\|_2` too: :func:`lstsq`).
 RCOND = 1e-12
 
 
@@ -95,8 +95,8 @@ def lstsq(M: np.ndarray, y: np.ndarray, floor: float) -> np.ndarray:
     Args:
         M: Shape (p, k).
         y: Shape (p,).
-        floor: The absolute cut-off (``RCOND`` times the size of the
-            matrix :math:`M` was made from, :math:`\|D\|`).
+        floor: The absolute cut-off (``RCOND`` times the largest singular
+            value of the matrix :math:`M` was made from, :math:`\|D\|_2`).
 
     Returns:
         ``u``, shape (k,).
@@ -107,6 +107,13 @@ def lstsq(M: np.ndarray, y: np.ndarray, floor: float) -> np.ndarray:
             return np.zeros(M.shape[1])
         u = np.linalg.lstsq(M, y, rcond=floor / s[0])[0]
     return u
+
+
+def _spectral(D: np.ndarray) -> float:
+    r""":math:`\|D\|_2`, the largest singular value of ``D`` (0 if empty)."""
+    if not D.size:
+        return 0.0
+    return float(np.linalg.svd(D, compute_uv=False)[0])
 
 
 class ActiveSetError(Exception):
@@ -160,6 +167,11 @@ def minimise(
     working: list[int] = []
     in_working = np.zeros(m, dtype=bool)
     top, c_size = norm(D), norm(c)  # (Frobenius: a scale, cheaper than |D|_2)
+    # the least squares' cut: RCOND times |D|_2, the largest singular value, as
+    # the problem's rank cut (RANK_RTOL sigma_1); the Frobenius norm, up to
+    # sqrt(rank) larger, cut directions the rank keeps (a J with sigma_min =
+    # 1.2e-12 sigma_1 was answered 0 where 833 is exact, found by review)
+    spectral = _spectral(D)
     # (|D|^2: a gradient's size at |x| ~ 1, where the callers scale x)
     gradient_scale = norm(D.T @ c) + top * top
     gradient_scale = max(gradient_scale, 1e-300)
@@ -169,7 +181,7 @@ def minimise(
         if not full_step:
             Z = null_basis(A[working], n)
             if Z.shape[1]:
-                u = lstsq(D @ Z, c - D @ x, RCOND * top)
+                u = lstsq(D @ Z, c - D @ x, RCOND * spectral)
                 p = Z @ u
             size = norm(p)
         x_size = norm(x)
@@ -249,7 +261,7 @@ def polish(
         x = x + np.linalg.lstsq(AF, b[F] - AF @ x, rcond=RCOND)[0]
     Z = null_basis(AF, n) if F else np.eye(n)
     if Z.shape[1]:
-        x = x + Z @ lstsq(D @ Z, c - D @ x, RCOND * norm(D))
+        x = x + Z @ lstsq(D @ Z, c - D @ x, RCOND * _spectral(D))
     if max_move is not None and (
         not norm(x - near) <= max_move * (1.0 + norm(near))
         or _violation(A, b, x) > max(_violation(A, b, near), 1e-13 * (1 + norm(near)))
