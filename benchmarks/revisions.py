@@ -11,7 +11,9 @@ worker is
 :mod:`benchmarks.robot_ticks` (the wall, the near spheres, 5 around), the
 configurations of one closed loop of the diagonal push, each ``step()`` timed
 by the thread's CPU clock. Only API that both revisions have is used
-(``SlidingController(robot, scene)`` with its defaults, ``step(q, v, dt)``).
+(``SlidingController(robot, scene)`` with its defaults, or with
+``task_tolerance=0`` under ``--exact`` where a revision has that setting,
+and ``step(q, v, dt)``).
 
 The answer is the median over rounds of the ratio ``after / before`` of the
 round's median tick, per robot, with the rounds' range: the machine is small
@@ -20,7 +22,7 @@ and shared, so read the ratio, not the microseconds.
 Usage::
 
     python3 benchmarks/revisions.py BEFORE AFTER [--robots jaco3 ur5 panda]
-        [--rounds 6] [--ticks 200]
+        [--rounds 6] [--ticks 200] [--exact]
 
 ``AFTER`` may be ``WORKTREE`` for the files as they are now.
 """

@@ -43,7 +43,7 @@ ROBOTS = ("jaco3", "jaco6", "ur5", "panda")
 COUNTS = (0, 10, 100)
 DT = 0.01
 SPEED = 0.1
-#: Gap between the hand's point at home and the wall [m].
+#: Gap between the arm's front-most capsule at home and the wall [m].
 WALL_GAP = 0.03
 #: Spheres beside the links at home, and their radius [m].
 NEAR = 3
