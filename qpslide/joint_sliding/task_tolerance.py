@@ -75,7 +75,15 @@ rounding level) certifies :math:`v_m`, which is unique. With a tolerance, such
 an answer is handed here (``call._level1_only``) and the tolerant answer around
 its :math:`v_m` replaces it, or :class:`~qpslide.errors.SolverFailedError` is
 raised as without a tolerance (measured: a Panda table-and-wall push reached
-such a state, where ``task_tolerance=0`` raises on every route).
+such a state, where ``task_tolerance=0`` raises on every route). The level-2
+point handed on is then not certified (on the Panda push of
+``benchmarks/peers.py`` its level-2 KKT residual reached 4e-3, more than
+rounding, and ``method="qp"`` certified a level 2 of 1.58 rad/s where it had
+2.07): ``result.certificate`` says so (``accepted`` False), ``exact_qdot`` is
+that point, and the tolerant answer's "no more joint speed" is checked against
+it, so the tolerant answer may spend more joint speed than the true exact
+level 2 there (never more than that point; every row, the box and
+:math:`v_m`, which level 1 certifies, hold as everywhere).
 
 **Checked, or the exact answer.** daqp's answer is taken only when daqp says
 optimal and it meets every row (:math:`\hat G \dot q - \hat h \ge 0`), the box
