@@ -106,8 +106,41 @@ class TickOutput:
         elif done.held:
             status = "held"
             reason = held
+        return self._record(
+            tick,
+            rows,
+            problem,
+            result,
+            v_u,
+            np.array(rates),
+            velocity,
+            alpha,
+            limited,
+            status,
+            reason,
+        )
+
+    def _record(
+        self,
+        tick: TickInput,
+        rows: Rows,
+        problem: HalfSpaces,
+        result: SlidingResult | JointResult,
+        v_u: np.ndarray,
+        qdot: np.ndarray,
+        velocity: np.ndarray,
+        alpha: float,
+        limited: tuple[str, ...],
+        status: str,
+        reason: str,
+    ) -> ControllerStep:
+        """The step record of ``tick``, the rest read off the tick and its rows.
+
+        The solved tick and the safe answer
+        (:class:`~qpslide.controller.safe_step.SafeStep`) build it alike.
+        """
         return ControllerStep(
-            qdot=np.array(rates),
+            qdot=qdot,
             velocity=velocity,
             v_user=v_u,
             active=result.active_labels,
